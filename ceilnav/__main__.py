@@ -1,0 +1,5 @@
+"""``python -m ceilnav``: see :mod:`ceilnav.cli`."""
+
+from .cli import main
+
+raise SystemExit(main())
