@@ -34,6 +34,7 @@ __all__ = [
     "wrap_angle",
     "angle_residual",
     "rotation_matrix",
+    "as_vectors",
     "as_points",
     "as_pose",
     "robot_to_world",
@@ -80,33 +81,40 @@ def rotation_matrix(theta_rad: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
-def as_points(points, name: str = "points") -> np.ndarray:
-    """Validate planar points: a float array of shape (2,) or (N, 2), all finite.
+def as_vectors(values, name: str, width: int) -> np.ndarray:
+    """Validate a batch of vectors: a finite float array of shape (width,) or (N, width).
 
     Raises
     ------
     ValueError
-        If the shape is not (2,) or (N, 2) or a value is not finite.
+        If ``values`` is None, not numeric, of another shape, or not finite; the
+        message names ``name`` and the shape expected.
     """
-    if points is None:
-        raise ValueError(f"{name} must be an array of shape (2,) or (N, 2), got None")
-    arr = np.asarray(points, dtype=float)
-    if not ((arr.ndim == 1 and arr.shape[0] == 2) or (arr.ndim == 2 and arr.shape[1] == 2)):
-        raise ValueError(f"{name} must have shape (2,) or (N, 2), got shape {arr.shape}")
+    expected = f"shape ({width},) or (N, {width})"
+    if values is None:
+        raise ValueError(f"{name} must be an array of {expected}, got None")
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError) as exc:
+        msg = f"{name} must be numeric with {expected}, got {values!r} ({exc})"
+        raise ValueError(msg) from None
+    if not ((arr.ndim == 1 and arr.shape[0] == width) or (arr.ndim == 2 and arr.shape[1] == width)):
+        raise ValueError(f"{name} must have {expected}, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {arr!r}")
     return arr
 
 
+def as_points(points, name: str = "points") -> np.ndarray:
+    """Validate planar points: a finite float array of shape (2,) or (N, 2)."""
+    return as_vectors(points, name, 2)
+
+
 def as_pose(pose, name: str = "pose_world") -> np.ndarray:
     """Validate a pose (x, y, theta): a finite float array of shape (3,)."""
-    if pose is None:
-        raise ValueError(f"{name} must be (x_m, y_m, theta_rad), got None")
-    arr = np.asarray(pose, dtype=float)
-    if arr.shape != (3,):
-        raise ValueError(f"{name} must be (x_m, y_m, theta_rad) of shape (3,), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr!r}")
+    arr = as_vectors(pose, name, 3)
+    if arr.ndim != 1:
+        raise ValueError(f"{name} must be one pose (x_m, y_m, theta_rad), got shape {arr.shape}")
     return arr
 
 
@@ -195,7 +203,7 @@ def robot_to_pixel(p_robot, params: RobotParams | None = None) -> np.ndarray:
 
 
 def compose_poses(pose_a, pose_b) -> np.ndarray:
-    """Pose composition ``a (+) b``: pose ``b``, given in frame ``a``, in the frame of ``a``'s parent.
+    """Pose composition ``a (+) b``: pose ``b``, given in frame ``a``, in ``a``'s parent frame.
 
     ``compose_poses(pose_world, pose_in_robot)`` gives the world pose of a frame
     whose pose in the robot frame is ``pose_in_robot``.

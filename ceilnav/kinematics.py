@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from .frames import as_points, as_vectors
 from .robot import RobotParams
 
 __all__ = [
@@ -40,25 +41,7 @@ _SQRT3 = math.sqrt(3.0)
 
 
 def _as_triples(values, name: str) -> np.ndarray:
-    if values is None:
-        raise ValueError(f"{name} must be an array of shape (3,) or (N, 3), got None")
-    arr = np.asarray(values, dtype=float)
-    if not ((arr.ndim == 1 and arr.shape[0] == 3) or (arr.ndim == 2 and arr.shape[1] == 3)):
-        raise ValueError(f"{name} must have shape (3,) or (N, 3), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr!r}")
-    return arr
-
-
-def _as_pairs(values, name: str) -> np.ndarray:
-    if values is None:
-        raise ValueError(f"{name} must be an array of shape (2,) or (N, 2), got None")
-    arr = np.asarray(values, dtype=float)
-    if not ((arr.ndim == 1 and arr.shape[0] == 2) or (arr.ndim == 2 and arr.shape[1] == 2)):
-        raise ValueError(f"{name} must have shape (2,) or (N, 2), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr!r}")
-    return arr
+    return as_vectors(values, name, 3)
 
 
 def _speed(params: RobotParams, v_m_s: float | None) -> float:
@@ -280,7 +263,7 @@ def move_increments(delta_robot, params: RobotParams | None = None) -> np.ndarra
     ----------
     Shih & Ku (2016), eq. (12).
     """
-    d = _as_pairs(delta_robot, "delta_robot")
+    d = as_points(delta_robot, "delta_robot")
     return d @ inverse_matrix(params)[:, :2].T
 
 
@@ -316,7 +299,7 @@ def move_wheel_rates(
     ----------
     Shih & Ku (2016), eqs. (12) and (13).
     """
-    d = _as_pairs(delta_robot, "delta_robot")
+    d = as_points(delta_robot, "delta_robot")
     if d.ndim != 1:
         raise ValueError(f"delta_robot must be one move of shape (2,), got shape {d.shape}")
     inc = move_increments(d, params)

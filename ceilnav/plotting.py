@@ -46,12 +46,14 @@ def get_ax(ax=None, **subplot_kw):
     return ax
 
 
-def draw_frame(pose_world, ax=None, length: float = 0.1, label: str = "", color="k", **kw):
-    """Draw a 2-D frame (x and y arrows) at ``pose_world = (x, y, theta)``."""
+def draw_frame(
+    pose_world, ax=None, length: float = 0.1, label: str = "", color="k", names=("x", "y"), **kw
+):
+    """Draw a 2-D frame at ``pose_world = (x, y, theta)``; ``names`` label its two axes."""
     ax = get_ax(ax)
     x, y, t = as_pose(pose_world)
     rot = rotation_matrix(t)
-    for axis, name in ((rot[:, 0], "x"), (rot[:, 1], "y")):
+    for axis, name in zip((rot[:, 0], rot[:, 1]), names, strict=True):
         ax.annotate(
             "",
             xy=(x + length * axis[0], y + length * axis[1]),

@@ -47,13 +47,16 @@ def register(name: str, caption: str = "") -> Callable[[Callable], Callable]:
         If ``name`` is not a plain file stem or is registered twice.
     """
     if not name or not name.replace("_", "").replace("-", "").isalnum():
-        raise ValueError(f"figure name must be a file stem of letters, digits, _ or -, got {name!r}")
+        raise ValueError(
+            f"figure name must be a file stem of letters, digits, _ or -, got {name!r}"
+        )
 
     def deco(func: Callable) -> Callable:
         if name in _REGISTRY and _REGISTRY[name].func.__qualname__ != func.__qualname__:
             raise ValueError(f"figure {name!r} is registered twice")
         doc = (func.__doc__ or "").strip().splitlines()
-        _REGISTRY[name] = FigureSpec(name, func, caption or (doc[0] if doc else name), func.__module__)
+        text = caption or (doc[0] if doc else name)
+        _REGISTRY[name] = FigureSpec(name, func, text, func.__module__)
         return func
 
     return deco

@@ -1,0 +1,87 @@
+"""Package-level checks: lint, light imports, clean notebooks, the CLI and every figure."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from ceilnav import figures
+from ceilnav.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_ruff_lint_passes():
+    ruff = shutil.which("ruff")
+    cmd = [ruff] if ruff else [sys.executable, "-m", "ruff"]
+    res = subprocess.run([*cmd, "check", "ceilnav", "tests"], cwd=ROOT, capture_output=True,
+                         text=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+
+
+def test_import_is_light():
+    code = (
+        "import sys, ceilnav, ceilnav.frames, ceilnav.kinematics\n"
+        "heavy = [m for m in ('cv2', 'matplotlib', 'pymunk', 'filterpy') if m in sys.modules]\n"
+        "assert not heavy, heavy\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_notebooks_are_committed_without_outputs():
+    books = sorted((ROOT / "notebooks").glob("*.ipynb"))
+    assert books, "no notebooks found"
+    for book in books:
+        nb = json.loads(book.read_text())
+        for cell in nb["cells"]:
+            if cell["cell_type"] == "code":
+                assert not cell.get("outputs"), f"{book.name} has outputs"
+                assert cell.get("execution_count") is None, f"{book.name} has execution counts"
+
+
+def test_notebooks_are_numbered_and_open_with_the_style_call():
+    for book in sorted((ROOT / "notebooks").glob("*.ipynb")):
+        assert book.name[:2].isdigit() and book.name[2] == "_", book.name
+        nb = json.loads(book.read_text())
+        first_code = next(c for c in nb["cells"] if c["cell_type"] == "code")
+        assert "set_style()" in "".join(first_code["source"]), book.name
+
+
+def test_every_registered_figure_is_made(tmp_path):
+    paths = figures.generate(tmp_path)
+    assert {p.stem for p in paths} == set(figures.names())
+    for p in paths:
+        assert p.stat().st_size > 5000
+
+
+def test_figures_are_deterministic(tmp_path):
+    a = figures.generate(tmp_path / "a", only=["kinematics_speed_envelope"])[0]
+    b = figures.generate(tmp_path / "b", only=["kinematics_speed_envelope"])[0]
+    assert a.read_bytes() == b.read_bytes()
+
+
+def test_cli_figures_only_and_list(tmp_path, capsys):
+    assert main(["figures", "--out", str(tmp_path), "--only", "kinematics_wheels"]) == 0
+    assert (tmp_path / "kinematics_wheels.png").exists()
+    assert main(["figures", "--list"]) == 0
+    assert "kinematics_frames" in capsys.readouterr().out
+
+
+def test_cli_unknown_figure_is_one_clear_error(tmp_path, capsys):
+    assert main(["figures", "--out", str(tmp_path), "--only", "no_such_figure"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no_such_figure" in err[0] and "kinematics_frames" in err[0]
+
+
+def test_cli_help_lists_commands():
+    res = subprocess.run([sys.executable, "-m", "ceilnav", "--help"], capture_output=True,
+                         text=True, check=True)
+    assert "figures" in res.stdout
+
+
+def test_figure_registry_rejects_bad_names():
+    with pytest.raises(ValueError):
+        figures.register("bad name/with slash")
