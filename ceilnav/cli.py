@@ -33,6 +33,40 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_print_landmarks(args: argparse.Namespace) -> int:
+    from .landmarks import SYMBOLS, write_cards_pdf
+
+    symbols = SYMBOLS if args.symbols is None else args.symbols
+    try:
+        path = write_cards_pdf(args.out, symbols=symbols, mirror=not args.no_mirror)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    except OSError as exc:
+        raise UserError(f"cannot write {args.out}: {exc.strerror or exc}") from None
+    print(path)
+    return 0
+
+
+def _cmd_mission(args: argparse.Namespace) -> int:
+    from .mission import mission_main
+
+    return mission_main(
+        from_symbol=args.start,
+        to_symbol=args.target,
+        map_path=args.map,
+        seed=args.seed,
+        json_out=args.json,
+        plot_path=args.plot,
+        animate_path=args.animate,
+    )
+
+
+def _cmd_route_table(args: argparse.Namespace) -> int:
+    from .routemap import table_main
+
+    return table_main(map_path=args.map, computed=args.computed)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(
@@ -50,6 +84,38 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--list", action="store_true", help="list the registered figures and exit")
     p.set_defaults(func=_cmd_figures)
+
+    p = sub.add_parser(
+        "mission",
+        help="run a guidance mission with the camera in the loop (default: the paper's 2 -> 7)",
+    )
+    p.add_argument("--from", dest="start", default="2", metavar="SYMBOL",
+                   help="start landmark; the robot starts directly under it (2)")
+    p.add_argument("--to", dest="target", default="7", metavar="SYMBOL", help="target landmark (7)")
+    p.add_argument("--map", type=Path, default=None, metavar="FILE",
+                   help="route map JSON file (the paper's map of Figure 5 by default)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the start heading (0)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument("--plot", type=Path, default=None, metavar="OUT.png", help="write the path plot")
+    p.add_argument("--animate", type=Path, default=None, metavar="OUT.gif",
+                   help="write an animation of the run")
+    p.set_defaults(func=_cmd_mission)
+
+    p = sub.add_parser(
+        "print-landmarks", help="write the 36 landmark cards at true scale on A4 pages (PDF)"
+    )
+    p.add_argument("out", type=Path, metavar="OUT.pdf", help="PDF file to write")
+    p.add_argument("--symbols", default=None, help="only these symbols, e.g. 1269 (all 36)")
+    p.add_argument("--no-mirror", action="store_true",
+                   help="print the cards unmirrored (see the page note on mirroring)")
+    p.set_defaults(func=_cmd_print_landmarks)
+
+    p = sub.add_parser("route-table", help="print a route map's table in the layout of Table 2")
+    p.add_argument("--map", type=Path, default=None, metavar="FILE",
+                   help="route map JSON file (the paper's map by default)")
+    p.add_argument("--computed", action="store_true",
+                   help="recompute the routes from the links (shortest paths) before printing")
+    p.set_defaults(func=_cmd_route_table)
     return parser
 
 
@@ -62,6 +128,9 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as exc:
         print(f"ceilnav {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into e.g. `head`
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover
