@@ -1,0 +1,667 @@
+"""The package's main job: a guided mission between two landmarks, camera in the loop.
+
+:func:`run_mission` builds the ceiling camera from the route map's landmarks
+and the kinematic simulator (:class:`ceilnav.sim.KinematicSimulator`), puts
+the robot directly under the ``start`` landmark with a heading drawn from the
+seed, and runs the guidance state machine (:class:`ceilnav.guidance.Guidance`)
+to ``target``. Guidance sees only the camera frames; the simulator's pose is
+used here, afterwards, to score the run.
+
+:func:`mission_main` is the command ``python -m ceilnav mission --from 2 --to 7``;
+its default run is the paper's Figure 13, 2 -> 1 -> 6 -> 7 on the paper's map.
+
+Scores
+------
+``final_position_error_m``
+    Distance from the robot's true position to the map position of the
+    landmark it believes it is under at the end (the landmark-frame origin,
+    midpoint of F and B).
+``final_heading_error_deg``
+    The heading estimate ``theta = phi_i - alpha`` of section 4.1 at the final
+    landmark (phi_i from the route map, alpha from the final camera frame)
+    minus the true heading, wrapped to [-180, 180).
+
+References
+----------
+.. [1] Shih & Ku (2016), section 4 and section 5.3, Figure 13.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .frames import wrap_angle
+from .guidance import (
+    PAPER_STEP_EVENTS,
+    Guidance,
+    GuidanceParams,
+    GuidanceResult,
+    map_landmark,
+)
+from .robot import RobotParams
+
+__all__ = [
+    "MissionResult",
+    "run_mission",
+    "format_summary",
+    "mission_main",
+    "bench_mission",
+    "plot_mission",
+    "animate_mission",
+    "plan_route",
+    "ProgressBar",
+]
+
+
+def _load_map(route_map):
+    """A RouteMap from a RouteMap, a path, or None (the paper's map)."""
+    from .routemap import RouteMap, paper_map_path
+
+    if route_map is None:
+        return RouteMap.load(paper_map_path())
+    if isinstance(route_map, (str, Path)):
+        return RouteMap.load(route_map)
+    return route_map
+
+
+def _landmarks(route_map) -> list:
+    lms = route_map.landmarks
+    return list(lms.values()) if isinstance(lms, dict) else list(lms)
+
+
+def plan_route(route_map, start: str, target: str) -> list[str]:
+    """The landmarks from ``start`` to ``target`` by repeated ``next_hop`` (both included).
+
+    Raises
+    ------
+    KeyError
+        If ``start`` or ``target`` is not on the map.
+    ValueError
+        If the table gives no route or loops (the map layer's MapError is
+        passed through).
+    """
+    map_landmark(route_map, start)
+    map_landmark(route_map, target)
+    route = [start]
+    n = len(_landmarks(route_map))
+    while route[-1] != target:
+        nxt, _ = route_map.next_hop(route[-1], target)
+        nxt = str(nxt)
+        if nxt in route or len(route) > n:
+            raise ValueError(
+                f"the route table loops from {start!r} to {target!r}: {' -> '.join(route + [nxt])}"
+            )
+        route.append(nxt)
+    return route
+
+
+@dataclass(frozen=True, eq=False)
+class MissionResult:
+    """Outcome of :func:`run_mission`.
+
+    Attributes
+    ----------
+    start, target : str
+        The commanded mission.
+    seed : int
+        Seed of the start heading.
+    reached : bool
+    reason : str
+        ``"reached"`` or the guidance's stop reason (see
+        :class:`ceilnav.guidance.GuidanceResult`).
+    detail : str
+        One sentence about the reason.
+    visited : tuple of str
+        Landmarks recognised under the robot, start included.
+    planned : tuple of str
+        The route the map gave before the run.
+    time_s : float
+        Simulated mission time.
+    final_position_error_m : float
+        See the module docstring; NaN if no landmark was ever recognised.
+    final_heading_error_deg : float
+        See the module docstring; NaN if no landmark was ever recognised.
+    path_length_m : float
+        Length of the true path.
+    start_pose_world, final_pose_world : numpy.ndarray, (3,)
+        True poses.
+    truth_t_s : numpy.ndarray, (n,)
+    truth_pose_world : numpy.ndarray, (n, 3)
+        Ground-truth path log of the simulator (start, frames, command ends).
+    guidance : GuidanceResult
+        The guidance's log, events and snapshots.
+    landmarks : tuple
+        The route map's landmarks (for plots).
+    wall_time_s : float
+        Wall-clock time of the guided run: rendering, vision, recognition,
+        guidance and simulation (not the one-off set-up of the template table).
+    """
+
+    start: str
+    target: str
+    seed: int
+    reached: bool
+    reason: str
+    detail: str
+    visited: tuple[str, ...]
+    planned: tuple[str, ...]
+    time_s: float
+    final_position_error_m: float
+    final_heading_error_deg: float
+    path_length_m: float
+    start_pose_world: np.ndarray
+    final_pose_world: np.ndarray
+    truth_t_s: np.ndarray
+    truth_pose_world: np.ndarray
+    guidance: GuidanceResult
+    landmarks: tuple
+    wall_time_s: float
+
+    @property
+    def frames(self) -> int:
+        """Camera frames processed."""
+        return len(self.guidance.log)
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall-clock second."""
+        return self.time_s / self.wall_time_s if self.wall_time_s > 0 else math.inf
+
+    @property
+    def events(self):
+        """The guidance events (state transitions and detections)."""
+        return self.guidance.events
+
+    @property
+    def snapshots(self):
+        """Camera frames kept at the events (the paper's Figure 13 panels)."""
+        return self.guidance.snapshots
+
+    def figure_13_panels(self) -> list[tuple[str, str, np.ndarray]]:
+        """The snapshots as the paper's Figure 13 panels: ``[("a", "start at 2", frame), ...]``.
+
+        Panels are the frames kept at the events start, leaves, moves, arrives
+        and final, in time order, lettered a, b, c, ... (the paper's mission
+        2 -> 1 -> 6 -> 7 gives (a)-(k)).
+        """
+        shots = [s for s in self.guidance.snapshots if s.event.kind in PAPER_STEP_EVENTS]
+        shots.sort(key=lambda s: (s.event.t_s, s.event.frame_index))
+        letters = "abcdefghijklmnopqrstuvwxyz"
+        return [(letters[i % 26], s.event.name, s.frame) for i, s in enumerate(shots)]
+
+    def to_json_dict(self) -> dict:
+        """A JSON-serialisable summary (NaN becomes None); what ``--json`` prints."""
+
+        def num(v: float):
+            v = float(v)
+            return v if math.isfinite(v) else None
+
+        return {
+            "start": self.start,
+            "target": self.target,
+            "seed": int(self.seed),
+            "visited": list(self.visited),
+            "planned": list(self.planned),
+            "reached": bool(self.reached),
+            "reason": self.reason,
+            "detail": self.detail,
+            "time_s": num(self.time_s),
+            "final_position_error_m": num(self.final_position_error_m),
+            "final_heading_error_deg": num(self.final_heading_error_deg),
+            "path_length_m": num(self.path_length_m),
+            "frames": int(self.frames),
+            "start_pose_world": [num(v) for v in self.start_pose_world],
+            "final_pose_world": [num(v) for v in self.final_pose_world],
+            "events": [
+                {"kind": e.kind, "name": e.name, "frame_index": int(e.frame_index),
+                 "t_s": num(e.t_s), "symbol": e.symbol}
+                for e in self.guidance.events
+            ],
+        }
+
+
+def run_mission(
+    route_map,
+    start: str,
+    target: str,
+    params: RobotParams | None = None,
+    guidance: GuidanceParams | None = None,
+    seed: int = 0,
+    simulator=None,
+    progress: Callable[[float], None] | None = None,
+    camera=None,
+) -> MissionResult:
+    """Run a guided mission from ``start`` to ``target`` with the camera in the loop.
+
+    Parameters
+    ----------
+    route_map : ceilnav.routemap.RouteMap, path or None
+        The route map (a file path is loaded; None is the paper's map).
+    start, target : str
+        Landmark symbols on the map.
+    params : RobotParams, optional
+        Robot and camera; the paper's by default.
+    guidance : GuidanceParams, optional
+        Guidance tuning; the paper's by default.
+    seed : int
+        Seed of ``np.random.default_rng``, which draws the start heading
+        uniformly in [-pi, pi).
+    simulator : RobotSimulator or callable, optional
+        Either a factory ``simulator(camera, params, pose_world) ->
+        RobotSimulator`` (:class:`ceilnav.sim.KinematicSimulator` by default;
+        the physics sandbox plugs in here), or a ready simulator (anything
+        with ``step_frame``), which is used as it is: its own camera, params
+        and start pose (``seed`` then plays no part).
+    progress : callable, optional
+        Called with the simulated time after every travel frame.
+    camera : object with ``capture(pose_world)``, optional
+        The ceiling the robot actually flies under; by default a
+        :class:`ceilnav.camera.CeilingCamera` of the route map's landmarks. A
+        different scene (a card missing, a card swapped) tests how guidance
+        copes with a map that does not match the ceiling.
+
+    Returns
+    -------
+    MissionResult
+        Failure is an outcome (``reached`` False, ``reason``), not an exception.
+
+    Raises
+    ------
+    KeyError
+        If ``start`` or ``target`` is not on the map.
+    ValueError
+        If the map gives no route (or a looping one) from ``start`` to ``target``,
+        or for malformed parameters.
+
+    References
+    ----------
+    Shih & Ku (2016), section 4 and section 5.3, Figure 13.
+    """
+    rm = _load_map(route_map)
+    p = params if params is not None else RobotParams()
+    if not isinstance(p, RobotParams):
+        raise ValueError(f"params must be a RobotParams, got {params!r}")
+    gp = guidance if guidance is not None else GuidanceParams()
+    planned = plan_route(rm, start, target)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise ValueError(f"seed must be an integer, got {seed!r}")
+    rng = np.random.default_rng(int(seed))
+    lm0 = map_landmark(rm, start)
+    pose0 = np.array([lm0.x_m, lm0.y_m, rng.uniform(-math.pi, math.pi)])
+    if simulator is not None and callable(getattr(simulator, "step_frame", None)):
+        sim = simulator  # a ready robot: its own camera and start pose
+        p = sim.params
+        pose0 = np.asarray(sim.pose_world, dtype=float).copy()
+    else:
+        if camera is None:
+            from .camera import CeilingCamera
+
+            camera = CeilingCamera(_landmarks(rm), p)
+        if simulator is None:
+            from .sim import KinematicSimulator
+
+            simulator = KinematicSimulator
+        sim = simulator(camera, p, pose0)
+    guide = Guidance(rm, sim, gp)  # set-up (template table, tracker) is not timed
+    t0 = time.perf_counter()
+    g = guide.run(target, progress=progress)
+    wall = time.perf_counter() - t0
+    pose = np.asarray(sim.pose_world, dtype=float)
+    if g.current is not None:
+        lm = map_landmark(rm, g.current)
+        pos_err = float(math.hypot(pose[0] - lm.x_m, pose[1] - lm.y_m))
+        head_err = math.degrees(wrap_angle(g.theta_est_rad - pose[2]))
+    else:
+        pos_err = head_err = math.nan
+    log = sim.log
+    return MissionResult(
+        start=start,
+        target=target,
+        seed=int(seed),
+        reached=g.reached,
+        reason=g.reason,
+        detail=g.detail,
+        visited=g.visited,
+        planned=tuple(planned),
+        time_s=float(sim.time_s),
+        final_position_error_m=pos_err,
+        final_heading_error_deg=float(head_err),
+        path_length_m=float(log.path_length_m()),
+        start_pose_world=pose0,
+        final_pose_world=pose,
+        truth_t_s=np.asarray(log.time_s, dtype=float),
+        truth_pose_world=np.asarray(log.pose_world, dtype=float),
+        guidance=g,
+        landmarks=tuple(_landmarks(rm)),
+        wall_time_s=float(wall),
+    )
+
+
+def format_summary(result: MissionResult) -> str:
+    """Human-readable lines: landmarks visited, time, final position and heading errors."""
+    status = "reached" if result.reached else f"NOT reached ({result.reason})"
+    lines = [
+        f"mission {result.start} -> {result.target}: {status}",
+        f"landmarks visited: {' -> '.join(result.visited) if result.visited else '(none)'}"
+        f"   (route map: {' -> '.join(result.planned)})",
+        f"time: {result.time_s:.1f} s simulated, {result.frames} camera frames, "
+        f"path {result.path_length_m:.3f} m",
+    ]
+    if math.isfinite(result.final_position_error_m):
+        lines.append(
+            f"final position error: {1e3 * result.final_position_error_m:.2f} mm, "
+            f"heading error: {result.final_heading_error_deg:+.2f} deg"
+        )
+    if not result.reached and result.detail:
+        lines.append(f"reason: {result.detail}")
+    return "\n".join(lines)
+
+
+class ProgressBar:
+    """A one-line text progress bar (no dependency), redrawn in place on a stream.
+
+    Parameters
+    ----------
+    total : float
+        The value at 100 % (e.g. an estimate of the mission's simulated time).
+    stream : file-like
+        Where to draw (stderr).
+    label : str
+        Text before the bar.
+    width : int
+        Bar width in characters.
+    """
+
+    def __init__(self, total: float, stream, label: str = "", width: int = 30) -> None:
+        self.total = max(float(total), 1e-9)
+        self.stream = stream
+        self.label = label
+        self.width = int(width)
+        self._last = -1
+
+    def __call__(self, value: float) -> None:
+        """Show progress ``value`` (capped below 100 % until :meth:`close`)."""
+        frac = min(max(float(value) / self.total, 0.0), 0.99)
+        filled = int(frac * self.width)
+        if filled == self._last:
+            return
+        self._last = filled
+        bar = "#" * filled + "-" * (self.width - filled)
+        self.stream.write(f"\r{self.label}[{bar}] {value:6.1f} s")
+        self.stream.flush()
+
+    def close(self, value: float) -> None:
+        """Draw the bar full and end the line."""
+        bar = "#" * self.width
+        self.stream.write(f"\r{self.label}[{bar}] {value:6.1f} s\n")
+        self.stream.flush()
+
+
+def _estimated_time_s(route_map, route: list[str], params: RobotParams) -> float:
+    """Rough mission time: the legs at V plus about a second per landmark for the servo."""
+    legs = 0.0
+    for a, b in zip(route[:-1], route[1:], strict=True):
+        la, lb = map_landmark(route_map, a), map_landmark(route_map, b)
+        legs += math.hypot(lb.x_m - la.x_m, lb.y_m - la.y_m)
+    return legs / params.max_linear_speed_m_s + 1.0 * len(route)
+
+
+def mission_main(
+    from_symbol: str = "2",
+    to_symbol: str = "7",
+    map_path=None,
+    seed: int = 0,
+    json_out: bool = False,
+    plot_path=None,
+    animate_path=None,
+    stream=None,
+    err=None,
+) -> int:
+    """The command ``python -m ceilnav mission --from 2 --to 7 [...]``.
+
+    Prints the landmarks visited in order, the time taken and the final
+    position and heading errors (or, with ``json_out``, one JSON object, see
+    :meth:`MissionResult.to_json_dict`). A progress bar is drawn on ``err``
+    when it is a terminal and ``json_out`` is off.
+
+    Parameters
+    ----------
+    from_symbol, to_symbol : str
+        Start and target landmarks (the paper's Figure 13: 2 and 7).
+    map_path : path, optional
+        A route map file (JSON); the paper's map by default.
+    seed : int
+        Seed of the start heading.
+    json_out : bool
+        Print one JSON object instead of the summary.
+    plot_path, animate_path : path, optional
+        Write the path plot (PNG) and/or an animation (GIF).
+    stream, err : file-like, optional
+        Output and error streams (stdout and stderr by default).
+
+    Returns
+    -------
+    int
+        0 when the target was reached, 1 when the mission stopped short, 2 for a
+        user error (unknown symbol, malformed map, unreachable target), which is
+        reported as one line on ``err``.
+    """
+    import json
+
+    out = sys.stdout if stream is None else stream
+    er = sys.stderr if err is None else err
+
+    def fail(msg: str) -> int:
+        er.write(f"ceilnav mission: error: {msg}\n")
+        er.flush()
+        return 2
+
+    from .routemap import MapError
+    try:
+        rm = _load_map(map_path)
+        route = plan_route(rm, str(from_symbol), str(to_symbol))
+    except FileNotFoundError as exc:
+        return fail(f"map file not found: {exc.filename or map_path}")
+    except (MapError, KeyError, ValueError, OSError) as exc:
+        return fail(_one_line(exc))
+    bar = None
+    if not json_out and getattr(er, "isatty", lambda: False)():
+        bar = ProgressBar(_estimated_time_s(rm, route, RobotParams()), er,
+                          label=f"mission {from_symbol} -> {to_symbol} ")
+    try:
+        result = run_mission(rm, str(from_symbol), str(to_symbol), seed=seed, progress=bar)
+    except (MapError, KeyError, ValueError) as exc:
+        return fail(_one_line(exc))
+    if bar is not None:
+        bar.close(result.time_s)
+    if json_out:
+        out.write(json.dumps(result.to_json_dict()) + "\n")
+    else:
+        out.write(format_summary(result) + "\n")
+    try:
+        if plot_path is not None:
+            import matplotlib.pyplot as plt
+
+            ax = plot_mission(result)
+            ax.figure.savefig(plot_path, dpi=120)
+            plt.close(ax.figure)
+            if not json_out:
+                out.write(f"plot: {plot_path}\n")
+        if animate_path is not None:
+            animate_mission(result, animate_path)
+            if not json_out:
+                out.write(f"animation: {animate_path}\n")
+    except (OSError, ValueError) as exc:
+        return fail(f"cannot write output: {_one_line(exc)}")
+    return 0 if result.reached else 1
+
+
+def _one_line(exc: BaseException) -> str:
+    msg = exc.args[0] if (isinstance(exc, KeyError) and exc.args) else str(exc)
+    return " ".join(str(msg).split()) or type(exc).__name__
+
+
+def bench_mission(seed: int = 0, route_map=None, start: str = "2", target: str = "7") -> dict:
+    """Real-time factor of the paper's mission, camera rendering and vision included.
+
+    Runs :func:`run_mission` (the paper's map, 2 -> 7 by default) with one
+    OpenCV thread and reports simulated time per wall-clock (and per CPU) second.
+
+    Returns
+    -------
+    dict
+        ``real_time_factor``, ``cpu_real_time_factor``, ``sim_time_s``,
+        ``wall_time_s``, ``cpu_time_s``, ``frames``, ``ms_per_frame``,
+        ``reached``.
+    """
+    import cv2
+
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        rm = _load_map(route_map)
+        run_mission(rm, start, target, seed=seed)  # warm-up: card textures, templates
+        c0, w0 = time.process_time(), time.perf_counter()
+        res = run_mission(rm, start, target, seed=seed)
+        cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    finally:
+        cv2.setNumThreads(threads)
+    return {
+        "real_time_factor": res.time_s / wall,
+        "cpu_real_time_factor": res.time_s / cpu if cpu > 0 else math.inf,
+        "sim_time_s": res.time_s,
+        "wall_time_s": wall,
+        "cpu_time_s": cpu,
+        "frames": res.frames,
+        "ms_per_frame": 1e3 * wall / max(res.frames, 1),
+        "reached": res.reached,
+    }
+
+
+# -- plots (matplotlib imported lazily) ------------------------------------------------
+def _draw_map(ax, landmarks, arrow_m: float = 0.12) -> None:
+    for lm in landmarks:
+        corners = np.asarray(lm.corners_world())
+        ax.fill(corners[:, 0], corners[:, 1], color="gold", alpha=0.5, lw=0.8, ec="0.4")
+        tip = (lm.x_m + arrow_m * math.cos(lm.phi_rad), lm.y_m + arrow_m * math.sin(lm.phi_rad))
+        ax.annotate("", xy=tip, xytext=(lm.x_m, lm.y_m),
+                    arrowprops={"arrowstyle": "->", "color": "tab:blue", "lw": 1.2})
+        ax.text(lm.x_m, lm.y_m, f" {lm.symbol}", fontsize=12, fontweight="bold",
+                ha="left", va="bottom", color="navy")
+
+
+def plot_mission(result: MissionResult, ax=None):
+    """Top view of a mission: the map's cards with their phi arrows, the true path, events.
+
+    Parameters
+    ----------
+    result : MissionResult
+    ax : matplotlib Axes, optional
+        A new figure's axes when None.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    from .plotting import draw_robot, get_ax
+
+    ax = get_ax(ax)
+    _draw_map(ax, result.landmarks)
+    xy = result.truth_pose_world[:, :2]
+    ax.plot(xy[:, 0], xy[:, 1], color="tab:red", lw=1.5, label="true path")
+    t = result.truth_t_s
+    shown = [e for e in result.events
+             if e.kind in ("start", "leaves", "moves", "arrives", "final", "stop")]
+    for j, ev in enumerate(shown):
+        i = int(np.clip(np.searchsorted(t, ev.t_s), 0, len(t) - 1))
+        ax.plot(*xy[i], "o", ms=4, color="k")
+        right = j % 2 == 0
+        ax.annotate(ev.name, xy[i], textcoords="offset points", fontsize=7,
+                    xytext=(6, -10) if right else (-6, 4), ha="left" if right else "right")
+    draw_robot(result.start_pose_world, ax=ax, color="0.6", wheels=False)
+    draw_robot(result.final_pose_world, ax=ax, color="0.2")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    status = "reached" if result.reached else result.reason
+    ax.set_title(
+        f"{result.start} -> {result.target}: {' -> '.join(result.visited)} ({status}); "
+        f"{result.time_s:.1f} s, error {1e3 * result.final_position_error_m:.2f} mm"
+    )
+    ax.legend(loc="best")
+    return ax
+
+
+def animate_mission(result: MissionResult, path, step: int = 2, fps: float = 10.0,
+                    params: RobotParams | None = None) -> Path:
+    """Write a GIF of a mission: the top view and the camera's view at each frame.
+
+    The camera views are re-rendered from the logged true poses with a
+    :class:`ceilnav.camera.CeilingCamera` of the map's landmarks (this is a
+    picture of what the robot saw, not part of the guidance).
+
+    Parameters
+    ----------
+    result : MissionResult
+    path : path
+        Output ``.gif``.
+    step : int
+        Use every ``step``-th camera frame.
+    fps : float
+        Frames per second of the GIF.
+    params : RobotParams, optional
+        Camera; the paper's by default.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
+    from matplotlib.patches import Circle
+
+    from .camera import CeilingCamera
+
+    p = params if params is not None else RobotParams()
+    cam = CeilingCamera(result.landmarks, p)
+    t_log = result.guidance.log.t_s[:: max(int(step), 1)]
+    tt, poses = result.truth_t_s, result.truth_pose_world
+    idx = np.clip(np.searchsorted(tt, t_log - 1e-9), 0, len(tt) - 1)
+    fig, (ax_map, ax_cam) = plt.subplots(1, 2, figsize=(10, 4.2))
+    _draw_map(ax_map, result.landmarks)
+    ax_map.plot(poses[:, 0], poses[:, 1], color="tab:red", lw=1, alpha=0.5)
+    ax_map.set_aspect("equal")
+    ax_map.set_title(f"{result.start} -> {result.target}")
+    body = Circle((0.0, 0.0), p.body_radius_m, fill=False, color="0.2", lw=1.2)
+    ax_map.add_patch(body)
+    (heading,) = ax_map.plot([], [], color="0.2", lw=1)
+    (fov_line,) = ax_map.plot([], [], color="tab:green", lw=0.8)
+    w, h = p.field_of_view_m
+    fov = np.array([[-w, -h], [w, -h], [w, h], [-w, h], [-w, -h]]) / 2
+    im = ax_cam.imshow(cam.capture(poses[idx[0]])[::2, ::2, ::-1])
+    ax_cam.set_axis_off()
+    title = ax_cam.set_title("")
+
+    def draw(j):
+        x, y, th = poses[idx[j]]
+        c, s = math.cos(th), math.sin(th)
+        body.set_center((x, y))
+        heading.set_data([x, x + p.body_radius_m * c], [y, y + p.body_radius_m * s])
+        pts = fov @ np.array([[c, s], [-s, c]]) + (x, y)
+        fov_line.set_data(pts[:, 0], pts[:, 1])
+        im.set_data(cam.capture(poses[idx[j]])[::2, ::2, ::-1])
+        title.set_text(f"camera view, t = {t_log[j]:.1f} s")
+        return [body, heading, fov_line, im, title]
+
+    anim = FuncAnimation(fig, draw, frames=len(t_log), blit=False)
+    out = Path(path)
+    anim.save(out, writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return out

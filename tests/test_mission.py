@@ -1,0 +1,287 @@
+"""End-to-end missions (ceilnav.mission): route map, camera, vision, recognition, guidance."""
+
+import io
+import json
+import math
+
+import numpy as np
+import pytest
+
+from ceilnav.camera import CeilingCamera
+from ceilnav.landmarks import Landmark
+from ceilnav.mission import (
+    MissionResult,
+    format_summary,
+    mission_main,
+    plan_route,
+    plot_mission,
+    run_mission,
+)
+from ceilnav.routemap import MapError, RouteMap, data_path, load_paper_map
+
+JSON_KEYS = {
+    "visited", "reached", "reason", "time_s", "final_position_error_m",
+    "final_heading_error_deg", "path_length_m",
+}
+
+
+@pytest.fixture(scope="module")
+def paper_map():
+    return load_paper_map()
+
+
+@pytest.fixture(scope="module")
+def paper_runs(paper_map):
+    return {seed: run_mission(paper_map, "2", "7", seed=seed) for seed in (0, 1, 2)}
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_paper_mission_reaches_7_through_1_and_6(paper_runs, paper_map, seed):
+    r = paper_runs[seed]
+    assert isinstance(r, MissionResult)
+    assert r.reached and r.reason == "reached"
+    assert r.visited == ("2", "1", "6", "7") == r.planned
+    assert r.final_position_error_m < 0.005  # the issue's acceptance: under 5 mm
+    assert abs(r.final_heading_error_deg) < 1.0
+    # the true path is close to the three straight legs of the map
+    legs = sum(paper_map.distance_m(a, b) for a, b in (("2", "1"), ("1", "6"), ("6", "7")))
+    assert r.path_length_m == pytest.approx(legs, abs=0.1)
+    # the legs at V (relative moves may be up to 2/sqrt(3) faster), plus frames waited on
+    v = 0.1024
+    assert legs / (2 / math.sqrt(3) * v) < r.time_s < legs / v + 30.0
+    # the start heading comes from the seed, the position from the map
+    lm2 = paper_map.landmark("2")
+    assert r.start_pose_world[:2] == pytest.approx([lm2.x_m, lm2.y_m])
+    assert r.truth_pose_world.shape == (len(r.truth_t_s), 3)
+
+
+def test_seed_changes_start_heading_not_outcome(paper_runs):
+    headings = {round(float(r.start_pose_world[2]), 6) for r in paper_runs.values()}
+    assert len(headings) == 3
+    again = run_mission(None, "2", "7", seed=1)  # deterministic for a seed
+    assert again.start_pose_world[2] == paper_runs[1].start_pose_world[2]
+    assert again.time_s == paper_runs[1].time_s
+    assert again.final_position_error_m == pytest.approx(paper_runs[1].final_position_error_m)
+
+
+def test_figure_13_snapshots(paper_runs):
+    names = [s.event.name for s in paper_runs[0].snapshots]
+    expected = [
+        "start at 2", "leaves 2", "moves 2->1", "arrives 1", "leaves 1", "moves 1->6",
+        "arrives 6", "leaves 6", "moves 6->7", "arrives 7", "final at 7",
+    ]
+    assert names == expected  # the paper's panels (a)-(k), in order (legs of 1.8-2.4 m)
+    times = [s.event.t_s for s in paper_runs[0].snapshots]
+    assert times == sorted(times)
+    assert all(s.frame.shape == (480, 800, 3) for s in paper_runs[0].snapshots)
+    panels = paper_runs[0].figure_13_panels()
+    assert [p[0] for p in panels] == list("abcdefghijk")
+    assert [p[1] for p in panels] == expected
+
+
+def test_json_dict_and_summary(paper_runs):
+    r = paper_runs[0]
+    d = r.to_json_dict()
+    assert JSON_KEYS <= set(d)
+    assert json.loads(json.dumps(d)) == d
+    assert d["visited"] == ["2", "1", "6", "7"] and d["reached"] is True
+    text = format_summary(r)
+    assert "2 -> 1 -> 6 -> 7" in text and "mm" in text and "deg" in text
+
+
+def test_plot_mission(paper_runs):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ax = plot_mission(paper_runs[0])
+    assert len(ax.lines) >= 1
+    plt.close(ax.figure)
+
+
+def test_corridor_map_end_to_end():
+    rm = RouteMap.load(data_path("corridor_map.json"))
+    route = plan_route(rm, "A", "G")
+    r = run_mission(rm, "A", "G", seed=3)
+    assert r.reached and r.visited == tuple(route)
+    assert r.final_position_error_m < 0.005
+
+
+def test_hand_written_map_file(tmp_path):
+    text = json.dumps({
+        "landmarks": [
+            {"symbol": "K", "x_m": 0.0, "y_m": 0.0, "phi_deg": 10},
+            {"symbol": "P", "x_m": 0.3, "y_m": -1.6, "phi_deg": 200},
+        ],
+        "links": [["K", "P"]],
+    })
+    path = tmp_path / "office.json"
+    path.write_text(text)
+    out, err = io.StringIO(), io.StringIO()
+    assert mission_main("K", "P", map_path=path, seed=5, json_out=True, stream=out, err=err) == 0
+    d = json.loads(out.getvalue())
+    assert d["visited"] == ["K", "P"] and d["reached"]
+    assert d["final_position_error_m"] < 0.005
+    assert err.getvalue() == ""  # no progress bar with --json
+
+
+def test_no_landmark_at_startup(paper_map):
+    r = run_mission(paper_map, "2", "7", camera=CeilingCamera([]))
+    assert not r.reached and r.reason == "no_landmark_at_startup"
+    assert r.visited == () and r.time_s < 1.0
+    assert math.isnan(r.final_position_error_m)
+    assert r.to_json_dict()["final_position_error_m"] is None
+
+
+def test_missing_card_is_lost_in_bounded_time(paper_map):
+    scene = [lm for lm in paper_map.landmarks if lm.symbol != "1"]
+    r = run_mission(paper_map, "2", "7", camera=CeilingCamera(scene))
+    assert not r.reached and r.reason == "lost"
+    assert r.visited == ("2",)
+    budget = 1.5 * paper_map.distance_m("2", "1") + 0.25
+    assert r.time_s < budget / 0.1024 + 3.0
+    assert r.events[-1].kind == "stop"
+
+
+def test_swapped_card_is_not_ignored(paper_map):
+    one = paper_map.landmark("1")
+    scene = [lm for lm in paper_map.landmarks if lm.symbol != "1"]
+    scene.append(Landmark("9", one.x_m, one.y_m, one.phi_rad))  # "9" printed where "1" hangs
+    r = run_mission(paper_map, "2", "7", camera=CeilingCamera(scene))
+    assert not r.reached
+    assert r.reason == "unexpected_landmark"
+    assert "'9'" in r.detail
+    assert r.visited == ("2",)
+
+
+def test_unreachable_target(tmp_path):
+    data = {
+        "landmarks": [
+            {"symbol": "A", "x_m": 0.0, "y_m": 0.0, "phi_deg": 0},
+            {"symbol": "B", "x_m": 2.0, "y_m": 0.0, "phi_deg": 90},
+            {"symbol": "C", "x_m": 0.0, "y_m": 5.0, "phi_deg": 45},
+            {"symbol": "D", "x_m": 2.0, "y_m": 5.0, "phi_deg": 135},
+        ],
+        "links": [["A", "B"], ["C", "D"]],
+    }
+    path = tmp_path / "islands.json"
+    path.write_text(json.dumps(data))
+    try:
+        rm = RouteMap.load(path)
+    except MapError as exc:  # a map layer may refuse disconnected maps outright
+        assert "A" in str(exc) or "C" in str(exc)
+    else:
+        with pytest.raises((MapError, KeyError, ValueError)):
+            run_mission(rm, "A", "D")
+    err = io.StringIO()
+    assert mission_main("A", "D", map_path=path, stream=io.StringIO(), err=err) == 2
+    assert err.getvalue().count("\n") == 1 and "error" in err.getvalue()
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        {"from_symbol": "2", "to_symbol": "Q"},  # not on the map
+        {"from_symbol": "X", "to_symbol": "7"},
+        {"from_symbol": "2", "to_symbol": "7", "map_path": "/nonexistent/map.json"},
+    ],
+)
+def test_mission_main_user_errors(args):
+    out, err = io.StringIO(), io.StringIO()
+    assert mission_main(**args, stream=out, err=err) == 2
+    msg = err.getvalue()
+    assert msg.count("\n") == 1 and msg.startswith("ceilnav mission: error:")
+    assert "Traceback" not in msg and out.getvalue() == ""
+
+
+def test_mission_main_malformed_map(tmp_path):
+    path = tmp_path / "bad.json"
+    path.write_text('{"landmarks": [{"symbol": "1", "x_m": 0.0}\n')
+    err = io.StringIO()
+    assert mission_main("1", "2", map_path=path, stream=io.StringIO(), err=err) == 2
+    assert err.getvalue().count("\n") == 1
+
+
+def test_mission_main_failed_mission_exit_status(tmp_path, monkeypatch):
+    # a mission that stops short (the target's card is missing) exits 1, not 0 or 2
+    import ceilnav.mission as mission
+
+    real = mission.run_mission
+
+    def without_target_card(rm, start, target, **kw):
+        scene = [lm for lm in rm.landmarks if lm.symbol != target]
+        return real(rm, start, target, camera=CeilingCamera(scene), **kw)
+
+    monkeypatch.setattr(mission, "run_mission", without_target_card)
+    path = tmp_path / "short.json"
+    path.write_text(json.dumps({
+        "landmarks": [
+            {"symbol": "K", "x_m": 0.0, "y_m": 0.0, "phi_deg": 10},
+            {"symbol": "P", "x_m": 1.5, "y_m": 0.0, "phi_deg": 200},
+        ],
+        "links": [["K", "P"]],
+    }))
+    out = io.StringIO()
+    assert mission_main("K", "P", map_path=path, stream=out, err=io.StringIO()) == 1
+    assert "NOT reached (lost)" in out.getvalue()
+
+
+def test_heading_error_definition(paper_runs):
+    r = paper_runs[2]
+    est = r.guidance.theta_est_rad
+    true = r.final_pose_world[2]
+    diff = (math.degrees(est - true) + 180.0) % 360.0 - 180.0
+    assert r.final_heading_error_deg == pytest.approx(diff)
+    assert np.isfinite(r.truth_pose_world).all()
+
+
+def two_card_file(tmp_path, dx=1.5):
+    path = tmp_path / "two.json"
+    path.write_text(json.dumps({
+        "landmarks": [
+            {"symbol": "K", "x_m": 0.0, "y_m": 0.0, "phi_deg": 10},
+            {"symbol": "P", "x_m": dx, "y_m": 0.2, "phi_deg": 200},
+        ],
+        "links": [["K", "P"]],
+    }))
+    return path
+
+
+def test_ready_simulator_and_animation(tmp_path):
+    from ceilnav.robot import RobotParams
+    from ceilnav.sim import KinematicSimulator
+
+    rm = RouteMap.load(two_card_file(tmp_path))
+    params = RobotParams()
+    sim = KinematicSimulator(CeilingCamera(rm.landmarks, params), params,
+                             pose_world=(0.0, 0.0, 2.5))
+    r = run_mission(rm, "K", "P", simulator=sim)
+    assert r.reached and r.start_pose_world[2] == pytest.approx(2.5)
+    assert r.final_position_error_m < 0.005
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from ceilnav.mission import animate_mission
+
+    gif = animate_mission(r, tmp_path / "m.gif", step=25)
+    assert gif.exists() and gif.read_bytes()[:6] in (b"GIF89a", b"GIF87a")
+
+
+def test_bench_mission_reports_numbers(tmp_path):
+    from ceilnav.mission import bench_mission
+
+    b = bench_mission(route_map=RouteMap.load(two_card_file(tmp_path)), start="K", target="P")
+    assert {"real_time_factor", "sim_time_s", "wall_time_s", "frames"} <= set(b)
+    assert b["reached"] and b["frames"] > 50 and b["sim_time_s"] > 10.0
+    assert b["real_time_factor"] > 0 and b["wall_time_s"] > 0
+
+
+def test_target_is_start(paper_map):
+    r = run_mission(paper_map, "7", "7", seed=4)
+    assert r.reached and r.visited == ("7",) and r.planned == ("7",)
+    assert r.final_position_error_m < 0.005 and r.time_s < 2.0
+    with pytest.raises(ValueError, match="seed"):
+        run_mission(paper_map, "7", "7", seed="x")
+    with pytest.raises(KeyError):
+        run_mission(paper_map, "7", "Q")
