@@ -67,6 +67,28 @@ def _cmd_route_table(args: argparse.Namespace) -> int:
     return table_main(map_path=args.map, computed=args.computed)
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .mission import bench_mission
+    from .recognition import bench_vision, format_bench
+
+    print("vision: observe + classify against cv2.aruco on the same frames")
+    result = bench_vision(n_frames=args.frames, rng=np.random.default_rng(args.seed),
+                          repeats=args.repeats)
+    print(format_bench(result))
+    if not args.no_mission:
+        m = bench_mission(seed=args.seed)
+        print()
+        print("mission: the paper's 2 -> 7 with camera rendering and vision, one OpenCV thread")
+        print(f"simulated {m['sim_time_s']:.1f} s in {m['wall_time_s']:.2f} s wall "
+              f"({m['cpu_time_s']:.2f} s CPU), {m['frames']} frames, "
+              f"{m['ms_per_frame']:.2f} ms/frame")
+        print(f"real-time factor: {m['real_time_factor']:.0f}x wall, "
+              f"{m['cpu_real_time_factor']:.0f}x CPU (target >= 50x)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(
@@ -109,6 +131,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-mirror", action="store_true",
                    help="print the cards unmirrored (see the page note on mirroring)")
     p.set_defaults(func=_cmd_print_landmarks)
+
+    p = sub.add_parser(
+        "bench", help="time vision (vs cv2.aruco) and the mission's real-time factor"
+    )
+    p.add_argument("--frames", type=int, default=40, help="frames of each kind (40)")
+    p.add_argument("--repeats", type=int, default=5, help="timing passes over the frames (5)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the frames (0)")
+    p.add_argument("--no-mission", action="store_true", help="skip the mission benchmark")
+    p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("route-table", help="print a route map's table in the layout of Table 2")
     p.add_argument("--map", type=Path, default=None, metavar="FILE",
