@@ -1,0 +1,648 @@
+"""Figures of chapter 4: route map, guidance state machine, the mission, motors, open-loop legs.
+
+Plot helpers take ``ax=None`` (a new axes when missing) and return the axes;
+the registered generators build whole figures. The mission figures share one
+seeded run of the paper's mission (Figure 13, 2 -> 1 -> 6 -> 7), cached per
+process by :func:`paper_mission_result`.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import FancyArrowPatch, FancyBboxPatch, Rectangle
+
+from .. import openloop
+from ..frames import pixel_to_robot, robot_to_world
+from ..guidance import State
+from ..kinematics import move_increments
+from ..motors import FrequencyDivider, MotionProfile, StepMove, plan_move
+from ..plotting import WHEEL_COLORS, draw_robot, get_ax
+from ..robot import RobotParams
+from . import register
+
+__all__ = [
+    "MISSION_SEED",
+    "FIGURE13_STEPS",
+    "DIVIDER_EXAMPLES",
+    "EXAMPLE_MOVE_ROBOT_M",
+    "EXAMPLE_TRAPEZOID_ACCEL_M_S2",
+    "STATED_HEADING_ERROR_RAD",
+    "STATE_EXITS",
+    "paper_mission_result",
+    "figure13_snapshots",
+    "example_moves",
+    "plot_route_map",
+    "plot_state_machine",
+    "plot_mission_path",
+    "plot_snapshot",
+    "plot_snapshot_grid",
+    "plot_divider_train",
+    "plot_move_pulse_levels",
+    "plot_move_step_rates",
+    "plot_openloop_miss",
+    "plot_max_leg_length",
+]
+
+#: Seed of the paper mission's start heading (run_mission draws it from the seed).
+MISSION_SEED = 0
+
+#: The paper's Figure 13 panels: (letter, guidance event kind, caption of the paper).
+FIGURE13_STEPS = (
+    ("a", "start", 'start location: Landmark "2"'),
+    ("b", "leaves", 'leaves "2"'),
+    ("c", "moves", 'moves from "2" to "1"'),
+    ("d", "arrives", 'arrives "1"'),
+    ("e", "leaves", 'leaves "1"'),
+    ("f", "moves", 'moves from "1" to "6"'),
+    ("g", "arrives", 'arrives "6"'),
+    ("h", "leaves", 'leaves "6"'),
+    ("i", "moves", 'moves from "6" to "7"'),
+    ("j", "arrives", 'arrives "7"'),
+    ("k", "final", 'final location: Landmark "7"'),
+)
+
+#: (S, N) commands of the Figure 10 divider drawn in the pulse-train figure.
+DIVIDER_EXAMPLES = ((1, 8), (3, 10), (5, 16), (7, 16), (8, 16))
+
+#: The relative move of the motor figure: a card centre seen at this robot-frame offset (eq. 11).
+EXAMPLE_MOVE_ROBOT_M = (0.030, -0.020)
+
+#: Rim acceleration of the trapezoidal profile in the motor figure, m/s^2.
+EXAMPLE_TRAPEZOID_ACCEL_M_S2 = 0.5
+
+#: The heading error the paper map's legs were chosen for (see ceilnav/data/paper_map.json).
+STATED_HEADING_ERROR_RAD = math.radians(2.0)
+
+#: Failure exits of the state machine: state -> stop reasons of ceilnav.guidance.
+STATE_EXITS = {
+    "WAIT": ("no_landmark_at_startup",),
+    "MOVE": ("lost", "no_route", "too_many_legs"),
+    "ARRIVE": ("servo_failed",),
+    "RECOGNISE": ("unrecognised_landmark", "unknown_landmark", "unexpected_landmark"),
+}
+
+
+# -- shared data -------------------------------------------------------------------------
+def _paper_map():
+    from ..routemap import load_paper_map
+
+    return load_paper_map()
+
+
+@lru_cache(maxsize=1)
+def paper_mission_result():
+    """The paper's mission 2 -> 7 on the shipped map, camera in the loop, seed :data:`MISSION_SEED`.
+
+    Cached, so the path and snapshot figures run it once per process.
+
+    References
+    ----------
+    Shih & Ku (2016), section 5.3, Figure 13.
+    """
+    from ..mission import run_mission
+
+    return run_mission(_paper_map(), "2", "7", seed=MISSION_SEED)
+
+
+def figure13_snapshots(result):
+    """Pair the mission's snapshots with the paper's Figure 13 panels (a)-(k).
+
+    The guidance keeps one snapshot per event of :data:`ceilnav.guidance.PAPER_STEP_EVENTS`
+    (start, then leaves / moves / arrives per leg, final), so a run of the
+    paper's three legs has exactly the eleven panels; the snapshots are
+    lettered in time order (compare their event kinds with :data:`FIGURE13_STEPS`).
+
+    Returns
+    -------
+    list of (letter, Snapshot)
+    """
+    snaps = list(result.snapshots)
+    letters = [chr(ord("a") + i) for i in range(len(snaps))]
+    return list(zip(letters, snaps, strict=True))
+
+
+@lru_cache(maxsize=1)
+def example_moves() -> tuple[StepMove, StepMove]:
+    """The motor figure's relative move (:data:`EXAMPLE_MOVE_ROBOT_M`), rectangular and trapezoidal.
+
+    References
+    ----------
+    Shih & Ku (2016), eqs. (11)-(13) and section 5.2.
+    """
+    params = RobotParams()
+    delta = move_increments(np.asarray(EXAMPLE_MOVE_ROBOT_M), params)  # eq. (12)
+    rect = plan_move(delta, params, MotionProfile())
+    trap = plan_move(delta, params, MotionProfile(accel_m_s2=EXAMPLE_TRAPEZOID_ACCEL_M_S2))
+    return rect, trap
+
+
+@lru_cache(maxsize=1)
+def _paper_leg_limits():
+    return tuple(openloop.map_leg_limits(_paper_map(), STATED_HEADING_ERROR_RAD))
+
+
+# -- the route map (Figure 5) ----------------------------------------------------------
+def _draw_cards(ax, landmarks, arrow_m: float) -> None:
+    for lm in landmarks:
+        corners = np.asarray(lm.corners_world())
+        ax.fill(corners[:, 0], corners[:, 1], color="gold", alpha=0.6, ec="0.35", lw=0.8,
+                zorder=3)
+        ax.plot(*lm.F_world, "o", color="tab:blue", ms=2.5, zorder=4)
+        tip = (lm.x_m + arrow_m * math.cos(lm.phi_rad), lm.y_m + arrow_m * math.sin(lm.phi_rad))
+        ax.annotate("", xy=tip, xytext=(lm.x_m, lm.y_m), zorder=5,
+                    arrowprops={"arrowstyle": "-|>", "color": "tab:blue", "lw": 1.6})
+
+
+def plot_route_map(route_map=None, ax=None, arrow_m: float = 0.45, view_at: str | None = "2",
+                   params: RobotParams | None = None):
+    """Draw a route map as in the paper's Figure 5: cards, orientation arrows phi, links.
+
+    Parameters
+    ----------
+    route_map : RouteMap, optional
+        The shipped paper map by default.
+    ax : matplotlib Axes, optional
+    arrow_m : float
+        Length of the phi arrows (world metres).
+    view_at : str or None
+        Draw the camera's view (to scale, robot heading 0) under this landmark.
+    params : RobotParams, optional
+        Camera for the view rectangle.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    rm = route_map if route_map is not None else _paper_map()
+    p = params or RobotParams()
+    ax = get_ax(ax)
+    for a, b in rm.links:
+        pa, pb = rm.pose_world(a)[:2], rm.pose_world(b)[:2]
+        ax.plot([pa[0], pb[0]], [pa[1], pb[1]], color="0.55", ls="--", lw=1, zorder=1)
+        d = (pb - pa) / max(float(np.hypot(*(pb - pa))), 1e-12)
+        if d[0] < 0 or (d[0] == 0 and d[1] < 0):
+            d = -d  # keep the label upright
+        mid = 0.5 * (pa + pb) + 0.1 * np.array([-d[1], d[0]])
+        ax.text(mid[0], mid[1], f"{rm.distance_m(a, b):.2f} m", fontsize=8, color="0.35",
+                ha="center", va="center", rotation=math.degrees(math.atan2(d[1], d[0])),
+                rotation_mode="anchor")
+    _draw_cards(ax, rm.landmarks, arrow_m)
+    for lm in rm.landmarks:
+        ax.text(lm.x_m - 0.12, lm.y_m + 0.1, lm.symbol, fontsize=14, fontweight="bold",
+                color="navy", ha="right", va="bottom")
+        ax.text(lm.x_m - 0.12, lm.y_m - 0.05, f"$\\phi$ = {math.degrees(lm.phi_rad) % 360:.0f}°",
+                fontsize=8, color="tab:blue", ha="right", va="top")
+    if view_at is not None:
+        x, y, _ = rm.pose_world(view_at)
+        w, h = p.field_of_view_m
+        ax.add_patch(Rectangle((x - w / 2, y - h / 2), w, h, fill=False, ls=":", color="tab:green",
+                               lw=1.2, zorder=2))
+        ax.text(x - w / 2, y - h / 2 - 0.04, f"camera view {w:.2f} m x {h:.3f} m", fontsize=7,
+                color="tab:green", va="top")
+    ax.set_aspect("equal")
+    ax.set_xlabel("$x_w$ [m]")
+    ax.set_ylabel("$y_w$ [m]")
+    ax.margins(0.08)
+    ax.set_title("route map (Figure 5): cards, orientations $\\phi$, links")
+    return ax
+
+
+# -- the state machine (Figure 6) ------------------------------------------------------
+_STATE_XY = {"WAIT": (0.0, 2.0), "MOVE": (4.0, 2.0), "ARRIVE": (4.0, 0.0), "RECOGNISE": (0.0, 0.0)}
+_STATE_TEXT = {
+    "WAIT": "Step 1\nwait for target",
+    "MOVE": "Step 2\neq. (10) at V along $\\theta_g$",
+    "ARRIVE": "Step 3\nrelative move\neqs. (11)-(13)",
+    "RECOGNISE": "nearest-neighbour\nclassification",
+}
+
+
+def _box(ax, xy, title, text, color, w=1.9, h=1.0):
+    x, y = xy
+    ax.add_patch(FancyBboxPatch((x - w / 2, y - h / 2), w, h, boxstyle="round,pad=0.05",
+                                fc=color, ec="0.2", lw=1.4, zorder=2))
+    ax.text(x, y + 0.22, title, ha="center", va="center", fontsize=11, fontweight="bold",
+            zorder=3)
+    ax.text(x, y - 0.15, text, ha="center", va="center", fontsize=7.5, zorder=3)
+
+
+def _arrow(ax, a, b, text="", rad=0.0, color="0.15", ls="-", text_xy=None, fontsize=7.5,
+           ha="center"):
+    arr = FancyArrowPatch(a, b, connectionstyle=f"arc3,rad={rad}", arrowstyle="-|>",
+                          mutation_scale=14, color=color, lw=1.3, ls=ls, zorder=1)
+    ax.add_patch(arr)
+    if text:
+        tx, ty = text_xy if text_xy is not None else ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)
+        ax.text(tx, ty, text, fontsize=fontsize, ha=ha, va="center", color=color, zorder=4,
+                bbox={"fc": "white", "ec": "none", "alpha": 0.85, "pad": 1.0})
+
+
+def plot_state_machine(ax=None):
+    """Draw the guidance state machine of the paper's Figure 6 with its failure exits.
+
+    States are those of :class:`ceilnav.guidance.State`; the red dashed exits
+    end the mission with the reasons of :data:`STATE_EXITS`.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    ax = get_ax(ax)
+    colors = {"WAIT": "#dbe9f6", "MOVE": "#e3f1dc", "ARRIVE": "#fdf0d5", "RECOGNISE": "#efe1f3"}
+    for state in State:
+        _box(ax, _STATE_XY[state.name], state.name, _STATE_TEXT[state.name], colors[state.name])
+    w2, h2 = 0.95, 0.5
+    (xw, yw), (xm, ym) = _STATE_XY["WAIT"], _STATE_XY["MOVE"]
+    (xa, ya), (xr, yr) = _STATE_XY["ARRIVE"], _STATE_XY["RECOGNISE"]
+    _arrow(ax, (xw + w2 + 0.05, yw + 0.15), (xm - w2 - 0.05, ym + 0.15),
+           "target command $\\neq$ current:\n$\\theta = \\phi_i - \\alpha$, "
+           "$\\theta_g$ = next_hop", text_xy=(2.0, 2.6))
+    _arrow(ax, (xm, ym - h2 - 0.05), (xa, ya + h2 + 0.05),
+           "current card leaves ($\\|^RF\\|_1$ grows, gone);\nnew card: $\\|^RF\\|_1$ shrinks,\n"
+           "$d = \\|^RF - ^RB\\|_1$ steady", text_xy=(4.15, 1.0), ha="left")
+    _arrow(ax, (xa - w2 - 0.05, ya), (xr + w2 + 0.05, yr), "centre within 2 mm",
+           text_xy=(2.0, 0.12))
+    _arrow(ax, (xr - 0.3, yr + h2 + 0.05), (xw - 0.3, yw - h2 - 0.05), "current = target",
+           text_xy=(-0.3, 1.0))
+    _arrow(ax, (xr + 0.5, yr + h2 + 0.05), (xm - w2 - 0.05, ym - 0.25),
+           "current $\\neq$ target:\nnext leg (re-localise on\na known, unexpected card)",
+           text_xy=(1.75, 1.05))
+    # self loops
+    _arrow(ax, (xa + w2 + 0.05, ya + 0.25), (xa + w2 + 0.05, ya - 0.25), rad=-1.6)
+    ax.text(xa + w2 + 0.55, ya, "off centre:\nobserve, move\nagain", fontsize=7, va="center")
+    _arrow(ax, (xm + w2 + 0.05, ym + 0.25), (xm + w2 + 0.05, ym - 0.25), rad=-1.6)
+    ax.text(xm + w2 + 0.55, ym, "every frame\n(7 frames/s)", fontsize=7, va="center")
+    # power-up
+    _arrow(ax, (xw - 1.9, yw + 0.9), (xw - w2 * 0.6, yw + h2 + 0.05), rad=-0.2)
+    ax.text(xw - 1.95, yw + 0.95, "power-up: a card in view,\nservo to it, recognise it",
+            fontsize=7, ha="left", va="bottom")
+    # failure exits
+    stop_xy = (2.0, -1.55)
+    ax.add_patch(FancyBboxPatch((stop_xy[0] - 1.5, stop_xy[1] - 0.3), 3.0, 0.6,
+                                boxstyle="round,pad=0.05", fc="#f8d7d7", ec="tab:red", lw=1.2))
+    ax.text(*stop_xy, "STOP (reached = False, reason)", ha="center", va="center",
+            fontsize=9, color="darkred", fontweight="bold")
+    starts = {"WAIT": (xw - w2 - 0.05, yw), "MOVE": (xm + w2 + 0.05, ym + 0.4),
+              "ARRIVE": (xa, ya - h2 - 0.05), "RECOGNISE": (xr, yr - h2 - 0.05)}
+    ends = {"WAIT": (stop_xy[0] - 1.5, stop_xy[1] + 0.1), "MOVE": (stop_xy[0] + 1.5,
+                                                                   stop_xy[1] + 0.2),
+            "ARRIVE": (stop_xy[0] + 0.9, stop_xy[1] + 0.35),
+            "RECOGNISE": (stop_xy[0] - 0.9, stop_xy[1] + 0.35)}
+    rads = {"WAIT": 0.5, "MOVE": -0.75, "ARRIVE": 0.0, "RECOGNISE": 0.0}
+    labels = {"WAIT": (-1.75, 0.6), "MOVE": (6.2, -0.85), "ARRIVE": (4.0, -0.95),
+              "RECOGNISE": (-0.05, -0.95)}
+    for state, reasons in STATE_EXITS.items():
+        _arrow(ax, starts[state], ends[state], ",\n".join(reasons), rad=rads[state],
+               color="tab:red", ls="--", text_xy=labels[state], fontsize=6.5)
+    ax.set_xlim(-2.4, 7.0)
+    ax.set_ylim(-2.05, 3.2)
+    ax.set_aspect("equal")
+    ax.set_axis_off()
+    ax.set_title("guidance state machine (Figure 6) with its failure exits")
+    return ax
+
+
+# -- the mission (Figure 13) ------------------------------------------------------------
+def _pose_at(result, t_s: float) -> np.ndarray:
+    t = result.truth_t_s
+    i = int(np.clip(np.searchsorted(t, t_s - 1e-9), 0, len(t) - 1))
+    return result.truth_pose_world[i]
+
+
+#: Where the step letters go around the path, by event kind (offset points).
+_LETTER_OFFSETS = {"start": (-16, -12), "leaves": (16, -8), "moves": (-16, 6),
+                   "arrives": (16, 8), "final": (16, -10)}
+
+
+def plot_mission_path(result, route_map=None, ax=None, params: RobotParams | None = None):
+    """The mission's true path over the route map, with the Figure 13 steps lettered.
+
+    Parameters
+    ----------
+    result : ceilnav.mission.MissionResult
+    route_map : RouteMap, optional
+        The map to draw under the path (the paper's by default).
+    ax : matplotlib Axes, optional
+    params : RobotParams, optional
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    p = params or RobotParams()
+    ax = plot_route_map(route_map, ax=ax, view_at=None, arrow_m=0.3)
+    xy = result.truth_pose_world[:, :2]
+    ax.plot(xy[:, 0], xy[:, 1], color="tab:red", lw=1.6, label="true path", zorder=6)
+    w, h = p.field_of_view_m
+    corners_px = np.array([[0, 0], [p.image_width_px, 0], [p.image_width_px, p.image_height_px],
+                           [0, p.image_height_px], [0, 0]], dtype=float)
+    corners_r = pixel_to_robot(corners_px, p)
+    for letter, snap in figure13_snapshots(result):
+        pose = _pose_at(result, snap.event.t_s)
+        ax.plot(*pose[:2], "o", color="k", ms=4, zorder=7)
+        off = _LETTER_OFFSETS.get(snap.event.kind, (8, 6))
+        ax.annotate(f"({letter})", pose[:2], textcoords="offset points", xytext=off,
+                    fontsize=8, zorder=8, ha="center", va="center",
+                    bbox={"fc": "white", "ec": "none", "alpha": 0.8, "pad": 0.5})
+        if snap.event.kind in ("leaves", "moves", "arrives"):
+            view = robot_to_world(corners_r, pose)
+            ax.plot(view[:, 0], view[:, 1], color="tab:green", lw=0.6, alpha=0.6, zorder=2)
+    draw_robot(result.start_pose_world, p, ax, color="0.5", wheels=False)
+    draw_robot(result.final_pose_world, p, ax, color="0.2", wheels=False)
+    status = "reached" if result.reached else result.reason
+    ax.set_title(
+        f"mission {result.start} -> {result.target}: {' -> '.join(result.visited)} ({status}), "
+        f"{result.time_s:.1f} s, final error {1e3 * result.final_position_error_m:.2f} mm",
+        fontsize=9,
+    )
+    ax.plot([], [], color="tab:green", lw=0.6, label=f"camera view ({w:.2f} m x {h:.3f} m)")
+    ax.legend(loc="lower right", fontsize=8)
+    return ax
+
+
+def plot_snapshot(snapshot, letter: str = "", ax=None, params: RobotParams | None = None):
+    """One camera frame of the mission (BGR image shown as RGB), titled with its step and event.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    p = params or RobotParams()
+    ax = get_ax(ax)
+    img = np.asarray(snapshot.frame)
+    ax.imshow(img[::2, ::2, ::-1], extent=(0, p.image_width_px, p.image_height_px, 0))
+    ax.plot(p.origin_col_px, p.origin_row_px, "+", color="red", ms=8, mew=1.2)
+    prefix = f"({letter}) " if letter else ""
+    ax.set_title(f"{prefix}{snapshot.event.name}, t = {snapshot.event.t_s:.1f} s", fontsize=8)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.grid(False)
+    return ax
+
+
+def plot_snapshot_grid(result, axes, params: RobotParams | None = None):
+    """Draw :func:`figure13_snapshots` into a sequence of axes (unused axes are blanked).
+
+    Returns
+    -------
+    numpy.ndarray of Axes
+    """
+    flat = np.ravel(axes)
+    pairs = figure13_snapshots(result)
+    for ax, (letter, snap) in zip(flat, pairs, strict=False):
+        plot_snapshot(snap, letter, ax, params)
+    for ax in flat[len(pairs):]:
+        ax.set_axis_off()
+    return np.asarray(axes)
+
+
+# -- motors (Figure 10, eq. 13) ---------------------------------------------------------
+def plot_divider_train(steps: int, cycles: int, ax=None, offset: float = 0.0, color="k"):
+    """Draw the Figure 10 divider's output for S pulses in N input cycles (one row).
+
+    The levels come from :class:`ceilnav.motors.FrequencyDivider`, ticked
+    cycle by cycle.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    ax = get_ax(ax)
+    div = FrequencyDivider()
+    div.load(steps, cycles)
+    levels = div.run()
+    x = np.arange(cycles + 1)
+    y = np.append(levels, levels[-1] if len(levels) else 0)
+    ax.step(x, offset + 0.8 * y, where="post", color=color, lw=1.4)
+    ax.text(cycles + 0.4, offset + 0.4,
+            f"S = {steps}, N = {cycles}: {div.pulses} pulse{'s' if div.pulses != 1 else ''}, "
+            f"$f_{{out}}$ = {steps / cycles:.3f} $f_{{in}}$", va="center", fontsize=8)
+    return ax
+
+
+def plot_move_pulse_levels(move: StepMove, ax=None, window_s: float = 0.03):
+    """The three wheels' step pulses (rising edges) in the first ``window_s`` of a move.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    ax = get_ax(ax)
+    for i in range(3):
+        t_ms = move.pulse_times_s(i) * 1e3
+        t_ms = t_ms[t_ms < window_s * 1e3]
+        ax.eventplot(t_ms, lineoffsets=2 - i, linelengths=0.7, colors=WHEEL_COLORS[i],
+                     linewidths=0.8)
+        ax.text(window_s * 1e3 * 1.01, 2 - i, f"wheel {i + 1}\n{move.steps[i]:+d} steps",
+                fontsize=7, va="center", color=WHEEL_COLORS[i])
+    ax.set_yticks([])
+    ax.set_xlim(0, window_s * 1e3 * 1.16)
+    ax.set_xlabel("time from the move's start [ms]")
+    ax.set_title(f"{move.kind}: step pulses in the first {window_s * 1e3:.0f} ms", fontsize=9)
+    return ax
+
+
+def plot_move_step_rates(move: StepMove, ax=None, bin_s: float = 0.01,
+                         params: RobotParams | None = None):
+    """Step rate of the three wheels over a move (pulses counted in bins of ``bin_s``).
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    p = params or RobotParams()
+    ax = get_ax(ax)
+    edges = np.linspace(0.0, move.duration_s, max(1, math.ceil(move.duration_s / bin_s)) + 1)
+    for i in range(3):
+        counts, _ = np.histogram(move.pulse_times_s(i), bins=edges)
+        rate = np.sign(move.steps[i]) * counts / np.diff(edges)
+        ax.stairs(rate, edges, color=WHEEL_COLORS[i], lw=1.3, label=f"wheel {i + 1}")
+    ax.axhline(p.max_step_rate_hz, color="0.5", ls="--", lw=1)
+    ax.axhline(-p.max_step_rate_hz, color="0.5", ls="--", lw=1)
+    ax.text(0.0, p.max_step_rate_hz * 1.04, f"$f_{{max}}$ = {p.max_step_rate_hz:.0f} steps/s",
+            fontsize=7, color="0.4", va="bottom")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("step rate [steps/s]")
+    ax.set_ylim(-1.3 * p.max_step_rate_hz, 1.3 * p.max_step_rate_hz)
+    ax.set_title(f"{move.kind}: T = {move.duration_s:.3f} s", fontsize=9)
+    ax.legend(loc="lower right", fontsize=7, ncol=3)
+    return ax
+
+
+# -- open-loop legs ---------------------------------------------------------------------
+def plot_openloop_miss(study, ax=None, params: RobotParams | None = None):
+    """Lateral miss over leg length for several heading errors, model and simulation.
+
+    Parameters
+    ----------
+    study : ceilnav.openloop.LegStudy
+    ax : matplotlib Axes, optional
+    params : RobotParams, optional
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    p = params or RobotParams()
+    ax = get_ax(ax)
+    lengths = np.linspace(0.05, study.leg_m.max(), 200)
+    cmap = plt.get_cmap("viridis")
+    for j, delta in enumerate(study.heading_error_rad):
+        c = cmap(j / max(len(study.heading_error_rad) - 1, 1))
+        ax.plot(lengths, 1e3 * np.asarray(openloop.lateral_miss_m(lengths, delta)), color=c,
+                lw=1.3, label=f"{math.degrees(delta):g}°")
+        ax.plot(study.leg_m, 1e3 * study.simulated_m[:, j], "o", color=c, ms=3.5, mfc="none")
+    _, h = p.field_of_view_m
+    ax.axhline(1e3 * study.allowable_m, color="tab:red", lw=1.2)
+    ax.text(0.05, 1e3 * study.allowable_m + 5, "card whole in view (H/2 - r)", fontsize=7,
+            color="tab:red", va="bottom")
+    ax.axhline(1e3 * h / 2, color="0.5", ls=":", lw=1.2)
+    ax.text(0.05, 1e3 * h / 2 + 5, "landmark origin at the view's edge (H/2)", fontsize=7,
+            color="0.4", va="bottom")
+    ax.set_ylim(0, 1e3 * h / 2 * 1.35)
+    ax.set_xlim(0, study.leg_m.max())
+    ax.set_xlabel("leg length L [m]")
+    ax.set_ylabel("lateral miss [mm]")
+    ax.set_title("miss = L |sin $\\delta$| (lines), kinematic simulator (circles)", fontsize=9)
+    ax.legend(title="heading\nerror $\\delta$", fontsize=7, title_fontsize=7, loc="upper left",
+              bbox_to_anchor=(1.0, 1.0))
+    return ax
+
+
+def plot_max_leg_length(limits=None, ax=None, stated_rad: float = STATED_HEADING_ERROR_RAD,
+                        params: RobotParams | None = None):
+    """Longest open-loop leg over heading error, with a route map's legs marked.
+
+    Parameters
+    ----------
+    limits : list of ceilnav.openloop.MapLegLimit, optional
+        The legs to mark (the paper map's, at :data:`STATED_HEADING_ERROR_RAD`, by default).
+    ax : matplotlib Axes, optional
+    stated_rad : float
+        Heading error to mark with a vertical line.
+    params : RobotParams, optional
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    p = params or RobotParams()
+    ax = get_ax(ax)
+    limits = list(limits) if limits is not None else list(_paper_leg_limits())
+    deltas = np.radians(np.geomspace(0.2, 30.0, 300))
+    lmax = np.asarray(openloop.max_leg_length_m(deltas, p))
+    lmin = openloop.min_leg_length_m(p)
+    deg = np.degrees(deltas)
+    ax.plot(deg, lmax, color="k", lw=1.6, label="$L_{max}$: card whole in view (model)")
+    ax.fill_between(deg, lmin, np.maximum(lmax, lmin), color="tab:green", alpha=0.12,
+                    label="usable legs")
+    ax.axhline(lmin, color="tab:purple", ls="--", lw=1)
+    ax.text(0.21, lmin * 0.93, f"leaves before the next card enters: L > {lmin:.2f} m",
+            fontsize=7, color="tab:purple", va="top")
+    ax.axvline(math.degrees(stated_rad), color="tab:orange", ls=":", lw=1.3)
+    ax.text(math.degrees(stated_rad) * 1.04, 0.55, f"stated {math.degrees(stated_rad):g}°",
+            fontsize=7, color="tab:orange")
+    for k, lim in enumerate(limits):
+        length = lim.leg.leg_m
+        ax.plot(math.degrees(stated_rad), length, "s", color="tab:orange", ms=4)
+        ax.plot(math.degrees(lim.max_heading_error_rad), length, "o", color="k", ms=4, mfc="w")
+        ax.plot(math.degrees(lim.simulated_max_heading_error_rad), length, "x", color="tab:red",
+                ms=5)
+        if k % 2 == 0:
+            ax.text(math.degrees(lim.simulated_max_heading_error_rad) * 1.12, length,
+                    lim.leg.name.replace("-", "–"), fontsize=7, va="center")
+    ax.plot([], [], "s", color="tab:orange", ms=4, label="map legs at the stated error")
+    ax.plot([], [], "o", color="k", mfc="w", ms=4, label="their limit (model)")
+    ax.plot([], [], "x", color="tab:red", ms=5, label="their limit (simulated, map's card)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("heading error $\\delta$ [deg]")
+    ax.set_ylabel("leg length [m]")
+    ax.set_ylim(0.5, 60)
+    ax.set_title("longest open-loop leg", fontsize=9)
+    ax.legend(fontsize=7, loc="upper right")
+    return ax
+
+
+# -- registered figures -----------------------------------------------------------------
+@register("guidance_route_map", caption="The paper's route map (Figure 5) with orientations phi")
+def fig_route_map():
+    """The shipped paper map: cards to scale, phi arrows, links with lengths, the camera view."""
+    fig, ax = plt.subplots(figsize=(7.5, 7.0))
+    plot_route_map(ax=ax)
+    return fig
+
+
+@register("guidance_state_machine", caption="The guidance state machine (Figure 6)")
+def fig_state_machine():
+    """WAIT, MOVE, ARRIVE, RECOGNISE and the failure exits."""
+    fig, ax = plt.subplots(figsize=(10, 6.2))
+    plot_state_machine(ax=ax)
+    return fig
+
+
+@register("guidance_mission_path", caption="The mission 2 -> 7 (Figure 13), camera in the loop")
+def fig_mission_path():
+    """The true path of the seeded paper mission over the map, steps (a)-(k) lettered."""
+    fig, ax = plt.subplots(figsize=(7.5, 7.5))
+    plot_mission_path(paper_mission_result(), ax=ax)
+    return fig
+
+
+@register("guidance_mission_snapshots",
+          caption="Camera views at the steps (a)-(k) of Figure 13")
+def fig_mission_snapshots():
+    """The guidance's snapshots of the seeded paper mission, one per Figure 13 panel."""
+    result = paper_mission_result()
+    n = len(result.snapshots)
+    cols = 4
+    rows = max(1, math.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(12, 2.1 * rows + 0.3))
+    plot_snapshot_grid(result, axes)
+    fig.suptitle("camera view at the paper's steps (red +: robot origin, pixel (400, 240))",
+                 fontsize=10)
+    return fig
+
+
+@register("guidance_divider_pulses", caption="Frequency-divider pulse trains (Figure 10)")
+def fig_divider_pulses():
+    """S pulses at 50 % duty in N input cycles, for the (S, N) of DIVIDER_EXAMPLES."""
+    fig, ax = plt.subplots(figsize=(9, 4.2))
+    for k, (s, n) in enumerate(DIVIDER_EXAMPLES):
+        plot_divider_train(s, n, ax=ax, offset=1.2 * (len(DIVIDER_EXAMPLES) - 1 - k))
+    ax.set_xlim(0, max(n for _, n in DIVIDER_EXAMPLES) + 11)
+    ax.set_yticks([])
+    ax.set_xlabel("input clock cycle ($f_{in} = 2 f_{max}$ = 15744 Hz)")
+    ax.set_title("frequency divider (Figure 10): S pulses in N input cycles")
+    return fig
+
+
+@register("guidance_move_pulses",
+          caption="Step pulses of one relative move, rectangular vs trapezoidal profile")
+def fig_move_pulses():
+    """The three wheels' pulses and step rates for the move EXAMPLE_MOVE_ROBOT_M (eqs. 12-13)."""
+    rect, trap = example_moves()
+    fig, axes = plt.subplots(2, 2, figsize=(12, 6.5), layout="constrained")
+    for col, move in enumerate((rect, trap)):
+        plot_move_pulse_levels(move, ax=axes[0, col])
+        plot_move_step_rates(move, ax=axes[1, col])
+    dx, dy = EXAMPLE_MOVE_ROBOT_M
+    fig.suptitle(f"relative move ($\\Delta x_r$, $\\Delta y_r$) = ({1e3 * dx:.0f}, "
+                 f"{1e3 * dy:.0f}) mm: rectangular (eq. 13) and trapezoidal "
+                 f"({EXAMPLE_TRAPEZOID_ACCEL_M_S2:g} m/s$^2$)", fontsize=10)
+    return fig
+
+
+@register("guidance_openloop_legs",
+          caption="Open-loop leg: miss vs leg length and heading error, longest leg")
+def fig_openloop_legs():
+    """Miss over leg length (model and simulation) and the longest leg per heading error."""
+    study = openloop.leg_study(np.arange(0.5, 6.01, 0.5), np.radians([0.5, 1.0, 2.0, 4.0, 8.0]))
+    fig, axes = plt.subplots(1, 2, figsize=(12.5, 4.8), layout="constrained")
+    plot_openloop_miss(study, ax=axes[0])
+    plot_max_leg_length(ax=axes[1])
+    return fig
