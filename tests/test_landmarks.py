@@ -1,0 +1,261 @@
+import math
+import re
+
+import numpy as np
+import pytest
+
+from ceilnav.features import feature_points_from_masks
+from ceilnav.landmarks import (
+    A4_M,
+    DEFAULT_DESIGN,
+    LABEL_BLUE,
+    LABEL_NONE,
+    LABEL_YELLOW,
+    SYMBOLS,
+    CardDesign,
+    Landmark,
+    cards_page_layout,
+    design_separation,
+    iter_card_pages,
+    write_cards_pdf,
+)
+
+#: Stated design guarantees (see the module docstring of ceilnav.landmarks).
+MIN_FB_M = 0.020
+MIN_NN_M = 0.004
+
+
+@pytest.fixture(scope="module")
+def separation():
+    return design_separation(DEFAULT_DESIGN)
+
+
+def test_symbols():
+    assert SYMBOLS == "0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZ"
+    assert len(set(SYMBOLS)) == 36
+
+
+def test_f_b_margin_for_every_symbol(separation):
+    assert set(separation["fb_m"]) == set(SYMBOLS)
+    for sym, fb in separation["fb_m"].items():
+        assert fb >= MIN_FB_M, sym
+    assert separation["min_fb_m"] == pytest.approx(min(separation["fb_m"].values()))
+
+
+def test_template_separation(separation):
+    assert separation["min_nn_m"] >= MIN_NN_M
+    # nearest neighbours are other symbols and the distance is symmetric
+    for sym, (nn, dist) in separation["nn"].items():
+        assert nn != sym
+        assert separation["nn"][nn][1] <= dist + 1e-12
+
+
+def test_feature_points_match_features_module_on_a_raster():
+    # the design's analytic features agree with H2's feature points of a rendered card
+    px_per_m = 2000.0
+    for sym in "A0I":
+        lab = DEFAULT_DESIGN.render_labels(sym, px_per_m)
+        fp = feature_points_from_masks(lab == LABEL_BLUE, lab == LABEL_YELLOW, 1.0 / px_per_m)
+        np.testing.assert_allclose(
+            np.asarray(fp), DEFAULT_DESIGN.feature_points(sym), atol=1.5e-3
+        )
+
+
+def test_default_design_has_no_empty_half_plane():
+    # the bisector of F and B crosses every glyph, so no point needs the empty convention
+    for sym in SYMBOLS:
+        lab = DEFAULT_DESIGN.render_labels(sym, 500.0)
+        fp = feature_points_from_masks(lab == LABEL_BLUE, lab == LABEL_YELLOW, 1.0 / 500.0)
+        assert fp.masses.min() > 100, sym
+
+
+def test_feature_points_and_centres_consistent():
+    for sym in "7QW":
+        f, b = DEFAULT_DESIGN.centres(sym)
+        feats = DEFAULT_DESIGN.feature_points(sym)
+        assert feats.shape == (4, 2)
+        # F1/F2 and B1/B2 lie on the B side (u > 0) and on the F side (u < 0)
+        assert feats[0, 0] > 0 and feats[1, 0] > 0
+        assert feats[2, 0] < 0 and feats[3, 0] < 0
+        origin, beta = DEFAULT_DESIGN.landmark_frame(sym)
+        np.testing.assert_allclose(origin, (f + b) / 2)
+        assert beta == pytest.approx(math.atan2(b[1] - f[1], b[0] - f[0]))
+
+
+def test_card_fits_in_field_of_view_with_room():
+    assert DEFAULT_DESIGN.diagonal_m < 0.588 * 0.6
+    assert 0.15 <= max(DEFAULT_DESIGN.size_m) <= 0.30
+
+
+def test_landmark_frame_in_world():
+    for sym, phi in (("A", 0.3), ("S", -2.5), ("1", 3.0)):
+        lm = Landmark(sym, 1.5, -0.7, phi)
+        np.testing.assert_allclose(lm.origin, [1.5, -0.7])
+        np.testing.assert_allclose((lm.F_world + lm.B_world) / 2, lm.origin, atol=1e-12)
+        d = lm.B_world - lm.F_world
+        assert math.atan2(d[1], d[0]) == pytest.approx(phi)
+        corners = lm.corners_world()
+        sides = np.linalg.norm(np.roll(corners, -1, axis=0) - corners, axis=1)
+        w, h = lm.design.size_m
+        np.testing.assert_allclose(sides, [w, h, w, h], atol=1e-12)
+
+
+def test_landmark_validation():
+    with pytest.raises(ValueError, match=re.escape(SYMBOLS)):
+        Landmark("a", 0, 0, 0)
+    with pytest.raises(ValueError, match=re.escape(SYMBOLS)):
+        Landmark("AB", 0, 0, 0)
+    with pytest.raises(ValueError, match=re.escape(SYMBOLS)):
+        Landmark(7, 0, 0, 0)
+    for bad in (math.nan, math.inf, -math.inf, "x", None):
+        with pytest.raises(ValueError, match="finite"):
+            Landmark("A", bad, 0, 0)
+        with pytest.raises(ValueError, match="finite"):
+            Landmark("A", 0, bad, 0)
+        with pytest.raises(ValueError, match="finite"):
+            Landmark("A", 0, 0, bad)
+    with pytest.raises(ValueError, match="CardDesign"):
+        Landmark("A", 0, 0, 0, design="big")
+    with pytest.raises(ValueError, match="design's"):
+        Landmark("Z", 0, 0, 0, design=CardDesign(symbols="ABC"))
+
+
+def test_design_validation():
+    with pytest.raises(ValueError, match="inside the card"):
+        CardDesign(width_m=0.15, height_m=0.15, glyph_box_m=(0.1, 0.1), glyph_centre_m=(0.05, 0))
+    with pytest.raises(ValueError, match="font"):
+        CardDesign(font="comic")
+    with pytest.raises(ValueError, match="width_m"):
+        CardDesign(width_m=-0.1)
+    with pytest.raises(ValueError, match="px_per_m"):
+        DEFAULT_DESIGN.render_labels("A", 0)
+    with pytest.raises(ValueError, match=re.escape(SYMBOLS)):
+        DEFAULT_DESIGN.render_labels("?", 1000)
+
+
+def test_render_labels_scale_and_values():
+    for px_per_m in (500.0, 1000.0 / 1.225, 2000.0):
+        lab = DEFAULT_DESIGN.render_labels("B", px_per_m)
+        w, h = DEFAULT_DESIGN.size_m
+        assert lab.shape == (math.ceil(h * px_per_m - 1e-9), math.ceil(w * px_per_m - 1e-9))
+        assert set(np.unique(lab)) == {LABEL_YELLOW, LABEL_BLUE}
+    padded = DEFAULT_DESIGN.render_labels("B", 500.0, pad_px=3)
+    assert (padded[:3] == LABEL_NONE).all() and (padded[:, -3:] == LABEL_NONE).all()
+
+
+def test_render_labels_rotation_rotates_the_blue_centroid():
+    k = 1000.0
+    lab0 = DEFAULT_DESIGN.render_labels("F", k)
+    for rot in (0.4, math.pi / 2, -2.0):
+        lab = DEFAULT_DESIGN.render_labels("F", k, rotation_rad=rot)
+
+        def centroid(lab):
+            r, c = np.nonzero(lab == LABEL_BLUE)
+            rows, cols = lab.shape
+            return np.array([c.mean() + 0.5 - cols / 2, rows / 2 - r.mean() - 0.5]) / k
+
+        c0, c1 = centroid(lab0), centroid(lab)
+        rot_m = np.array([[math.cos(rot), -math.sin(rot)], [math.sin(rot), math.cos(rot)]])
+        np.testing.assert_allclose(c1, rot_m @ c0, atol=1.5 / k)
+        assert abs((lab == LABEL_BLUE).sum() / (lab0 == LABEL_BLUE).sum() - 1) < 0.03
+
+
+def test_render_coverage_area():
+    k = 800.0
+    card, blue = DEFAULT_DESIGN.render_coverage("M", k, supersample=4)
+    w, h = DEFAULT_DESIGN.size_m
+    assert card.sum() == pytest.approx(w * h * k * k, rel=0.01)
+    blue_fine = (DEFAULT_DESIGN.render_labels("M", 4 * k) == LABEL_BLUE).sum() / 16
+    assert blue.sum() == pytest.approx(blue_fine, rel=0.02)
+    assert 0 <= blue.min() and blue.max() <= 1 and (blue <= card + 1e-6).all()
+
+
+@pytest.mark.parametrize(
+    "design",
+    [
+        CardDesign(width_m=0.15, height_m=0.15, glyph_box_m=(0.08, 0.09),
+                   glyph_centre_m=(-0.025, 0.02), font="triplex", stroke_m=0.008),
+        CardDesign(width_m=0.30, height_m=0.22, glyph_box_m=(0.16, 0.18),
+                   glyph_centre_m=(-0.05, 0.0), font="complex", stroke_m=0.012, italic=True),
+    ],
+)
+def test_other_card_sizes_and_fonts(design):
+    lm = Landmark("K", 0.0, 0.0, 1.0, design=design)
+    f, b = design.centres("K")
+    assert np.hypot(*(f - b)) > 0.01
+    assert lm.design.render_labels("K", 500.0).shape[1] == math.ceil(design.width_m * 500 - 1e-9)
+
+
+def _block_glyph(symbol, height_px, width_px):
+    # a user glyph: one bar per symbol index, deterministic
+    mask = np.zeros((height_px, width_px), bool)
+    i = SYMBOLS.index(symbol)
+    mask[: height_px // 2, : max(1, (i + 1) * width_px // 37)] = True
+    return mask
+
+
+def _bad_glyph(symbol, height_px, width_px):
+    return np.ones((3, 3), bool)
+
+
+def test_user_glyph_callable():
+    design = CardDesign(glyph_mask=_block_glyph)
+    f, b = design.centres("Z")
+    assert np.hypot(*(f - b)) > 0.005
+    with pytest.raises(ValueError, match="shape"):
+        CardDesign(glyph_mask=_bad_glyph).render_labels("A", 500.0)
+
+
+def test_page_layout():
+    lay = cards_page_layout(DEFAULT_DESIGN)
+    assert lay["per_page"] >= 1
+    big = CardDesign(width_m=0.27, height_m=0.18, glyph_box_m=(0.1, 0.1))
+    assert cards_page_layout(big)["page_m"] == A4_M[::-1]
+    largest = CardDesign(width_m=0.30, height_m=0.25, glyph_box_m=(0.1, 0.1))
+    with pytest.raises(ValueError, match="A3"):
+        cards_page_layout(largest)
+    assert cards_page_layout(largest, paper="A3")["per_page"] == 1
+    with pytest.raises(ValueError, match="paper"):
+        cards_page_layout(big, paper="letter")
+
+
+def test_card_pages_true_scale_and_mirrored():
+    symbols = "A7"
+    figs = list(iter_card_pages(DEFAULT_DESIGN, symbols, dpi=100))
+    per_page = cards_page_layout(DEFAULT_DESIGN)["per_page"]
+    assert len(figs) == math.ceil(len(symbols) / per_page)
+    inch = 0.0254
+    w, h = DEFAULT_DESIGN.size_m
+    seen = []
+    for fig in figs:
+        fw, fh = fig.get_size_inches() * inch
+        assert sorted((fw, fh)) == pytest.approx(sorted(A4_M))
+        for ax in fig.axes:
+            pos = ax.get_position()
+            assert pos.width * fw == pytest.approx(w, abs=1e-6)
+            assert pos.height * fh == pytest.approx(h, abs=1e-6)
+            assert ax.get_xlim() == pytest.approx((-w / 2, w / 2))
+            sym = ax.get_label().split()[-1]
+            seen.append(sym)
+            img = ax.images[0].get_array()
+            lab = DEFAULT_DESIGN.render_labels(sym, 100 / inch)
+            blue = (img[..., 2] > 150) & (img[..., 0] < 100)  # the print blue: high B, low R
+            np.testing.assert_array_equal(blue, (lab == LABEL_BLUE)[:, ::-1])
+    assert seen == list(symbols)
+
+
+def test_write_cards_pdf(tmp_path):
+    out = write_cards_pdf(tmp_path / "cards.pdf", symbols="AB0", dpi=100)
+    data = out.read_bytes()
+    assert data.startswith(b"%PDF")
+    n_pages = len(re.findall(rb"/Type\s*/Page[^s]", data))
+    per_page = cards_page_layout(DEFAULT_DESIGN)["per_page"]
+    assert n_pages == math.ceil(3 / per_page)
+    boxes = re.findall(rb"/MediaBox\s*\[\s*0\s+0\s+([\d.]+)\s+([\d.]+)\s*\]", data)
+    assert len(boxes) == n_pages
+    for bw, bh in boxes:
+        pts = sorted((float(bw), float(bh)))
+        assert pts == pytest.approx(sorted(v / 0.0254 * 72 for v in A4_M), abs=0.05)
+    with pytest.raises(ValueError, match=re.escape(SYMBOLS)):
+        write_cards_pdf(tmp_path / "bad.pdf", symbols="a")
+    assert not (tmp_path / "bad.pdf").exists()
