@@ -1,0 +1,842 @@
+"""Landmark recognition by nearest-neighbour templates, and pose from one landmark.
+
+The paper builds a template table by driving the robot under each landmark,
+turning it until its x-axis is aligned with the world x-axis and recording the
+landmark's orientation phi_k (then equal to alpha, eq. 7) and its four feature
+points F1, B1, F2, B2 (eqs. 6-8). A landmark seen later is the template with the
+smallest distance
+
+    delta = |oF1 - F1| + |oB1 - B1| + |oF2 - F2| + |oB2 - B2|
+
+(section 4.2). The paper's Table 1 quotes "1-norm distances (sum of absolute
+values)", so the default norm here is the 1-norm over all eight coordinates,
+``sum |du| + |dv|``; ``norm="l2"`` gives the sum of the four Euclidean point
+distances instead. Distances are in metres (Table 1 in millimetres).
+
+Rejection
+---------
+The nearest template k is accepted only if its distance is at most
+``reject_fraction`` (default 0.5) times the distance from template k to its
+own nearest other template (the Table 1 distance of k). With the factor 0.5
+these acceptance balls are disjoint (the radii of two templates sum to at most
+their distance), so an accepted observation is unambiguous: it could not be
+that close to any other template. The smallest of the radii, half the table's
+minimum separation, is ``threshold_m``. An
+unknown symbol, a damaged card or a blob that is not a landmark lands farther
+from every template and is rejected (``classify`` returns None), and so is any
+observation whose ``complete`` flag is False: a card not seen whole is never
+named.
+
+References
+----------
+.. [1] Shih & Ku (2016), section 3 (template table), section 4.1 (theta = phi - alpha),
+   section 4.2 (nearest-neighbour classification), Table 1, section 5.1.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .features import FeaturePoints, feature_points
+from .frames import rotation_matrix, wrap_angle
+from .robot import RobotParams
+from .vision import Observation, Tracker, VisionParams, observe
+
+__all__ = [
+    "Template",
+    "Match",
+    "TemplateTable",
+    "default_table",
+    "pose_from_landmark",
+    "recognition_experiment",
+    "format_recognition_table",
+    "bench_vision",
+    "format_bench",
+]
+
+_NORMS = ("l1", "l2")
+
+
+@dataclass(frozen=True, eq=False)
+class Template:
+    """One row of the template table.
+
+    Attributes
+    ----------
+    symbol : str
+        The landmark's name.
+    points : numpy.ndarray, shape (4, 2)
+        F1, B1, F2, B2 in the landmark frame, metres (eq. 8).
+    phi_rad : float
+        The landmark's world orientation recorded with the template (alpha of
+        eq. 7 with the robot aligned with the world x-axis).
+    fb_m : float
+        |F - B| when the template was recorded.
+    """
+
+    symbol: str
+    points: np.ndarray
+    phi_rad: float = 0.0
+    fb_m: float = float("nan")
+
+
+@dataclass(frozen=True)
+class Match:
+    """Result of :meth:`TemplateTable.classify`.
+
+    Attributes
+    ----------
+    symbol : str
+        The nearest template's symbol.
+    distance_m : float
+        Its distance from the observation (the table's norm), metres.
+    phi_rad : float
+        The template's recorded orientation phi_k.
+    second_symbol : str or None
+        The second-nearest template (None for a one-template table).
+    second_distance_m : float
+        Its distance (inf for a one-template table).
+    threshold_m : float
+        The acceptance radius of the nearest template that was applied.
+    """
+
+    symbol: str
+    distance_m: float
+    phi_rad: float
+    second_symbol: str | None
+    second_distance_m: float
+    threshold_m: float
+
+    @property
+    def distance(self) -> float:
+        """Alias of :attr:`distance_m`."""
+        return self.distance_m
+
+    @property
+    def margin(self) -> float:
+        """``second_distance_m / distance_m``: how clearly the nearest template wins."""
+        return self.second_distance_m / max(self.distance_m, 1e-12)
+
+
+class TemplateTable:
+    """The paper's landmark feature template table and nearest-neighbour classifier.
+
+    Parameters
+    ----------
+    templates : iterable of Template
+        One per symbol (symbols must be distinct).
+    norm : {"l1", "l2"}
+        ``"l1"`` (default): sum of absolute coordinate differences over the four
+        points (the paper's Table 1); ``"l2"``: sum of Euclidean point distances.
+    reject_fraction : float
+        A template's acceptance radius is this fraction of its distance to its
+        nearest other template (default 0.5; see the module notes).
+    threshold_m : float, optional
+        One explicit acceptance radius (metres) for all templates, overriding
+        ``reject_fraction``.
+    scale_invariant : bool
+        Beyond the paper: before comparing with template k, scale the observed
+        feature points by ``fb_k / |F - B|`` (observed), which removes a change
+        of image scale (ceiling height) at the price of one degree of freedom.
+        Off by default (the paper's metric comparison).
+
+    Raises
+    ------
+    ValueError
+        For no templates, duplicate symbols, malformed points, an unknown norm or
+        a non-positive threshold.
+
+    References
+    ----------
+    Shih & Ku (2016), sections 3 and 4.2, Table 1.
+    """
+
+    def __init__(
+        self,
+        templates,
+        norm: str = "l1",
+        reject_fraction: float = 0.5,
+        threshold_m: float | None = None,
+        scale_invariant: bool = False,
+    ) -> None:
+        temps = list(templates)
+        if not temps:
+            raise ValueError("a TemplateTable needs at least one template")
+        symbols = [t.symbol for t in temps]
+        if len(set(symbols)) != len(symbols):
+            raise ValueError(f"template symbols must be distinct, got {symbols}")
+        for t in temps:
+            if not isinstance(t, Template):
+                raise ValueError(f"templates must be Template objects, got {t!r}")
+            p = np.asarray(t.points, dtype=float)
+            if p.shape != (4, 2) or not np.all(np.isfinite(p)):
+                raise ValueError(f"template {t.symbol!r} points must be finite, shape (4, 2)")
+        if norm not in _NORMS:
+            raise ValueError(f"norm must be one of {_NORMS}, got {norm!r}")
+        if not (math.isfinite(reject_fraction) and reject_fraction > 0):
+            raise ValueError(f"reject_fraction must be > 0, got {reject_fraction!r}")
+        if threshold_m is not None and not (math.isfinite(threshold_m) and threshold_m > 0):
+            raise ValueError(f"threshold_m must be a finite number > 0, got {threshold_m!r}")
+        self.templates: tuple[Template, ...] = tuple(temps)
+        self.symbols: tuple[str, ...] = tuple(symbols)
+        self.norm = norm
+        self.reject_fraction = float(reject_fraction)
+        self._points = np.stack([np.asarray(t.points, dtype=float) for t in temps])  # (K, 4, 2)
+        self._points.setflags(write=False)
+        self._flat = self._points.reshape(len(temps), 8)
+        self.scale_invariant = bool(scale_invariant)
+        fb = np.array([t.fb_m for t in temps], dtype=float)
+        if self.scale_invariant and not np.all(np.isfinite(fb) & (fb > 0)):
+            raise ValueError("a scale-invariant table needs every template's fb_m (|F - B| > 0)")
+        self._fb = fb
+        self._pairwise = self._pairwise_distances()
+        if threshold_m is not None:
+            radii = np.full(len(temps), float(threshold_m))
+        elif len(temps) > 1:
+            d = self._pairwise.copy()
+            np.fill_diagonal(d, np.inf)
+            radii = self.reject_fraction * d.min(axis=1)
+        else:
+            # one template: no separation to take a fraction of; use its own size
+            radii = np.array([self.reject_fraction * float(np.abs(self._flat).sum())])
+        self._radii = radii
+        self._radii.setflags(write=False)
+        #: The smallest acceptance radius (metres): half the minimum separation by default.
+        self.threshold_m = float(radii.min())
+
+    # -- construction ---------------------------------------------------------------
+    @classmethod
+    def from_observations(cls, observations: Mapping[str, Observation], phi_rad=None, **kwargs):
+        """Build a table from one observation per symbol.
+
+        Parameters
+        ----------
+        observations : mapping of str to Observation
+            Each taken with the robot under the landmark, its x-axis aligned with
+            the world x-axis (the paper's procedure).
+        phi_rad : mapping of str to float, optional
+            The landmarks' world orientations; by default alpha of each
+            observation (eq. 7), which equals phi for an aligned robot.
+        **kwargs
+            Passed to :class:`TemplateTable` (``norm``, ``reject_fraction``, ``threshold_m``).
+
+        Returns
+        -------
+        TemplateTable
+        """
+        temps = []
+        for sym, obs in observations.items():
+            fp = feature_points(obs)
+            phi = fp.alpha_rad if phi_rad is None else float(phi_rad[sym])
+            temps.append(Template(sym, fp.points.copy(), float(phi), fp.separation))
+        return cls(temps, **kwargs)
+
+    @classmethod
+    def from_frames(
+        cls,
+        frames: Mapping[str, np.ndarray],
+        params: RobotParams | None = None,
+        vision: VisionParams | None = None,
+        **kwargs,
+    ) -> TemplateTable:
+        """Build a table by the paper's procedure from one camera frame per landmark.
+
+        Parameters
+        ----------
+        frames : mapping of str to numpy.ndarray
+            ``{symbol: frame}``, each frame captured with the robot directly under
+            that landmark and its x-axis aligned with the world x-axis. The
+            complete landmark nearest the image centre is used.
+        params : RobotParams, optional
+            Camera geometry.
+        vision : VisionParams, optional
+            Pipeline thresholds.
+        **kwargs
+            Passed to :class:`TemplateTable`.
+
+        Returns
+        -------
+        TemplateTable
+            phi_k of each template is alpha (eq. 7) of its frame.
+
+        Raises
+        ------
+        ValueError
+            If ``frames`` is empty or a frame holds no complete landmark.
+
+        References
+        ----------
+        Shih & Ku (2016), section 3 (building the landmark feature template table).
+        """
+        params = params if params is not None else RobotParams()
+        if not frames:
+            raise ValueError("from_frames needs at least one {symbol: frame} entry")
+        observations = {}
+        for sym, frame in frames.items():
+            obs = [o for o in observe(frame, params, vision=vision) if o.complete]
+            if not obs:
+                raise ValueError(f"the frame for {sym!r} shows no complete landmark")
+            observations[sym] = obs[0]  # observe sorts by distance from the robot origin
+        return cls.from_observations(observations, **kwargs)
+
+    @classmethod
+    def from_design(cls, design, symbols: str | None = None, **kwargs) -> TemplateTable:
+        """Templates computed from a card design's own raster (no camera involved).
+
+        Parameters
+        ----------
+        design : ceilnav.landmarks.CardDesign
+            A design with ``feature_points(symbol)`` and ``symbols``.
+        symbols : str, optional
+            The symbols to include; all of the design's by default.
+        **kwargs
+            Passed to :class:`TemplateTable`.
+        """
+        syms = design.symbols if symbols is None else symbols
+        return cls(
+            [
+                Template(
+                    s, np.asarray(design.feature_points(s), float), 0.0, design.fb_distance_m(s)
+                )
+                for s in syms
+            ],
+            **kwargs,
+        )
+
+    @staticmethod
+    def default(params: RobotParams | None = None) -> TemplateTable:
+        """The table of the package's own 36 cards, see :func:`default_table`."""
+        return default_table(params)
+
+    # -- distances ----------------------------------------------------------------
+    def _distance_rows(self, flat_points: np.ndarray) -> np.ndarray:
+        diff = self._flat - (flat_points if flat_points.ndim == 2 else flat_points[None, :])
+        if self.norm == "l1":
+            return np.abs(diff).sum(axis=1)
+        return np.hypot(diff[:, 0::2], diff[:, 1::2]).sum(axis=1)
+
+    def _pairwise_distances(self) -> np.ndarray:
+        k = len(self.templates)
+        d = np.empty((k, k))
+        for i in range(k):
+            d[i] = self._distance_rows(self._flat[i])
+        return d
+
+    @property
+    def min_separation_m(self) -> float:
+        """Smallest distance between two templates (inf for a one-template table)."""
+        if len(self.templates) < 2:
+            return math.inf
+        d = self._pairwise.copy()
+        np.fill_diagonal(d, np.inf)
+        return float(d.min())
+
+    def distances(self, observation) -> dict[str, float]:
+        """Distance (metres, the table's norm) from an observation to every template.
+
+        Parameters
+        ----------
+        observation : Observation, FeaturePoints or array_like of shape (4, 2)
+            What to compare; feature points are computed for an Observation.
+        """
+        d = self._distance_rows(self._as_flat(observation))
+        return {s: float(v) for s, v in zip(self.symbols, d, strict=True)}
+
+    def _as_flat(self, observation) -> np.ndarray:
+        fb = None
+        if isinstance(observation, Observation):
+            fp = feature_points(observation)
+            pts, fb = fp.points, fp.separation
+        elif isinstance(observation, FeaturePoints):
+            pts, fb = observation.points, observation.separation
+        else:
+            pts = np.asarray(observation, dtype=float)
+        if pts.shape != (4, 2):
+            raise ValueError(
+                "expected an Observation, FeaturePoints or a (4, 2) array of F1, B1, F2, B2, "
+                f"got shape {pts.shape}"
+            )
+        flat = pts.reshape(8)
+        if self.scale_invariant:
+            if fb is None:
+                raise ValueError(
+                    "a scale-invariant table needs an Observation or FeaturePoints (for |F - B|)"
+                )
+            return flat[None, :] * (self._fb[:, None] / fb)
+        return flat
+
+    def classify(self, observation) -> Match | None:
+        """Name the landmark of an observation, or None.
+
+        Parameters
+        ----------
+        observation : Observation, FeaturePoints or array_like of shape (4, 2)
+            For an :class:`~ceilnav.vision.Observation` whose ``complete`` is
+            False the answer is None: a card not seen whole is never named.
+
+        Returns
+        -------
+        Match or None
+            The nearest template, or None if it is farther than its acceptance radius.
+
+        References
+        ----------
+        Shih & Ku (2016), section 4.2 (nearest-neighbour classification).
+        """
+        if observation is None:
+            raise ValueError("classify needs an Observation or feature points, got None")
+        if isinstance(observation, Observation) and not observation.complete:
+            return None
+        d = self._distance_rows(self._as_flat(observation))
+        i = int(np.argmin(d))
+        if not d[i] <= self._radii[i]:
+            return None
+        j = None
+        if len(d) > 1:
+            d2 = d.copy()
+            d2[i] = np.inf
+            j = int(np.argmin(d2))
+        return Match(
+            symbol=self.symbols[i],
+            distance_m=float(d[i]),
+            phi_rad=float(self.templates[i].phi_rad),
+            second_symbol=None if j is None else self.symbols[j],
+            second_distance_m=math.inf if j is None else float(d[j]),
+            threshold_m=float(self._radii[i]),
+        )
+
+    def acceptance_radii_m(self) -> dict[str, float]:
+        """Acceptance radius (metres) of every template, see the module notes."""
+        return {s: float(r) for s, r in zip(self.symbols, self._radii, strict=True)}
+
+    def nearest_neighbours(self) -> dict[str, tuple[str, float]]:
+        """The paper's Table 1: each symbol's nearest other template and the distance in mm.
+
+        Returns
+        -------
+        dict of str to (str, float)
+            ``{symbol: (nearest other symbol, distance_mm)}`` in the table's norm.
+
+        References
+        ----------
+        Shih & Ku (2016), Table 1.
+        """
+        if len(self.templates) < 2:
+            raise ValueError("nearest_neighbours needs at least two templates")
+        d = self._pairwise.copy()
+        np.fill_diagonal(d, np.inf)
+        out = {}
+        for i, s in enumerate(self.symbols):
+            j = int(np.argmin(d[i]))
+            out[s] = (self.symbols[j], float(d[i, j]) * 1e3)
+        return out
+
+    def __len__(self) -> int:
+        return len(self.templates)
+
+    def __contains__(self, symbol) -> bool:
+        return symbol in self.symbols
+
+    def __getitem__(self, symbol: str) -> Template:
+        try:
+            return self.templates[self.symbols.index(symbol)]
+        except ValueError:
+            raise KeyError(f"no template for symbol {symbol!r}") from None
+
+    def __repr__(self) -> str:
+        return (
+            f"TemplateTable({len(self)} templates, norm={self.norm!r}, "
+            f"threshold={self.threshold_m * 1e3:.1f} mm)"
+        )
+
+
+def _aligned_frames(design, symbols, params: RobotParams, colours=None) -> dict[str, np.ndarray]:
+    """Template frames by the paper's procedure: robot under each card, aligned with world x."""
+    from .camera import CeilingCamera
+    from .landmarks import Landmark
+
+    frames = {}
+    for s in symbols:
+        lm = Landmark(s, 0.0, 0.0, 0.0, design=design)
+        cam = CeilingCamera([lm], params, colours=colours)
+        frames[s] = cam.capture(np.zeros(3))
+    return frames
+
+
+@functools.lru_cache(maxsize=8)
+def _default_table_cached(params: RobotParams) -> TemplateTable:
+    from .landmarks import DEFAULT_DESIGN
+
+    frames = _aligned_frames(DEFAULT_DESIGN, DEFAULT_DESIGN.symbols, params)
+    return TemplateTable.from_frames(frames, params)
+
+
+def default_table(params: RobotParams | None = None) -> TemplateTable:
+    """Template table of the package's 36 cards, built from rendered camera frames.
+
+    Each card is rendered by :class:`ceilnav.camera.CeilingCamera` with the robot
+    directly under it and aligned with the world x-axis (the paper's procedure),
+    and the table is built with :meth:`TemplateTable.from_frames`. The result is
+    cached per ``params`` (``functools.lru_cache``); treat it as read-only.
+
+    Parameters
+    ----------
+    params : RobotParams, optional
+        Camera geometry; the paper's by default.
+
+    Returns
+    -------
+    TemplateTable
+    """
+    params = params if params is not None else RobotParams()
+    if not isinstance(params, RobotParams):
+        raise ValueError(f"params must be a RobotParams, got {params!r}")
+    return _default_table_cached(params)
+
+
+def pose_from_landmark(observation, landmark) -> np.ndarray:
+    """The robot's world pose from one observed landmark of known pose.
+
+    The heading is theta = phi_i - alpha (section 4.1), with alpha the angle of
+    F -> B in the robot frame (eq. 7) and phi_i the landmark's world orientation.
+    The landmark frame's origin is seen at ``origin_robot`` (eq. 6) and lies at
+    ``(x_m, y_m)`` in the world, so inverting eq. (1) gives the position
+    ``p = (x_m, y_m) - R(theta) origin_robot``.
+
+    Parameters
+    ----------
+    observation : Observation or FeaturePoints
+        The landmark as seen (F and B in the robot frame).
+    landmark : ceilnav.landmarks.Landmark
+        Its known world position ``(x_m, y_m)`` and orientation ``phi_rad``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        (x_m, y_m, theta_rad) of the robot in the world frame.
+
+    References
+    ----------
+    Shih & Ku (2016), section 4.1 and eqs. (1), (6), (7).
+    """
+    if observation is None or landmark is None:
+        raise ValueError("pose_from_landmark needs an observation and a landmark, got None")
+    fp = feature_points(observation) if isinstance(observation, Observation) else observation
+    try:
+        origin, alpha = np.asarray(fp.origin, float), float(fp.alpha_rad)
+        phi, lx, ly = float(landmark.phi_rad), float(landmark.x_m), float(landmark.y_m)
+    except AttributeError as exc:
+        raise ValueError(
+            "pose_from_landmark expects an Observation (or FeaturePoints) and a Landmark"
+        ) from exc
+    theta = wrap_angle(phi - alpha)
+    p = np.array([lx, ly]) - rotation_matrix(theta) @ origin
+    return np.array([p[0], p[1], theta])
+
+
+# ---------------------------------------------------------------------------------------------
+# the paper's experiment and the benchmark
+
+
+def recognition_experiment(
+    table: TemplateTable | None = None,
+    n_orientations: int = 10,
+    params: RobotParams | None = None,
+    degradation=None,
+    rng: np.random.Generator | None = None,
+    design=None,
+    offset_m: float = 0.0,
+) -> dict:
+    """The paper's experiment: every landmark from several orientations, classified.
+
+    For each symbol the robot stands under the card at ``n_orientations``
+    headings evenly spread over the full turn (plus a random offset) and, if
+    ``offset_m > 0``, displaced by that distance in a random direction; the frame
+    is observed and classified.
+
+    Parameters
+    ----------
+    table : TemplateTable, optional
+        The templates; :func:`default_table` by default.
+    n_orientations : int
+        Trials per symbol (the paper: 10, 360 trials in all).
+    params : RobotParams, optional
+        Camera geometry.
+    degradation : ceilnav.camera.Degradation, optional
+        Sensor degradation of every frame.
+    rng : numpy.random.Generator, optional
+        Draws the heading offsets, displacements and the sensor noise; a fixed
+        seed (0) if None.
+    design : ceilnav.landmarks.CardDesign, optional
+        The cards; the package's default design if None.
+    offset_m : float
+        Distance of the robot from the landmark origin.
+
+    Returns
+    -------
+    dict
+        ``trials``, ``correct``, ``rejected``, ``wrong`` (counts), ``accuracy``,
+        ``per_symbol`` ({symbol: (correct, trials)}), ``confusions`` (list of
+        (true, predicted)), ``distances_m`` (array of matched distances),
+        ``threshold_m``.
+
+    References
+    ----------
+    Shih & Ku (2016), section 5.1 (10 orientations x 36 landmarks, 100 %).
+    """
+    from .camera import CeilingCamera
+    from .landmarks import DEFAULT_DESIGN, Landmark
+
+    params = params if params is not None else RobotParams()
+    table = table if table is not None else default_table(params)
+    design = design if design is not None else DEFAULT_DESIGN
+    rng = rng if rng is not None else np.random.default_rng(0)
+    if not (isinstance(n_orientations, int) and n_orientations >= 1):
+        raise ValueError(f"n_orientations must be an int >= 1, got {n_orientations!r}")
+    per_symbol, confusions, dists = {}, [], []
+    correct = rejected = wrong = 0
+    for sym in table.symbols:
+        lm = Landmark(sym, 0.0, 0.0, 0.0, design=design)
+        cam = CeilingCamera([lm], params)
+        ok = 0
+        base = rng.uniform(0, 2 * np.pi)
+        for k in range(n_orientations):
+            theta = wrap_angle(base + 2 * np.pi * k / n_orientations)
+            d = rng.uniform(0, 2 * np.pi)
+            pos = offset_m * np.array([np.cos(d), np.sin(d)])
+            frame = cam.capture(np.array([pos[0], pos[1], theta]), degradation, rng=rng)
+            obs = observe(frame, params)
+            match = table.classify(obs[0]) if obs else None
+            if match is None:
+                rejected += 1
+                confusions.append((sym, None))
+            elif match.symbol == sym:
+                correct += 1
+                ok += 1
+                dists.append(match.distance_m)
+            else:
+                wrong += 1
+                confusions.append((sym, match.symbol))
+        per_symbol[sym] = (ok, n_orientations)
+    trials = len(table.symbols) * n_orientations
+    return {
+        "trials": trials,
+        "correct": correct,
+        "rejected": rejected,
+        "wrong": wrong,
+        "accuracy": correct / trials,
+        "per_symbol": per_symbol,
+        "confusions": confusions,
+        "distances_m": np.array(dists),
+        "threshold_m": table.threshold_m,
+    }
+
+
+def format_recognition_table(result: dict, table: TemplateTable | None = None) -> str:
+    """Text report of :func:`recognition_experiment` (and Table 1 if ``table`` is given)."""
+    lines = [
+        f"trials {result['trials']}: correct {result['correct']}, rejected "
+        f"{result['rejected']}, wrong {result['wrong']} "
+        f"(accuracy {100 * result['accuracy']:.1f} %)",
+        f"smallest acceptance radius {result['threshold_m'] * 1e3:.2f} mm; matched distances "
+        + (
+            f"median {np.median(result['distances_m']) * 1e3:.2f} mm, "
+            f"max {np.max(result['distances_m']) * 1e3:.2f} mm"
+            if len(result["distances_m"])
+            else "none"
+        ),
+    ]
+    if table is not None:
+        nn = table.nearest_neighbours()
+        lines.append("symbol  NN  distance_mm  correct/trials")
+        for s, (t, d) in nn.items():
+            ok, n = result["per_symbol"].get(s, (0, 0))
+            lines.append(f"{s:>6}  {t:>2}  {d:11.1f}  {ok}/{n}")
+    if result["confusions"]:
+        lines.append("errors: " + ", ".join(f"{a}->{b}" for a, b in result["confusions"]))
+    return "\n".join(lines)
+
+
+def _aruco_frame(pose_world, landmark, design, params, ceiling_bgr, marker_img) -> np.ndarray:
+    """A frame like the camera's with an ArUco marker of the card's footprint at the card's pose."""
+    x, y, psi = landmark.card_pose_world
+    side_m = math.sqrt(design.width_m * design.height_m)
+    s = params.metres_per_pixel
+    rx, ry, rt = pose_world
+    # card centre and orientation in the robot frame, then in pixels (eqs. 1-2)
+    c_r = rotation_matrix(-rt) @ (np.array([x, y]) - np.array([rx, ry]))
+    ang = psi - rt
+    n = marker_img.shape[0]
+    k = side_m / s / n  # image pixels per marker pixel
+    ca, sa = math.cos(ang), math.sin(ang)
+    # marker pixel (j, i) centre -> robot frame -> pixel; rows flip (eq. 2)
+    a = np.array([[k * ca, k * sa], [-k * sa, k * ca]])
+    centre_px = np.array([params.origin_col_px + c_r[0] / s, params.origin_row_px - c_r[1] / s])
+    t = centre_px - a @ np.array([(n - 1) / 2, (n - 1) / 2])
+    m = np.hstack([a, t[:, None]])
+    frame = np.empty(params.image_shape + (3,), np.uint8)
+    frame[:] = np.round(ceiling_bgr).astype(np.uint8)
+    cv2.warpAffine(
+        cv2.cvtColor(marker_img, cv2.COLOR_GRAY2BGR),
+        m,
+        (params.image_width_px, params.image_height_px),
+        dst=frame,
+        flags=cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_TRANSPARENT,
+    )
+    return frame
+
+
+def bench_vision(
+    n_frames: int = 40,
+    rng: np.random.Generator | None = None,
+    params: RobotParams | None = None,
+    repeats: int = 5,
+    degradation=None,
+) -> dict:
+    """Time observe + classify against ``cv2.aruco`` detectMarkers on the same frames.
+
+    Frames: one card of the default design under a robot at a random pose
+    near it (whole card in view), rendered by :class:`ceilnav.camera.CeilingCamera`;
+    the ArUco frames put a DICT_4X4_50 marker of the card's footprint (a square
+    of the card's area, ``cv2.aruco.generateImageMarker``) at the card's pose on
+    the same ceiling. The tracked sequence is the robot driving past a card
+    (0.1 m/s at 7 frames/s, turning slowly), observed through a
+    :class:`~ceilnav.vision.Tracker`. Every timing runs on one OpenCV thread,
+    the two methods interleaved frame by frame so that machine load hits both
+    alike. Each frame is timed ``repeats`` times and its fastest run kept (the
+    cost without preemption by other processes); each figure is the median of
+    these over the frames.
+
+    Parameters
+    ----------
+    n_frames : int
+        Frames of each kind.
+    rng : numpy.random.Generator, optional
+        Draws symbols and poses; seed 0 if None.
+    params : RobotParams, optional
+        Camera geometry.
+    repeats : int
+        Timing passes over the frames.
+    degradation : ceilnav.camera.Degradation, optional
+        Applied to every frame (both kinds); clean frames if None.
+
+    Returns
+    -------
+    dict
+        ``observe_classify_ms``, ``tracked_ms``, ``aruco_ms``, ``ratio``
+        (aruco / ours, full frames), ``tracked_ratio`` (aruco / tracked),
+        ``recognised`` and ``aruco_detected`` (fractions of frames),
+        ``n_frames``, ``repeats``.
+    """
+    from .camera import CeilingCamera
+    from .landmarks import DEFAULT_DESIGN, SYMBOLS, Landmark
+
+    params = params if params is not None else RobotParams()
+    rng = rng if rng is not None else np.random.default_rng(0)
+    if not (isinstance(n_frames, int) and n_frames >= 1):
+        raise ValueError(f"n_frames must be an int >= 1, got {n_frames!r}")
+    if not (isinstance(repeats, int) and repeats >= 1):
+        raise ValueError(f"repeats must be an int >= 1, got {repeats!r}")
+    table = default_table(params)
+    dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)
+    detector = cv2.aruco.ArucoDetector(dictionary, cv2.aruco.DetectorParameters())
+    side_m = math.sqrt(DEFAULT_DESIGN.width_m * DEFAULT_DESIGN.height_m)
+    side_px = int(round(side_m / params.metres_per_pixel))
+    marker = cv2.aruco.generateImageMarker(dictionary, 7, side_px)
+    ours, theirs, truth = [], [], []
+    for _ in range(n_frames):
+        sym = SYMBOLS[int(rng.integers(len(SYMBOLS)))]
+        lm = Landmark(sym, 0.0, 0.0, float(rng.uniform(-np.pi, np.pi)))
+        cam = CeilingCamera([lm], params)
+        for _attempt in range(50):
+            pose = np.array(
+                [rng.uniform(-0.2, 0.2), rng.uniform(-0.1, 0.1), rng.uniform(-np.pi, np.pi)]
+            )
+            if cam.landmarks_in_view(pose, margin_px=4):
+                break
+        ours.append(cam.capture(pose, degradation, rng=rng))
+        aruco = _aruco_frame(pose, lm, DEFAULT_DESIGN, params, cam.colours.ceiling_bgr, marker)
+        if degradation is not None:
+            from .camera import degrade
+
+            aruco = degrade(aruco, degradation, rng)
+        theirs.append(aruco)
+        truth.append(sym)
+    # tracked sequence: drive past one card
+    lm = Landmark("7", 0.0, 0.0, 0.3)
+    cam = CeilingCamera([lm], params)
+    speed = params.max_linear_speed_m_s / params.frame_rate_hz
+    seq = [
+        cam.capture(
+            np.array([-0.15 + speed * k * 0.5, 0.02, 0.01 * k]), degradation, rng=rng
+        )
+        for k in range(n_frames)
+    ]
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        t_ours = np.full((repeats, n_frames), np.inf)
+        t_aruco = np.full((repeats, n_frames), np.inf)
+        t_track = np.full((repeats, n_frames), np.inf)
+        recognised = detected = 0
+        for rep in range(repeats):
+            for k, (frame, aruco_frame, sym) in enumerate(zip(ours, theirs, truth, strict=True)):
+                t0 = time.perf_counter()
+                obs = observe(frame, params)
+                matches = [table.classify(o) for o in obs]
+                t1 = time.perf_counter()
+                corners, ids, _ = detector.detectMarkers(aruco_frame)
+                t2 = time.perf_counter()
+                t_ours[rep, k] = t1 - t0
+                t_aruco[rep, k] = t2 - t1
+                if rep == 0:
+                    recognised += any(m is not None and m.symbol == sym for m in matches)
+                    detected += ids is not None and 7 in ids.ravel().tolist()
+            tracker = Tracker(params)
+            for k, frame in enumerate(seq):
+                t0 = time.perf_counter()
+                obs = tracker.update(frame)
+                for o in obs:
+                    table.classify(o)
+                t_track[rep, k] = time.perf_counter() - t0
+    finally:
+        cv2.setNumThreads(threads)
+    ours_ms = 1e3 * float(np.median(t_ours.min(axis=0)))
+    aruco_ms = 1e3 * float(np.median(t_aruco.min(axis=0)))
+    track_ms = 1e3 * float(np.median(t_track.min(axis=0)))
+    return {
+        "observe_classify_ms": ours_ms,
+        "tracked_ms": track_ms,
+        "aruco_ms": aruco_ms,
+        "ratio": aruco_ms / ours_ms,
+        "tracked_ratio": aruco_ms / track_ms,
+        "recognised": recognised / n_frames,
+        "aruco_detected": detected / n_frames,
+        "n_frames": n_frames,
+        "repeats": repeats,
+    }
+
+
+def format_bench(result: dict) -> str:
+    """Text report of :func:`bench_vision`."""
+    return "\n".join(
+        [
+            f"{result['n_frames']} frames x {result['repeats']} repeats, 800 x 480, "
+            "one OpenCV thread",
+            f"observe + classify, full frame : {result['observe_classify_ms']:.3f} ms/frame "
+            f"(recognised {100 * result['recognised']:.0f} %)",
+            f"observe + classify, tracked    : {result['tracked_ms']:.3f} ms/frame",
+            f"cv2.aruco detectMarkers        : {result['aruco_ms']:.3f} ms/frame "
+            f"(detected {100 * result['aruco_detected']:.0f} %)",
+            f"ratio aruco / ours             : {result['ratio']:.2f} (full), "
+            f"{result['tracked_ratio']:.2f} (tracked)",
+        ]
+    )

@@ -1,0 +1,913 @@
+"""The landmark detection pipeline of the paper's Figure 8, with OpenCV.
+
+The paper's FPGA pipeline is colour space transformation, histogram
+equalisation, colour detection (blue and yellow), filtering, blob analysis and
+tracking. Here it runs coarse to fine, which keeps a whole 800 x 480 frame near
+half a millisecond on one core (see :func:`ceilnav.recognition.bench_vision`):
+
+1. **Colour space transformation** -- a 1/4-scale copy of the frame
+   (nearest-neighbour, so colours are not mixed) is converted to HSV.
+2. **Colour detection** -- blue (hue ``blue_hue_deg``, default 180-270 deg) and
+   yellow (``yellow_hue_deg``, 30-80 deg) by hue and saturation. The
+   saturation bound adapts to the scene (0.15 above the median saturation,
+   i.e. the ceiling's, which a colour cast raises); the value has only a low
+   bound, because equalising V over a mostly grey frame pushes the dark blue
+   glyph towards V = 0 (the pitfall of a global histogram equalisation).
+3. **Filtering** -- the external contours of blue | yellow are filled, which
+   joins a glyph to its card across the mixed, grey-looking blue/yellow edge
+   pixels and drops isolated specks (blobs smaller than a partial card).
+4. **Blob analysis** -- a blob must hold both colours, a plausible blue
+   fraction and almost no blue on its rim (a landmark is a yellow card
+   *containing* blue). To be ``complete`` it must also have a plausible card
+   area, a convex (solidity) and rectangular (fill of the minimum-area
+   rectangle) outline at full resolution, and no contact with the image border.
+5. **Histogram equalisation, locally** -- inside each card's box the
+   illumination is flattened with a gain plane fitted to the ceiling around the
+   card, and each full-resolution pixel is unmixed (``cv2.transform``) into
+   fractions of the card's own blue, yellow and ceiling colours, measured on
+   the coarse image. This normalises gain, gradient and colour cast the way the
+   paper's equalisation does, and gives soft (fractional) weights at edges,
+   hence sub-pixel centroids (a few hundredths of a pixel on a clean frame).
+   When the ceiling around the card shows noise, soft weights are kept only
+   within 2 px of each colour's 50 % contour, so noise far from an edge adds
+   nothing. :func:`stages` shows the paper's V
+   equalisation inside each box for comparison.
+6. **Centroids and feature moments** -- moments of the soft weights give F and
+   B (robot frame, metres, eq. 2) and, with the half-plane of the bisector of F
+   and B drawn anti-aliased into the box, the moments that
+   :func:`ceilnav.features.feature_points` turns into F1, B1, F2, B2 (eqs. 6-8).
+7. **Tracking** -- :class:`Tracker` (or ``observe(frame, prior_boxes=...)``)
+   searches only around the boxes of the previous frame and re-detects on the
+   whole frame every ``redetect_every`` frames or when a track is lost.
+
+Pixel coordinates follow OpenCV: integer (c, r) is the centre of pixel column c,
+row r (as :mod:`ceilnav.camera` renders).
+
+References
+----------
+.. [1] Shih & Ku (2016), section 5.1 and Figure 8; eqs. (2), (6)-(8).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from .features import HalfPlaneSums, feature_points, landmark_frame, landmark_to_robot
+from .frames import robot_to_pixel
+from .robot import RobotParams
+
+__all__ = [
+    "VisionParams",
+    "Observation",
+    "observe",
+    "stages",
+    "Tracker",
+    "validate_frame",
+]
+
+_DEFAULT_ROBOT = RobotParams()
+
+
+@dataclass(frozen=True)
+class VisionParams:
+    """Thresholds of the detection pipeline (the defaults suit printed cards).
+
+    Parameters
+    ----------
+    coarse_factor : int
+        Down-sampling of the detection image (4: 800 x 480 -> 200 x 120).
+    blue_hue_deg, yellow_hue_deg : tuple of float
+        Accepted hue ranges in degrees (printed blue is roughly 200-250 deg,
+        yellow 40-65 deg; the defaults leave room for colour casts).
+    min_saturation : float
+        Minimum HSV saturation (0-1) of a blue or yellow pixel (the bound used is
+        the larger of this and the image's mean saturation + 0.15, capped at 0.6).
+    min_value : float
+        Minimum raw HSV value (0-1); only rejects near-black noise.
+    card_side_m : tuple of float
+        Side lengths (metres) between which a complete card's area must lie.
+    blue_fraction : tuple of float
+        Accepted blue share of a card's pixels.
+    max_blue_on_rim : float
+        Largest share of a blob's rim that may be blue (a card's rim is yellow).
+    min_solidity, min_rect_fill : float
+        Outline checks for ``complete``, at full resolution: area / convex-hull
+        area and area / minimum-area-rectangle area (whole cards: >= 0.97).
+    box_margin_px : int
+        Margin (full-resolution pixels) of the measurement box around a blob.
+    track_margin_px : int
+        Search margin around a tracked box (motion between frames).
+    ramp : float
+        Soft weights map an unmixed colour fraction linearly from ``[ramp,
+        1 - ramp]`` to ``[0, 1]``; this removes the noise floor and saturates
+        the interior while keeping edges area-preserving.
+    smooth_px : int
+        Side of the box filter applied in the card's box before unmixing
+        (1 = none). Being linear and symmetric it moves no centroid, and it
+        divides the sensor and demosaicing noise by about ``smooth_px``.
+    """
+
+    coarse_factor: int = 4
+    blue_hue_deg: tuple[float, float] = (180.0, 270.0)
+    yellow_hue_deg: tuple[float, float] = (30.0, 80.0)
+    min_saturation: float = 0.30
+    min_value: float = 0.10
+    card_side_m: tuple[float, float] = (0.09, 0.40)
+    blue_fraction: tuple[float, float] = (0.03, 0.75)
+    max_blue_on_rim: float = 0.25
+    min_solidity: float = 0.95
+    min_rect_fill: float = 0.94
+    box_margin_px: int = 6
+    track_margin_px: int = 40
+    ramp: float = 0.12
+    smooth_px: int = 1
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.coarse_factor, int) and 1 <= self.coarse_factor <= 8):
+            raise ValueError(f"coarse_factor must be an int in 1..8, got {self.coarse_factor!r}")
+        for name in ("blue_hue_deg", "yellow_hue_deg", "card_side_m", "blue_fraction"):
+            lo, hi = getattr(self, name)
+            if not (0 <= lo < hi):
+                raise ValueError(f"{name} must be (low, high) with 0 <= low < high")
+        if not 0 <= self.ramp < 0.5:
+            raise ValueError(f"ramp must be in [0, 0.5), got {self.ramp!r}")
+        for name in ("smooth_px", "box_margin_px", "track_margin_px"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= (1 if name == "smooth_px" else 0)):
+                raise ValueError(f"{name} must be a non-negative int (smooth_px >= 1), got {v!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class Observation:
+    """One landmark seen in one frame.
+
+    Attributes
+    ----------
+    F, B : numpy.ndarray, shape (2,)
+        Centres of the blue (foreground) and yellow (background) pixels in the
+        robot frame, metres (eq. 2).
+    F_px, B_px : numpy.ndarray, shape (2,)
+        The same in pixels (column, row), sub-pixel.
+    n_blue, n_yellow : int
+        Pixel counts (the soft weights summed and rounded).
+    complete : bool
+        True when the whole card is seen: no contact with the image border, a
+        plausible card area and a card-like (convex, rectangular) outline.
+    touches_border : bool
+        The card reaches the image border.
+    box_px : tuple of int
+        Bounding box ``(col0, row0, col1, row1)`` (end exclusive) of the card.
+    sums : HalfPlaneSums
+        Moments of the blue and yellow weights in robot-frame metres, split by
+        the bisector of F and B; :func:`ceilnav.features.feature_points` uses them.
+    area_px : int
+        Card area (blue + yellow), pixels.
+    solidity, rect_fill : float
+        Outline measures behind ``complete`` (see :class:`VisionParams`).
+    """
+
+    F: np.ndarray
+    B: np.ndarray
+    F_px: np.ndarray
+    B_px: np.ndarray
+    n_blue: int
+    n_yellow: int
+    complete: bool
+    touches_border: bool
+    box_px: tuple[int, int, int, int]
+    sums: HalfPlaneSums = field(repr=False)
+    area_px: int = 0
+    solidity: float = 1.0
+    rect_fill: float = 1.0
+
+    @property
+    def origin_robot(self) -> np.ndarray:
+        """Landmark-frame origin (F + B) / 2 in the robot frame, eq. (6)."""
+        return 0.5 * (self.F + self.B)
+
+    @property
+    def alpha_rad(self) -> float:
+        """Angle of F -> B in the robot frame, eq. (7)."""
+        return landmark_frame(self.F, self.B)[1]
+
+    def feature_points(self):
+        """The feature points of this observation, see :func:`ceilnav.features.feature_points`."""
+        return feature_points(self)
+
+
+def validate_frame(frame, params: RobotParams = _DEFAULT_ROBOT) -> np.ndarray:
+    """Check that ``frame`` is a uint8 BGR image of the camera's size.
+
+    Parameters
+    ----------
+    frame : numpy.ndarray
+        Candidate camera frame.
+    params : RobotParams
+        Gives the expected shape ``(image_height_px, image_width_px, 3)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        The frame.
+
+    Raises
+    ------
+    ValueError
+        If the frame is None, not an array, empty, not 3-D, without 3 channels,
+        not uint8, or not of the camera's size.
+    """
+    h, w = params.image_shape
+    expected = f"a uint8 BGR image of shape ({h}, {w}, 3)"
+    if frame is None:
+        raise ValueError(f"frame is None; expected {expected}")
+    if not isinstance(frame, np.ndarray):
+        raise ValueError(f"frame must be a numpy array ({expected}), got {type(frame).__name__}")
+    if frame.size == 0:
+        raise ValueError(f"frame is empty (shape {frame.shape}); expected {expected}")
+    if frame.ndim != 3:
+        raise ValueError(
+            f"frame must have 3 dimensions, got ndim={frame.ndim}; expected {expected}"
+        )
+    if frame.shape[2] != 3:
+        raise ValueError(
+            f"frame must have 3 channels (BGR), got {frame.shape[2]}; expected {expected}"
+        )
+    if frame.dtype != np.uint8:
+        raise ValueError(f"frame dtype must be uint8, got {frame.dtype}; expected {expected}")
+    if frame.shape[:2] != (h, w):
+        raise ValueError(f"frame has shape {frame.shape}; expected {expected}")
+    return frame
+
+
+# ---------------------------------------------------------------------------------------------
+# coarse stage: colour detection, filtering, blob analysis
+
+
+@dataclass(frozen=True, eq=False)
+class _Candidate:
+    box_coarse: tuple[int, int, int, int]  # x, y, w, h in the coarse image of the region
+    blob_box: tuple[int, int, int, int]  # tight x, y, w, h of the blob, coarse
+    label_mask: np.ndarray  # uint8 0/255 of the blob inside box_coarse
+    ref_bgr: np.ndarray  # (3, 3): columns blue, yellow, ceiling
+    gain_plane: np.ndarray | None  # relative gain k0 + k1 c + k2 r (full-res pixels) or None
+    region_origin: tuple[int, int]  # full-res (col, row) of the coarse image's (0, 0)
+    touches_region: bool
+    gate_needed: bool  # another blob lies near: restrict the weights to this blob
+    noisy: bool  # sensor noise high enough to need the edge band
+    plausible_shape: bool
+
+
+def _fit_gain_plane(grey, ring, origin_px, f: int, min_change: float = 0.02):
+    """Relative illumination gain ``k0 + k1 c + k2 r`` around a card, or None if flat.
+
+    A least-squares plane through the brightness of the ceiling pixels in
+    ``ring`` (coarse image, pixel pitch ``f`` full-resolution pixels, pixel
+    (0, 0) at full-resolution ``origin_px``), normalised to mean 1 there; the
+    sums come from two image-moment calls. None when there are too few ring
+    pixels, they are saturated or dark, or the gain changes by less than
+    ``min_change`` across the box.
+    """
+    mr = cv2.moments(ring, True)
+    n = mr["m00"]
+    if n < 12:
+        return None
+    ml = cv2.moments(cv2.bitwise_and(grey, ring))
+    mean = ml["m00"] / n
+    if mean < 15.0 or mean > 245.0:
+        return None  # dark or saturated ceiling: its brightness says nothing about the gain
+    xm, ym = mr["m10"] / n, mr["m01"] / n
+    scc, srr, scr = mr["mu20"], mr["mu02"], mr["mu11"]
+    det = scc * srr - scr * scr
+    if det <= 1e-6 * max(scc * srr, 1.0):
+        return None  # the ring pixels are collinear: no plane
+    bc = (ml["m10"] - xm * ml["m00"]) / mean
+    br = (ml["m01"] - ym * ml["m00"]) / mean
+    k1 = (srr * bc - scr * br) / det / f  # per full-resolution pixel
+    k2 = (scc * br - scr * bc) / det / f
+    h, w = grey.shape
+    if (abs(k1) * w + abs(k2) * h) * f < min_change:
+        return None
+    c_m = origin_px[0] + f * xm
+    r_m = origin_px[1] + f * ym
+    return np.array([1.0 - k1 * c_m - k2 * r_m, k1, k2])
+
+
+def _hue_bounds(deg: tuple[float, float]) -> tuple[int, int]:
+    return int(math.floor(deg[0] / 2.0)), min(int(math.ceil(deg[1] / 2.0)), 180)
+
+
+def _colour_masks(hsv: np.ndarray, vp: VisionParams) -> tuple[np.ndarray, np.ndarray]:
+    """Blue and yellow masks by hue and saturation.
+
+    The saturation bound adapts to the scene: at least ``vp.min_saturation``
+    and at least 0.15 above the mean saturation of the image (mostly the
+    ceiling's, which a colour cast raises), but never above 0.6.
+    """
+    mean_s = cv2.mean(hsv)[1]
+    s_lo = max(int(round(vp.min_saturation * 255)), min(int(mean_s) + 38, 153))
+    v_lo = int(round(vp.min_value * 255))
+    b0, b1 = _hue_bounds(vp.blue_hue_deg)
+    y0, y1 = _hue_bounds(vp.yellow_hue_deg)
+    blue = cv2.inRange(hsv, (b0, s_lo, v_lo), (b1, 255, 255))
+    yellow = cv2.inRange(hsv, (y0, s_lo, v_lo), (y1, 255, 255))
+    return blue, yellow
+
+
+_K3 = np.ones((3, 3), np.uint8)
+_K5 = np.ones((5, 5), np.uint8)
+_K7 = np.ones((7, 7), np.uint8)
+
+
+def _coarse(frame: np.ndarray, region, vp: VisionParams):
+    """Coarse image of a region, its colour masks and the card mask (blue | yellow)."""
+    x0, y0, x1, y1 = region
+    f = vp.coarse_factor
+    wc, hc = (x1 - x0) // f, (y1 - y0) // f
+    small = cv2.resize(frame[y0:y1, x0:x1], (wc, hc), interpolation=cv2.INTER_NEAREST)
+    hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
+    blue, yellow = _colour_masks(hsv, vp)
+    return small, hsv, blue, yellow, cv2.bitwise_or(blue, yellow)
+
+
+def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejected=False):
+    """Blob analysis on the coarse image of ``region``: landmark-like blobs.
+
+    The blobs are the external contours of blue | yellow, filled (so a glyph
+    separated from its background by mixed, grey-looking edge pixels stays
+    inside its card).
+    """
+    small, _, blue, yellow, card = _coarse(frame, region, vp)
+    f = vp.coarse_factor
+    hc, wc = card.shape
+    contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    s_c = params.metres_per_pixel * f
+    min_full = (vp.card_side_m[0] / s_c) ** 2
+    max_full = (vp.card_side_m[1] / s_c) ** 2 * 2.0  # the largest card at any angle
+    min_partial = 0.08 * min_full
+    out, rejected = [], []
+    boxes = [cv2.boundingRect(cnt) for cnt in contours]
+    for i, cnt in enumerate(contours):
+        x, y, w, h = boxes[i]
+        if w * h < min_partial:
+            continue
+        # the blob's pixels, in its box with a 3-pixel frame for the rim and the ring
+        xa, ya = max(x - 3, 0), max(y - 3, 0)
+        xb, yb = min(x + w + 3, wc), min(y + h + 3, hc)
+        lab = np.zeros((yb - ya, xb - xa), np.uint8)
+        cv2.drawContours(lab, [cnt], 0, 255, -1, offset=(-xa, -ya))
+        area = cv2.countNonZero(lab)
+        reason = None
+        if area < min_partial or area > max_full:
+            reason = "area"
+        else:
+            bl = cv2.bitwise_and(blue[ya:yb, xa:xb], lab)
+            yl = cv2.bitwise_and(yellow[ya:yb, xa:xb], lab)
+            nb, ny = cv2.countNonZero(bl), cv2.countNonZero(yl)
+            if nb == 0 or ny == 0:
+                reason = "one colour"
+            elif not vp.blue_fraction[0] <= nb / (nb + ny) <= vp.blue_fraction[1]:
+                reason = "blue fraction"
+            else:
+                # the rim: the blob's outline pixels (the contour, all points)
+                rim = cnt[:, 0, :]
+                n_blue_rim = int(np.count_nonzero(blue[rim[:, 1], rim[:, 0]]))
+                if n_blue_rim > vp.max_blue_on_rim * len(rim):
+                    reason = "blue on rim"
+        if reason is not None:
+            if keep_rejected:
+                rejected.append(((x, y, w, h), reason))
+            continue
+        touches = x == 0 or y == 0 or x + w == wc or y + h == hc
+        gate_needed = any(
+            bx < xb + 1 and xa - 1 < bx + bw and by < yb + 1 and ya - 1 < by + bh
+            for j, (bx, by, bw, bh) in enumerate(boxes)
+            if j != i
+        )
+        plausible = min_full <= area <= max_full  # the outline is checked at full resolution
+        # reference colours: blue and yellow of the blob, the ceiling ring around it
+        ssub = small[ya:yb, xa:xb]
+        # the ceiling ring: the box's 3-pixel frame around the blob, minus the blob's
+        # immediate neighbours (mixed edge colours) and anything coloured
+        ring = cv2.bitwise_not(cv2.bitwise_or(cv2.dilate(lab, _K3), card[ya:yb, xa:xb]))
+        n_ring = cv2.countNonZero(ring)
+        ref_b = cv2.mean(ssub, bl)[:3]
+        ref_y = cv2.mean(ssub, yl)[:3]
+        spread = math.inf
+        if n_ring >= 3:
+            mean_c, sd_c = cv2.meanStdDev(ssub, mask=ring)
+            ref_c = mean_c.ravel().tolist()
+            spread = float(sd_c.max())
+        else:
+            ref_c = [max(ref_y)] * 3
+        # the ring's spread (noise, texture, illumination) against the ramp's noise floor
+        contrast = max(abs(a - b) for a, b in zip(ref_y, ref_c, strict=True))
+        noisy = spread > 0.08 * vp.ramp * contrast
+        refs = np.array([ref_b, ref_y, ref_c], dtype=float).T
+        # illumination: a gain plane fitted to the ceiling ring (when the ring is not
+        # flat); the references are brought to the ring's mean gain (blue and yellow
+        # measured near the blob centre)
+        ox, oy = region[0] + xa * f, region[1] + ya * f  # full-res pixel of ssub[0, 0]
+        gain_plane = None
+        if n_ring >= 12 and spread > 1.0:
+            grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
+            gain_plane = _fit_gain_plane(grey, ring, (ox, oy), f)
+        if gain_plane is not None:
+            cx, cy = region[0] + f * (x + 0.5 * w), region[1] + f * (y + 0.5 * h)
+            g = gain_plane[0] + gain_plane[1] * cx + gain_plane[2] * cy
+            refs[:, :2] /= min(max(g, 0.2), 5.0)
+        out.append(
+            _Candidate(
+                box_coarse=(xa, ya, xb - xa, yb - ya),
+                blob_box=(x, y, w, h),
+                label_mask=lab,
+                ref_bgr=refs,
+                gain_plane=gain_plane,
+                region_origin=(region[0], region[1]),
+                touches_region=touches,
+                gate_needed=gate_needed,
+                noisy=noisy,
+                plausible_shape=plausible,
+            )
+        )
+    if keep_rejected:
+        return out, rejected, (small, blue, yellow, card)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# fine stage: soft weights, sub-pixel centroids, half-plane moments
+
+
+def _unmix_matrix(ref_bgr: np.ndarray, ramp: float) -> np.ndarray | None:
+    """3x4 affine map from BGR to soft weights (0-255) of blue, yellow and the whole card.
+
+    Each pixel is modelled as the ceiling colour C plus fractions a, b of the
+    differences (blue - C) and (yellow - C), i.e. a mixture whose fractions sum
+    to one; (a, b) is the least-squares solution. (A free-gain model, fractions
+    not summing to one, is ill-conditioned: blue and yellow are complementary,
+    their mixture is grey like the ceiling; the gain is removed beforehand.)
+    The fractions are then mapped from ``[ramp, 1 - ramp]`` to 0-255. None if
+    the colours are too close to tell apart.
+    """
+    (b0, y0, c0), (b1, y1, c1), (b2, y2, c2) = ref_bgr.tolist()
+    u = (b0 - c0, b1 - c1, b2 - c2)  # blue - ceiling
+    v = (y0 - c0, y1 - c1, y2 - c2)  # yellow - ceiling
+    uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
+    vv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+    uv = u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+    det = uu * vv - uv * uv
+    # well conditioned: both colours differ from the ceiling and from each other
+    if min(uu, vv) < 100.0 or det < (0.05 * max(uu, vv)) ** 2:
+        return None
+    gain = 255.0 / (1.0 - 2.0 * ramp)
+    pa = [gain * (vv * u[i] - uv * v[i]) / det for i in range(3)]  # rows of the pseudo-inverse
+    pb = [gain * (uu * v[i] - uv * u[i]) / det for i in range(3)]
+    cc = (c0, c1, c2)
+    oa = -sum(pa[i] * cc[i] for i in range(3)) - gain * ramp
+    ob = -sum(pb[i] * cc[i] for i in range(3)) - gain * ramp
+    pc = [pa[i] + pb[i] for i in range(3)]  # card = blue + yellow fractions
+    oc = oa + ob + gain * ramp
+    return np.array([pa + [oa], pb + [ob], pc + [oc]], np.float32)
+
+
+def _flatten_gain(roi: np.ndarray, cand: _Candidate, c0: int, r0: int, f: int) -> np.ndarray:
+    """Divide a box of the frame by the fitted relative illumination gain (a plane).
+
+    The inverse gain is sampled on a coarse grid and bilinearly up-sampled, which
+    reproduces a plane exactly.
+    """
+    h, w = roi.shape[:2]
+    k = cand.gain_plane
+    hs, ws = -(-h // f) + 1, -(-w // f) + 1
+    cols = c0 - 0.5 + f * (np.arange(ws) + 0.5)
+    rows = r0 - 0.5 + f * (np.arange(hs) + 0.5)
+    g = k[0] + k[1] * cols[None, :] + k[2] * rows[:, None]
+    inv = np.clip(np.rint(128.0 / np.maximum(g, 0.2)), 0, 255).astype(np.uint8)
+    inv3 = cv2.merge([inv, inv, inv])
+    full = cv2.resize(inv3, (ws * f, hs * f), interpolation=cv2.INTER_LINEAR)[:h, :w]
+    return cv2.multiply(roi, full, scale=1.0 / 128.0)
+
+
+
+
+def _half_plane_mask(shape, origin_px, direction, lo=(0, 0)) -> np.ndarray:
+    """Anti-aliased 0-255 mask of the half-plane ``(p - origin) . direction > 0``.
+
+    ``shape`` is (h, w) or (h, w, channels); the mask has that shape.
+    """
+    h, w = shape[:2]
+    big = 2.0 * (h + w)
+    ox, oy = float(origin_px[0]) - lo[0], float(origin_px[1]) - lo[1]
+    dx, dy = float(direction[0]) * big, float(direction[1]) * big
+    nx, ny = -dy, dx
+    poly = np.array(
+        [
+            [ox + nx, oy + ny],
+            [ox - nx, oy - ny],
+            [ox - nx + dx, oy - ny + dy],
+            [ox + nx + dx, oy + ny + dy],
+        ]
+    )
+    mask = np.zeros(shape, np.uint8)
+    cv2.fillConvexPoly(mask, (poly * 16.0).astype(np.int32), (255, 255, 255), cv2.LINE_AA, 4)
+    return mask
+
+
+def _moments(w: np.ndarray, cols: np.ndarray, rows: np.ndarray) -> tuple[float, float, float]:
+    """Zeroth and first moments (sum w, sum w c, sum w r) of a 0-255 weight image."""
+    cs = cv2.reduce(w, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]
+    rs = cv2.reduce(w, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[:, 0]
+    return float(cs.sum()) / 255.0, float(cols @ cs) / 255.0, float(rows @ rs) / 255.0
+
+
+def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, weights_out=None):
+    """Sub-pixel F, B and the half-plane moments of one candidate, at full resolution."""
+    f = vp.coarse_factor
+    hf, wf = frame.shape[:2]
+    xa, ya, wa, ha = cand.box_coarse
+    ox, oy = cand.region_origin
+    m = vp.box_margin_px
+    # full-resolution box of the blob's coarse pixels plus a margin
+    bx, by, bw, bh = cand.blob_box
+    c0 = max(ox + bx * f - m, 0)
+    r0 = max(oy + by * f - m, 0)
+    c1 = min(ox + (bx + bw) * f + m, wf)
+    r1 = min(oy + (by + bh) * f + m, hf)
+    unmix = _unmix_matrix(cand.ref_bgr, vp.ramp)
+    if unmix is None:
+        return None
+    roi = frame[r0:r1, c0:c1]
+    if cand.gain_plane is not None:
+        roi = _flatten_gain(roi, cand, c0, r0, f)
+    if vp.smooth_px > 1:
+        # a linear, symmetric filter moves no centroid but divides the noise
+        roi = cv2.blur(roi, (vp.smooth_px, vp.smooth_px))
+    weights = cv2.transform(roi, unmix)
+    if cand.gate_needed:
+        # gate: the blob (dilated by one coarse pixel), at full resolution
+        gate_full = cv2.resize(
+            cv2.dilate(cand.label_mask, _K3), (wa * f, ha * f), interpolation=cv2.INTER_NEAREST
+        )
+        gate = np.zeros((r1 - r0, c1 - c0), np.uint8)
+        gx, gy = ox + xa * f - c0, oy + ya * f - r0
+        sx0, sy0 = max(-gx, 0), max(-gy, 0)
+        sx1 = min(wa * f, gate.shape[1] - gx)
+        sy1 = min(ha * f, gate.shape[0] - gy)
+        gate[gy + sy0 : gy + sy1, gx + sx0 : gx + sx1] = gate_full[sy0:sy1, sx0:sx1]
+        weights = cv2.bitwise_and(weights, weights, mask=gate)
+    if cand.noisy:
+        # soft weights only within 2 px of each colour's 50 % contour: no noise far from edges
+        band = cv2.dilate(cv2.threshold(weights, 127, 255, cv2.THRESH_BINARY)[1], _K5)
+        weights = cv2.bitwise_and(weights, band)
+    wb, wy, wc = cv2.split(weights)  # blue, yellow, card (blue + yellow)
+    cols = np.arange(c0, c1, dtype=float)
+    rows = np.arange(r0, r1, dtype=float)
+    bm, bc, br = _moments(wb, cols, rows)
+    ym, yc, yr = _moments(wy, cols, rows)
+    if bm < 4.0 or ym < 4.0:
+        return None
+    F_px = np.array([bc / bm, br / bm])
+    B_px = np.array([yc / ym, yr / ym])
+    d = B_px - F_px
+    norm = math.hypot(d[0], d[1])
+    if norm < 1e-6:
+        return None
+    half = _half_plane_mask(wb.shape, 0.5 * (F_px + B_px), d / norm, lo=(c0, r0))
+    bpm, bpc, bpr = _moments(cv2.multiply(wb, half, scale=1.0 / 255.0), cols, rows)
+    ypm, ypc, ypr = _moments(cv2.multiply(wy, half, scale=1.0 / 255.0), cols, rows)
+    if weights_out is not None:
+        weights_out.append(((r0, r1, c0, c1), wb, wy))
+
+    s = params.metres_per_pixel
+    oc, orow = params.origin_col_px, params.origin_row_px
+
+    def robot_first(mass, sc, sr):
+        return np.array([s * (sc - oc * mass), s * (orow * mass - sr)])
+
+    sums = HalfPlaneSums(
+        blue_mass=bm,
+        yellow_mass=ym,
+        blue_first=robot_first(bm, bc, br),
+        yellow_first=robot_first(ym, yc, yr),
+        blue_pos_mass=bpm,
+        yellow_pos_mass=ypm,
+        blue_pos_first=robot_first(bpm, bpc, bpr),
+        yellow_pos_first=robot_first(ypm, ypc, ypr),
+    )
+    # contact with the image border: card weight on the frame's outermost pixels
+    touches = bool(
+        (r0 == 0 and wc[0].max() > 64)
+        or (r1 == hf and wc[-1].max() > 64)
+        or (c0 == 0 and wc[:, 0].max() > 64)
+        or (c1 == wf and wc[:, -1].max() > 64)
+    )
+    # outline of the card at full resolution: convex and rectangular when seen whole
+    card = cv2.threshold(wc, 127, 255, cv2.THRESH_BINARY)[1]
+    contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    solidity = rect_fill = 0.0
+    if contours:
+        cnt = max(contours, key=cv2.contourArea)
+        half_perimeter = 0.5 * cv2.arcLength(cnt, True)
+        hull = cv2.contourArea(cv2.convexHull(cnt)) + half_perimeter
+        (_, (rw, rh), _) = cv2.minAreaRect(cnt)
+        area = bm + ym
+        solidity = min(area / max(hull, 1.0), 1.0)
+        rect_fill = min(area / max((rw + 1.0) * (rh + 1.0), 1.0), 1.0)
+    whole = solidity >= vp.min_solidity and rect_fill >= vp.min_rect_fill
+    return Observation(
+        F=sums.blue_first / bm,
+        B=sums.yellow_first / ym,
+        F_px=F_px,
+        B_px=B_px,
+        n_blue=int(round(bm)),
+        n_yellow=int(round(ym)),
+        complete=bool(cand.plausible_shape and whole and not touches),
+        touches_border=touches,
+        box_px=(c0, r0, c1, r1),
+        sums=sums,
+        area_px=int(round(bm + ym)),
+        solidity=solidity,
+        rect_fill=rect_fill,
+    )
+
+
+def _merge_regions(regions):
+    regions = [list(r) for r in regions]
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(regions)):
+            for j in range(i + 1, len(regions)):
+                a, b = regions[i], regions[j]
+                if a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]:
+                    regions[i] = [
+                        min(a[0], b[0]),
+                        min(a[1], b[1]),
+                        max(a[2], b[2]),
+                        max(a[3], b[3]),
+                    ]
+                    del regions[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    return [tuple(r) for r in regions]
+
+
+def _track_regions(prior_boxes, shape, vp: VisionParams):
+    h, w = shape
+    f = vp.coarse_factor
+    m = vp.track_margin_px
+    regions = []
+    for box in prior_boxes:
+        try:
+            c0, r0, c1, r1 = (int(round(float(v))) for v in box)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"prior box must be (col0, row0, col1, row1), got {box!r}") from exc
+        if not (c0 < c1 and r0 < r1):
+            raise ValueError(f"prior box must have col0 < col1 and row0 < row1, got {box!r}")
+        c0, r0 = max(c0 - m, 0), max(r0 - m, 0)
+        c1, r1 = min(c1 + m, w), min(r1 + m, h)
+        # align to the coarse grid so that coarse pixels sample the same columns and rows
+        c0, r0 = c0 - c0 % f, r0 - r0 % f
+        c1, r1 = min(c1 + (-c1) % f, w), min(r1 + (-r1) % f, h)
+        if c1 - c0 >= 2 * f and r1 - r0 >= 2 * f:
+            regions.append((c0, r0, c1, r1))
+    return _merge_regions(regions)
+
+
+def observe(
+    frame,
+    params: RobotParams = _DEFAULT_ROBOT,
+    *,
+    vision: VisionParams | None = None,
+    prior_boxes=None,
+) -> list[Observation]:
+    """Detect and measure the landmark cards in one camera frame.
+
+    Parameters
+    ----------
+    frame : numpy.ndarray
+        uint8 BGR image of shape ``(params.image_height_px, params.image_width_px, 3)``.
+    params : RobotParams, optional
+        Camera geometry (eq. 2): image size, robot origin pixel, metres per pixel.
+    vision : VisionParams, optional
+        Pipeline thresholds; ``VisionParams()`` by default.
+    prior_boxes : sequence of (col0, row0, col1, row1), optional
+        Boxes of the cards in the previous frame (``Observation.box_px``). Only
+        these neighbourhoods (plus ``vision.track_margin_px``) are searched; if a
+        card reaches the edge of its search region the whole frame is searched.
+        An empty sequence searches the whole frame.
+
+    Returns
+    -------
+    list of Observation
+        One per landmark-like blob, sorted by distance of the landmark origin
+        from the robot origin; ``[]`` when there is none.
+
+    Raises
+    ------
+    ValueError
+        If the frame is not a uint8 BGR image of the camera's size, or a prior box
+        is malformed.
+
+    References
+    ----------
+    Shih & Ku (2016), Figure 8, eqs. (2), (6)-(8).
+    """
+    validate_frame(frame, params)
+    vp = vision if vision is not None else VisionParams()
+    h, w = frame.shape[:2]
+    full = (0, 0, w - w % vp.coarse_factor, h - h % vp.coarse_factor)
+    cands = None
+    if prior_boxes is not None and len(prior_boxes) > 0:
+        cands = []
+        for region in _track_regions(prior_boxes, (h, w), vp):
+            found = _candidates(frame, region, params, vp)
+            at_edge = [
+                c
+                for c in found
+                if c.touches_region
+                and _touches_inner_edge(c, region, (h, w), vp)
+            ]
+            if at_edge or not found:
+                cands = None
+                break
+            cands.extend(found)
+    if cands is None:
+        cands = _candidates(frame, full, params, vp)
+    obs = [o for o in (_measure(frame, c, params, vp) for c in cands) if o is not None]
+    obs.sort(key=lambda o: float(np.hypot(*o.origin_robot)))
+    return obs
+
+
+def _touches_inner_edge(c: _Candidate, region, shape, vp: VisionParams) -> bool:
+    """True if a candidate touches an edge of its search region that is not the frame edge."""
+    f = vp.coarse_factor
+    x0, y0, x1, y1 = region
+    h, w = shape
+    xa, ya, wa, ha = c.box_coarse
+    wc, hc = (x1 - x0) // f, (y1 - y0) // f
+    return bool(
+        (xa == 0 and x0 > 0)
+        or (ya == 0 and y0 > 0)
+        or (xa + wa >= wc and x1 < w - f)
+        or (ya + ha >= hc and y1 < h - f)
+    )
+
+
+class Tracker:
+    """Carry the cards' boxes from frame to frame (the paper's tracking stage).
+
+    Parameters
+    ----------
+    params : RobotParams, optional
+        Camera geometry.
+    vision : VisionParams, optional
+        Pipeline thresholds.
+    redetect_every : int, optional
+        Search the whole frame every this many frames (7: once a second at the
+        paper's 7 frames/s) so that cards entering the view are picked up.
+
+    Examples
+    --------
+    >>> tracker = Tracker()
+    >>> # for frame in frames: observations = tracker.update(frame)
+    """
+
+    def __init__(
+        self,
+        params: RobotParams = _DEFAULT_ROBOT,
+        vision: VisionParams | None = None,
+        redetect_every: int = 7,
+    ) -> None:
+        if not (isinstance(redetect_every, int) and redetect_every >= 1):
+            raise ValueError(f"redetect_every must be an int >= 1, got {redetect_every!r}")
+        self.params = params
+        self.vision = vision if vision is not None else VisionParams()
+        self.redetect_every = redetect_every
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the tracked boxes."""
+        self.boxes: list[tuple[int, int, int, int]] = []
+        self.frame_index = 0
+
+    def update(self, frame) -> list[Observation]:
+        """Observe one frame, searching near the previous boxes when there are any.
+
+        Parameters
+        ----------
+        frame : numpy.ndarray
+            uint8 BGR camera frame.
+
+        Returns
+        -------
+        list of Observation
+            As :func:`observe`.
+        """
+        full = not self.boxes or self.frame_index % self.redetect_every == 0
+        obs = observe(
+            frame, self.params, vision=self.vision, prior_boxes=None if full else self.boxes
+        )
+        self.boxes = [o.box_px for o in obs]
+        self.frame_index += 1
+        return obs
+
+
+def stages(
+    frame, params: RobotParams = _DEFAULT_ROBOT, vision: VisionParams | None = None
+) -> dict[str, np.ndarray]:
+    """The intermediate images of the pipeline, for display (Figure 8).
+
+    Parameters
+    ----------
+    frame : numpy.ndarray
+        uint8 BGR camera frame.
+    params : RobotParams, optional
+        Camera geometry.
+    vision : VisionParams, optional
+        Pipeline thresholds.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        In pipeline order: ``"input"`` (BGR), ``"hsv"`` (the coarse HSV image
+        shown as BGR of its channels H, S, V), ``"equalised"`` (BGR with V
+        equalised inside each card box), ``"blue"`` and ``"yellow"`` (coarse
+        colour masks), ``"filtered"`` (coarse blobs: filled external contours),
+        ``"blobs"`` (BGR with accepted boxes in green and rejected blobs in red),
+        ``"weights_blue"`` and ``"weights_yellow"`` (full-resolution soft weights,
+        0-255) and ``"tracking"`` (BGR with F, B, the u-axis and the feature
+        points drawn).
+
+    Raises
+    ------
+    ValueError
+        As :func:`validate_frame`.
+    """
+    validate_frame(frame, params)
+    vp = vision if vision is not None else VisionParams()
+    h, w = frame.shape[:2]
+    f = vp.coarse_factor
+    full = (0, 0, w - w % f, h - h % f)
+    cands, rejected, (small, blue, yellow, card) = _candidates(
+        frame, full, params, vp, keep_rejected=True
+    )
+    hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
+    contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    filled = np.zeros_like(card)
+    cv2.drawContours(filled, contours, -1, 255, -1)
+    weights = []
+    obs = [o for o in (_measure(frame, c, params, vp, weights) for c in cands) if o is not None]
+    equalised = frame.copy()
+    wb_full = np.zeros((h, w), np.uint8)
+    wy_full = np.zeros((h, w), np.uint8)
+    for (r0, r1, c0, c1), wb, wy in weights:
+        box_hsv = cv2.cvtColor(frame[r0:r1, c0:c1], cv2.COLOR_BGR2HSV)
+        box_hsv[:, :, 2] = cv2.equalizeHist(np.ascontiguousarray(box_hsv[:, :, 2]))
+        equalised[r0:r1, c0:c1] = cv2.cvtColor(box_hsv, cv2.COLOR_HSV2BGR)
+        wb_full[r0:r1, c0:c1] = np.maximum(wb_full[r0:r1, c0:c1], wb)
+        wy_full[r0:r1, c0:c1] = np.maximum(wy_full[r0:r1, c0:c1], wy)
+    blobs = frame.copy()
+    for (x, y, bw, bh), reason in rejected:
+        p0, p1 = (x * f, y * f), ((x + bw) * f, (y + bh) * f)
+        cv2.rectangle(blobs, p0, p1, (0, 0, 255), 2)
+        cv2.putText(blobs, reason, (p0[0], max(p0[1] - 4, 12)), 0, 0.45, (0, 0, 255), 1)
+    tracking = frame.copy()
+    for o in obs:
+        c0, r0, c1, r1 = o.box_px
+        colour = (0, 200, 0) if o.complete else (0, 140, 255)
+        cv2.rectangle(blobs, (c0, r0), (c1, r1), colour, 2)
+        cv2.rectangle(tracking, (c0, r0), (c1, r1), colour, 1)
+        fpx, bpx = o.F_px, o.B_px
+        cv2.arrowedLine(tracking, _ipt(fpx), _ipt(bpx), (0, 0, 255), 2, cv2.LINE_AA, 0, 0.3)
+        cv2.circle(tracking, _ipt(fpx), 4, (255, 0, 0), -1, cv2.LINE_AA)
+        cv2.circle(tracking, _ipt(bpx), 4, (0, 255, 255), -1, cv2.LINE_AA)
+        fp = feature_points(o)
+        pts_px = robot_to_pixel(landmark_to_robot(fp.points, fp.origin, fp.alpha_rad), params)
+        for i, p in enumerate(pts_px):
+            col = (255, 0, 0) if i % 2 == 0 else (0, 160, 255)
+            cv2.circle(tracking, _ipt(p), 6 if i == 0 else 3, col, 2 if i == 0 else -1, cv2.LINE_AA)
+    hsv_show = hsv.copy()
+    hsv_show[:, :, 0] = (hsv[:, :, 0].astype(np.uint16) * 255 // 180).astype(np.uint8)
+    return {
+        "input": frame.copy(),
+        "hsv": hsv_show,
+        "equalised": equalised,
+        "blue": blue,
+        "yellow": yellow,
+        "filtered": filled,
+        "blobs": blobs,
+        "weights_blue": wb_full,
+        "weights_yellow": wy_full,
+        "tracking": tracking,
+    }
+
+
+def _ipt(p) -> tuple[int, int]:
+    return int(round(float(p[0]))), int(round(float(p[1])))

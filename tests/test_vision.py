@@ -1,0 +1,318 @@
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from ceilnav.camera import CeilingCamera, Degradation, Disc, Rectangle, Stripe
+from ceilnav.features import feature_points
+from ceilnav.frames import pixel_to_robot, robot_to_pixel, world_to_robot
+from ceilnav.landmarks import SYMBOLS, Landmark
+from ceilnav.robot import RobotParams
+from ceilnav.vision import Observation, Tracker, VisionParams, observe, stages
+
+BLUE = (188, 92, 38)
+YELLOW = (62, 206, 232)
+CEILING = (196, 200, 203)
+
+
+# -- frames drawn in the test with cv2 -------------------------------------------------
+def drawn_frame(cards, ss=4, shape=(480, 800)):
+    """Anti-aliased frame of yellow cards with a blue glyph, and the true centres (px).
+
+    cards: list of (centre (c, r), width_px, height_px, angle_deg, glyph). The glyph is
+    drawn with cv2.putText in the upper part of the card. Returns (frame, [(F, B), ...]).
+    """
+    h, w = shape
+    labels = np.zeros((h * ss, w * ss), np.uint8)
+    truths = []
+    for (c, r), cw, ch, ang, glyph in cards:
+        canvas = np.ones((ch * ss, cw * ss), np.uint8)
+        scale = 3.0 * ss * cw / 120.0
+        cv2.putText(canvas, glyph, (int(0.15 * cw * ss), int(0.55 * ch * ss)),
+                    cv2.FONT_HERSHEY_SIMPLEX, scale, 2, int(3 * scale))
+        m = cv2.getRotationMatrix2D((cw * ss / 2 - 0.5, ch * ss / 2 - 0.5), ang, 1.0)
+        m[:, 2] += np.array([(c + 0.5) * ss - 0.5, (r + 0.5) * ss - 0.5]) - np.array(
+            [cw * ss / 2 - 0.5, ch * ss / 2 - 0.5]
+        )
+        one = cv2.warpAffine(canvas, m, (w * ss, h * ss), flags=cv2.INTER_NEAREST)
+        labels = np.maximum(labels, one)
+        rows, cols = np.nonzero(one == 2)
+        F = np.array([cols.mean(), rows.mean()])
+        rows, cols = np.nonzero(one == 1)
+        B = np.array([cols.mean(), rows.mean()])
+        truths.append(((F + 0.5) / ss - 0.5, (B + 0.5) / ss - 0.5))
+    lut = np.array([CEILING, YELLOW, BLUE] + [(0, 0, 0)] * 253, np.uint8)
+    big = lut[labels]
+    return cv2.resize(big, (w, h), interpolation=cv2.INTER_AREA), truths
+
+
+def camera_truth(lm, pose, params=None):
+    params = params if params is not None else RobotParams()
+    F = robot_to_pixel(world_to_robot(lm.F_world, pose), params)
+    B = robot_to_pixel(world_to_robot(lm.B_world, pose), params)
+    return F, B
+
+
+def angle_err_deg(a, b):
+    return abs(math.degrees(math.remainder(a - b, 2 * math.pi)))
+
+
+def alpha_px(F, B):
+    # eq. (7) in the robot frame from pixel points (rows flip)
+    return math.atan2(-(B[1] - F[1]), B[0] - F[0])
+
+
+# -- input validation ---------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "frame, match",
+    [
+        (None, "None"),
+        ([[1, 2, 3]], "numpy array"),
+        (np.zeros((0, 800, 3), np.uint8), "empty"),
+        (np.zeros((480, 800), np.uint8), "3 dimensions"),
+        (np.zeros((480, 800, 4), np.uint8), "3 channels"),
+        (np.zeros((480, 800, 3), np.float32), "uint8"),
+        (np.zeros((240, 400, 3), np.uint8), r"\(480, 800, 3\)"),
+    ],
+)
+def test_bad_frames_raise_value_error(frame, match):
+    with pytest.raises(ValueError, match=match):
+        observe(frame)
+    with pytest.raises(ValueError, match=match):
+        stages(frame)
+
+
+def test_bad_params_and_prior_boxes():
+    frame = np.full((480, 800, 3), CEILING, np.uint8)
+    with pytest.raises(ValueError, match="prior box"):
+        observe(frame, prior_boxes=[(10, 10, 5, 20)])
+    with pytest.raises(ValueError, match="prior box"):
+        observe(frame, prior_boxes=[("a", 1, 2, 3)])
+    with pytest.raises(ValueError, match="coarse_factor"):
+        VisionParams(coarse_factor=0)
+    with pytest.raises(ValueError, match="redetect_every"):
+        Tracker(redetect_every=0)
+
+
+def test_no_landmark_gives_empty_list():
+    rng = np.random.default_rng(0)
+    plain = np.full((480, 800, 3), CEILING, np.uint8)
+    assert observe(plain) == []
+    noisy = np.clip(plain + rng.normal(0, 12, plain.shape), 0, 255).astype(np.uint8)
+    assert observe(noisy) == []
+    assert observe(np.zeros((480, 800, 3), np.uint8)) == []
+
+
+# -- accuracy ---------------------------------------------------------------------------
+def test_drawn_card_sub_pixel():
+    frame, truths = drawn_frame([((420, 230), 140, 190, 33.0, "7")])
+    obs = observe(frame)
+    assert len(obs) == 1
+    o = obs[0]
+    F, B = truths[0]
+    assert isinstance(o, Observation) and o.complete and not o.touches_border
+    assert np.hypot(*(o.F_px - F)) < 0.3
+    assert np.hypot(*(o.B_px - B)) < 0.3
+    assert angle_err_deg(o.alpha_rad, alpha_px(F, B)) < 0.5
+    np.testing.assert_allclose(o.F, pixel_to_robot(o.F_px))
+    np.testing.assert_allclose(o.B, pixel_to_robot(o.B_px))
+    c0, r0, c1, r1 = o.box_px
+    assert c0 <= F[0] <= c1 and r0 <= F[1] <= r1
+
+
+@pytest.mark.parametrize(
+    "symbol, phi, pose",
+    [
+        ("7", 0.0, (0.0, 0.0, 0.0)),
+        ("A", 1.0, (0.05, -0.03, 0.7)),
+        ("Q", -2.2, (-0.12, 0.06, 2.9)),
+        ("0", 2.5, (0.1, 0.0, -1.3)),
+        ("W", -0.4, (-0.2, -0.08, -2.4)),
+    ],
+)
+def test_camera_frames_accuracy(symbol, phi, pose):
+    lm = Landmark(symbol, 0.01, -0.02, phi)
+    cam = CeilingCamera([lm])
+    assert cam.landmarks_in_view(pose, margin_px=3) == [lm]
+    frame = cam.capture(pose)
+    obs = observe(frame)
+    assert len(obs) == 1 and obs[0].complete
+    o = obs[0]
+    F, B = camera_truth(lm, pose)
+    assert np.hypot(*(o.F_px - F)) < 1.0
+    assert np.hypot(*(o.B_px - B)) < 1.0
+    # against the card as rendered (the image's own truth): the 0.5 deg requirement
+    Fr, Br = rendered_truth(lm, pose)
+    assert angle_err_deg(o.alpha_rad, alpha_px(Fr, Br)) < 0.5
+    # against the design's analytic F, B (eq. 7: alpha = phi - theta); the camera's
+    # texture differs from the design's fine raster by up to ~0.25 px, hence the margin
+    assert angle_err_deg(o.alpha_rad, alpha_px(F, B)) < 0.8
+    assert angle_err_deg(o.alpha_rad, phi - pose[2]) < 0.8
+    np.testing.assert_allclose(feature_points(o).origin, o.origin_robot)
+
+
+def rendered_truth(lm, pose, params=None):
+    """F and B (pixels) of the card exactly as the camera renders it (its texture raster)."""
+    params = params if params is not None else RobotParams()
+    k = 1.0 / params.metres_per_pixel
+    card, blue = lm.design.render_coverage(lm.symbol, k, 4, pad_px=2)
+    yellow = card - blue
+    rows, cols = np.indices(card.shape)
+    h, w = card.shape
+    x = (cols + 0.5 - w / 2) / k
+    y = (h / 2 - rows - 0.5) / k
+
+    def centre(m):
+        return np.array([(x * m).sum(), (y * m).sum()]) / m.sum()
+
+    out = []
+    for m in (blue, yellow):
+        p_world = lm.card_to_world(centre(m))
+        out.append(robot_to_pixel(world_to_robot(p_world, pose), params))
+    return out
+
+
+def test_all_symbols_against_the_rendered_truth():
+    rng = np.random.default_rng(21)
+    f_err, a_err = [], []
+    for s in SYMBOLS:
+        lm = Landmark(s, 0.0, 0.0, rng.uniform(-np.pi, np.pi))
+        cam = CeilingCamera([lm])
+        pose = (rng.uniform(-0.1, 0.1), rng.uniform(-0.05, 0.05), rng.uniform(-np.pi, np.pi))
+        assert cam.landmarks_in_view(pose, margin_px=3)
+        o = observe(cam.capture(pose))[0]
+        F, B = rendered_truth(lm, pose)
+        f_err += [np.hypot(*(o.F_px - F)), np.hypot(*(o.B_px - B))]
+        a_err.append(angle_err_deg(o.alpha_rad, alpha_px(F, B)))
+    assert max(f_err) < 0.15
+    assert max(a_err) < 0.3
+
+
+def test_two_landmarks_give_two_observations():
+    lms = [Landmark("3", -0.2, 0.0, 0.4), Landmark("K", 0.22, 0.03, -1.9)]
+    pose = (0.0, 0.0, 0.2)
+    obs = observe(CeilingCamera(lms).capture(pose))
+    assert len(obs) == 2
+    assert all(o.complete for o in obs)
+    for lm in lms:
+        F, _ = camera_truth(lm, pose)
+        assert min(np.hypot(*(o.F_px - F)) for o in obs) < 1.0
+
+
+def test_drawn_cards_two_and_touching_border():
+    frame, truths = drawn_frame(
+        [((200, 240), 120, 170, -20.0, "K"), ((560, 250), 120, 170, 75.0, "2")]
+    )
+    obs = observe(frame)
+    assert len(obs) == 2
+    for F, _ in truths:
+        assert min(np.hypot(*(o.F_px - F)) for o in obs) < 0.3
+
+
+def test_card_cut_by_the_border_is_incomplete():
+    lm = Landmark("5", 0.0, 0.0, 0.3)
+    pose = (-0.44, 0.0, 0.0)  # card at the right edge, partly outside the image
+    frame = CeilingCamera([lm]).capture(pose)
+    obs = observe(frame)
+    assert len(obs) == 1
+    assert obs[0].touches_border and not obs[0].complete
+
+
+def test_distractors_are_not_reported():
+    distractors = [
+        Rectangle(-0.3, 0.15, 0.12, 0.08, 0.3, BLUE),  # blue poster
+        Disc(0.3, -0.15, 0.07, YELLOW),  # yellow lamp
+        Stripe(-0.45, -0.25, 0.45, -0.2, 0.02, BLUE),  # blue cable
+        Rectangle(0.3, 0.15, 0.1, 0.1, 0.0, YELLOW),  # yellow next to blue, not inside
+        Rectangle(0.3, 0.15 + 0.09, 0.1, 0.08, 0.0, BLUE),
+    ]
+    frame = CeilingCamera([], distractors=distractors).capture((0.0, 0.0, 0.0))
+    assert [o for o in observe(frame) if o.complete] == []
+    lm = Landmark("8", -0.02, -0.01, 1.1)
+    frame = CeilingCamera([lm], distractors=distractors).capture((0.0, 0.0, 0.0))
+    complete = [o for o in observe(frame) if o.complete]
+    assert len(complete) == 1
+    F, _ = camera_truth(lm, (0.0, 0.0, 0.0))
+    assert np.hypot(*(complete[0].F_px - F)) < 1.0
+
+
+def test_partly_hidden_card_is_incomplete():
+    lm = Landmark("E", 0.0, 0.0, 0.0)
+    corners = lm.corners_world()
+    c = corners[2]
+    hide = Rectangle(c[0], c[1], 0.12, 0.12, 0.4, CEILING)
+    frame = CeilingCamera([lm], occluders=[hide]).capture((0.0, 0.0, 0.0))
+    obs = observe(frame)
+    assert len(obs) == 1 and not obs[0].complete and not obs[0].touches_border
+
+
+DEGRADATIONS = {
+    "dark_gradient": Degradation(gain=0.5, gradient=0.8, gradient_angle_rad=0.7),
+    "bright_gradient": Degradation(gain=1.5, gradient=0.6, gradient_angle_rad=2.0),
+    "noise": Degradation(noise_sigma=10.0),
+    "defocus": Degradation(defocus_sigma_px=1.5),
+    "motion": Degradation(motion_blur_px=5.0, motion_blur_angle_rad=0.4),
+    "cast": Degradation(colour_cast=(0.8, 1.0, 1.2)),
+    "bayer": Degradation(bayer=True),
+    "combined": Degradation(noise_sigma=6.0, gain=0.6, gradient=0.5, defocus_sigma_px=1.0,
+                            colour_cast=(0.9, 1.0, 1.1), bayer=True),
+}
+
+
+@pytest.mark.parametrize("name", sorted(DEGRADATIONS))
+def test_robust_to_degradations(name):
+    rng = np.random.default_rng(11)
+    lm = Landmark("R", 0.0, 0.0, 0.6)
+    pose = (0.08, -0.04, -0.9)
+    frame = CeilingCamera([lm]).capture(pose, DEGRADATIONS[name], rng=rng)
+    obs = observe(frame)
+    assert len(obs) == 1 and obs[0].complete
+    F, B = camera_truth(lm, pose)
+    assert np.hypot(*(obs[0].F_px - F)) < 1.0
+    assert np.hypot(*(obs[0].B_px - B)) < 1.0
+
+
+def test_stages_show_every_step():
+    lm = Landmark("4", 0.0, 0.0, 0.5)
+    frame = CeilingCamera([lm], distractors=[Disc(0.3, 0.15, 0.05, YELLOW)]).capture(
+        (0.02, 0.0, 0.3)
+    )
+    st = stages(frame)
+    assert list(st) == [
+        "input", "hsv", "equalised", "blue", "yellow", "filtered", "blobs",
+        "weights_blue", "weights_yellow", "tracking",
+    ]
+    for key in ("input", "equalised", "blobs", "tracking"):
+        assert st[key].shape == frame.shape and st[key].dtype == np.uint8
+    for key in ("blue", "yellow", "filtered"):
+        assert st[key].shape == (120, 200)
+    assert st["weights_blue"].shape == (480, 800)
+    # the soft blue weights are centred on F
+    o = observe(frame)[0]
+    w = st["weights_blue"].astype(float)
+    rows, cols = np.indices(w.shape)
+    centre = np.array([(w * cols).sum(), (w * rows).sum()]) / w.sum()
+    assert np.hypot(*(centre - o.F_px)) < 0.05
+    assert st["yellow"].any() and st["blue"].any()
+
+
+def test_tracker_follows_a_moving_card_like_full_search():
+    lm = Landmark("7", 0.0, 0.0, 0.3)
+    cam = CeilingCamera([lm])
+    tracker = Tracker(redetect_every=100)
+    for k in range(8):
+        pose = (-0.1 + 0.012 * k, 0.01 * k, 0.05 * k)
+        frame = cam.capture(pose)
+        tracked = tracker.update(frame)
+        full = observe(frame)
+        assert len(tracked) == len(full) == 1
+        # the same up to the scene-adaptive saturation bound (region vs whole frame)
+        np.testing.assert_allclose(tracked[0].F_px, full[0].F_px, atol=0.02)
+        np.testing.assert_allclose(tracked[0].B_px, full[0].B_px, atol=0.02)
+    assert len(tracker.boxes) == 1
+    # a jump out of the tracked box falls back to the full frame
+    frame = cam.capture((0.3, -0.1, 0.0))
+    assert len(tracker.update(frame)) == 1
+    tracker.reset()
+    assert tracker.boxes == []
