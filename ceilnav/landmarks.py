@@ -354,6 +354,10 @@ class CardDesign:
             raise ValueError(f"pad_px must be >= 0, got {pad_px!r}")
         cols = math.ceil(self.width_m * k) + 2 * pad
         rows = math.ceil(self.height_m * k) + 2 * pad
+        if k * ss <= _FINE_PX_PER_M:
+            # Resample the one fine raster that defines the design (and its
+            # centres), so that what the camera sees has the design's F and B.
+            return _resample_fine(self, symbol, k, cols, rows)
         lab = _draw_labels(
             self, symbol, k * ss, cols * ss, rows * ss, (cols * ss / 2, rows * ss / 2)
         )
@@ -509,6 +513,38 @@ def _fine_labels(design: CardDesign, symbol: str) -> np.ndarray:
     lab = _draw_labels(design, symbol, k, cols, rows, (cols / 2, rows / 2))
     lab.setflags(write=False)
     return lab
+
+
+def _resample_fine(design: CardDesign, symbol: str, k: float, cols: int, rows: int):
+    """Area-average the design's fine raster onto a ``cols x rows`` grid of pitch ``1/k``.
+
+    A box filter as wide as one target pixel, then bilinear sampling at the
+    target pixel centres: the coverage keeps the fine raster's area and
+    centroid (to a few hundredths of a target pixel), whatever the ratio of
+    the two pitches.
+    """
+    lab = _fine_labels(design, symbol)
+    fine_rows, fine_cols = lab.shape
+    ratio = _FINE_PX_PER_M / k
+    box = 2 * max(0, int(round((ratio - 1) / 2))) + 1  # odd, so the filter is centred
+    out = []
+    for mask in (lab != LABEL_NONE, lab == LABEL_BLUE):
+        m = cv2.blur(mask.astype(np.float32), (box, box), borderType=cv2.BORDER_CONSTANT)
+        # target pixel centre j + 0.5 sits at card x = (j + 0.5 - cols / 2) / k, which is
+        # fine pixel coordinate x * K + fine_cols / 2 - 0.5 (rows likewise, y down)
+        to_fine = np.array(
+            [
+                [ratio, 0.0, (0.5 - cols / 2) * ratio + fine_cols / 2 - 0.5],
+                [0.0, ratio, (0.5 - rows / 2) * ratio + fine_rows / 2 - 0.5],
+            ]
+        )
+        res = cv2.warpAffine(
+            m, to_fine, (cols, rows), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+            borderMode=cv2.BORDER_CONSTANT, borderValue=0.0,
+        )
+        out.append(res)
+    card, blue = out
+    return card, np.minimum(blue, card)
 
 
 def _grid_m(lab: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -145,10 +145,10 @@ def test_camera_frames_accuracy(symbol, phi, pose):
     # against the card as rendered (the image's own truth): the 0.5 deg requirement
     Fr, Br = rendered_truth(lm, pose)
     assert angle_err_deg(o.alpha_rad, alpha_px(Fr, Br)) < 0.5
-    # against the design's analytic F, B (eq. 7: alpha = phi - theta); the camera's
-    # texture differs from the design's fine raster by up to ~0.25 px, hence the margin
-    assert angle_err_deg(o.alpha_rad, alpha_px(F, B)) < 0.8
-    assert angle_err_deg(o.alpha_rad, phi - pose[2]) < 0.8
+    # against the design's analytic F, B (eq. 7: alpha = phi - theta): the camera
+    # resamples the design's own fine raster, so the same 0.5 deg holds
+    assert angle_err_deg(o.alpha_rad, alpha_px(F, B)) < 0.5
+    assert angle_err_deg(o.alpha_rad, phi - pose[2]) < 0.5
     np.testing.assert_allclose(feature_points(o).origin, o.origin_robot)
 
 
