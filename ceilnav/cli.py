@@ -61,6 +61,12 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     )
 
 
+def _cmd_recognize(args: argparse.Namespace) -> int:
+    from .experiments import recognize_main
+
+    return recognize_main(seed=args.seed, quick=args.quick)
+
+
 def _cmd_route_table(args: argparse.Namespace) -> int:
     from .routemap import table_main
 
@@ -122,6 +128,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--animate", type=Path, default=None, metavar="OUT.gif",
                    help="write an animation of the run")
     p.set_defaults(func=_cmd_mission)
+
+    p = sub.add_parser(
+        "recognize",
+        help="the paper's recognition experiment (36 x 10 orientations) and degradation sweeps",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of orientations and noise (0)")
+    p.add_argument("--quick", action="store_true", help="a smaller run (for a smoke test)")
+    p.set_defaults(func=_cmd_recognize)
 
     p = sub.add_parser(
         "print-landmarks", help="write the 36 landmark cards at true scale on A4 pages (PDF)"

@@ -79,12 +79,18 @@ class Template:
         eq. 7 with the robot aligned with the world x-axis).
     fb_m : float
         |F - B| when the template was recorded.
+    mass_fractions : numpy.ndarray of shape (4,), optional
+        Shares of the card's pixels behind F1, B1, F2, B2 (blue / yellow in each
+        half-plane; they sum to 1, whatever the scale). Beyond the paper: used
+        by :meth:`TemplateTable.classify` as a consistency check that rejects
+        damaged cards whose feature points happen to land near another template.
     """
 
     symbol: str
     points: np.ndarray
     phi_rad: float = 0.0
     fb_m: float = float("nan")
+    mass_fractions: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -146,6 +152,13 @@ class TemplateTable:
         feature points by ``fb_k / |F - B|`` (observed), which removes a change
         of image scale (ceiling height) at the price of one degree of freedom.
         Off by default (the paper's metric comparison).
+    mass_tolerance : float or None
+        Beyond the paper: a match is also rejected when the observation's
+        half-plane pixel shares (:attr:`Template.mass_fractions`) differ from the
+        template's by more than this in the 1-norm (default 0.02, about twice
+        the largest difference of intact cards under noise, blur, gain, colour
+        cast and Bayer demosaicing; a cover over part of a glyph changes them
+        more). None, or a template without mass fractions, skips the check.
 
     Raises
     ------
@@ -165,6 +178,7 @@ class TemplateTable:
         reject_fraction: float = 0.5,
         threshold_m: float | None = None,
         scale_invariant: bool = False,
+        mass_tolerance: float | None = 0.02,
     ) -> None:
         temps = list(templates)
         if not temps:
@@ -192,6 +206,11 @@ class TemplateTable:
         self._points.setflags(write=False)
         self._flat = self._points.reshape(len(temps), 8)
         self.scale_invariant = bool(scale_invariant)
+        if mass_tolerance is not None and not (
+            math.isfinite(mass_tolerance) and mass_tolerance > 0
+        ):
+            raise ValueError(f"mass_tolerance must be None or > 0, got {mass_tolerance!r}")
+        self.mass_tolerance = None if mass_tolerance is None else float(mass_tolerance)
         fb = np.array([t.fb_m for t in temps], dtype=float)
         if self.scale_invariant and not np.all(np.isfinite(fb) & (fb > 0)):
             raise ValueError("a scale-invariant table needs every template's fb_m (|F - B| > 0)")
@@ -235,7 +254,9 @@ class TemplateTable:
         for sym, obs in observations.items():
             fp = feature_points(obs)
             phi = fp.alpha_rad if phi_rad is None else float(phi_rad[sym])
-            temps.append(Template(sym, fp.points.copy(), float(phi), fp.separation))
+            temps.append(
+                Template(sym, fp.points.copy(), float(phi), fp.separation, _mass_fractions(fp))
+            )
         return cls(temps, **kwargs)
 
     @classmethod
@@ -350,12 +371,18 @@ class TemplateTable:
         return {s: float(v) for s, v in zip(self.symbols, d, strict=True)}
 
     def _as_flat(self, observation) -> np.ndarray:
+        return self._features(observation)[0]
+
+    def _features(self, observation) -> tuple[np.ndarray, np.ndarray | None]:
+        """Flat (8,) or, scale-invariant, (K, 8) points, and the mass fractions if known."""
         fb = None
+        masses = None
         if isinstance(observation, Observation):
             fp = feature_points(observation)
-            pts, fb = fp.points, fp.separation
+            pts, fb, masses = fp.points, fp.separation, _mass_fractions(fp)
         elif isinstance(observation, FeaturePoints):
             pts, fb = observation.points, observation.separation
+            masses = _mass_fractions(observation)
         else:
             pts = np.asarray(observation, dtype=float)
         if pts.shape != (4, 2):
@@ -369,8 +396,8 @@ class TemplateTable:
                 raise ValueError(
                     "a scale-invariant table needs an Observation or FeaturePoints (for |F - B|)"
                 )
-            return flat[None, :] * (self._fb[:, None] / fb)
-        return flat
+            return flat[None, :] * (self._fb[:, None] / fb), masses
+        return flat, masses
 
     def classify(self, observation) -> Match | None:
         """Name the landmark of an observation, or None.
@@ -384,7 +411,8 @@ class TemplateTable:
         Returns
         -------
         Match or None
-            The nearest template, or None if it is farther than its acceptance radius.
+            The nearest template, or None if it is farther than its acceptance radius
+            or its half-plane pixel shares disagree (see ``mass_tolerance``).
 
         References
         ----------
@@ -394,10 +422,15 @@ class TemplateTable:
             raise ValueError("classify needs an Observation or feature points, got None")
         if isinstance(observation, Observation) and not observation.complete:
             return None
-        d = self._distance_rows(self._as_flat(observation))
+        flat, masses = self._features(observation)
+        d = self._distance_rows(flat)
         i = int(np.argmin(d))
         if not d[i] <= self._radii[i]:
             return None
+        expected = self.templates[i].mass_fractions
+        if self.mass_tolerance is not None and masses is not None and expected is not None:
+            if float(np.abs(masses - expected).sum()) > self.mass_tolerance:
+                return None
         j = None
         if len(d) > 1:
             d2 = d.copy()
@@ -468,6 +501,11 @@ def _aligned_frames(design, symbols, params: RobotParams, colours=None) -> dict[
         cam = CeilingCamera([lm], params, colours=colours)
         frames[s] = cam.capture(np.zeros(3))
     return frames
+
+
+def _mass_fractions(fp: FeaturePoints) -> np.ndarray | None:
+    total = float(np.sum(fp.masses))
+    return np.asarray(fp.masses, dtype=float) / total if total > 0 else None
 
 
 @functools.lru_cache(maxsize=8)

@@ -36,11 +36,10 @@ def test_default_table_is_cached_and_complete(table):
     assert table["7"].points.shape == (4, 2)
     with pytest.raises(KeyError):
         table["?"]
-    # templates recorded with the robot aligned with the world: phi_k = alpha = 0 here
-    # (the camera's texture and the design's analytic centres differ by up to ~0.25 px,
-    # which alone tilts F -> B by up to ~0.6 deg; see test_vision for the vision's own error)
+    # templates recorded with the robot aligned with the world: phi_k = alpha = 0 here,
+    # within the vision's 0.5 deg alpha accuracy
     for s in SYMBOLS:
-        assert abs(math.remainder(table[s].phi_rad, 2 * math.pi)) < math.radians(1.0)
+        assert abs(math.remainder(table[s].phi_rad, 2 * math.pi)) < math.radians(0.5)
     # the default threshold: half of the smallest template separation
     assert table.threshold_m == pytest.approx(0.5 * table.min_separation_m)
 
@@ -206,3 +205,27 @@ def test_scale_invariant_option_handles_a_higher_ceiling(table):
         assert scaled.classify(o).symbol == s
     with pytest.raises(ValueError, match="scale-invariant"):
         scaled.classify(np.zeros((4, 2)))
+
+
+def test_mass_shares_reject_damaged_cards_that_land_near_another_template(table):
+    """Beyond the paper: a cover over part of a glyph can move its feature points next
+    to another template's; the half-plane pixel shares catch what the distance cannot."""
+    from ceilnav.experiments import rejection_experiment
+
+    plain = TemplateTable(table.templates, mass_tolerance=None)
+
+    def misnamed(tab):
+        d = rejection_experiment(np.random.default_rng(2), table=tab, n_per_kind=1).damaged
+        return int(np.sum((d.predicted != "") & (d.predicted != d.truth))), d
+
+    n_plain, _ = misnamed(plain)
+    n_checked, d = misnamed(table)
+    assert n_plain >= 1
+    assert n_checked == 0
+    assert np.sum(d.predicted == d.truth) > 0  # lightly damaged cards are still named
+
+
+def test_mass_tolerance_is_validated():
+    t = default_table()
+    with pytest.raises(ValueError, match="mass_tolerance"):
+        TemplateTable(t.templates, mass_tolerance=-1.0)
