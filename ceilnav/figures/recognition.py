@@ -1,0 +1,373 @@
+"""Figures of chapter 3: Table 1, the paper's 360 trials, degradation sweeps, ArUco, rejection."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from .. import experiments as ex
+from ..landmarks import SYMBOLS
+from ..plotting import get_ax
+from ..recognition import TemplateTable
+from ..vision import observe
+from . import register
+
+__all__ = [
+    "SWEEP_SEED",
+    "SWEEP_ORIENTATIONS",
+    "PAPER_SEED",
+    "REJECTION_SEED",
+    "plot_table1",
+    "plot_confusion",
+    "plot_sweep",
+    "plot_rejection",
+    "sweep_figure",
+    "scale_invariant_sweep",
+    "table1_figure",
+    "confusion_figure",
+    "rejection_figure",
+    "plot_views",
+    "VIEW_CONDITIONS",
+]
+
+#: (kind, level) of the example views: clean, and where the two methods part.
+VIEW_CONDITIONS = (("noise", 0.0), ("noise", 36.0), ("blur", 6.5), ("gain", 0.1),
+                   ("gain", 3.0), ("scale", 1.05), ("partial", 0.1))
+
+#: Seed and size of the sweeps behind the figures (the notebook uses the same).
+SWEEP_SEED = 2026
+SWEEP_ORIENTATIONS = 1
+#: Seed of the paper's experiment behind the confusion figure.
+PAPER_SEED = 360
+#: Seed of the rejection experiment behind its figure.
+REJECTION_SEED = 17
+#: Scenes per non-landmark kind in the rejection figure.
+REJECTION_PER_KIND = 12
+
+_METHOD_STYLE = {
+    "ceilnav": {"color": "tab:blue", "label": "ceilnav card"},
+    "aruco": {"color": "0.15", "label": "ArUco 4x4 (same footprint)"},
+}
+
+
+def plot_table1(result, ax=None, paper: bool = True):
+    """Nearest-neighbour distance of every landmark (Table 1), with the paper's beside it.
+
+    Parameters
+    ----------
+    result : ceilnav.experiments.Table1
+    ax : matplotlib Axes, optional
+    paper : bool
+        Also plot the paper's Table 1 distances (its own unit) on a right-hand axis.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    ax = get_ax(ax)
+    x = np.arange(len(result.symbols))
+    mm = result.distance_m * 1000
+    ax.bar(x, mm, color="tab:blue", label="ceilnav templates [mm]")
+    for i, nn in enumerate(result.nearest):
+        ax.text(i, mm[i], nn, ha="center", va="bottom", fontsize=7, color="tab:blue")
+    ax.set_xticks(x, list(result.symbols))
+    ax.set_xlim(-0.7, len(x) - 0.3)
+    ax.set_ylabel("distance to nearest neighbour [mm]")
+    ax.set_title("Table 1: nearest neighbour (letter above the bar) and 1-norm distance")
+    if paper:
+        ax2 = ax.twinx()
+        pd = [ex.PAPER_TABLE1[s][1] if s in ex.PAPER_TABLE1 else np.nan for s in result.symbols]
+        ax2.plot(x, pd, "o", color="tab:red", ms=4, label="paper's Table 1 [its unit]")
+        ax2.set_ylabel("paper's distance [unit not stated]", color="tab:red")
+        ax2.set_ylim(0, max(np.nanmax(pd) * 1.15, 1))
+        ax2.grid(False)
+        h1, l1 = ax.get_legend_handles_labels()
+        h2, l2 = ax2.get_legend_handles_labels()
+        ax.legend(h1 + h2, l1 + l2, loc="upper left")
+    ax.set_ylim(0, mm.max() * 1.15)
+    return ax
+
+
+def plot_confusion(result, ax=None):
+    """Confusion matrix of the paper's experiment (rows: truth; last column: rejected)."""
+    ax = get_ax(ax)
+    m = result.confusion
+    syms = list(result.symbols)
+    shown = np.where(m > 0, m, np.nan)
+    im = ax.imshow(shown, cmap="Blues", vmin=0, vmax=max(m.max(), 1))
+    ax.set_xticks(np.arange(len(syms) + 1), [*syms, "rej."], fontsize=7)
+    ax.set_yticks(np.arange(len(syms)), syms, fontsize=7)
+    ax.set_xlabel("named")
+    ax.set_ylabel("landmark shown")
+    ax.grid(False)
+    ax.set_title(f"paper's experiment: {result.trials.n} trials, "
+                 f"{100 * result.accuracy:.1f} % correct")
+    plt.colorbar(im, ax=ax, fraction=0.04, label="trials")
+    return ax
+
+
+def plot_sweep(ours, aruco=None, ax=None, misnamed: bool = True, extra=None):
+    """Accuracy against one degradation, this package's cards beside ArUco.
+
+    Solid: named correctly; dotted: misnamed (the rest was rejected).
+
+    Parameters
+    ----------
+    ours : ceilnav.experiments.SweepResult
+    aruco : ceilnav.experiments.SweepResult, optional
+        The same sweep for ArUco markers.
+    ax : matplotlib Axes, optional
+    misnamed : bool
+        Also draw the misnamed fractions.
+    extra : dict of str to SweepResult, optional
+        More ceilnav variants (e.g. another template table), drawn dashed.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    ax = get_ax(ax)
+    for res in (ours, aruco):
+        if res is None:
+            continue
+        style = _METHOD_STYLE[res.method]
+        ax.plot(res.levels, 100 * res.correct_rate, "o-", color=style["color"],
+                label=f"{style['label']}: correct")
+        if misnamed:
+            ax.plot(res.levels, 100 * res.misnamed_rate, "x:", color=style["color"],
+                    label=f"{style['label']}: misnamed")
+    for k, (label, res) in enumerate((extra or {}).items()):
+        col = ("tab:orange", "tab:purple", "tab:brown")[k % 3]
+        ax.plot(res.levels, 100 * res.correct_rate, "s--", color=col, ms=5, zorder=3,
+                label=f"{label}: correct")
+    spec = ours.spec
+    ax.set_xlabel(spec.label)
+    ax.set_ylabel("trials [%]")
+    ax.set_ylim(-4, 104)
+    n = int(ours.n_per_level[0])
+    ax.set_title(f"{spec.kind}: {n} trials per level and method", fontsize=10)
+    ax.legend(loc="best", fontsize=8)
+    return ax
+
+
+def sweep_figure(ours, aruco=None, extra=None):
+    """A Figure with :func:`plot_sweep` of one sweep."""
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    plot_sweep(ours, aruco, ax, extra=extra)
+    return fig
+
+
+def scale_invariant_sweep(table=None):
+    """The scale sweep of the figures with ``TemplateTable(..., scale_invariant=True)``."""
+    base = ex.default_table() if table is None else table
+    si = TemplateTable(base.templates, scale_invariant=True)
+    return ex.degradation_sweep("scale", rng=np.random.default_rng(SWEEP_SEED),
+                                n_orientations=SWEEP_ORIENTATIONS, table=si)
+
+
+def plot_rejection(result, axes=None):
+    """Non-landmarks (left) and damaged cards (right): what was rejected, named, misnamed.
+
+    Parameters
+    ----------
+    result : ceilnav.experiments.RejectionResult
+    axes : pair of matplotlib Axes, optional
+
+    Returns
+    -------
+    pair of matplotlib Axes
+    """
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(12.0, 4.2))
+    ax0, ax1 = axes
+    kinds = list(ex.NON_LANDMARK_KINDS)
+    nl = result.non_landmarks
+    det = [100 * nl.detected[result.non_landmark_kind == k].mean() for k in kinds]
+    rej = [100 * nl.rejected[result.non_landmark_kind == k].mean() for k in kinds]
+    y = np.arange(len(kinds))
+    ax0.barh(y - 0.2, rej, 0.4, color="tab:green", label="rejected (nothing named)")
+    ax0.barh(y + 0.2, det, 0.4, color="0.6", label="passed the vision as a card candidate")
+    ax0.set_yticks(y, kinds, fontsize=8)
+    ax0.invert_yaxis()
+    ax0.set_xlim(0, 105)
+    ax0.set_xlabel("scenes [%]")
+    ax0.set_title(f"{nl.n} scenes without a landmark: {int(nl.misnamed.sum())} named",
+                  fontsize=10)
+    ax0.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=8, ncol=2)
+    rates = result.damaged_rates()
+    x = np.arange(len(result.damage_levels))
+    bottom = np.zeros(len(x))
+    for name, col in ((ex.CORRECT, "tab:blue"), (ex.REJECTED, "tab:green"),
+                      (ex.MISNAMED, "tab:red")):
+        ax1.bar(x, 100 * rates[name], 0.6, bottom=bottom, color=col, label=name)
+        bottom += 100 * rates[name]
+    ink = [result.ink_fraction[result.damaged.level == lv].mean() for lv in result.damage_levels]
+    ax1.set_xticks(x, [f"{lv:.2f}\n({100 * f:.0f} % ink)" for lv, f in
+                       zip(result.damage_levels, ink, strict=True)], fontsize=8)
+    ax1.set_xlabel("occluder diameter / glyph height (mean share of the ink covered)")
+    ax1.set_ylabel("damaged cards [%]")
+    ax1.set_ylim(0, 118)
+    ax1.set_yticks(np.arange(0, 101, 20))
+    ax1.set_title(f"{result.damaged.n} damaged cards: {int(result.damaged.misnamed.sum())} "
+                  "misnamed", fontsize=10)
+    ax1.legend(loc="upper center", fontsize=8, ncol=3)
+    return ax0, ax1
+
+
+def table1_figure(result):
+    """A Figure with :func:`plot_table1` (the size of ``recognition_table1``)."""
+    fig, ax = plt.subplots(figsize=(11.0, 3.8))
+    plot_table1(result, ax)
+    return fig
+
+
+def confusion_figure(result):
+    """A Figure with :func:`plot_confusion` (the size of ``recognition_paper_confusion``)."""
+    fig, ax = plt.subplots(figsize=(7.5, 6.8))
+    plot_confusion(result, ax)
+    return fig
+
+
+def rejection_figure(result):
+    """A Figure with :func:`plot_rejection` (the size of ``recognition_rejection``)."""
+    fig, axes = plt.subplots(1, 2, figsize=(12.0, 4.2))
+    plot_rejection(result, axes)
+    return fig
+
+
+def plot_views(conditions=VIEW_CONDITIONS, symbol: str = "7", seed: int = 0,
+               half_px: int = 150, fig=None):
+    """One card and one ArUco marker under several degradations, as the camera sees them.
+
+    Each panel is a ``2 * half_px`` square crop around the landmark; its title
+    says whether it was named correctly (ceilnav: the default table; ArUco: its id).
+
+    Parameters
+    ----------
+    conditions : sequence of (str, float)
+        ``(kind, level)`` pairs of :data:`ceilnav.experiments.SWEEPS`.
+    symbol : str
+    seed : int
+    half_px : int
+        Half the side of the crops.
+    fig : matplotlib Figure, optional
+
+    Returns
+    -------
+    matplotlib Figure
+    """
+    if fig is None:
+        fig = plt.figure(figsize=(1.9 * len(conditions), 4.4))
+    axes = fig.subplots(2, len(conditions), squeeze=False)
+    table = ex.default_table()
+    for j, (kind, level) in enumerate(conditions):
+        for i, method in enumerate(("ceilnav", "aruco")):
+            frame = ex.sweep_frames(kind, (level,), symbol=symbol, method=method,
+                                    rng=np.random.default_rng(seed))[0]
+            if method == "ceilnav":
+                names = [m.symbol for m in map(table.classify, observe(frame)) if m]
+            else:
+                names = [SYMBOLS[k] for k in ex.detect_aruco(frame)[0] if k < len(SYMBOLS)]
+            ok = symbol in names
+            rows, cols = frame.shape[:2]
+            r0, c0 = rows // 2 - half_px, cols // 2 - half_px
+            crop = frame[max(r0, 0):r0 + 2 * half_px, max(c0, 0):c0 + 2 * half_px]
+            ax = axes[i, j]
+            ax.imshow(crop[..., ::-1])
+            ax.set_xticks([])
+            ax.set_yticks([])
+            ax.grid(False)
+            for spine in ax.spines.values():
+                spine.set_visible(False)
+            verdict = "named" if ok else ("misnamed" if names else "rejected")
+            ax.set_title(f"{kind} {level:g}: {verdict}" if i == 0 else verdict, fontsize=8,
+                         color="tab:green" if ok else "tab:red")
+            if j == 0:
+                ax.set_ylabel(_METHOD_STYLE[method]["label"].split(" (")[0], fontsize=9)
+    fig.subplots_adjust(left=0.04, right=0.99, top=0.92, bottom=0.02, wspace=0.05, hspace=0.2)
+    return fig
+
+
+# -- registered figures ------------------------------------------------------------------------
+@register("recognition_table1",
+          caption="The paper's Table 1 for the ceilnav templates: each landmark's nearest "
+                  "neighbour and 1-norm distance (mm), beside the paper's values.")
+def fig_table1():
+    """Table 1 as bars."""
+    return table1_figure(ex.table1())
+
+
+@register("recognition_paper_confusion",
+          caption="The paper's experiment: 36 landmarks x 10 orientations, robot underneath; "
+                  "confusion matrix (all on the diagonal).")
+def fig_paper_confusion():
+    """Confusion matrix of the 360 trials."""
+    res = ex.paper_experiment(n_orientations=10, rng=np.random.default_rng(PAPER_SEED))
+    return confusion_figure(res)
+
+
+def _sweep_fig(kind: str):
+    ours, aru = ex.sweep_pair(kind, seed=SWEEP_SEED, n_orientations=SWEEP_ORIENTATIONS)
+    return sweep_figure(ours, aru)
+
+
+@register("recognition_noise", caption="Accuracy against sensor noise: ceilnav cards vs ArUco.")
+def fig_noise():
+    """Noise sweep."""
+    return _sweep_fig("noise")
+
+
+@register("recognition_blur", caption="Accuracy against defocus blur: ceilnav cards vs ArUco.")
+def fig_blur():
+    """Blur sweep."""
+    return _sweep_fig("blur")
+
+
+@register("recognition_gain",
+          caption="Accuracy against illumination gain: ceilnav cards vs ArUco.")
+def fig_gain():
+    """Gain sweep."""
+    return _sweep_fig("gain")
+
+
+@register("recognition_scale",
+          caption="Accuracy against a ceiling-height error (image scale +-10 %): the paper's "
+                  "metric templates are scale-sensitive; scale-invariant templates and ArUco "
+                  "are not.")
+def fig_scale():
+    """Scale sweep, with the scale-invariant templates as a third curve."""
+    ours, aru = ex.sweep_pair("scale", seed=SWEEP_SEED, n_orientations=SWEEP_ORIENTATIONS)
+    return sweep_figure(ours, aru, extra={"ceilnav, scale-invariant templates":
+                                          scale_invariant_sweep()})
+
+
+@register("recognition_offset",
+          caption="Accuracy against the landmark's offset from the image centre.")
+def fig_offset():
+    """Offset sweep."""
+    return _sweep_fig("offset")
+
+
+@register("recognition_partial",
+          caption="Partial views (card cut by the image border): ceilnav never names them; "
+                  "ArUco reads a marker until its black border is cut.")
+def fig_partial():
+    """Partial-view sweep."""
+    return _sweep_fig("partial")
+
+
+@register("recognition_rejection",
+          caption="Non-landmarks are never named; damaged cards are mostly rejected.")
+def fig_rejection():
+    """Rejection of non-landmarks and damaged cards."""
+    res = ex.rejection_experiment(np.random.default_rng(REJECTION_SEED),
+                                  n_per_kind=REJECTION_PER_KIND)
+    return rejection_figure(res)
+
+
+@register("recognition_views",
+          caption="The same card and an ArUco marker of the same footprint under the "
+                  "degradations where the two methods part.")
+def fig_views():
+    """Example frames of the sweeps, ceilnav card above ArUco."""
+    return plot_views()
