@@ -92,6 +92,7 @@ __all__ = [
     "GuidanceResult",
     "Guidance",
     "PAPER_STEP_EVENTS",
+    "STOP_REASONS",
     "observation_centre",
     "observation_alpha",
     "fb_norms",
@@ -109,6 +110,15 @@ class State(IntEnum):
     ARRIVE = 2
     RECOGNISE = 3
 
+
+#: How a mission can end short of its target, by the state that ends it (drawn in the
+#: state diagram of :mod:`ceilnav.figures.guidance`; every stop reason is one of these).
+STOP_REASONS = {
+    "WAIT": ("no_landmark_at_startup",),
+    "MOVE": ("lost", "no_route", "too_many_legs"),
+    "ARRIVE": ("lost", "servo_failed"),
+    "RECOGNISE": ("unrecognised_landmark", "unknown_landmark", "unexpected_landmark"),
+}
 
 #: Event kinds whose frames make the paper's Figure 13 panels (a)-(k), in order of a leg.
 PAPER_STEP_EVENTS = ("start", "leaves", "moves", "arrives", "final")

@@ -268,3 +268,15 @@ def test_relative_move_profiles(classify, profile_kw):
     moving = res.log.state == State.MOVE
     speed = PARAMS.wheel_radius_m * np.abs(res.log.wheel_rates_rad_s[moving]).max(axis=1)
     assert np.all(speed <= 0.08 + 1e-9)  # eq. (10) at the requested V
+
+
+def test_every_stop_reason_is_in_the_state_table():
+    import inspect
+    import re
+
+    from ceilnav import guidance
+
+    raised = set(re.findall(r'_Stop\(\s*"([a-z_]+)"', inspect.getsource(guidance)))
+    listed = {r for reasons in guidance.STOP_REASONS.values() for r in reasons}
+    assert raised and raised <= listed, raised - listed
+    assert set(guidance.STOP_REASONS) == {s.name for s in guidance.State}

@@ -17,7 +17,7 @@ from matplotlib.patches import FancyArrowPatch, FancyBboxPatch, Rectangle
 
 from .. import openloop
 from ..frames import pixel_to_robot, robot_to_world
-from ..guidance import State
+from ..guidance import STOP_REASONS, State
 from ..kinematics import move_increments
 from ..motors import FrequencyDivider, MotionProfile, StepMove, plan_move
 from ..plotting import WHEEL_COLORS, draw_robot, get_ax
@@ -78,12 +78,7 @@ EXAMPLE_TRAPEZOID_ACCEL_M_S2 = 0.5
 STATED_HEADING_ERROR_RAD = math.radians(2.0)
 
 #: Failure exits of the state machine: state -> stop reasons of ceilnav.guidance.
-STATE_EXITS = {
-    "WAIT": ("no_landmark_at_startup",),
-    "MOVE": ("lost", "no_route", "too_many_legs"),
-    "ARRIVE": ("servo_failed",),
-    "RECOGNISE": ("unrecognised_landmark", "unknown_landmark", "unexpected_landmark"),
-}
+STATE_EXITS = STOP_REASONS  # the guidance module's own table of stop reasons
 
 
 # -- shared data -------------------------------------------------------------------------
