@@ -76,8 +76,8 @@ def _cmd_route_table(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from .experiments import bench_vision, format_bench
     from .mission import bench_mission
-    from .recognition import bench_vision, format_bench
 
     print("vision: observe + classify against cv2.aruco on the same frames")
     result = bench_vision(n_frames=args.frames, rng=np.random.default_rng(args.seed),

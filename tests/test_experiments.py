@@ -162,3 +162,14 @@ def test_unknown_landmarks_with_a_uniform_radius_are_rejected():
     with pytest.raises(ValueError, match="no template"):
         ex.unknown_landmark_experiment(np.random.default_rng(0), symbols="F",
                                        base_table=uniform(base.templates[:3]))
+
+
+def test_bench_vision_runs_both_methods_on_matching_frames():
+    # a smoke run: the numbers are timings (printed by `python -m ceilnav bench`), not asserted
+    res = ex.bench_vision(n_frames=3, repeats=1, rng=np.random.default_rng(4))
+    assert res["recognised"] == 1.0 and res["aruco_detected"] == 1.0
+    for key in ("observe_classify_ms", "tracked_ms", "aruco_ms", "ratio", "tracked_ratio"):
+        assert np.isfinite(res[key]) and res[key] > 0
+    assert "ratio aruco / ours" in ex.format_bench(res)
+    with pytest.raises(ValueError, match="n_frames"):
+        ex.bench_vision(n_frames=0)

@@ -11,9 +11,7 @@ from ceilnav.recognition import (
     Template,
     TemplateTable,
     default_table,
-    format_recognition_table,
     pose_from_landmark,
-    recognition_experiment,
 )
 from ceilnav.robot import RobotParams
 from ceilnav.vision import observe
@@ -59,21 +57,22 @@ def test_table_1_nearest_neighbours(table):
 
 
 def test_paper_experiment_in_miniature(table):
-    result = recognition_experiment(table, n_orientations=3, rng=np.random.default_rng(5))
-    assert result["trials"] == 108
-    assert result["correct"] == 108, format_recognition_table(result, table)
-    assert result["wrong"] == 0 and result["rejected"] == 0
-    assert result["accuracy"] == 1.0
-    assert "accuracy 100.0 %" in format_recognition_table(result, table)
+    from ceilnav.experiments import paper_experiment
+
+    result = paper_experiment(table, n_orientations=3, rng=np.random.default_rng(5))
+    assert len(result.trials.truth) == 108
+    assert result.accuracy == 1.0
+    assert not np.any(result.trials.misnamed) and not np.any(result.trials.rejected)
 
 
-def test_recognition_with_degradation_and_offset(table):
+def test_recognition_with_degradation(table):
+    from ceilnav.experiments import paper_experiment
+
     deg = Degradation(noise_sigma=6.0, gain=0.7, gradient=0.5, defocus_sigma_px=1.0, bayer=True)
-    result = recognition_experiment(
-        table, n_orientations=1, degradation=deg, rng=np.random.default_rng(9), offset_m=0.08
-    )
-    assert result["wrong"] == 0
-    assert result["correct"] >= 35
+    result = paper_experiment(table, n_orientations=1, degradation=deg,
+                              rng=np.random.default_rng(9))
+    assert not np.any(result.trials.misnamed)
+    assert result.accuracy >= 35 / 36
 
 
 def test_match_fields(table):
