@@ -79,7 +79,46 @@ def test_cli_unknown_figure_is_one_clear_error(tmp_path, capsys):
 def test_cli_help_lists_commands():
     res = subprocess.run([sys.executable, "-m", "ceilnav", "--help"], capture_output=True,
                          text=True, check=True)
-    assert "figures" in res.stdout
+    for command in ("figures", "mission", "recognize", "print-landmarks", "bench", "route-table"):
+        assert command in res.stdout
+
+
+def test_cli_mission_json(capsys):
+    assert main(["mission", "--from", "2", "--to", "7", "--seed", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["visited"] == ["2", "1", "6", "7"] and out["reached"] is True
+    assert out["final_position_error_m"] < 0.005
+    for key in ("reason", "time_s", "final_heading_error_deg", "path_length_m"):
+        assert key in out
+
+
+def test_cli_mission_unknown_landmark_is_one_line(capsys):
+    assert main(["mission", "--to", "Q"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "'Q'" in err[0]
+
+
+def test_cli_route_table_and_a_malformed_map(tmp_path, capsys):
+    assert main(["route-table"]) == 0
+    assert "349" in capsys.readouterr().out
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"landmarks": [\n')
+    assert main(["route-table", "--map", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "line 2" in err[0]
+
+
+def test_cli_print_landmarks(tmp_path, capsys):
+    out = tmp_path / "cards.pdf"
+    assert main(["print-landmarks", str(out), "--symbols", "12"]) == 0
+    assert out.read_bytes().startswith(b"%PDF")
+    assert main(["print-landmarks", str(tmp_path / "x.pdf"), "--symbols", "1a"]) == 2
+    assert "SYMBOLS" in capsys.readouterr().err
+
+
+def test_cli_recognize_quick(capsys):
+    assert main(["recognize", "--quick"]) == 0
+    assert "100.0 %" in capsys.readouterr().out
 
 
 def test_figure_registry_rejects_bad_names():
