@@ -52,6 +52,7 @@ __all__ = [
     "Disc",
     "Stripe",
     "CeilingCamera",
+    "DegradedCamera",
     "degrade",
     "bayer_mosaic",
 ]
@@ -592,6 +593,45 @@ class CeilingCamera:
         if not isinstance(degradation, Degradation):
             raise ValueError(f"degradation must be a Degradation or None, got {degradation!r}")
         return degrade(frame, degradation, rng)
+
+
+class DegradedCamera:
+    """A camera whose every frame carries the same kind of degradation, freshly drawn.
+
+    Wraps anything with ``capture(pose_world, degradation, rng)`` (a
+    :class:`CeilingCamera`) as a camera with ``capture(pose_world)``, the
+    interface a simulator uses, so that a mission can fly under a noisy,
+    badly lit or blurred ceiling. Each frame draws new noise from ``rng``.
+
+    Parameters
+    ----------
+    camera : CeilingCamera
+        The scene.
+    degradation : Degradation
+        What every frame suffers.
+    rng : numpy.random.Generator
+        Draws the noise, frame after frame.
+
+    Raises
+    ------
+    ValueError
+        For a degradation of the wrong type or a missing generator.
+    """
+
+    def __init__(self, camera, degradation: Degradation, rng: np.random.Generator) -> None:
+        if not callable(getattr(camera, "capture", None)):
+            raise ValueError(f"camera must have a capture method, got {camera!r}")
+        if not isinstance(degradation, Degradation):
+            raise ValueError(f"degradation must be a Degradation, got {degradation!r}")
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng must be a numpy.random.Generator, got {rng!r}")
+        self.camera = camera
+        self.degradation = degradation
+        self.rng = rng
+
+    def capture(self, pose_world) -> np.ndarray:
+        """The degraded frame seen from ``pose_world`` (see :meth:`CeilingCamera.capture`)."""
+        return self.camera.capture(pose_world, self.degradation, rng=self.rng)
 
 
 def _pose_affine(pose) -> np.ndarray:

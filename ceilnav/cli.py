@@ -50,7 +50,17 @@ def _cmd_print_landmarks(args: argparse.Namespace) -> int:
 def _cmd_mission(args: argparse.Namespace) -> int:
     from .mission import mission_main
 
+    degradation = None
+    if args.noise or args.gain != 1.0 or args.blur or args.bayer:
+        from .camera import Degradation
+
+        try:
+            degradation = Degradation(noise_sigma=args.noise, gain=args.gain,
+                                      defocus_sigma_px=args.blur, bayer=args.bayer)
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
     return mission_main(
+        degradation=degradation,
         from_symbol=args.start,
         to_symbol=args.target,
         map_path=args.map,
@@ -127,6 +137,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", type=Path, default=None, metavar="OUT.png", help="write the path plot")
     p.add_argument("--animate", type=Path, default=None, metavar="OUT.gif",
                    help="write an animation of the run")
+    p.add_argument("--noise", type=float, default=0.0, metavar="SIGMA",
+                   help="sensor noise on every frame, grey levels (0)")
+    p.add_argument("--gain", type=float, default=1.0, help="illumination gain (1)")
+    p.add_argument("--blur", type=float, default=0.0, metavar="PX",
+                   help="defocus blur sigma, pixels (0)")
+    p.add_argument("--bayer", action="store_true",
+                   help="sample a Bayer mosaic and demosaic it, as the paper's sensor")
     p.set_defaults(func=_cmd_mission)
 
     p = sub.add_parser(

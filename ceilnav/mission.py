@@ -237,6 +237,7 @@ def run_mission(
     simulator=None,
     progress: Callable[[float], None] | None = None,
     camera=None,
+    degradation=None,
 ) -> MissionResult:
     """Run a guided mission from ``start`` to ``target`` with the camera in the loop.
 
@@ -266,6 +267,10 @@ def run_mission(
         :class:`ceilnav.camera.CeilingCamera` of the route map's landmarks. A
         different scene (a card missing, a card swapped) tests how guidance
         copes with a map that does not match the ceiling.
+    degradation : ceilnav.camera.Degradation, optional
+        Sensor and lighting effects on every frame (noise, gain and gradient,
+        blur, colour cast, Bayer demosaicing), drawn from a generator seeded
+        by ``seed``; clean frames if None.
 
     Returns
     -------
@@ -296,6 +301,11 @@ def run_mission(
     lm0 = map_landmark(rm, start)
     pose0 = np.array([lm0.x_m, lm0.y_m, rng.uniform(-math.pi, math.pi)])
     if simulator is not None and callable(getattr(simulator, "step_frame", None)):
+        if camera is not None or degradation is not None:
+            raise ValueError(
+                "a ready simulator brings its own camera: pass camera/degradation to its "
+                "constructor, or pass a simulator factory instead"
+            )
         sim = simulator  # a ready robot: its own camera and start pose
         p = sim.params
         pose0 = np.asarray(sim.pose_world, dtype=float).copy()
@@ -304,6 +314,10 @@ def run_mission(
             from .camera import CeilingCamera
 
             camera = CeilingCamera(_landmarks(rm), p)
+        if degradation is not None:
+            from .camera import DegradedCamera
+
+            camera = DegradedCamera(camera, degradation, np.random.default_rng([int(seed), 1]))
         if simulator is None:
             from .sim import KinematicSimulator
 
@@ -423,6 +437,7 @@ def mission_main(
     animate_path=None,
     stream=None,
     err=None,
+    degradation=None,
 ) -> int:
     """The command ``python -m ceilnav mission --from 2 --to 7 [...]``.
 
@@ -443,6 +458,8 @@ def mission_main(
         Print one JSON object instead of the summary.
     plot_path, animate_path : path, optional
         Write the path plot (PNG) and/or an animation (GIF).
+    degradation : ceilnav.camera.Degradation, optional
+        Sensor and lighting effects on every camera frame (see :func:`run_mission`).
     stream, err : file-like, optional
         Output and error streams (stdout and stderr by default).
 
@@ -476,7 +493,8 @@ def mission_main(
         bar = ProgressBar(_estimated_time_s(rm, route, RobotParams()), er,
                           label=f"mission {from_symbol} -> {to_symbol} ")
     try:
-        result = run_mission(rm, str(from_symbol), str(to_symbol), seed=seed, progress=bar)
+        result = run_mission(rm, str(from_symbol), str(to_symbol), seed=seed, progress=bar,
+                             degradation=degradation)
     except (MapError, KeyError, ValueError) as exc:
         return fail(_one_line(exc))
     if bar is not None:

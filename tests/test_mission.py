@@ -285,3 +285,39 @@ def test_target_is_start(paper_map):
         run_mission(paper_map, "7", "7", seed="x")
     with pytest.raises(KeyError):
         run_mission(paper_map, "7", "Q")
+
+
+def test_mission_under_a_degraded_camera_still_reaches_7():
+    from ceilnav.camera import Degradation
+
+    deg = Degradation(noise_sigma=6.0, gain=0.75, gradient=0.4, defocus_sigma_px=1.0,
+                      colour_cast=(1.05, 1.0, 0.95), bayer=True)
+    res = run_mission(None, "2", "7", seed=2, degradation=deg)
+    assert res.reached and tuple(res.visited) == ("2", "1", "6", "7")
+    assert res.final_position_error_m < 0.005
+
+
+def test_degradation_with_a_ready_simulator_is_refused():
+    from ceilnav.camera import CeilingCamera, Degradation
+    from ceilnav.routemap import load_paper_map
+    from ceilnav.sim import KinematicSimulator
+
+    rm = load_paper_map()
+    lm = rm.landmark("2")
+    sim = KinematicSimulator(CeilingCamera(rm.landmarks), pose_world=(lm.x_m, lm.y_m, 0.0))
+    with pytest.raises(ValueError, match="ready simulator"):
+        run_mission(rm, "2", "7", simulator=sim, degradation=Degradation(noise_sigma=2.0))
+
+
+def test_degraded_camera_draws_fresh_noise_and_validates():
+    from ceilnav.camera import CeilingCamera, Degradation, DegradedCamera
+    from ceilnav.landmarks import Landmark
+
+    cam = CeilingCamera([Landmark("5", 0.0, 0.0, 0.0)])
+    view = DegradedCamera(cam, Degradation(noise_sigma=5.0), np.random.default_rng(0))
+    a, b = view.capture((0, 0, 0)), view.capture((0, 0, 0))
+    assert a.shape == (480, 800, 3) and not np.array_equal(a, b)
+    with pytest.raises(ValueError, match="rng"):
+        DegradedCamera(cam, Degradation(), None)
+    with pytest.raises(ValueError, match="Degradation"):
+        DegradedCamera(cam, "noisy", np.random.default_rng(0))
