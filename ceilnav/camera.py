@@ -42,7 +42,10 @@ import cv2
 import numpy as np
 
 from .frames import as_pose, robot_to_pixel, rotation_matrix, world_to_robot
-from .landmarks import Landmark
+from .landmarks import (
+    Landmark,
+    _finite,  # one validator of finite scalars for both modules
+)
 from .robot import RobotParams
 
 __all__ = [
@@ -56,16 +59,6 @@ __all__ = [
     "degrade",
     "bayer_mosaic",
 ]
-
-
-def _finite(name, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    return v
 
 
 def _bgr(name, value) -> tuple[float, float, float]:

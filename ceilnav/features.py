@@ -111,7 +111,8 @@ class FeaturePoints:
     @property
     def separation(self) -> float:
         """Distance |F - B|, the length that makes alpha well defined."""
-        return float(np.hypot(*(self.B - self.F)))
+        (bx, by), (fx, fy) = _floats2(self.B), _floats2(self.F)
+        return float(np.hypot(bx - fx, by - fy))
 
     @property
     def empty(self) -> np.ndarray:
@@ -259,8 +260,8 @@ def feature_points_from_sums(sums: HalfPlaneSums, prior_mass: float = 0.0) -> Fe
         raise ValueError("no blue (foreground) mass: F is undefined")
     if not sums.yellow_mass > 0:
         raise ValueError("no yellow (background) mass: B is undefined")
-    bfx, bfy = (float(v) for v in sums.blue_first)
-    yfx, yfy = (float(v) for v in sums.yellow_first)
+    bfx, bfy = _floats2(sums.blue_first)
+    yfx, yfy = _floats2(sums.yellow_first)
     bm, ym = float(sums.blue_mass), float(sums.yellow_mass)
     fx, fy = bfx / bm, bfy / bm
     bx, by = yfx / ym, yfy / ym
@@ -269,8 +270,8 @@ def feature_points_from_sums(sums: HalfPlaneSums, prior_mass: float = 0.0) -> Fe
     ox, oy = 0.5 * (fx + bx), 0.5 * (fy + by)  # eq. (6)
     alpha = math.atan2(by - fy, bx - fx)  # eq. (7)
     ca, sa = math.cos(alpha), math.sin(alpha)
-    bpx, bpy = (float(v) for v in sums.blue_pos_first)
-    ypx, ypy = (float(v) for v in sums.yellow_pos_first)
+    bpx, bpy = _floats2(sums.blue_pos_first)
+    ypx, ypy = _floats2(sums.yellow_pos_first)
     bpm, ypm = float(sums.blue_pos_mass), float(sums.yellow_pos_mass)
     halves = (
         (bpm, bpx, bpy),  # F1
@@ -279,7 +280,8 @@ def feature_points_from_sums(sums: HalfPlaneSums, prior_mass: float = 0.0) -> Fe
         (ym - ypm, yfx - ypx, yfy - ypy),  # B2
     )
     tiny = 1e-12 * max(bm, ym)
-    pts = [[0.0, 0.0] for _ in range(4)]
+    # (u, v) of F1, B1, F2, B2, then the origin, F and B: rows of one (7, 2) array
+    vals = [0.0] * 8 + [ox, oy, fx, fy, bx, by]
     masses = [0.0] * 4
     for i, (m, sx, sy) in enumerate(halves):
         if m <= tiny:
@@ -288,13 +290,15 @@ def feature_points_from_sums(sums: HalfPlaneSums, prior_mass: float = 0.0) -> Fe
         # centroid, shrunk towards the origin by the prior mass
         cx = (sx + prior_mass * ox) / (m + prior_mass) - ox
         cy = (sy + prior_mass * oy) / (m + prior_mass) - oy
-        pts[i] = [ca * cx + sa * cy, -sa * cx + ca * cy]  # eq. (8)
+        vals[2 * i] = ca * cx + sa * cy  # eq. (8)
+        vals[2 * i + 1] = -sa * cx + ca * cy
+    rows = np.array(vals).reshape(7, 2)
     return FeaturePoints(
-        points=np.array(pts),
-        origin=np.array([ox, oy]),
+        points=rows[:4],
+        origin=rows[4],
         alpha_rad=alpha,
-        F=np.array([fx, fy]),
-        B=np.array([bx, by]),
+        F=rows[5],
+        B=rows[6],
         masses=np.array(masses),
     )
 
@@ -440,6 +444,14 @@ def feature_points(observation, prior_mass: float = 0.0) -> FeaturePoints:
             f"HalfPlaneSums, got {type(observation).__name__}"
         )
     return feature_points_from_sums(sums, prior_mass)
+
+
+def _floats2(v) -> tuple[float, float]:
+    """The two entries of a 2-vector as Python floats (fast for a float array)."""
+    if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (2,):
+        return v.tolist()
+    a, b = v
+    return float(a), float(b)
 
 
 def _vec2(v, name: str) -> np.ndarray:

@@ -2,8 +2,9 @@
 
 The paper's FPGA pipeline is colour space transformation, histogram
 equalisation, colour detection (blue and yellow), filtering, blob analysis and
-tracking. Here it runs coarse to fine, which keeps a whole 800 x 480 frame near
-half a millisecond on one core (see :func:`ceilnav.recognition.bench_vision`):
+tracking. Here it runs coarse to fine, which keeps a whole 800 x 480 frame under
+a millisecond on one core, about twice as fast as ``cv2.aruco`` marker detection
+(see :func:`ceilnav.experiments.bench_vision`):
 
 1. **Colour space transformation** -- a 1/4-scale copy of the frame
    (nearest-neighbour, so colours are not mixed) is converted to HSV.
@@ -141,6 +142,10 @@ class VisionParams:
                 raise ValueError(f"{name} must be a non-negative int (smooth_px >= 1), got {v!r}")
 
 
+#: The default thresholds (an immutable instance, built once).
+_DEFAULT_VISION = VisionParams()
+
+
 @dataclass(frozen=True, eq=False)
 class Observation:
     """One landmark seen in one frame.
@@ -221,6 +226,8 @@ def validate_frame(frame, params: RobotParams = _DEFAULT_ROBOT) -> np.ndarray:
         not uint8, or not of the camera's size.
     """
     h, w = params.image_shape
+    if type(frame) is np.ndarray and frame.dtype == np.uint8 and frame.shape == (h, w, 3):
+        return frame  # the usual case, checked at once
     expected = f"a uint8 BGR image of shape ({h}, {w}, 3)"
     if frame is None:
         raise ValueError(f"frame is None; expected {expected}")
@@ -400,7 +407,7 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
         if n_ring >= 3:
             mean_c, sd_c = cv2.meanStdDev(ssub, mask=ring)
             ref_c = mean_c.ravel().tolist()
-            spread = float(sd_c.max())
+            spread = max(sd_c.ravel().tolist())
         else:
             ref_c = [max(ref_y)] * 3
         # the ring's spread (noise, texture, illumination) against the ramp's noise floor
@@ -464,14 +471,25 @@ def _unmix_matrix(ref_bgr: np.ndarray, ramp: float) -> np.ndarray | None:
     if min(uu, vv) < 100.0 or det < (0.05 * max(uu, vv)) ** 2:
         return None
     gain = 255.0 / (1.0 - 2.0 * ramp)
-    pa = [gain * (vv * u[i] - uv * v[i]) / det for i in range(3)]  # rows of the pseudo-inverse
-    pb = [gain * (uu * v[i] - uv * u[i]) / det for i in range(3)]
-    cc = (c0, c1, c2)
-    oa = -sum(pa[i] * cc[i] for i in range(3)) - gain * ramp
-    ob = -sum(pb[i] * cc[i] for i in range(3)) - gain * ramp
-    pc = [pa[i] + pb[i] for i in range(3)]  # card = blue + yellow fractions
-    oc = oa + ob + gain * ramp
-    return np.array([pa + [oa], pb + [ob], pc + [oc]], np.float32)
+    off = gain * ramp
+    # rows of the pseudo-inverse (written out: this runs once per card and frame)
+    pa0 = gain * (vv * u[0] - uv * v[0]) / det
+    pa1 = gain * (vv * u[1] - uv * v[1]) / det
+    pa2 = gain * (vv * u[2] - uv * v[2]) / det
+    pb0 = gain * (uu * v[0] - uv * u[0]) / det
+    pb1 = gain * (uu * v[1] - uv * u[1]) / det
+    pb2 = gain * (uu * v[2] - uv * u[2]) / det
+    oa = -sum((pa0 * c0, pa1 * c1, pa2 * c2)) - off
+    ob = -sum((pb0 * c0, pb1 * c1, pb2 * c2)) - off
+    # card = blue + yellow fractions
+    return np.array(
+        [
+            [pa0, pa1, pa2, oa],
+            [pb0, pb1, pb2, ob],
+            [pa0 + pb0, pa1 + pb1, pa2 + pb2, oa + ob + off],
+        ],
+        np.float32,
+    )
 
 
 def _flatten_gain(roi: np.ndarray, cand: _Candidate, c0: int, r0: int, f: int) -> np.ndarray:
@@ -504,24 +522,39 @@ def _half_plane_mask(shape, origin_px, direction, lo=(0, 0)) -> np.ndarray:
     ox, oy = float(origin_px[0]) - lo[0], float(origin_px[1]) - lo[1]
     dx, dy = float(direction[0]) * big, float(direction[1]) * big
     nx, ny = -dy, dx
+    # corners in 1/16 pixel (fixed point with 4 fractional bits), truncated like astype(int32)
     poly = np.array(
         [
-            [ox + nx, oy + ny],
-            [ox - nx, oy - ny],
-            [ox - nx + dx, oy - ny + dy],
-            [ox + nx + dx, oy + ny + dy],
-        ]
+            [int((ox + nx) * 16.0), int((oy + ny) * 16.0)],
+            [int((ox - nx) * 16.0), int((oy - ny) * 16.0)],
+            [int((ox - nx + dx) * 16.0), int((oy - ny + dy) * 16.0)],
+            [int((ox + nx + dx) * 16.0), int((oy + ny + dy) * 16.0)],
+        ],
+        np.int32,
     )
     mask = np.zeros(shape, np.uint8)
-    cv2.fillConvexPoly(mask, (poly * 16.0).astype(np.int32), (255, 255, 255), cv2.LINE_AA, 4)
+    cv2.fillConvexPoly(mask, poly, (255, 255, 255), cv2.LINE_AA, 4)
     return mask
 
 
-def _moments(w: np.ndarray, cols: np.ndarray, rows: np.ndarray) -> tuple[float, float, float]:
-    """Zeroth and first moments (sum w, sum w c, sum w r) of a 0-255 weight image."""
-    cs = cv2.reduce(w, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]
-    rs = cv2.reduce(w, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[:, 0]
-    return float(cs.sum()) / 255.0, float(cols @ cs) / 255.0, float(rows @ rs) / 255.0
+#: Pixel indices 0, 1, 2, ... as floats (read-only), sliced for the moments of a box.
+_INDEX = np.arange(4096, dtype=float)
+_INDEX.setflags(write=False)
+#: Rows 1 and c: one product with a box's column sums gives the zeroth and first moments.
+_ONES_INDEX = np.stack([np.ones_like(_INDEX), _INDEX])
+_ONES_INDEX.setflags(write=False)
+
+
+def _index(lo: int, hi: int) -> np.ndarray:
+    """``[lo, ..., hi - 1]`` as floats."""
+    return _INDEX[lo:hi] if hi <= _INDEX.size else np.arange(lo, hi, dtype=float)
+
+
+def _index_rows(lo: int, hi: int) -> np.ndarray:
+    """``[[1, ...], [lo, ..., hi - 1]]`` as a (2, hi - lo) float array."""
+    if hi <= _INDEX.size:
+        return _ONES_INDEX[:, lo:hi]
+    return np.stack([np.ones(hi - lo), np.arange(lo, hi, dtype=float)])
 
 
 def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, weights_out=None):
@@ -543,6 +576,8 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     roi = frame[r0:r1, c0:c1]
     if cand.gain_plane is not None:
         roi = _flatten_gain(roi, cand, c0, r0, f)
+    else:
+        roi = roi.copy()  # contiguous: cv2.transform runs faster on it than on the frame's view
     if vp.smooth_px > 1:
         # a linear, symmetric filter moves no centroid but divides the noise
         roi = cv2.blur(roi, (vp.smooth_px, vp.smooth_px))
@@ -563,40 +598,63 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         # soft weights only within 2 px of each colour's 50 % contour: no noise far from edges
         band = cv2.dilate(cv2.threshold(weights, 127, 255, cv2.THRESH_BINARY)[1], _K5)
         weights = cv2.bitwise_and(weights, band)
-    wb, wy, wc = cv2.split(weights)  # blue, yellow, card (blue + yellow)
-    cols = np.arange(c0, c1, dtype=float)
-    rows = np.arange(r0, r1, dtype=float)
-    bm, bc, br = _moments(wb, cols, rows)
-    ym, yc, yr = _moments(wy, cols, rows)
+    # blue, yellow, card (blue + yellow); splitting into given planes is faster than into new ones
+    planes = np.empty((3,) + weights.shape[:2], np.uint8)
+    wb, wy, wc = cv2.split(weights, [planes[0], planes[1], planes[2]])
+    cols = _index_rows(c0, c1)
+    rows = _index(r0, r1)
+    # zeroth and column moments of blue and yellow from one reduction of the 3 channels
+    (bm, ym, _), (bc, yc, _) = (
+        cols @ cv2.reduce(weights, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]
+    ).tolist()
+    bm, ym, bc, yc = bm / 255.0, ym / 255.0, bc / 255.0, yc / 255.0
+    # row moments of blue and yellow from one reduction of the two stacked planes
+    hh, ww = wb.shape
+    row_sums = cv2.reduce(planes[:2].reshape(2 * hh, ww), 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)
+    br, yr = (row_sums.reshape(2, hh) @ rows).tolist()
+    br, yr = br / 255.0, yr / 255.0
     if bm < 4.0 or ym < 4.0:
         return None
-    F_px = np.array([bc / bm, br / bm])
-    B_px = np.array([yc / ym, yr / ym])
-    d = B_px - F_px
-    norm = math.hypot(d[0], d[1])
+    fc, fr, bc_px, br_px = bc / bm, br / bm, yc / ym, yr / ym
+    dc, dr = bc_px - fc, br_px - fr
+    norm = math.hypot(dc, dr)
     if norm < 1e-6:
         return None
-    half = _half_plane_mask(wb.shape, 0.5 * (F_px + B_px), d / norm, lo=(c0, r0))
-    bpm, bpc, bpr = _moments(cv2.multiply(wb, half, scale=1.0 / 255.0), cols, rows)
-    ypm, ypc, ypr = _moments(cv2.multiply(wy, half, scale=1.0 / 255.0), cols, rows)
+    half = _half_plane_mask(
+        wb.shape, (0.5 * (fc + bc_px), 0.5 * (fr + br_px)), (dc / norm, dr / norm), lo=(c0, r0)
+    )
+    # blue and yellow times the half-plane, stacked: one reduction gives both row moments
+    prod = np.empty((2 * hh, ww), np.uint8)
+    pb = cv2.multiply(wb, half, prod[:hh], 1.0 / 255.0)
+    py = cv2.multiply(wy, half, prod[hh:], 1.0 / 255.0)
+    row_sums = cv2.reduce(prod, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)
+    bpr, ypr = (row_sums.reshape(2, hh) @ rows).tolist()
+    bpm, bpc = (cols @ cv2.reduce(pb, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]).tolist()
+    ypm, ypc = (cols @ cv2.reduce(py, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]).tolist()
+    bpm, bpc, bpr = bpm / 255.0, bpc / 255.0, bpr / 255.0
+    ypm, ypc, ypr = ypm / 255.0, ypc / 255.0, ypr / 255.0
     if weights_out is not None:
         weights_out.append(((r0, r1, c0, c1), wb, wy))
 
     s = params.metres_per_pixel
     oc, orow = params.origin_col_px, params.origin_row_px
 
-    def robot_first(mass, sc, sr):
-        return np.array([s * (sc - oc * mass), s * (orow * mass - sr)])
-
+    # first moments in the robot frame (eq. 2), one row each: blue, yellow, blue u > 0, yellow u > 0
+    firsts = np.array(
+        [
+            [s * (mc - oc * mass), s * (orow * mass - mr)]
+            for mass, mc, mr in ((bm, bc, br), (ym, yc, yr), (bpm, bpc, bpr), (ypm, ypc, ypr))
+        ]
+    )
     sums = HalfPlaneSums(
         blue_mass=bm,
         yellow_mass=ym,
-        blue_first=robot_first(bm, bc, br),
-        yellow_first=robot_first(ym, yc, yr),
+        blue_first=firsts[0],
+        yellow_first=firsts[1],
         blue_pos_mass=bpm,
         yellow_pos_mass=ypm,
-        blue_pos_first=robot_first(bpm, bpc, bpr),
-        yellow_pos_first=robot_first(ypm, ypc, ypr),
+        blue_pos_first=firsts[2],
+        yellow_pos_first=firsts[3],
     )
     # contact with the image border: card weight on the frame's outermost pixels
     touches = bool(
@@ -610,10 +668,11 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     solidity = rect_fill = 0.0
     if contours:
-        cnt = max(contours, key=cv2.contourArea)
+        cnt = contours[0] if len(contours) == 1 else max(contours, key=cv2.contourArea)
         half_perimeter = 0.5 * cv2.arcLength(cnt, True)
-        hull = cv2.contourArea(cv2.convexHull(cnt)) + half_perimeter
-        (_, (rw, rh), _) = cv2.minAreaRect(cnt)
+        hull_pts = cv2.convexHull(cnt)
+        hull = cv2.contourArea(hull_pts) + half_perimeter
+        (_, (rw, rh), _) = cv2.minAreaRect(hull_pts)  # the rectangle of the hull is the same
         area = bm + ym
         solidity = min(area / max(hull, 1.0), 1.0)
         rect_fill = min(area / max((rw + 1.0) * (rh + 1.0), 1.0), 1.0)
@@ -621,8 +680,8 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     return Observation(
         F=sums.blue_first / bm,
         B=sums.yellow_first / ym,
-        F_px=F_px,
-        B_px=B_px,
+        F_px=np.array([fc, fr]),
+        B_px=np.array([bc_px, br_px]),
         n_blue=int(round(bm)),
         n_yellow=int(round(ym)),
         complete=bool(cand.plausible_shape and whole and not touches),
@@ -720,7 +779,7 @@ def observe(
     Shih & Ku (2016), Figure 8, eqs. (2), (6)-(8).
     """
     validate_frame(frame, params)
-    vp = vision if vision is not None else VisionParams()
+    vp = vision if vision is not None else _DEFAULT_VISION
     h, w = frame.shape[:2]
     full = (0, 0, w - w % vp.coarse_factor, h - h % vp.coarse_factor)
     cands = None
@@ -741,7 +800,8 @@ def observe(
     if cands is None:
         cands = _candidates(frame, full, params, vp)
     obs = [o for o in (_measure(frame, c, params, vp) for c in cands) if o is not None]
-    obs.sort(key=lambda o: float(np.hypot(*o.origin_robot)))
+    if len(obs) > 1:
+        obs.sort(key=lambda o: float(np.hypot(*o.origin_robot)))
     return obs
 
 
@@ -788,7 +848,7 @@ class Tracker:
         if not (isinstance(redetect_every, int) and redetect_every >= 1):
             raise ValueError(f"redetect_every must be an int >= 1, got {redetect_every!r}")
         self.params = params
-        self.vision = vision if vision is not None else VisionParams()
+        self.vision = vision if vision is not None else _DEFAULT_VISION
         self.redetect_every = redetect_every
         self.reset()
 
@@ -851,7 +911,7 @@ def stages(
         As :func:`validate_frame`.
     """
     validate_frame(frame, params)
-    vp = vision if vision is not None else VisionParams()
+    vp = vision if vision is not None else _DEFAULT_VISION
     h, w = frame.shape[:2]
     f = vp.coarse_factor
     full = (0, 0, w - w % f, h - h % f)

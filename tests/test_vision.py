@@ -316,3 +316,33 @@ def test_tracker_follows_a_moving_card_like_full_search():
     assert len(tracker.update(frame)) == 1
     tracker.reset()
     assert tracker.boxes == []
+
+
+@pytest.mark.parametrize(
+    "degradation", [None, Degradation(noise_sigma=5.0, gain=0.7, gradient=0.6, bayer=True)]
+)
+def test_moments_are_exact_sums_of_the_soft_weights(degradation):
+    # the masses and centres of an observation are the plain sums over its soft weights
+    # (shown by stages), and the half-plane masses lie between the hard splits 1.5 px
+    # either side of the bisector of F and B (the anti-aliased edge is narrower)
+    rng = np.random.default_rng(5)
+    lm = Landmark("K", 0.0, 0.0, 0.9)
+    frame = CeilingCamera([lm]).capture((0.03, -0.02, 0.4), degradation, rng=rng)
+    st = stages(frame)
+    (o,) = observe(frame)
+    rows, cols = np.indices(frame.shape[:2])
+    mid = 0.5 * (o.F_px + o.B_px)
+    d = (o.B_px - o.F_px) / np.hypot(*(o.B_px - o.F_px))
+    u = (cols - mid[0]) * d[0] + (rows - mid[1]) * d[1]
+    for key, mass, pos_mass, centre in (
+        ("weights_blue", o.sums.blue_mass, o.sums.blue_pos_mass, o.F_px),
+        ("weights_yellow", o.sums.yellow_mass, o.sums.yellow_pos_mass, o.B_px),
+    ):
+        w = st[key].astype(float) / 255.0
+        assert mass == pytest.approx(w.sum(), rel=1e-12)
+        expected = np.array([(w * cols).sum(), (w * rows).sum()]) / w.sum()
+        np.testing.assert_allclose(centre, expected, rtol=0, atol=1e-9)
+        assert w[u > 1.5].sum() - 1e-9 <= pos_mass <= w[u > -1.5].sum() + 1e-9
+        assert 0.0 < pos_mass < mass
+    np.testing.assert_allclose(o.F, pixel_to_robot(o.F_px), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(o.B, pixel_to_robot(o.B_px), rtol=0, atol=1e-12)
