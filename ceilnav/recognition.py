@@ -369,16 +369,11 @@ class TemplateTable:
 
     def _features(self, observation) -> tuple[np.ndarray, np.ndarray | None]:
         """Flat (8,) or, scale-invariant, (K, 8) points, and the mass fractions if known."""
-        fb = None
-        masses = None
-        if isinstance(observation, Observation):
-            fp = feature_points(observation)
-            pts, fb, masses = fp.points, fp.separation, _mass_fractions(fp)
-        elif isinstance(observation, FeaturePoints):
-            pts, fb = observation.points, observation.separation
-            masses = _mass_fractions(observation)
+        fp = feature_points(observation) if isinstance(observation, Observation) else observation
+        if isinstance(fp, FeaturePoints):
+            pts, masses = fp.points, _mass_fractions(fp)
         else:
-            pts = np.asarray(observation, dtype=float)
+            pts, masses = np.asarray(observation, dtype=float), None
         if pts.shape != (4, 2):
             raise ValueError(
                 "expected an Observation, FeaturePoints or a (4, 2) array of F1, B1, F2, B2, "
@@ -386,11 +381,11 @@ class TemplateTable:
             )
         flat = pts.reshape(8)
         if self.scale_invariant:
-            if fb is None:
+            if not isinstance(fp, FeaturePoints):
                 raise ValueError(
                     "a scale-invariant table needs an Observation or FeaturePoints (for |F - B|)"
                 )
-            return flat[None, :] * (self._fb[:, None] / fb), masses
+            return flat[None, :] * (self._fb[:, None] / fp.separation), masses
         return flat, masses
 
     def classify(self, observation) -> Match | None:
@@ -498,8 +493,9 @@ def _aligned_frames(design, symbols, params: RobotParams, colours=None) -> dict[
 
 
 def _mass_fractions(fp: FeaturePoints) -> np.ndarray | None:
-    total = float(np.sum(fp.masses))
-    return np.asarray(fp.masses, dtype=float) / total if total > 0 else None
+    m = fp.masses
+    total = float(m[0] + m[1] + m[2] + m[3])
+    return m / total if total > 0 else None
 
 
 @functools.lru_cache(maxsize=8)
