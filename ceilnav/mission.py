@@ -53,8 +53,6 @@ __all__ = [
     "format_summary",
     "mission_main",
     "bench_mission",
-    "plot_mission",
-    "animate_mission",
     "plan_route",
     "ProgressBar",
 ]
@@ -184,17 +182,21 @@ class MissionResult:
         """Camera frames kept at the events (the paper's Figure 13 panels)."""
         return self.guidance.snapshots
 
-    def figure_13_panels(self) -> list[tuple[str, str, np.ndarray]]:
-        """The snapshots as the paper's Figure 13 panels: ``[("a", "start at 2", frame), ...]``.
+    def figure_13_snapshots(self) -> list[tuple[str, object]]:
+        """The snapshots of the paper's Figure 13 steps, lettered: ``[("a", Snapshot), ...]``.
 
-        Panels are the frames kept at the events start, leaves, moves, arrives
-        and final, in time order, lettered a, b, c, ... (the paper's mission
-        2 -> 1 -> 6 -> 7 gives (a)-(k)).
+        These are the frames kept at the events start, leaves, moves, arrives
+        and final (:data:`ceilnav.guidance.PAPER_STEP_EVENTS`), in time order,
+        lettered a, b, c, ... (the paper's mission 2 -> 1 -> 6 -> 7 gives (a)-(k)).
         """
         shots = [s for s in self.guidance.snapshots if s.event.kind in PAPER_STEP_EVENTS]
         shots.sort(key=lambda s: (s.event.t_s, s.event.frame_index))
         letters = "abcdefghijklmnopqrstuvwxyz"
-        return [(letters[i % 26], s.event.name, s.frame) for i, s in enumerate(shots)]
+        return [(letters[i % 26], s) for i, s in enumerate(shots)]
+
+    def figure_13_panels(self) -> list[tuple[str, str, np.ndarray]]:
+        """The Figure 13 panels as ``[("a", "start at 2", frame), ...]``."""
+        return [(letter, s.event.name, s.frame) for letter, s in self.figure_13_snapshots()]
 
     def to_json_dict(self) -> dict:
         """A JSON-serialisable summary (NaN becomes None); what ``--json`` prints."""
@@ -507,13 +509,20 @@ def mission_main(
         if plot_path is not None:
             import matplotlib.pyplot as plt
 
-            ax = plot_mission(result)
-            ax.figure.savefig(plot_path, dpi=120)
-            plt.close(ax.figure)
+            from .figures.guidance import plot_mission_path
+            from .plotting import set_style
+
+            set_style()
+            fig, ax = plt.subplots(figsize=(7, 7))
+            plot_mission_path(result, route_map=rm, ax=ax)
+            fig.savefig(plot_path, dpi=120)
+            plt.close(fig)
             if not json_out:
                 out.write(f"plot: {plot_path}\n")
         if animate_path is not None:
-            animate_mission(result, animate_path)
+            from .figures.guidance import animate_mission
+
+            animate_mission(result, animate_path, route_map=rm)
             if not json_out:
                 out.write(f"animation: {animate_path}\n")
     except (OSError, ValueError) as exc:
@@ -561,125 +570,3 @@ def bench_mission(seed: int = 0, route_map=None, start: str = "2", target: str =
         "ms_per_frame": 1e3 * wall / max(res.frames, 1),
         "reached": res.reached,
     }
-
-
-# -- plots (matplotlib imported lazily) ------------------------------------------------
-def _draw_map(ax, landmarks, arrow_m: float = 0.12) -> None:
-    for lm in landmarks:
-        corners = np.asarray(lm.corners_world())
-        ax.fill(corners[:, 0], corners[:, 1], color="gold", alpha=0.5, lw=0.8, ec="0.4")
-        tip = (lm.x_m + arrow_m * math.cos(lm.phi_rad), lm.y_m + arrow_m * math.sin(lm.phi_rad))
-        ax.annotate("", xy=tip, xytext=(lm.x_m, lm.y_m),
-                    arrowprops={"arrowstyle": "->", "color": "tab:blue", "lw": 1.2})
-        ax.text(lm.x_m, lm.y_m, f" {lm.symbol}", fontsize=12, fontweight="bold",
-                ha="left", va="bottom", color="navy")
-
-
-def plot_mission(result: MissionResult, ax=None):
-    """Top view of a mission: the map's cards with their phi arrows, the true path, events.
-
-    Parameters
-    ----------
-    result : MissionResult
-    ax : matplotlib Axes, optional
-        A new figure's axes when None.
-
-    Returns
-    -------
-    matplotlib Axes
-    """
-    from .plotting import draw_robot, get_ax
-
-    ax = get_ax(ax)
-    _draw_map(ax, result.landmarks)
-    xy = result.truth_pose_world[:, :2]
-    ax.plot(xy[:, 0], xy[:, 1], color="tab:red", lw=1.5, label="true path")
-    t = result.truth_t_s
-    shown = [e for e in result.events
-             if e.kind in ("start", "leaves", "moves", "arrives", "final", "stop")]
-    for j, ev in enumerate(shown):
-        i = int(np.clip(np.searchsorted(t, ev.t_s), 0, len(t) - 1))
-        ax.plot(*xy[i], "o", ms=4, color="k")
-        right = j % 2 == 0
-        ax.annotate(ev.name, xy[i], textcoords="offset points", fontsize=7,
-                    xytext=(6, -10) if right else (-6, 4), ha="left" if right else "right")
-    draw_robot(result.start_pose_world, ax=ax, color="0.6", wheels=False)
-    draw_robot(result.final_pose_world, ax=ax, color="0.2")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    status = "reached" if result.reached else result.reason
-    ax.set_title(
-        f"{result.start} -> {result.target}: {' -> '.join(result.visited)} ({status}); "
-        f"{result.time_s:.1f} s, error {1e3 * result.final_position_error_m:.2f} mm"
-    )
-    ax.legend(loc="best")
-    return ax
-
-
-def animate_mission(result: MissionResult, path, step: int = 2, fps: float = 10.0,
-                    params: RobotParams | None = None) -> Path:
-    """Write a GIF of a mission: the top view and the camera's view at each frame.
-
-    The camera views are re-rendered from the logged true poses with a
-    :class:`ceilnav.camera.CeilingCamera` of the map's landmarks (this is a
-    picture of what the robot saw, not part of the guidance).
-
-    Parameters
-    ----------
-    result : MissionResult
-    path : path
-        Output ``.gif``.
-    step : int
-        Use every ``step``-th camera frame.
-    fps : float
-        Frames per second of the GIF.
-    params : RobotParams, optional
-        Camera; the paper's by default.
-
-    Returns
-    -------
-    pathlib.Path
-    """
-    import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation, PillowWriter
-    from matplotlib.patches import Circle
-
-    from .camera import CeilingCamera
-
-    p = params if params is not None else RobotParams()
-    cam = CeilingCamera(result.landmarks, p)
-    t_log = result.guidance.log.t_s[:: max(int(step), 1)]
-    tt, poses = result.truth_t_s, result.truth_pose_world
-    idx = np.clip(np.searchsorted(tt, t_log - 1e-9), 0, len(tt) - 1)
-    fig, (ax_map, ax_cam) = plt.subplots(1, 2, figsize=(10, 4.2))
-    _draw_map(ax_map, result.landmarks)
-    ax_map.plot(poses[:, 0], poses[:, 1], color="tab:red", lw=1, alpha=0.5)
-    ax_map.set_aspect("equal")
-    ax_map.set_title(f"{result.start} -> {result.target}")
-    body = Circle((0.0, 0.0), p.body_radius_m, fill=False, color="0.2", lw=1.2)
-    ax_map.add_patch(body)
-    (heading,) = ax_map.plot([], [], color="0.2", lw=1)
-    (fov_line,) = ax_map.plot([], [], color="tab:green", lw=0.8)
-    w, h = p.field_of_view_m
-    fov = np.array([[-w, -h], [w, -h], [w, h], [-w, h], [-w, -h]]) / 2
-    im = ax_cam.imshow(cam.capture(poses[idx[0]])[::2, ::2, ::-1])
-    ax_cam.set_axis_off()
-    title = ax_cam.set_title("")
-
-    def draw(j):
-        x, y, th = poses[idx[j]]
-        c, s = math.cos(th), math.sin(th)
-        body.set_center((x, y))
-        heading.set_data([x, x + p.body_radius_m * c], [y, y + p.body_radius_m * s])
-        pts = fov @ np.array([[c, s], [-s, c]]) + (x, y)
-        fov_line.set_data(pts[:, 0], pts[:, 1])
-        im.set_data(cam.capture(poses[idx[j]])[::2, ::2, ::-1])
-        title.set_text(f"camera view, t = {t_log[j]:.1f} s")
-        return [body, heading, fov_line, im, title]
-
-    anim = FuncAnimation(fig, draw, frames=len(t_log), blit=False)
-    out = Path(path)
-    anim.save(out, writer=PillowWriter(fps=fps))
-    plt.close(fig)
-    return out

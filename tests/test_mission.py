@@ -14,7 +14,6 @@ from ceilnav.mission import (
     format_summary,
     mission_main,
     plan_route,
-    plot_mission,
     run_mission,
 )
 from ceilnav.routemap import MapError, RouteMap, data_path, load_paper_map
@@ -95,7 +94,9 @@ def test_plot_mission(paper_runs):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    ax = plot_mission(paper_runs[0])
+    from ceilnav.figures.guidance import plot_mission_path
+
+    ax = plot_mission_path(paper_runs[0])
     assert len(ax.lines) >= 1
     plt.close(ax.figure)
 
@@ -262,7 +263,7 @@ def test_ready_simulator_and_animation(tmp_path):
     import matplotlib
 
     matplotlib.use("Agg")
-    from ceilnav.mission import animate_mission
+    from ceilnav.figures.guidance import animate_mission
 
     gif = animate_mission(r, tmp_path / "m.gif", step=25)
     assert gif.exists() and gif.read_bytes()[:6] in (b"GIF89a", b"GIF87a")

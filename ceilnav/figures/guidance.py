@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -34,6 +35,7 @@ __all__ = [
     "STATE_EXITS",
     "paper_mission_result",
     "figure13_snapshots",
+    "animate_mission",
     "example_moves",
     "plot_route_map",
     "plot_state_machine",
@@ -115,9 +117,7 @@ def figure13_snapshots(result):
     -------
     list of (letter, Snapshot)
     """
-    snaps = list(result.snapshots)
-    letters = [chr(ord("a") + i) for i in range(len(snaps))]
-    return list(zip(letters, snaps, strict=True))
+    return result.figure_13_snapshots()
 
 
 @lru_cache(maxsize=1)
@@ -641,3 +641,72 @@ def fig_openloop_legs():
     plot_openloop_miss(study, ax=axes[0])
     plot_max_leg_length(ax=axes[1])
     return fig
+
+
+def animate_mission(result, path, step: int = 2, fps: float = 10.0, route_map=None,
+                    params: RobotParams | None = None) -> Path:
+    """Write a GIF of a mission: the top view and the camera's view at each frame.
+
+    The camera views are re-rendered from the logged true poses with a
+    :class:`ceilnav.camera.CeilingCamera` of the map's landmarks (this is a
+    picture of what the robot saw, not part of the guidance).
+
+    Parameters
+    ----------
+    result : ceilnav.mission.MissionResult
+    path : path
+        Output ``.gif``.
+    step : int
+        Use every ``step``-th camera frame.
+    fps : float
+        Frames per second of the GIF.
+    route_map : RouteMap, optional
+        The map drawn under the path (the paper's by default).
+    params : RobotParams, optional
+        Camera; the paper's by default.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    from matplotlib.animation import FuncAnimation, PillowWriter
+    from matplotlib.patches import Circle
+
+    from ..camera import CeilingCamera
+
+    p = params if params is not None else RobotParams()
+    cam = CeilingCamera(result.landmarks, p)
+    t_log = result.guidance.log.t_s[:: max(int(step), 1)]
+    tt, poses = result.truth_t_s, result.truth_pose_world
+    idx = np.clip(np.searchsorted(tt, t_log - 1e-9), 0, len(tt) - 1)
+    fig, (ax_map, ax_cam) = plt.subplots(1, 2, figsize=(10, 4.2))
+    plot_route_map(route_map, ax=ax_map, view_at=None, arrow_m=0.3, params=p)
+    ax_map.plot(poses[:, 0], poses[:, 1], color="tab:red", lw=1, alpha=0.5)
+    ax_map.set_aspect("equal")
+    ax_map.set_title(f"{result.start} -> {result.target}")
+    body = Circle((0.0, 0.0), p.body_radius_m, fill=False, color="0.2", lw=1.2)
+    ax_map.add_patch(body)
+    (heading,) = ax_map.plot([], [], color="0.2", lw=1)
+    (fov_line,) = ax_map.plot([], [], color="tab:green", lw=0.8)
+    w, h = p.field_of_view_m
+    fov = np.array([[-w, -h], [w, -h], [w, h], [-w, h], [-w, -h]]) / 2
+    im = ax_cam.imshow(cam.capture(poses[idx[0]])[::2, ::2, ::-1])
+    ax_cam.set_axis_off()
+    title = ax_cam.set_title("")
+
+    def draw(j):
+        x, y, th = poses[idx[j]]
+        c, s = math.cos(th), math.sin(th)
+        body.set_center((x, y))
+        heading.set_data([x, x + p.body_radius_m * c], [y, y + p.body_radius_m * s])
+        pts = fov @ np.array([[c, s], [-s, c]]) + (x, y)
+        fov_line.set_data(pts[:, 0], pts[:, 1])
+        im.set_data(cam.capture(poses[idx[j]])[::2, ::2, ::-1])
+        title.set_text(f"camera view, t = {t_log[j]:.1f} s")
+        return [body, heading, fov_line, im, title]
+
+    anim = FuncAnimation(fig, draw, frames=len(t_log), blit=False)
+    out = Path(path)
+    anim.save(out, writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return out
