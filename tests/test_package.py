@@ -22,6 +22,18 @@ def test_ruff_lint_passes():
     assert res.returncode == 0, res.stdout + res.stderr
 
 
+def test_library_modules_do_not_import_matplotlib():
+    mods = ["camera", "experiments", "features", "guidance", "landmarks", "mission", "motors",
+            "openloop", "recognition", "routemap", "sim", "vision"]
+    code = (
+        "import importlib, sys\n"
+        f"for m in {mods!r}: importlib.import_module('ceilnav.' + m)\n"
+        "heavy = [m for m in ('matplotlib', 'pymunk', 'filterpy') if m in sys.modules]\n"
+        "assert not heavy, heavy\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
 def test_import_is_light():
     code = (
         "import sys, ceilnav, ceilnav.frames, ceilnav.kinematics\n"
