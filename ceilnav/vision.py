@@ -22,6 +22,11 @@ a millisecond on one core, about twice as fast as ``cv2.aruco`` marker detection
    *containing* blue). To be ``complete`` it must also have a plausible card
    area, a convex (solidity) and rectangular (fill of the minimum-area
    rectangle) outline at full resolution, and no contact with the image border.
+   Under sensor noise the raw 50 % contour of the card weight is ragged (noise
+   specks join the rim and inflate the convex hull, and the ramp's clipping
+   shrinks the soft area), so there the outline is the 50 % contour of the
+   box-filtered card weight and its area the pixel count inside
+   (``outline_smooth_px``); a notch or hole left by an occluder still shows.
 5. **Histogram equalisation, locally** -- inside each card's box the
    illumination is flattened with a gain plane fitted to the ceiling around the
    card, and each full-resolution pixel is unmixed (``cv2.transform``) into
@@ -29,10 +34,14 @@ a millisecond on one core, about twice as fast as ``cv2.aruco`` marker detection
    the coarse image. This normalises gain, gradient and colour cast the way the
    paper's equalisation does, and gives soft (fractional) weights at edges,
    hence sub-pixel centroids (a few hundredths of a pixel on a clean frame).
-   When the ceiling around the card shows noise, soft weights are kept only
-   within 2 px of each colour's 50 % contour, so noise far from an edge adds
-   nothing. :func:`stages` shows the paper's V
-   equalisation inside each box for comparison.
+   When the ceiling around the card shows noise, the box is box-filtered
+   before unmixing (``noisy_smooth_px``; linear and symmetric, it moves no
+   centroid and divides the noise) and soft weights are kept only within 2 px
+   of each colour's 50 % contour, so noise far from an edge adds nothing. Where the
+   ring is quiet (a clean frame) neither step runs; a steep illumination
+   gradient also counts as noise here (the filters then run too; being
+   symmetric they move no centroid).
+   :func:`stages` shows the paper's V equalisation inside each box for comparison.
 6. **Centroids and feature moments** -- moments of the soft weights give F and
    B (robot frame, metres, eq. 2) and, with the half-plane of the bisector of F
    and B drawn anti-aliased into the box, the moments that
@@ -110,6 +119,17 @@ class VisionParams:
         Side of the box filter applied in the card's box before unmixing
         (1 = none). Being linear and symmetric it moves no centroid, and it
         divides the sensor and demosaicing noise by about ``smooth_px``.
+    noisy_smooth_px : int
+        The same filter's side for a card whose ceiling ring shows noise (the
+        larger of the two applies); 3 divides the noise by 3, so a frame at
+        sigma = 36 grey levels is measured like one at 12.
+    outline_smooth_px : int
+        For a card whose ceiling ring shows noise, the outline behind
+        ``complete`` is the 50 % contour of the card weight box-filtered over
+        this side (1 = none), and its area the pixel count inside: noise
+        specks on the rim then neither inflate the convex hull nor (clipped
+        by the ramp) shrink the area, while a notch or hole wider than the
+        filter, as an occluder leaves, still shows.
     """
 
     coarse_factor: int = 4
@@ -126,6 +146,8 @@ class VisionParams:
     track_margin_px: int = 40
     ramp: float = 0.12
     smooth_px: int = 1
+    noisy_smooth_px: int = 3
+    outline_smooth_px: int = 3
 
     def __post_init__(self) -> None:
         if not (isinstance(self.coarse_factor, int) and 1 <= self.coarse_factor <= 8):
@@ -136,10 +158,14 @@ class VisionParams:
                 raise ValueError(f"{name} must be (low, high) with 0 <= low < high")
         if not 0 <= self.ramp < 0.5:
             raise ValueError(f"ramp must be in [0, 0.5), got {self.ramp!r}")
-        for name in ("smooth_px", "box_margin_px", "track_margin_px"):
+        smoothing = ("smooth_px", "noisy_smooth_px", "outline_smooth_px")
+        for name in smoothing + ("box_margin_px", "track_margin_px"):
             v = getattr(self, name)
-            if not (isinstance(v, int) and v >= (1 if name == "smooth_px" else 0)):
-                raise ValueError(f"{name} must be a non-negative int (smooth_px >= 1), got {v!r}")
+            if not (isinstance(v, int) and v >= (1 if name in smoothing else 0)):
+                raise ValueError(
+                    f"{name} must be a non-negative int (an int >= 1 for the *smooth_px "
+                    f"sides), got {v!r}"
+                )
 
 
 #: The default thresholds (an immutable instance, built once).
@@ -161,7 +187,8 @@ class Observation:
         Pixel counts (the soft weights summed and rounded).
     complete : bool
         True when the whole card is seen: no contact with the image border, a
-        plausible card area and a card-like (convex, rectangular) outline.
+        plausible card area and a card-like (convex, rectangular) outline (under
+        noise, the outline of the smoothed card weight, see :class:`VisionParams`).
     touches_border : bool
         The card reaches the image border.
     box_px : tuple of int
@@ -578,9 +605,10 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         roi = _flatten_gain(roi, cand, c0, r0, f)
     else:
         roi = roi.copy()  # contiguous: cv2.transform runs faster on it than on the frame's view
-    if vp.smooth_px > 1:
+    smooth = max(vp.smooth_px, vp.noisy_smooth_px) if cand.noisy else vp.smooth_px
+    if smooth > 1:
         # a linear, symmetric filter moves no centroid but divides the noise
-        roi = cv2.blur(roi, (vp.smooth_px, vp.smooth_px))
+        roi = cv2.blur(roi, (smooth, smooth))
     weights = cv2.transform(roi, unmix)
     if cand.gate_needed:
         # gate: the blob (dilated by one coarse pixel), at full resolution
@@ -663,8 +691,12 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         or (c0 == 0 and wc[:, 0].max() > 64)
         or (c1 == wf and wc[:, -1].max() > 64)
     )
-    # outline of the card at full resolution: convex and rectangular when seen whole
-    card = cv2.threshold(wc, 127, 255, cv2.THRESH_BINARY)[1]
+    # outline of the card at full resolution: convex and rectangular when seen whole; under
+    # noise, the 50 % contour of the smoothed card weight (no specks on the rim) and its area
+    k = vp.outline_smooth_px
+    clean_outline = cand.noisy and k > 1
+    card = cv2.threshold(cv2.blur(wc, (k, k)) if clean_outline else wc, 127, 255,
+                         cv2.THRESH_BINARY)[1]
     contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     solidity = rect_fill = 0.0
     if contours:
@@ -673,7 +705,7 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         hull_pts = cv2.convexHull(cnt)
         hull = cv2.contourArea(hull_pts) + half_perimeter
         (_, (rw, rh), _) = cv2.minAreaRect(hull_pts)  # the rectangle of the hull is the same
-        area = bm + ym
+        area = float(cv2.countNonZero(card)) if clean_outline else bm + ym
         solidity = min(area / max(hull, 1.0), 1.0)
         rect_fill = min(area / max((rw + 1.0) * (rh + 1.0), 1.0), 1.0)
     whole = solidity >= vp.min_solidity and rect_fill >= vp.min_rect_fill

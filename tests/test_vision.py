@@ -8,6 +8,7 @@ from ceilnav.camera import CeilingCamera, Degradation, Disc, Rectangle, Stripe
 from ceilnav.features import feature_points
 from ceilnav.frames import pixel_to_robot, robot_to_pixel, world_to_robot
 from ceilnav.landmarks import SYMBOLS, Landmark
+from ceilnav.recognition import default_table
 from ceilnav.robot import RobotParams
 from ceilnav.vision import Observation, Tracker, VisionParams, observe, stages
 
@@ -91,6 +92,10 @@ def test_bad_params_and_prior_boxes():
         observe(frame, prior_boxes=[("a", 1, 2, 3)])
     with pytest.raises(ValueError, match="coarse_factor"):
         VisionParams(coarse_factor=0)
+    with pytest.raises(ValueError, match="noisy_smooth_px"):
+        VisionParams(noisy_smooth_px=0)
+    with pytest.raises(ValueError, match="outline_smooth_px"):
+        VisionParams(outline_smooth_px=2.5)
     with pytest.raises(ValueError, match="redetect_every"):
         Tracker(redetect_every=0)
 
@@ -346,3 +351,78 @@ def test_moments_are_exact_sums_of_the_soft_weights(degradation):
         assert 0.0 < pos_mass < mass
     np.testing.assert_allclose(o.F, pixel_to_robot(o.F_px), rtol=0, atol=1e-12)
     np.testing.assert_allclose(o.B, pixel_to_robot(o.B_px), rtol=0, atol=1e-12)
+
+
+# -- heavy sensor noise ------------------------------------------------------------------
+#: The pipeline without its noise measures (no box filter, outline of the raw weights).
+WITHOUT_NOISE_MEASURES = VisionParams(noisy_smooth_px=1, outline_smooth_px=1)
+
+
+@pytest.mark.parametrize("sigma, min_named", [(24.0, 11), (36.0, 10)])
+def test_cards_are_complete_and_named_under_heavy_noise(sigma, min_named):
+    # at sigma = 24-36 grey levels the ragged rim of the raw card weight used to fail the
+    # outline test (solidity / rect_fill), so no card was named; the outline of the
+    # smoothed card weight stays convex and rectangular, the cards are measured to a
+    # fraction of a pixel and named, and none is misnamed
+    table = default_table()
+    rng = np.random.default_rng(24)
+    symbols = "07AKQW4HZ8B3"
+    named = 0
+    for symbol in symbols:
+        lm = Landmark(symbol, 0.0, 0.0, float(rng.uniform(-np.pi, np.pi)))
+        pose = (*rng.uniform(-0.05, 0.05, 2), float(rng.uniform(-np.pi, np.pi)))
+        frame = CeilingCamera([lm]).capture(pose, Degradation(noise_sigma=sigma), rng=rng)
+        obs = observe(frame)
+        assert len(obs) == 1
+        F, B = camera_truth(lm, pose)
+        assert np.hypot(*(obs[0].F_px - F)) < 0.6
+        assert np.hypot(*(obs[0].B_px - B)) < 0.6
+        match = table.classify(obs[0])
+        assert match is None or match.symbol == symbol
+        named += match is not None
+    assert named >= min_named
+
+
+def test_heavy_noise_failed_the_outline_test_without_the_noise_measures():
+    # the cause: on the same noisy frame the raw outline is too ragged to count as whole
+    rng = np.random.default_rng(3)
+    lm = Landmark("A", 0.0, 0.0, 0.7)
+    frame = CeilingCamera([lm]).capture((0.02, -0.01, 0.3), Degradation(noise_sigma=36.0),
+                                        rng=rng)
+    (raw,) = observe(frame, vision=WITHOUT_NOISE_MEASURES)
+    (o,) = observe(frame)
+    assert not raw.complete and min(raw.solidity, raw.rect_fill) < 0.93
+    assert o.complete and min(o.solidity, o.rect_fill) > 0.96
+
+
+@pytest.mark.parametrize("sigma", [24.0, 36.0])
+def test_cut_and_hidden_cards_stay_incomplete_under_noise(sigma):
+    rng = np.random.default_rng(int(sigma))
+    noise = Degradation(noise_sigma=sigma)
+    lm = Landmark("5", 0.0, 0.0, 0.3)
+    obs = observe(CeilingCamera([lm]).capture((-0.44, 0.0, 0.0), noise, rng=rng))
+    assert len(obs) >= 1 and not any(o.complete for o in obs)
+    assert any(o.touches_border for o in obs)
+    # a corner hidden by an 8 cm square (the smallest corner occluder a clean frame
+    # rejects), at each corner of the card
+    lm = Landmark("E", 0.0, 0.0, 0.0)
+    for c in lm.corners_world():
+        hide = Rectangle(c[0], c[1], 0.08, 0.08, 0.4, CEILING)
+        for deg in (None, noise):
+            frame = CeilingCamera([lm], occluders=[hide]).capture((0.0, 0.0, 0.0), deg, rng=rng)
+            obs = observe(frame)
+            assert len(obs) >= 1 and not any(o.complete for o in obs)
+
+
+def test_noise_measures_leave_clean_frames_unchanged():
+    # the box filter and the smoothed outline apply only where the ceiling ring shows
+    # noise: on a clean frame every measurement is the same to the last bit
+    lm = Landmark("K", 0.0, 0.0, 0.9)
+    frame = CeilingCamera([lm]).capture((0.03, -0.02, 0.4))
+    (a,) = observe(frame)
+    (b,) = observe(frame, vision=WITHOUT_NOISE_MEASURES)
+    assert a.complete and b.complete
+    np.testing.assert_array_equal(a.F_px, b.F_px)
+    np.testing.assert_array_equal(a.B_px, b.B_px)
+    assert (a.solidity, a.rect_fill, a.area_px) == (b.solidity, b.rect_fill, b.area_px)
+    assert a.sums.blue_pos_mass == b.sums.blue_pos_mass

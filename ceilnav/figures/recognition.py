@@ -31,7 +31,7 @@ __all__ = [
 ]
 
 #: (kind, level) of the example views: clean, and where the two methods part.
-VIEW_CONDITIONS = (("noise", 0.0), ("noise", 36.0), ("blur", 6.5), ("gain", 0.1),
+VIEW_CONDITIONS = (("noise", 0.0), ("noise", 64.0), ("blur", 6.5), ("gain", 0.1),
                    ("gain", 3.0), ("scale", 1.05), ("partial", 0.1))
 
 #: Seed and size of the sweeps behind the figures (the notebook uses the same).
