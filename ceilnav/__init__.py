@@ -7,6 +7,18 @@ Communications 4, 1-14. Modules, one per concern:
 - :mod:`ceilnav.robot` -- :class:`RobotParams`, the paper's robot and camera;
 - :mod:`ceilnav.frames` -- world, robot, pixel frames, eqs. (1)-(2);
 - :mod:`ceilnav.kinematics` -- omni-wheel kinematics, eqs. (3)-(5), (9)-(13);
+- :mod:`ceilnav.motors` -- the frequency divider of Figure 10 and step profiles (section 5.2);
+- :mod:`ceilnav.landmarks` -- the card design, its renderer, printable cards;
+- :mod:`ceilnav.camera` -- the synthetic ceiling camera and its degradations;
+- :mod:`ceilnav.vision` -- the image pipeline of Figure 8 (observations of cards);
+- :mod:`ceilnav.features` -- the landmark frame and feature points, eqs. (6)-(8);
+- :mod:`ceilnav.recognition` -- template table, nearest neighbour, pose from a landmark;
+- :mod:`ceilnav.routemap` -- route maps and the next-hop table (Table 2);
+- :mod:`ceilnav.sim` -- the kinematic simulator and the simulator protocol;
+- :mod:`ceilnav.guidance` -- the state machine of Figure 6;
+- :mod:`ceilnav.mission` -- a mission with the camera in the loop (the main job);
+- :mod:`ceilnav.openloop` -- how far an open-loop leg may go;
+- :mod:`ceilnav.experiments` -- the recognition experiments and the benchmark;
 - :mod:`ceilnav.plotting`, :mod:`ceilnav.figures` -- plots and the figure registry.
 
 Heavy dependencies (OpenCV, pymunk, filterpy, matplotlib) are imported only by
