@@ -17,6 +17,16 @@ class UserError(Exception):
     """An error caused by the user's input; printed as one line, exit status 2."""
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {value}")
+    return value
+
+
 def _cmd_figures(args: argparse.Namespace) -> int:
     from . import figures
 
@@ -28,6 +38,8 @@ def _cmd_figures(args: argparse.Namespace) -> int:
         paths = figures.generate(args.out, only=args.only)
     except KeyError as exc:
         raise UserError(exc.args[0]) from None
+    except OSError as exc:
+        raise UserError(f"cannot write into {args.out}: {exc.strerror or exc}") from None
     for path in paths:
         print(path)
     return 0
@@ -166,8 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "bench", help="time vision (vs cv2.aruco) and the mission's real-time factor"
     )
-    p.add_argument("--frames", type=int, default=40, help="frames of each kind (40)")
-    p.add_argument("--repeats", type=int, default=5, help="timing passes over the frames (5)")
+    p.add_argument("--frames", type=_positive_int, default=40, help="frames of each kind (40)")
+    p.add_argument("--repeats", type=_positive_int, default=5,
+                   help="timing passes over the frames (5)")
     p.add_argument("--seed", type=int, default=0, help="seed of the frames (0)")
     p.add_argument("--no-mission", action="store_true", help="skip the mission benchmark")
     p.set_defaults(func=_cmd_bench)
