@@ -887,7 +887,7 @@ def _move_rates(move: StepMove, params: RobotParams) -> np.ndarray:
     """Mean wheel rates (rad/s) of a step move, for the log (eq. 13)."""
     if move.cycles == 0:
         return np.zeros(3)
-    return np.asarray(move.steps, dtype=float) / params.steps_per_wheel_rad / move.duration_s
+    return move.wheel_increments_rad(params) / move.duration_s
 
 
 def default_observer(params: RobotParams) -> Callable[[np.ndarray], Sequence[Any]]:

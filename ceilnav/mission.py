@@ -60,10 +60,10 @@ __all__ = [
 
 def _load_map(route_map):
     """A RouteMap from a RouteMap, a path, or None (the paper's map)."""
-    from .routemap import RouteMap, paper_map_path
+    from .routemap import RouteMap, load_paper_map
 
     if route_map is None:
-        return RouteMap.load(paper_map_path())
+        return load_paper_map()
     if isinstance(route_map, (str, Path)):
         return RouteMap.load(route_map)
     return route_map

@@ -101,6 +101,14 @@ def _check_divider(steps, cycles) -> tuple[int, int]:
     return s, n
 
 
+def _step_triple(steps) -> tuple[int, int, int]:
+    """Signed steps per wheel as 3 Python ints (an integer array of shape (3,)), else ValueError."""
+    arr = np.asarray(steps)
+    if arr.shape != (3,) or not np.issubdtype(arr.dtype, np.integer):
+        raise ValueError(f"steps must be 3 whole numbers (signed steps per wheel), got {steps!r}")
+    return tuple(int(v) for v in arr)
+
+
 def input_clock_hz(params: RobotParams | None = None) -> float:
     """The divider's input clock ``f_in = 2 f_max`` (15744 Hz for the paper's motors).
 
@@ -646,10 +654,7 @@ def plan_steps(
     prof = profile or MotionProfile()
     if not isinstance(prof, MotionProfile):
         raise ValueError(f"profile must be a MotionProfile, got {profile!r}")
-    arr = np.asarray(steps)
-    if arr.shape != (3,) or not np.issubdtype(arr.dtype, np.integer):
-        raise ValueError(f"steps must be 3 whole numbers (signed steps per wheel), got {steps!r}")
-    s = tuple(int(v) for v in arr)
+    s = _step_triple(steps)
     f_in = input_clock_hz(p)
     s_max = max(abs(v) for v in s)
     v = prof.speed_for(p)
@@ -700,10 +705,7 @@ def constant_rate_move(steps, cycles, params: RobotParams | None = None) -> Step
     ----------
     Shih & Ku (2016), eq. (10) and section 5.2.
     """
-    arr = np.asarray(steps)
-    if arr.shape != (3,) or not np.issubdtype(arr.dtype, np.integer):
-        raise ValueError(f"steps must be 3 whole numbers (signed steps per wheel), got {steps!r}")
-    return StepMove(tuple(int(v) for v in arr), cycles, input_clock_hz(params), 0.0)
+    return StepMove(_step_triple(steps), cycles, input_clock_hz(params), 0.0)
 
 
 def rate_increment(step_rate_hz: float, f_in_hz: float) -> int:

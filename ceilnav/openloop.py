@@ -124,6 +124,19 @@ def _heading_errors(value) -> np.ndarray:
     return arr
 
 
+def _card_radius(card_radius) -> float:
+    """``card_radius`` checked, or :func:`card_radius_m` of all default cards if None."""
+    if card_radius is None:
+        return card_radius_m()
+    try:
+        r = float(card_radius)
+    except (TypeError, ValueError):
+        r = math.nan
+    if not (math.isfinite(r) and r >= 0):
+        raise ValueError(f"card_radius must be a finite length >= 0 in metres, got {card_radius!r}")
+    return r
+
+
 def _scalar(arr: np.ndarray):
     return float(arr) if arr.ndim == 0 else arr
 
@@ -323,9 +336,7 @@ def allowable_miss_m(params: RobotParams | None = None, card_radius: float | Non
     Shih & Ku (2016), sections 2 (eq. 2, the view) and 4.2.
     """
     p = _params(params)
-    r = card_radius_m() if card_radius is None else float(card_radius)
-    if not (math.isfinite(r) and r >= 0):
-        raise ValueError(f"card_radius must be a finite length >= 0 in metres, got {card_radius!r}")
+    r = _card_radius(card_radius)
     width_m, height_m = p.field_of_view_m
     a, b = width_m / 2 - r, height_m / 2 - r
     if min(a, b) <= 0:
@@ -426,9 +437,7 @@ def min_leg_length_m(params: RobotParams | None = None, card_radius: float | Non
     Shih & Ku (2016), sections 2, 4.1 and 4.2.
     """
     p = _params(params)
-    r = card_radius_m() if card_radius is None else float(card_radius)
-    if not (math.isfinite(r) and r >= 0):
-        raise ValueError(f"card_radius must be a finite length >= 0 in metres, got {card_radius!r}")
+    r = _card_radius(card_radius)
     width_m, height_m = p.field_of_view_m
     return math.hypot(width_m, height_m) + 2.0 * r
 

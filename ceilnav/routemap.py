@@ -286,7 +286,6 @@ class RouteMap:
             raise MapError(f"{source}: a route map needs at least one landmark")
         self._check_separation(lines)
         self._routes_given = routes is not None
-        self._links_given = links is not None
         route_list = list(routes) if routes is not None else None
         if links is None:
             if route_list is None:
@@ -521,6 +520,7 @@ class RouteMap:
         return tuple(out)
 
     def _theta(self, a: str, b: str) -> float:
+        """Motion direction theta_g of eq. (9) from ``a``'s origin to ``b``'s, in [0, 2 pi)."""
         la, lb = self._landmarks[a], self._landmarks[b]
         return math.atan2(lb.y_m - la.y_m, lb.x_m - la.x_m) % (2.0 * math.pi)
 

@@ -64,7 +64,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .frames import as_pose
+from .frames import as_pose, wrap_angle
 from .kinematics import forward_matrix
 from .motors import (
     MotionProfile,
@@ -100,11 +100,12 @@ def _exp_se2(a: float, b: float, c: float) -> tuple[float, float, float]:
     return a * sc - b * cc, a * cc + b * sc, c
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def _compose(pose: tuple[float, float, float], d: tuple[float, float, float]):
+    """``pose (+) d`` in plain floats, theta not wrapped (cf. :func:`ceilnav.frames.compose_poses`).
+
+    The per-frame hot path: no validation or numpy, and theta keeps its turns
+    for the unwrapped log.
+    """
     x, y, th = pose
     ct, st = math.cos(th), math.sin(th)
     return (x + ct * d[0] - st * d[1], y + st * d[0] + ct * d[1], th + d[2])
@@ -372,7 +373,7 @@ class KinematicSimulator:
     def pose_world(self) -> np.ndarray:
         """Ground-truth pose (x, y, theta wrapped to [-pi, pi)); for evaluation only."""
         x, y, th = self._pose
-        return np.array([x, y, _wrap(th)])
+        return np.array([x, y, wrap_angle(th)])
 
     @property
     def encoder_steps(self) -> np.ndarray:
@@ -450,9 +451,11 @@ class KinematicSimulator:
         Shih & Ku (2016), eqs. (3), (5), (10) and section 5.2.
         """
         rates = self._check_rates(wheel_rates_rad_s)
-        if isinstance(duration_s, bool) or not isinstance(duration_s, (int, float, np.number)):
-            raise ValueError(f"duration_s must be a finite time >= 0 in s, got {duration_s!r}")
-        if not (math.isfinite(duration_s) and duration_s >= 0):
+        if (
+            isinstance(duration_s, bool)
+            or not isinstance(duration_s, (int, float, np.number))
+            or not (math.isfinite(duration_s) and duration_s >= 0)
+        ):
             raise ValueError(f"duration_s must be a finite time >= 0 in s, got {duration_s!r}")
         n = int(round(float(duration_s) * self._f_in))
         return self._run_rates(rates, n, capture)
@@ -614,7 +617,7 @@ class KinematicSimulator:
             self._next_frame += 1
             self._record(k)
             if capture:
-                pose = np.array([self._pose[0], self._pose[1], _wrap(self._pose[2])])
+                pose = np.array([self._pose[0], self._pose[1], wrap_angle(self._pose[2])])
                 image = None if self._camera is None else self._camera.capture(pose)
                 frames.append(Frame(k, fc / self._f_in, image, self.encoder_steps))
         if n:

@@ -20,7 +20,7 @@ from .. import openloop
 from ..frames import pixel_to_robot, robot_to_world
 from ..guidance import STOP_REASONS, State
 from ..kinematics import move_increments
-from ..motors import FrequencyDivider, MotionProfile, StepMove, plan_move
+from ..motors import FrequencyDivider, MotionProfile, StepMove, input_clock_hz, plan_move
 from ..plotting import WHEEL_COLORS, draw_robot, get_ax
 from ..robot import RobotParams
 from . import register
@@ -302,10 +302,14 @@ def plot_state_machine(ax=None):
 
 
 # -- the mission (Figure 13) ------------------------------------------------------------
-def _pose_at(result, t_s: float) -> np.ndarray:
+def _truth_index(result, t_s):
+    """Row(s) of the ground-truth log at (or just after) the time(s) ``t_s``."""
     t = result.truth_t_s
-    i = int(np.clip(np.searchsorted(t, t_s - 1e-9), 0, len(t) - 1))
-    return result.truth_pose_world[i]
+    return np.clip(np.searchsorted(t, np.asarray(t_s) - 1e-9), 0, len(t) - 1)
+
+
+def _pose_at(result, t_s: float) -> np.ndarray:
+    return result.truth_pose_world[int(_truth_index(result, t_s))]
 
 
 #: Where the step letters go around the path, by event kind (offset points).
@@ -611,7 +615,7 @@ def fig_divider_pulses():
         plot_divider_train(s, n, ax=ax, offset=1.2 * (len(DIVIDER_EXAMPLES) - 1 - k))
     ax.set_xlim(0, max(n for _, n in DIVIDER_EXAMPLES) + 11)
     ax.set_yticks([])
-    ax.set_xlabel("input clock cycle ($f_{in} = 2 f_{max}$ = 15744 Hz)")
+    ax.set_xlabel(f"input clock cycle ($f_{{in}} = 2 f_{{max}}$ = {input_clock_hz():.0f} Hz)")
     ax.set_title("frequency divider (Figure 10): S pulses in N input cycles")
     return fig
 
@@ -677,8 +681,8 @@ def animate_mission(result, path, step: int = 2, fps: float = 10.0, route_map=No
     p = params if params is not None else RobotParams()
     cam = CeilingCamera(result.landmarks, p)
     t_log = result.guidance.log.t_s[:: max(int(step), 1)]
-    tt, poses = result.truth_t_s, result.truth_pose_world
-    idx = np.clip(np.searchsorted(tt, t_log - 1e-9), 0, len(tt) - 1)
+    poses = result.truth_pose_world
+    idx = _truth_index(result, t_log)
     fig, (ax_map, ax_cam) = plt.subplots(1, 2, figsize=(10, 4.2))
     plot_route_map(route_map, ax=ax_map, view_at=None, arrow_m=0.3, params=p)
     ax_map.plot(poses[:, 0], poses[:, 1], color="tab:red", lw=1, alpha=0.5)
@@ -699,7 +703,7 @@ def animate_mission(result, path, step: int = 2, fps: float = 10.0, route_map=No
         c, s = math.cos(th), math.sin(th)
         body.set_center((x, y))
         heading.set_data([x, x + p.body_radius_m * c], [y, y + p.body_radius_m * s])
-        pts = fov @ np.array([[c, s], [-s, c]]) + (x, y)
+        pts = robot_to_world(fov, (x, y, th))  # eq. (1)
         fov_line.set_data(pts[:, 0], pts[:, 1])
         im.set_data(cam.capture(poses[idx[j]])[::2, ::2, ::-1])
         title.set_text(f"camera view, t = {t_log[j]:.1f} s")
