@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .frames import as_pose, robot_to_pixel, rotation_matrix, world_to_robot
+from .frames import as_pose, robot_to_pixel, robot_to_world, rotation_matrix, world_to_robot
 from .landmarks import (
     Landmark,
     _finite,  # one validator of finite scalars for both modules
@@ -276,7 +276,7 @@ class Rectangle:
         """World corners, (4, 2)."""
         w, h = self.width_m / 2, self.height_m / 2
         local = np.array([[-w, -h], [w, -h], [w, h], [-w, h]])
-        return local @ rotation_matrix(self.angle_rad).T + np.array([self.x_m, self.y_m])
+        return robot_to_world(local, (self.x_m, self.y_m, self.angle_rad))
 
     def draw(self, frame: np.ndarray, world_to_px: np.ndarray, px_per_m: float) -> None:
         """Draw onto ``frame`` (uint8 BGR) with the world->pixel affine ``world_to_px``."""
@@ -325,7 +325,9 @@ class Stripe:
         if w <= 0:
             raise ValueError(f"Stripe.width_m must be > 0, got {w!r}")
         if self.x0_m == self.x1_m and self.y0_m == self.y1_m:
-            raise ValueError("Stripe end points must differ")
+            raise ValueError(
+                f"Stripe end points must differ, got ({self.x0_m}, {self.y0_m}) twice"
+            )
         object.__setattr__(self, "width_m", w)
         object.__setattr__(self, "colour_bgr", _bgr("Stripe.colour_bgr", self.colour_bgr))
 
@@ -413,7 +415,10 @@ class CeilingCamera:
             raise ValueError(f"true_metres_per_pixel must be > 0, got {s!r}")
         self.true_metres_per_pixel = s
         self._image_params = dataclasses.replace(self.params, metres_per_pixel=s)
-        ss = int(supersample)
+        try:
+            ss = int(supersample)
+        except (TypeError, ValueError, OverflowError):
+            ss = 0
         if ss < 1 or ss != supersample:
             raise ValueError(f"supersample must be an integer >= 1, got {supersample!r}")
         self.supersample = ss

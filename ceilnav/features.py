@@ -51,6 +51,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .frames import rotation_matrix
+
 __all__ = [
     "FeaturePoints",
     "HalfPlaneSums",
@@ -222,9 +224,7 @@ def robot_to_landmark(p, origin, alpha_rad: float) -> np.ndarray:
 def landmark_to_robot(uv, origin, alpha_rad: float) -> np.ndarray:
     """Inverse of :func:`robot_to_landmark` (inverse of eq. 8)."""
     uv = np.asarray(uv, dtype=float)
-    c, s = np.cos(alpha_rad), np.sin(alpha_rad)
-    rot = np.array([[c, -s], [s, c]])
-    return uv @ rot.T + np.asarray(origin, dtype=float)
+    return uv @ rotation_matrix(alpha_rad).T + np.asarray(origin, dtype=float)
 
 
 def feature_points_from_sums(sums: HalfPlaneSums, prior_mass: float = 0.0) -> FeaturePoints:

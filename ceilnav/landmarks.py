@@ -93,7 +93,7 @@ import cv2
 import numpy as np
 
 from .features import HalfPlaneSums, feature_points_from_sums
-from .frames import rotation_matrix
+from .frames import as_points, robot_to_world, rotation_matrix
 
 __all__ = [
     "SYMBOLS",
@@ -304,9 +304,7 @@ class CardDesign:
         if pad < 0:
             raise ValueError(f"pad_px must be >= 0, got {pad_px!r}")
         if rot == 0.0:
-            cols = math.ceil(self.width_m * k - 1e-9) + 2 * pad
-            rows = math.ceil(self.height_m * k - 1e-9) + 2 * pad
-            return _draw_labels(self, symbol, k, cols, rows, (cols / 2, rows / 2))
+            return _centred_labels(self, symbol, k, pad)
         # Rotated: draw unrotated with a margin, then rotate with nearest neighbour.
         corners = self.corners_card() @ rotation_matrix(rot).T
         half = np.abs(corners).max(axis=0) * k
@@ -375,7 +373,7 @@ class CardDesign:
         -------
         blue, yellow : numpy.ndarray, shapes (N, 2) and (M, 2)
         """
-        return _pixel_sets(self, self.check_symbol(symbol), float(px_per_m))
+        return _pixel_sets(self, self.check_symbol(symbol), _positive("px_per_m", px_per_m))
 
     def centres(self, symbol: str) -> tuple[np.ndarray, np.ndarray]:
         """Blue centre F and yellow centre B in the card frame (metres), from a 0.25 mm raster."""
@@ -456,7 +454,10 @@ def _glyph_raster(design: CardDesign, symbol: str, px_per_m: float) -> np.ndarra
     uw, uh = _hershey_unit(font, design.italic, symbol)
     scale = min((bw - t) / max(uw, 1e-9), (bh - t) / max(uh, 1e-9))
     if scale <= 0:
-        raise ValueError("CardDesign.stroke_m is too thick for its glyph box")
+        raise ValueError(
+            f"CardDesign.stroke_m = {design.stroke_m!r} m is too thick for its glyph box "
+            f"{design.glyph_box_m} m: the stroke must be thinner than the box's sides"
+        )
     (tw, th), base = cv2.getTextSize(symbol, ff, scale, t)
     margin = 2 * t + 4
     canvas = np.zeros((th + base + 2 * margin, tw + 2 * margin), np.uint8)
@@ -491,11 +492,17 @@ def _draw_labels(
     return lab
 
 
+def _centred_labels(design: CardDesign, symbol: str, px_per_m: float, pad_px: int = 0):
+    """Unrotated label raster covering the card plus ``pad_px``, card centre at the centre."""
+    cols = math.ceil(design.width_m * px_per_m - 1e-9) + 2 * pad_px
+    rows = math.ceil(design.height_m * px_per_m - 1e-9) + 2 * pad_px
+    return _draw_labels(design, symbol, px_per_m, cols, rows, (cols / 2, rows / 2))
+
+
 @functools.lru_cache(maxsize=256)
 def _pixel_sets(design: CardDesign, symbol: str, px_per_m: float):
-    cols = math.ceil(design.width_m * px_per_m - 1e-9)
-    rows = math.ceil(design.height_m * px_per_m - 1e-9)
-    lab = _draw_labels(design, symbol, px_per_m, cols, rows, (cols / 2, rows / 2))
+    lab = _centred_labels(design, symbol, px_per_m)
+    rows, cols = lab.shape
     out = []
     for value in (LABEL_BLUE, LABEL_YELLOW):
         r, c = np.nonzero(lab == value)
@@ -507,10 +514,8 @@ def _pixel_sets(design: CardDesign, symbol: str, px_per_m: float):
 
 @functools.lru_cache(maxsize=256)
 def _fine_labels(design: CardDesign, symbol: str) -> np.ndarray:
-    k = _FINE_PX_PER_M
-    cols = math.ceil(design.width_m * k - 1e-9)
-    rows = math.ceil(design.height_m * k - 1e-9)
-    lab = _draw_labels(design, symbol, k, cols, rows, (cols / 2, rows / 2))
+    """The design's defining 0.25 mm label raster (read-only, memoised)."""
+    lab = _centred_labels(design, symbol, _FINE_PX_PER_M)
     lab.setflags(write=False)
     return lab
 
@@ -554,15 +559,19 @@ def _grid_m(lab: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return (np.arange(cols) + 0.5 - cols / 2) / k, (rows / 2 - np.arange(rows) - 0.5) / k
 
 
+def _moments(m: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> tuple[float, np.ndarray]:
+    """Mass ``sum(m)`` and first moment ``sum(m * (x, y))`` of a weight raster on the grid."""
+    return m.sum(), np.array([m.sum(axis=0) @ xs, m.sum(axis=1) @ ys])
+
+
 @functools.lru_cache(maxsize=256)
 def _centres(design: CardDesign, symbol: str):
     lab = _fine_labels(design, symbol)
     xs, ys = _grid_m(lab)
     out = []
     for value in (LABEL_BLUE, LABEL_YELLOW):
-        m = (lab == value).astype(np.float64)
-        mass = m.sum()
-        c = np.array([m.sum(axis=0) @ xs, m.sum(axis=1) @ ys]) / mass
+        mass, first = _moments((lab == value).astype(np.float64), xs, ys)
+        c = first / mass
         c.setflags(write=False)
         out.append(c)
     return out[0], out[1]
@@ -586,11 +595,7 @@ def _design_features(design: CardDesign, symbol: str) -> np.ndarray:
     moments = []
     for value in (LABEL_BLUE, LABEL_YELLOW):
         m = (lab == value).astype(np.float64)
-        mp = m * pos
-        moments.append((
-            m.sum(), np.array([m.sum(axis=0) @ xs, m.sum(axis=1) @ ys]),
-            mp.sum(), np.array([mp.sum(axis=0) @ xs, mp.sum(axis=1) @ ys]),
-        ))
+        moments.append(_moments(m, xs, ys) + _moments(m * pos, xs, ys))
     (bm, bf, bpm, bpf), (ym, yf, ypm, ypf) = moments
     sums = HalfPlaneSums(bm, ym, bf, yf, bpm, ypm, bpf, ypf)
     feats = np.asarray(feature_points_from_sums(sums).points, dtype=float).copy()
@@ -684,10 +689,8 @@ class Landmark:
         return np.array([centre[0], centre[1], psi])
 
     def card_to_world(self, p_card) -> np.ndarray:
-        """Map card-frame points (metres) to the world frame."""
-        x, y, psi = self.card_pose_world
-        p = np.asarray(p_card, dtype=float)
-        return p @ rotation_matrix(psi).T + np.array([x, y])
+        """Map card-frame points (metres) to the world frame (eq. 1 with the card's pose)."""
+        return robot_to_world(as_points(p_card, "p_card"), self.card_pose_world)
 
     def corners_world(self) -> np.ndarray:
         """World positions of the card's four corners, (4, 2)."""
@@ -826,7 +829,7 @@ def write_cards_pdf(
     ------
     ValueError
         For an unknown symbol, an empty ``symbols``, a bad dpi or colour, or a
-        card that does not fit on A4.
+        card that does not fit on the paper.
     """
     from matplotlib.backends.backend_pdf import PdfPages
 

@@ -10,7 +10,7 @@ a millisecond on one core, about twice as fast as ``cv2.aruco`` marker detection
    (nearest-neighbour, so colours are not mixed) is converted to HSV.
 2. **Colour detection** -- blue (hue ``blue_hue_deg``, default 180-270 deg) and
    yellow (``yellow_hue_deg``, 30-80 deg) by hue and saturation. The
-   saturation bound adapts to the scene (0.15 above the median saturation,
+   saturation bound adapts to the scene (0.15 above the mean saturation,
    i.e. the ceiling's, which a colour cast raises); the value has only a low
    bound, because equalising V over a mostly grey frame pushes the dark blue
    glyph towards V = 0 (the pitfall of a global histogram equalisation).
@@ -153,9 +153,15 @@ class VisionParams:
         if not (isinstance(self.coarse_factor, int) and 1 <= self.coarse_factor <= 8):
             raise ValueError(f"coarse_factor must be an int in 1..8, got {self.coarse_factor!r}")
         for name in ("blue_hue_deg", "yellow_hue_deg", "card_side_m", "blue_fraction"):
-            lo, hi = getattr(self, name)
+            value = getattr(self, name)
+            try:
+                lo, hi = value
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} must be a pair (low, high), got {value!r}") from None
             if not (0 <= lo < hi):
-                raise ValueError(f"{name} must be (low, high) with 0 <= low < high")
+                raise ValueError(
+                    f"{name} must be (low, high) with 0 <= low < high, got {(lo, hi)!r}"
+                )
         if not 0 <= self.ramp < 0.5:
             raise ValueError(f"ramp must be in [0, 0.5), got {self.ramp!r}")
         smoothing = ("smooth_px", "noisy_smooth_px", "outline_smooth_px")
@@ -353,7 +359,6 @@ def _colour_masks(hsv: np.ndarray, vp: VisionParams) -> tuple[np.ndarray, np.nda
 
 _K3 = np.ones((3, 3), np.uint8)
 _K5 = np.ones((5, 5), np.uint8)
-_K7 = np.ones((7, 7), np.uint8)
 
 
 def _coarse(frame: np.ndarray, region, vp: VisionParams):
@@ -374,7 +379,7 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
     separated from its background by mixed, grey-looking edge pixels stays
     inside its card).
     """
-    small, _, blue, yellow, card = _coarse(frame, region, vp)
+    small, hsv, blue, yellow, card = _coarse(frame, region, vp)
     f = vp.coarse_factor
     hc, wc = card.shape
     contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
@@ -468,7 +473,7 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
             )
         )
     if keep_rejected:
-        return out, rejected, (small, blue, yellow, card)
+        return out, rejected, (small, hsv, blue, yellow, card)
     return out
 
 
@@ -537,8 +542,6 @@ def _flatten_gain(roi: np.ndarray, cand: _Candidate, c0: int, r0: int, f: int) -
     return cv2.multiply(roi, full, scale=1.0 / 128.0)
 
 
-
-
 def _half_plane_mask(shape, origin_px, direction, lo=(0, 0)) -> np.ndarray:
     """Anti-aliased 0-255 mask of the half-plane ``(p - origin) . direction > 0``.
 
@@ -585,7 +588,13 @@ def _index_rows(lo: int, hi: int) -> np.ndarray:
 
 
 def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, weights_out=None):
-    """Sub-pixel F, B and the half-plane moments of one candidate, at full resolution."""
+    """Sub-pixel F, B and the half-plane moments of one candidate, at full resolution.
+
+    The pixel moments are mapped to robot-frame metres with eq. (2) and split
+    by the bisector of F and B for the feature points of eqs. (6)-(8).
+    None if the card's colours cannot be unmixed, a colour has (almost) no weight,
+    or F and B coincide.
+    """
     f = vp.coarse_factor
     hf, wf = frame.shape[:2]
     xa, ya, wa, ha = cand.box_coarse
@@ -947,10 +956,9 @@ def stages(
     h, w = frame.shape[:2]
     f = vp.coarse_factor
     full = (0, 0, w - w % f, h - h % f)
-    cands, rejected, (small, blue, yellow, card) = _candidates(
+    cands, rejected, (_, hsv, blue, yellow, card) = _candidates(
         frame, full, params, vp, keep_rejected=True
     )
-    hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
     contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     filled = np.zeros_like(card)
     cv2.drawContours(filled, contours, -1, 255, -1)
