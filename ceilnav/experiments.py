@@ -43,7 +43,7 @@ import numpy as np
 
 from .camera import CeilingCamera, Degradation, Disc, Rectangle, SceneColours, Stripe
 from .features import feature_points
-from .frames import robot_to_pixel, rotation_matrix, wrap_angle
+from .frames import pixel_to_robot, robot_to_pixel, rotation_matrix, wrap_angle
 from .landmarks import DEFAULT_DESIGN, SYMBOLS, CardDesign, Landmark
 from .recognition import TemplateTable
 from .recognition import default_table as _recognition_default_table
@@ -163,8 +163,8 @@ class Trials:
     def outcome(self) -> np.ndarray:
         """Per trial :data:`CORRECT`, :data:`REJECTED` or :data:`MISNAMED`."""
         out = np.full(self.n, MISNAMED, dtype=object)
-        out[self.predicted == ""] = REJECTED
-        out[(self.predicted != "") & (self.predicted == self.truth)] = CORRECT
+        out[self.rejected] = REJECTED
+        out[self.correct] = CORRECT
         return out.astype(str)
 
     @property
@@ -199,6 +199,11 @@ _TRIAL_FIELDS = (
     "truth", "predicted", "distance_m", "detected", "level", "orientation_rad", "n_spurious",
     "complete", "true_distance_m",
 )
+
+
+def _per_level(mask: np.ndarray, level: np.ndarray, levels: np.ndarray) -> np.ndarray:
+    """Mean of ``mask`` over the trials at each of ``levels``, (k,)."""
+    return np.array([mask[level == lv].mean() for lv in levels])
 
 
 def _trials(rows: list[tuple]) -> Trials:
@@ -264,8 +269,7 @@ def _match_fields(match) -> tuple[str, float]:
 def _template_matrix(table) -> tuple[str, np.ndarray]:
     """Symbols and template feature points (n, 4, 2) of a template table."""
     syms = "".join(table.symbols)
-    feats = np.stack([np.asarray(t.points, dtype=float) for t in table.templates])
-    return syms, feats.reshape(len(syms), 4, 2)
+    return syms, np.stack([np.asarray(t.points, dtype=float) for t in table.templates])
 
 
 @dataclass(frozen=True, eq=False)
@@ -397,8 +401,9 @@ def aruco_glyph_mask(symbol: str, height_px: int, width_px: int) -> np.ndarray:
     if symbol not in SYMBOLS:
         raise ValueError(f"symbol must be one of {SYMBOLS!r}, got {symbol!r}")
     bits = _aruco_bits(SYMBOLS.index(symbol))
-    rows = np.minimum((np.arange(height_px) + 0.5) * _ARUCO_MODULES // height_px, 5).astype(int)
-    cols = np.minimum((np.arange(width_px) + 0.5) * _ARUCO_MODULES // width_px, 5).astype(int)
+    last = _ARUCO_MODULES - 1
+    rows = np.minimum((np.arange(height_px) + 0.5) * _ARUCO_MODULES // height_px, last).astype(int)
+    cols = np.minimum((np.arange(width_px) + 0.5) * _ARUCO_MODULES // width_px, last).astype(int)
     return bits[np.ix_(rows, cols)]
 
 
@@ -480,6 +485,18 @@ def _pose_showing(lm: Landmark, origin_robot, theta_rad: float) -> np.ndarray:
     return np.array([t[0], t[1], theta_rad])
 
 
+def _card_angle_robot(lm: Landmark, theta_rad: float) -> float:
+    """Angle of the card's x-axis in the frame of a robot with heading ``theta_rad``."""
+    return float(wrap_angle(lm.card_pose_world[2] - theta_rad))
+
+
+def _scene_under(cam, lm: Landmark, theta_rad: float, degradation, level: float,
+                 seed: int) -> _Scene:
+    """The robot directly under ``lm`` (its origin at the robot origin), heading ``theta_rad``."""
+    return _Scene(cam, _pose_showing(lm, (0.0, 0.0), theta_rad), degradation, lm.symbol,
+                  float(level), _card_angle_robot(lm, theta_rad), np.zeros(2), int(seed))
+
+
 def _card_corners_robot(lm: Landmark, theta_rad: float) -> np.ndarray:
     """Card corners in the robot frame when the landmark origin is at the robot origin."""
     return (lm.corners_world() - lm.origin) @ rotation_matrix(theta_rad)
@@ -487,10 +504,9 @@ def _card_corners_robot(lm: Landmark, theta_rad: float) -> np.ndarray:
 
 def _image_box_robot(params: RobotParams) -> tuple[float, float, float, float]:
     """Robot-frame (x_min, x_max, y_min, y_max) of the image's outer pixel edges (eq. 2)."""
-    s = params.metres_per_pixel
     rows, cols = params.image_shape
-    oc, orow = params.origin_col_px, params.origin_row_px
-    return ((-0.5 - oc) * s, (cols - 0.5 - oc) * s, (orow - rows + 0.5) * s, (orow + 0.5) * s)
+    (x0, y0), (x1, y1) = pixel_to_robot([[-0.5, rows - 0.5], [cols - 0.5, -0.5]], params)
+    return (float(x0), float(x1), float(y0), float(y1))
 
 
 def _free_travel(corners: np.ndarray, direction: np.ndarray, params: RobotParams) -> float:
@@ -571,6 +587,12 @@ def _check_rng(rng) -> np.random.Generator:
     return rng
 
 
+def _check_count(name: str, value) -> int:
+    if not (isinstance(value, int) and value >= 1):
+        raise ValueError(f"{name} must be an int >= 1, got {value!r}")
+    return value
+
+
 def _check_symbols(symbols: str, design: CardDesign) -> str:
     if not isinstance(symbols, str) or not symbols:
         raise ValueError(f"symbols must be a non-empty string of SYMBOLS, got {symbols!r}")
@@ -585,8 +607,7 @@ def _sweep_scenes(kind, levels, symbols, design, colours, n_orientations, rng, p
     levels = np.asarray(spec.levels if levels is None else levels, dtype=float)
     if levels.ndim != 1 or levels.size == 0 or not np.all(np.isfinite(levels)):
         raise ValueError(f"levels must be a non-empty 1-D sequence of numbers, got {levels!r}")
-    if not (isinstance(n_orientations, int) and n_orientations >= 1):
-        raise ValueError(f"n_orientations must be an int >= 1, got {n_orientations!r}")
+    _check_count("n_orientations", n_orientations)
     _check_validity(kind, levels)
     n_sym = len(symbols)
     phase = rng.uniform(0, 2 * np.pi / n_orientations, size=n_sym)
@@ -626,7 +647,7 @@ def _sweep_scenes(kind, levels, symbols, design, colours, n_orientations, rng, p
                         extent = float(np.ptp(corners @ d))
                         origin = (_free_travel(corners, d, params) + level * extent) * d
                 pose = _pose_showing(lm, origin, theta)
-                psi_robot = float(wrap_angle(lm.card_pose_world[2] - theta))
+                psi_robot = _card_angle_robot(lm, theta)
                 scenes.append(_Scene(cam, pose, deg, sym, float(level), psi_robot,
                                      origin * (mpp / params.metres_per_pixel),
                                      int(seeds[li, si, k])))
@@ -695,6 +716,12 @@ def _recognise_aruco(frame, scene: _Scene, detector, params) -> tuple:
     return names[best], float("nan"), True, spurious, True, float("nan")
 
 
+def _row(scene: _Scene, fields: tuple) -> tuple:
+    """One :class:`Trials` row from a scene and the fields of ``_recognise_*``."""
+    sym, dist, det, spur, comp, td = fields
+    return (scene.truth, sym, dist, det, scene.level, scene.orientation_rad, spur, comp, td)
+
+
 def _run(scenes, method: str, table=None, params=None, vision=None) -> Trials:
     params = params or RobotParams()
     detector = _aruco_detector() if method == "aruco" else None
@@ -702,11 +729,10 @@ def _run(scenes, method: str, table=None, params=None, vision=None) -> Trials:
     for sc in scenes:
         frame = _capture(sc)
         if method == "aruco":
-            sym, dist, det, spur, comp, td = _recognise_aruco(frame, sc, detector, params)
+            fields = _recognise_aruco(frame, sc, detector, params)
         else:
-            (sym, dist, det, spur, comp, td), _ = _recognise_ours(frame, sc, table, params,
-                                                                  vision)
-        rows.append((sc.truth, sym, dist, det, sc.level, sc.orientation_rad, spur, comp, td))
+            fields, _ = _recognise_ours(frame, sc, table, params, vision)
+        rows.append(_row(sc, fields))
     return _trials(rows)
 
 
@@ -796,8 +822,7 @@ def paper_experiment(
     Shih & Ku (2016), section 5.1; section 4.1, theta = phi_i - alpha.
     """
     rng = _check_rng(rng)
-    if not (isinstance(n_orientations, int) and n_orientations >= 1):
-        raise ValueError(f"n_orientations must be an int >= 1, got {n_orientations!r}")
+    _check_count("n_orientations", n_orientations)
     symbols = _check_symbols(symbols, design)
     params = params or RobotParams()
     table = default_table() if table is None else table
@@ -810,13 +835,11 @@ def paper_experiment(
         phase = rng.uniform(0, 2 * np.pi / n_orientations)
         for k in range(n_orientations):
             theta = float(wrap_angle(phase + 2 * np.pi * k / n_orientations))
-            sc = _Scene(cam, _pose_showing(lm, (0.0, 0.0), theta), degradation, sym, float("nan"),
-                        float(wrap_angle(lm.card_pose_world[2] - theta)), np.zeros(2),
-                        int(rng.integers(0, 2**31 - 1)))
+            sc = _scene_under(cam, lm, theta, degradation, float("nan"),
+                              rng.integers(0, 2**31 - 1))
             fields, o = _recognise_ours(_capture(sc), sc, table, params, vision)
             err = float("nan") if o is None else float(wrap_angle((phi - o.alpha_rad) - theta))
-            rows.append((sym, *fields[:2], fields[2], float("nan"), sc.orientation_rad,
-                         *fields[3:]))
+            rows.append(_row(sc, fields))
             thetas.append(theta)
             errs.append(err)
     th = np.array(thetas)
@@ -849,7 +872,7 @@ class SweepResult:
     trials: Trials
 
     def _rate(self, mask: np.ndarray) -> np.ndarray:
-        return np.array([mask[self.trials.level == lv].mean() for lv in self.levels])
+        return _per_level(mask, self.trials.level, self.levels)
 
     @property
     def n_per_level(self) -> np.ndarray:
@@ -1023,6 +1046,13 @@ def sweep_pair(
 ) -> tuple[SweepResult, SweepResult]:
     """:func:`degradation_sweep` and :func:`aruco_sweep` with paired draws from one seed.
 
+    Parameters
+    ----------
+    kind, levels, n_orientations, table, symbols
+        As :func:`degradation_sweep` (``table`` is used for the ceilnav cards only).
+    seed : int
+        Seeds one fresh generator per method, so both see the same headings and noise.
+
     Returns
     -------
     (SweepResult, SweepResult)
@@ -1143,10 +1173,9 @@ class RejectionResult:
     def damaged_rates(self) -> dict[str, np.ndarray]:
         """Correct / rejected / misnamed fractions of damaged cards per damage level."""
         t = self.damaged
-        out = {}
-        for name, mask in ((CORRECT, t.correct), (REJECTED, t.rejected), (MISNAMED, t.misnamed)):
-            out[name] = np.array([mask[t.level == lv].mean() for lv in self.damage_levels])
-        return out
+        return {name: _per_level(mask, t.level, self.damage_levels)
+                for name, mask in ((CORRECT, t.correct), (REJECTED, t.rejected),
+                                   (MISNAMED, t.misnamed))}
 
 
 def rejection_experiment(
@@ -1196,9 +1225,8 @@ def rejection_experiment(
     """
     rng = _check_rng(rng)
     symbols = _check_symbols(symbols, design)
-    for name, v in (("n_per_kind", n_per_kind), ("n_damaged_per_symbol", n_damaged_per_symbol)):
-        if not (isinstance(v, int) and v >= 1):
-            raise ValueError(f"{name} must be an int >= 1, got {v!r}")
+    _check_count("n_per_kind", n_per_kind)
+    _check_count("n_damaged_per_symbol", n_damaged_per_symbol)
     levels = np.asarray(damage_levels, dtype=float)
     if levels.ndim != 1 or levels.size == 0 or np.any((levels <= 0) | (levels > 1)):
         raise ValueError(f"damage_levels must be fractions in (0, 1], got {damage_levels!r}")
@@ -1230,10 +1258,8 @@ def rejection_experiment(
                 occ = Disc(float(centre[0]), float(centre[1]), radius, col)
                 cam = CeilingCamera([lm], params, colours, occluders=[occ])
                 theta = float(rng.uniform(-np.pi, np.pi))
-                psi = float(wrap_angle(lm.card_pose_world[2] - theta))
-                dscenes.append(_Scene(cam, _pose_showing(lm, (0.0, 0.0), theta), None, sym,
-                                      float(level), psi, np.zeros(2),
-                                      int(rng.integers(0, 2**31 - 1))))
+                dscenes.append(_scene_under(cam, lm, theta, None, level,
+                                            rng.integers(0, 2**31 - 1)))
                 ink.append(float(np.mean(np.hypot(*(blue_world - centre).T) < radius)))
                 occl.append(name)
     dam = _run(dscenes, "ours", table, params, vision)
@@ -1292,8 +1318,7 @@ def unknown_landmark_experiment(
     """
     rng = _check_rng(rng)
     symbols = _check_symbols(symbols, design)
-    if not (isinstance(n_per_symbol, int) and n_per_symbol >= 1):
-        raise ValueError(f"n_per_symbol must be an int >= 1, got {n_per_symbol!r}")
+    _check_count("n_per_symbol", n_per_symbol)
     base = default_table() if base_table is None else base_table
     missing = [sym for sym in symbols if sym not in base.symbols]
     if missing:
@@ -1311,14 +1336,12 @@ def unknown_landmark_experiment(
         cam = CeilingCamera([lm], params)
         for _ in range(n_per_symbol):
             theta = float(rng.uniform(-np.pi, np.pi))
-            sc = _Scene(cam, _pose_showing(lm, (0.0, 0.0), theta), None, sym, float("nan"),
-                        float(wrap_angle(lm.card_pose_world[2] - theta)), np.zeros(2),
-                        int(rng.integers(0, 2**31 - 1)))
+            sc = _scene_under(cam, lm, theta, None, float("nan"), rng.integers(0, 2**31 - 1))
             scenes_by_symbol.append((sc, table))
     rows = []
     for sc, table in scenes_by_symbol:
         fields, _ = _recognise_ours(_capture(sc), sc, table, params, vision)
-        rows.append((sc.truth, *fields[:3], sc.level, sc.orientation_rad, *fields[3:]))
+        rows.append(_row(sc, fields))
     return _trials(rows)
 
 
@@ -1407,8 +1430,7 @@ def pose_invariance(
     """
     rng = _check_rng(rng)
     design.check_symbol(symbol)
-    if not (isinstance(n_poses, int) and n_poses >= 1):
-        raise ValueError(f"n_poses must be an int >= 1, got {n_poses!r}")
+    _check_count("n_poses", n_poses)
     if not 0 <= max_offset < 1:
         raise ValueError(f"max_offset must be in [0, 1), got {max_offset!r}")
     params = params or RobotParams()
@@ -1496,6 +1518,10 @@ def recognize_main(stream=None, seed: int = 0, quick: bool = False) -> int:
     int
         0 when the paper's experiment is 100 % correct and no non-landmark is
         named, 1 otherwise.
+
+    References
+    ----------
+    Shih & Ku (2016), section 5.1 and Table 1.
     """
     out = sys.stdout if stream is None else stream
     t0 = time.perf_counter()
@@ -1602,10 +1628,8 @@ def bench_vision(
     """
     params = params if params is not None else RobotParams()
     rng = rng if rng is not None else np.random.default_rng(0)
-    if not (isinstance(n_frames, int) and n_frames >= 1):
-        raise ValueError(f"n_frames must be an int >= 1, got {n_frames!r}")
-    if not (isinstance(repeats, int) and repeats >= 1):
-        raise ValueError(f"repeats must be an int >= 1, got {repeats!r}")
+    _check_count("n_frames", n_frames)
+    _check_count("repeats", repeats)
     table = _recognition_default_table(params)
     detector = _aruco_detector()
     marker = aruco_design()

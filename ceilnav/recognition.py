@@ -21,11 +21,20 @@ own nearest other template (the Table 1 distance of k). With the factor 0.5
 these acceptance balls are disjoint (the radii of two templates sum to at most
 their distance), so an accepted observation is unambiguous: it could not be
 that close to any other template. The smallest of the radii, half the table's
-minimum separation, is ``threshold_m``. An
-unknown symbol, a damaged card or a blob that is not a landmark lands farther
-from every template and is rejected (``classify`` returns None), and so is any
-observation whose ``complete`` flag is False: a card not seen whole is never
-named.
+minimum separation, is ``threshold_m`` (an explicit ``threshold_m`` gives every
+template that one radius instead). An unknown symbol, a damaged card or a blob
+that is not a landmark lands farther from every template and is rejected
+(``classify`` returns None), and so is any observation whose ``complete`` flag
+is False: a card not seen whole is never named.
+
+Two checks go beyond the paper. A match within its radius is still rejected
+when the observation's half-plane pixel shares (blue / yellow behind F1, B1,
+F2, B2, :attr:`Template.mass_fractions`) differ from the template's by more
+than ``mass_tolerance`` (default 0.02) in the 1-norm: this rejects damaged
+cards whose feature points happen to land near another template. With
+``scale_invariant=True`` the observed points are first scaled by
+``fb_k / |F - B|`` for each template k, so that a ceiling-height error (a change
+of image scale) does not move an intact card out of its acceptance ball.
 
 References
 ----------
@@ -177,19 +186,25 @@ class TemplateTable:
         temps = list(templates)
         if not temps:
             raise ValueError("a TemplateTable needs at least one template")
+        for t in temps:
+            if not isinstance(t, Template):
+                raise ValueError(f"templates must be Template objects, got {t!r}")
         symbols = [t.symbol for t in temps]
         if len(set(symbols)) != len(symbols):
             raise ValueError(f"template symbols must be distinct, got {symbols}")
         for t in temps:
-            if not isinstance(t, Template):
-                raise ValueError(f"templates must be Template objects, got {t!r}")
             p = np.asarray(t.points, dtype=float)
             if p.shape != (4, 2) or not np.all(np.isfinite(p)):
-                raise ValueError(f"template {t.symbol!r} points must be finite, shape (4, 2)")
+                raise ValueError(
+                    f"template {t.symbol!r} points must be finite with shape (4, 2) "
+                    f"(F1, B1, F2, B2), got shape {p.shape}"
+                )
         if norm not in _NORMS:
             raise ValueError(f"norm must be one of {_NORMS}, got {norm!r}")
         if not (math.isfinite(reject_fraction) and reject_fraction > 0):
-            raise ValueError(f"reject_fraction must be > 0, got {reject_fraction!r}")
+            raise ValueError(
+                f"reject_fraction must be a finite number > 0, got {reject_fraction!r}"
+            )
         if threshold_m is not None and not (math.isfinite(threshold_m) and threshold_m > 0):
             raise ValueError(f"threshold_m must be a finite number > 0, got {threshold_m!r}")
         self.templates: tuple[Template, ...] = tuple(temps)
@@ -203,7 +218,9 @@ class TemplateTable:
         if mass_tolerance is not None and not (
             math.isfinite(mass_tolerance) and mass_tolerance > 0
         ):
-            raise ValueError(f"mass_tolerance must be None or > 0, got {mass_tolerance!r}")
+            raise ValueError(
+                f"mass_tolerance must be None or a finite number > 0, got {mass_tolerance!r}"
+            )
         self.mass_tolerance = None if mass_tolerance is None else float(mass_tolerance)
         fb = np.array([t.fb_m for t in temps], dtype=float)
         if self.scale_invariant and not np.all(np.isfinite(fb) & (fb > 0)):
@@ -213,9 +230,7 @@ class TemplateTable:
         if threshold_m is not None:
             radii = np.full(len(temps), float(threshold_m))
         elif len(temps) > 1:
-            d = self._pairwise.copy()
-            np.fill_diagonal(d, np.inf)
-            radii = self.reject_fraction * d.min(axis=1)
+            radii = self.reject_fraction * self._others().min(axis=1)
         else:
             # one template: no separation to take a fraction of; use its own size
             radii = np.array([self.reject_fraction * float(np.abs(self._flat).sum())])
@@ -238,11 +253,17 @@ class TemplateTable:
             The landmarks' world orientations; by default alpha of each
             observation (eq. 7), which equals phi for an aligned robot.
         **kwargs
-            Passed to :class:`TemplateTable` (``norm``, ``reject_fraction``, ``threshold_m``).
+            Passed to :class:`TemplateTable` (``norm``, ``reject_fraction``,
+            ``threshold_m``, ``scale_invariant``, ``mass_tolerance``).
 
         Returns
         -------
         TemplateTable
+            With each template's |F - B| and half-plane pixel shares.
+
+        References
+        ----------
+        Shih & Ku (2016), section 3 (the template table), eqs. (6)-(8).
         """
         temps = []
         for sym, obs in observations.items():
@@ -313,6 +334,15 @@ class TemplateTable:
             The symbols to include; all of the design's by default.
         **kwargs
             Passed to :class:`TemplateTable`.
+
+        Returns
+        -------
+        TemplateTable
+            phi_k = 0 for every template and no mass fractions (the mass check is skipped).
+
+        References
+        ----------
+        Shih & Ku (2016), section 3 and eqs. (6)-(8), on the design's raster.
         """
         syms = design.symbols if symbols is None else symbols
         return cls(
@@ -332,6 +362,7 @@ class TemplateTable:
 
     # -- distances ----------------------------------------------------------------
     def _distance_rows(self, flat_points: np.ndarray) -> np.ndarray:
+        """The distance delta of section 4.2 from (8,) or (K, 8) points to every template."""
         diff = self._flat - (flat_points if flat_points.ndim == 2 else flat_points[None, :])
         if self.norm == "l1":
             return np.abs(diff).sum(axis=1)
@@ -344,14 +375,18 @@ class TemplateTable:
             d[i] = self._distance_rows(self._flat[i])
         return d
 
+    def _others(self) -> np.ndarray:
+        """A copy of the pairwise distances with inf on the diagonal (self excluded)."""
+        d = self._pairwise.copy()
+        np.fill_diagonal(d, np.inf)
+        return d
+
     @property
     def min_separation_m(self) -> float:
         """Smallest distance between two templates (inf for a one-template table)."""
         if len(self.templates) < 2:
             return math.inf
-        d = self._pairwise.copy()
-        np.fill_diagonal(d, np.inf)
-        return float(d.min())
+        return float(self._others().min())
 
     def distances(self, observation) -> dict[str, float]:
         """Distance (metres, the table's norm) from an observation to every template.
@@ -360,12 +395,19 @@ class TemplateTable:
         ----------
         observation : Observation, FeaturePoints or array_like of shape (4, 2)
             What to compare; feature points are computed for an Observation.
-        """
-        d = self._distance_rows(self._as_flat(observation))
-        return {s: float(v) for s, v in zip(self.symbols, d, strict=True)}
 
-    def _as_flat(self, observation) -> np.ndarray:
-        return self._features(observation)[0]
+        Returns
+        -------
+        dict of str to float
+            ``{symbol: delta}`` for every template (section 4.2).
+
+        Raises
+        ------
+        ValueError
+            For points of the wrong shape, or plain points given to a scale-invariant table.
+        """
+        d = self._distance_rows(self._features(observation)[0])
+        return {s: float(v) for s, v in zip(self.symbols, d, strict=True)}
 
     def _features(self, observation) -> tuple[np.ndarray, np.ndarray | None]:
         """Flat (8,) or, scale-invariant, (K, 8) points, and the mass fractions if known."""
@@ -451,9 +493,10 @@ class TemplateTable:
         Shih & Ku (2016), Table 1.
         """
         if len(self.templates) < 2:
-            raise ValueError("nearest_neighbours needs at least two templates")
-        d = self._pairwise.copy()
-        np.fill_diagonal(d, np.inf)
+            raise ValueError(
+                f"nearest_neighbours needs at least two templates, got {len(self.templates)}"
+            )
+        d = self._others()
         out = {}
         for i, s in enumerate(self.symbols):
             j = int(np.argmin(d[i]))
@@ -479,20 +522,21 @@ class TemplateTable:
         )
 
 
-def _aligned_frames(design, symbols, params: RobotParams, colours=None) -> dict[str, np.ndarray]:
-    """Template frames by the paper's procedure: robot under each card, aligned with world x."""
+def _aligned_frames(design, symbols, params: RobotParams) -> dict[str, np.ndarray]:
+    """Template frames by the paper's procedure (section 3): robot under each card, aligned."""
     from .camera import CeilingCamera
     from .landmarks import Landmark
 
     frames = {}
     for s in symbols:
         lm = Landmark(s, 0.0, 0.0, 0.0, design=design)
-        cam = CeilingCamera([lm], params, colours=colours)
+        cam = CeilingCamera([lm], params)
         frames[s] = cam.capture(np.zeros(3))
     return frames
 
 
 def _mass_fractions(fp: FeaturePoints) -> np.ndarray | None:
+    """Shares of the pixel mass behind F1, B1, F2, B2 (sum 1), or None for an empty card."""
     m = fp.masses
     total = float(m[0] + m[1] + m[2] + m[3])
     return m / total if total > 0 else None
@@ -567,7 +611,3 @@ def pose_from_landmark(observation, landmark) -> np.ndarray:
     theta = wrap_angle(phi - alpha)
     p = np.array([lx, ly]) - rotation_matrix(theta) @ origin
     return np.array([p[0], p[1], theta])
-
-
-# ---------------------------------------------------------------------------------------------
-# the paper's experiment and the benchmark

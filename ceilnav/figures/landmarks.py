@@ -9,7 +9,7 @@ import numpy as np
 from matplotlib.patches import Polygon
 
 from ..experiments import demo_frame, pose_invariance
-from ..frames import robot_to_world, rotation_matrix
+from ..frames import pixel_to_robot, robot_to_world, rotation_matrix
 from ..landmarks import DEFAULT_DESIGN, LABEL_BLUE, LABEL_YELLOW, SYMBOLS, CardDesign
 from ..plotting import get_ax
 from ..robot import RobotParams
@@ -52,12 +52,12 @@ _RGB = np.array([[1.0, 1.0, 1.0], [0.98, 0.84, 0.18], [0.14, 0.33, 0.76]])
 def card_rgb(design: CardDesign, symbol: str, px_per_m: float = 1500.0) -> np.ndarray:
     """RGB image (float, 0-1) of one card as the camera sees it (map view), white outside."""
     lab = design.render_labels(symbol, px_per_m)
-    lut = _RGB.copy()
     assert LABEL_YELLOW == 1 and LABEL_BLUE == 2  # the rows of the colour table
-    return lut[lab]
+    return _RGB[lab]
 
 
 def _landmark_to_card(design: CardDesign, symbol: str, uv) -> np.ndarray:
+    """Landmark-frame points (u, v) in the card frame: the inverse of eqs. (6)-(7)."""
     origin, beta = design.landmark_frame(symbol)
     return np.asarray(uv, float) @ rotation_matrix(beta).T + origin
 
@@ -129,6 +129,7 @@ def plot_feature_grid(design: CardDesign = DEFAULT_DESIGN, symbols: str = SYMBOL
 
 
 def _fb_mm(design: CardDesign, symbols: str, px_per_m: float) -> np.ndarray:
+    """|F - B| in millimetres of each symbol, from the design's raster at ``px_per_m``."""
     out = []
     for s in symbols:
         blue, yellow = design.pixel_sets(s, px_per_m)
@@ -232,15 +233,14 @@ def plot_invariance(result, axes=None, params: RobotParams | None = None):
     ax0, ax1 = axes
     w, h = params.image_width_px, params.image_height_px
     corners_px = np.array([[0, 0], [w, 0], [w, h], [0, h]], float) - 0.5
-    s = params.metres_per_pixel
+    corners_robot = pixel_to_robot(corners_px, params)  # the image's outer edges, eq. (2)
     cmap = plt.get_cmap("viridis")
     n = len(result.poses_world)
     for k, pose in enumerate(result.poses_world):
-        c_robot = np.stack([(corners_px[:, 0] - params.origin_col_px) * s,
-                            (params.origin_row_px - corners_px[:, 1]) * s], axis=1)
-        poly = robot_to_world(c_robot, pose)
-        ax0.add_patch(Polygon(poly, closed=True, fill=False, ec=cmap(k / max(n - 1, 1)), lw=1))
-        ax0.plot(*pose[:2], "o", color=cmap(k / max(n - 1, 1)), ms=3)
+        colour = cmap(k / max(n - 1, 1))
+        poly = robot_to_world(corners_robot, pose)
+        ax0.add_patch(Polygon(poly, closed=True, fill=False, ec=colour, lw=1))
+        ax0.plot(*pose[:2], "o", color=colour, ms=3)
     lm = result.landmark
     ax0.add_patch(Polygon(lm.corners_world(), closed=True, fc=(0.98, 0.84, 0.18), ec="k"))
     ax0.set_aspect("equal")
@@ -298,7 +298,5 @@ def fig_pipeline():
                   "in the landmark frame stay put.")
 def fig_invariance():
     """Rotation and translation invariance of the feature points."""
-    res = pose_invariance("7", 8, rng=np.random.default_rng(7))
-    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.2), gridspec_kw={"width_ratios": [1.3, 1]})
-    plot_invariance(res, axes)
-    return fig
+    ax0, _ = plot_invariance(pose_invariance("7", 8, rng=np.random.default_rng(7)))
+    return ax0.figure

@@ -158,7 +158,20 @@ def sweep_figure(ours, aruco=None, extra=None):
 
 
 def scale_invariant_sweep(table=None):
-    """The scale sweep of the figures with ``TemplateTable(..., scale_invariant=True)``."""
+    """The scale sweep of the figures with ``TemplateTable(..., scale_invariant=True)``.
+
+    Parameters
+    ----------
+    table : ceilnav.recognition.TemplateTable, optional
+        Whose templates to use (default: :func:`ceilnav.experiments.default_table`);
+        the new table has the default options apart from ``scale_invariant``.
+
+    Returns
+    -------
+    ceilnav.experiments.SweepResult
+        Drawn with :data:`SWEEP_SEED` and :data:`SWEEP_ORIENTATIONS`, paired with the
+        ``recognition_scale`` sweep.
+    """
     base = ex.default_table() if table is None else table
     si = TemplateTable(base.templates, scale_invariant=True)
     return ex.degradation_sweep("scale", rng=np.random.default_rng(SWEEP_SEED),
@@ -306,9 +319,10 @@ def fig_paper_confusion():
     return confusion_figure(res)
 
 
-def _sweep_fig(kind: str):
+def _sweep_fig(kind: str, extra=None):
+    """:func:`sweep_figure` of the registered sweep of ``kind``, ceilnav beside ArUco."""
     ours, aru = ex.sweep_pair(kind, seed=SWEEP_SEED, n_orientations=SWEEP_ORIENTATIONS)
-    return sweep_figure(ours, aru)
+    return sweep_figure(ours, aru, extra=extra)
 
 
 @register("recognition_noise", caption="Accuracy against sensor noise: ceilnav cards vs ArUco.")
@@ -336,9 +350,8 @@ def fig_gain():
                   "are not.")
 def fig_scale():
     """Scale sweep, with the scale-invariant templates as a third curve."""
-    ours, aru = ex.sweep_pair("scale", seed=SWEEP_SEED, n_orientations=SWEEP_ORIENTATIONS)
-    return sweep_figure(ours, aru, extra={"ceilnav, scale-invariant templates":
-                                          scale_invariant_sweep()})
+    return _sweep_fig("scale", extra={"ceilnav, scale-invariant templates":
+                                      scale_invariant_sweep()})
 
 
 @register("recognition_offset",
