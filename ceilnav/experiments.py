@@ -1645,6 +1645,11 @@ def bench_vision(
             )
             if cam.landmarks_in_view(pose, margin_px=4):
                 break
+        else:  # the card is smaller than the view, so this means a camera unlike the paper's
+            raise ValueError(
+                f"no robot pose within 0.2 m of card {sym!r} shows it whole: the camera's "
+                f"field of view {params.field_of_view_m} m is too small for the card"
+            )
         ours.append(cam.capture(pose, degradation, rng=rng))
         # the same footprint at the same place: a square marker of the card's area
         aruco_cam = CeilingCamera(
