@@ -36,7 +36,7 @@ VIEW_CONDITIONS = (("noise", 0.0), ("noise", 64.0), ("blur", 6.5), ("gain", 0.1)
 
 #: Seed and size of the sweeps behind the figures (the notebook uses the same).
 SWEEP_SEED = 2026
-SWEEP_ORIENTATIONS = 1
+SWEEP_ORIENTATIONS = 3
 #: Seed of the paper's experiment behind the confusion figure.
 PAPER_SEED = 360
 #: Seed of the rejection experiment behind its figure.
