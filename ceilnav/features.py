@@ -62,6 +62,7 @@ __all__ = [
     "feature_points_from_masks",
     "feature_points_from_sums",
     "landmark_frame",
+    "landmark_frame_xy",
     "robot_to_landmark",
     "landmark_to_robot",
 ]
@@ -184,12 +185,32 @@ def landmark_frame(F, B) -> tuple[np.ndarray, float]:
     """
     F = _vec2(F, "F")
     B = _vec2(B, "B")
-    d = B - F
-    if not np.any(d):
+    if not np.any(B - F):
         raise ValueError(
             f"F and B coincide at {F.tolist()}: the landmark frame (eq. 7) needs F != B"
         )
-    return 0.5 * (F + B), float(np.arctan2(d[1], d[0]))
+    ox, oy, alpha = landmark_frame_xy(float(F[0]), float(F[1]), float(B[0]), float(B[1]))
+    return np.array([ox, oy]), alpha
+
+
+def landmark_frame_xy(fx: float, fy: float, bx: float, by: float) -> tuple[float, float, float]:
+    """The landmark frame's origin and angle in plain floats, eqs. (6)-(7).
+
+    The one definition the package uses (:func:`landmark_frame`, the feature
+    points, :class:`ceilnav.vision.Observation`, guidance and
+    :func:`ceilnav.recognition.pose_from_landmark` all call it); no
+    validation, for per-frame loops.
+
+    Returns
+    -------
+    tuple of float
+        ``(x_o, y_o, alpha_rad)``: ``((F + B) / 2, atan2(y_B - y_F, x_B - x_F))``.
+
+    References
+    ----------
+    Shih & Ku (2016), eqs. (6) and (7).
+    """
+    return 0.5 * (fx + bx), 0.5 * (fy + by), math.atan2(by - fy, bx - fx)
 
 
 def robot_to_landmark(p, origin, alpha_rad: float) -> np.ndarray:
@@ -267,8 +288,7 @@ def feature_points_from_sums(sums: HalfPlaneSums, prior_mass: float = 0.0) -> Fe
     bx, by = yfx / ym, yfy / ym
     if fx == bx and fy == by:
         raise ValueError(f"F and B coincide at {[fx, fy]}: the landmark frame (eq. 7) needs F != B")
-    ox, oy = 0.5 * (fx + bx), 0.5 * (fy + by)  # eq. (6)
-    alpha = math.atan2(by - fy, bx - fx)  # eq. (7)
+    ox, oy, alpha = landmark_frame_xy(fx, fy, bx, by)  # eqs. (6)-(7)
     ca, sa = math.cos(alpha), math.sin(alpha)
     bpx, bpy = _floats2(sums.blue_pos_first)
     ypx, ypy = _floats2(sums.yellow_pos_first)

@@ -26,6 +26,8 @@ References
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .robot import RobotParams
@@ -44,6 +46,8 @@ __all__ = [
     "compose_poses",
     "invert_pose",
     "relative_pose",
+    "exp_twist",
+    "compose_unwrapped",
 ]
 
 _DEFAULT_PARAMS = RobotParams()
@@ -202,16 +206,61 @@ def robot_to_pixel(p_robot, params: RobotParams | None = None) -> np.ndarray:
     return out
 
 
+def exp_twist(a: float, b: float, c: float) -> tuple[float, float, float]:
+    """SE(2) exponential: the displacement after unit time at a constant body twist.
+
+    Integrates eq. (5) with the robot-frame velocity ``(a, b, c) = (xdot_r,
+    ydot_r, thetadot)`` held constant for one unit of time: a circular arc (a
+    straight line when ``c = 0``), expressed in the start frame. Plain floats
+    and no validation: this is the simulators' and the estimators' per-frame
+    hot path. A series replaces ``sin(c)/c`` and ``(1 - cos c)/c`` below
+    ``|c| = 1e-6`` rad, where it is exact to double precision.
+
+    Returns
+    -------
+    tuple of float
+        ``(dx, dy, dtheta)`` in the start frame; ``dtheta = c``.
+
+    References
+    ----------
+    Shih & Ku (2016), eq. (5).
+    """
+    if abs(c) < 1e-6:
+        c2 = c * c
+        sc = 1.0 - c2 / 6.0  # sin(c)/c
+        cc = c / 2.0 - c * c2 / 24.0  # (1 - cos c)/c
+    else:
+        sc = math.sin(c) / c
+        h = math.sin(0.5 * c)
+        cc = 2.0 * h * h / c  # (1 - cos c)/c without cancellation
+    return a * sc - b * cc, a * cc + b * sc, c
+
+
+def compose_unwrapped(pose, d) -> tuple[float, float, float]:
+    """``pose (+) d`` in plain floats, theta not wrapped (keeps its turns), eq. (1).
+
+    The unvalidated core of :func:`compose_poses`, for per-frame loops and
+    logs whose heading must stay continuous.
+
+    References
+    ----------
+    Shih & Ku (2016), eq. (1).
+    """
+    x, y, th = pose
+    ct, st = math.cos(th), math.sin(th)
+    return (x + ct * d[0] - st * d[1], y + st * d[0] + ct * d[1], th + d[2])
+
+
 def compose_poses(pose_a, pose_b) -> np.ndarray:
     """Pose composition ``a (+) b``: pose ``b``, given in frame ``a``, in ``a``'s parent frame.
 
     ``compose_poses(pose_world, pose_in_robot)`` gives the world pose of a frame
     whose pose in the robot frame is ``pose_in_robot``.
     """
-    xa, ya, ta = as_pose(pose_a, "pose_a")
-    b = as_pose(pose_b, "pose_b")
-    xy = robot_to_world(b[:2], (xa, ya, ta))
-    return np.array([xy[0], xy[1], wrap_angle(ta + b[2])])
+    a = tuple(float(v) for v in as_pose(pose_a, "pose_a"))
+    b = tuple(float(v) for v in as_pose(pose_b, "pose_b"))
+    x, y, th = compose_unwrapped(a, b)
+    return np.array([x, y, wrap_angle(th)])
 
 
 def invert_pose(pose) -> np.ndarray:

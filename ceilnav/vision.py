@@ -225,7 +225,7 @@ class Observation:
     @property
     def origin_robot(self) -> np.ndarray:
         """Landmark-frame origin (F + B) / 2 in the robot frame, eq. (6)."""
-        return 0.5 * (self.F + self.B)
+        return landmark_frame(self.F, self.B)[0]
 
     @property
     def alpha_rad(self) -> float:

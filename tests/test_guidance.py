@@ -276,7 +276,7 @@ def test_every_stop_reason_is_in_the_state_table():
 
     from ceilnav import guidance
 
-    raised = set(re.findall(r'_Stop\(\s*"([a-z_]+)"', inspect.getsource(guidance)))
+    raised = set(re.findall(r'_Stop\(\s*"([a-z_]+)"', inspect.getsource(guidance.machine)))
     listed = {r for reasons in guidance.STOP_REASONS.values() for r in reasons}
     assert raised and raised <= listed, raised - listed
     assert set(guidance.STOP_REASONS) == {s.name for s in guidance.State}

@@ -10,8 +10,8 @@ from ceilnav.frames import relative_pose, wrap_angle
 from ceilnav.sim import (
     Frame,
     KinematicSimulator,
-    RobotSimulator,
     SimLog,
+    Simulation,
     integrate_constant_twist,
     pose_after_wheel_increments,
 )
@@ -33,8 +33,8 @@ class FakeCamera:
 
 def test_implements_the_protocol():
     sim = KinematicSimulator(FakeCamera())
-    assert isinstance(sim, RobotSimulator)
-    assert not isinstance(object(), RobotSimulator)
+    assert isinstance(sim, Simulation)
+    assert not isinstance(object(), Simulation)
 
 
 def test_pure_spin_matches_eq3():
@@ -47,7 +47,7 @@ def test_pure_spin_matches_eq3():
     assert sim.pose_world[:2] == pytest.approx([1.0, -2.0], abs=1e-12)
     half_step_turn = 0.5 * P.wheel_radius_m / P.body_radius_m / P.steps_per_wheel_rad
     assert abs(wrap_angle(sim.pose_world[2] - expected)) <= half_step_turn
-    assert np.all(sim.encoder_steps == sim.encoder_steps[0])
+    assert np.all(sim.commanded_steps == sim.commanded_steps[0])
 
 
 @pytest.mark.parametrize("theta_g_deg", [0.0, 65.0, 169.0, 245.0, 349.0])
@@ -66,7 +66,7 @@ def test_pure_translation_matches_eq10_eq5(theta_g_deg, theta_deg):
     )
     # the free-running dividers keep every wheel within half a step of the commanded angle,
     # also the wheel held exactly at f_max when theta_g - theta points along a drive direction
-    assert np.all(np.abs(sim.encoder_steps - rates * P.steps_per_wheel_rad * t) <= 0.5 + 1e-6)
+    assert np.all(np.abs(sim.commanded_steps - rates * P.steps_per_wheel_rad * t) <= 0.5 + 1e-6)
     assert np.linalg.norm(sim.pose_world[:2] - expected) < 3 * STEP_RIM_M
     assert abs(wrap_angle(sim.pose_world[2] - th)) < 3 * STEP_RIM_M / P.body_radius_m
 
@@ -83,7 +83,7 @@ def test_constant_twist_is_a_circle():
     centre = np.array([-v_robot[1], v_robot[0]]) / v_robot[2]
     radii = np.linalg.norm(log.pose_world[:, :2] - centre, axis=1)
     assert np.allclose(radii, speed / v_robot[2], atol=1e-4)
-    twist = kin.forward(sim.encoder_steps / P.steps_per_wheel_rad, P)
+    twist = kin.forward(sim.commanded_steps / P.steps_per_wheel_rad, P)
     end = integrate_constant_twist((0, 0, 0), twist, 1.0)
     assert np.allclose(sim.pose_world[:2], end[:2], atol=1e-9)
 
@@ -125,14 +125,14 @@ def test_move_duration_and_encoders_exact():
     steps = np.array([4000, -2500, 123])
     t0 = sim.time_s
     sim.move_steps(steps)
-    np.testing.assert_array_equal(sim.encoder_steps, steps)
+    np.testing.assert_array_equal(sim.commanded_steps, steps)
     plan = mot.plan_steps(steps, P)
     assert sim.time_s - t0 == pytest.approx(plan.duration_s, abs=1e-12)
     sim.move_steps(-steps, mot.MotionProfile(accel_m_s2=0.3))
-    np.testing.assert_array_equal(sim.encoder_steps, 0)
+    np.testing.assert_array_equal(sim.commanded_steps, 0)
     assert np.allclose(sim.pose_world, 0, atol=1e-12)
     sim.move(np.radians([10.0, 0.0, -5.0]))  # 683.3 and -341.65 steps
-    np.testing.assert_array_equal(sim.encoder_steps, [683, 0, -342])
+    np.testing.assert_array_equal(sim.commanded_steps, [683, 0, -342])
 
 
 def test_encoders_in_frames_count_the_divider_pulses():
@@ -142,7 +142,7 @@ def test_encoders_in_frames_count_the_divider_pulses():
     plan = mot.plan_steps(steps, P)
     for fr in frames:
         n = round(fr.time_s * plan.f_in_hz)
-        np.testing.assert_array_equal(fr.encoder_steps, plan.steps_after_cycles(n))
+        np.testing.assert_array_equal(fr.commanded_steps, plan.steps_after_cycles(n))
     # pose at each frame lies on the move's arc, in proportion to progress
     log = sim.log
     rows = log.is_frame
@@ -186,7 +186,7 @@ def test_log_arrays_and_path_length():
     sim.drive(-rates, 2.5)
     log = sim.log
     assert isinstance(log, SimLog)
-    assert log.pose_world.shape == (len(log), 3) and log.encoder_steps.dtype == np.int64
+    assert log.pose_world.shape == (len(log), 3) and log.commanded_steps.dtype == np.int64
     assert log.time_s[0] == 0 and log.frame_index[0] == -1
     v = P.max_linear_speed_m_s
     assert log.path_length_m() == pytest.approx(7.5 * v, abs=1e-4)
@@ -205,21 +205,21 @@ def test_rates_capped_at_fmax():
     assert sim.time_s == 0.0  # rejected commands do nothing
     # exactly at f_max the divider toggles every cycle: one step per two cycles
     for _ in range(14):
-        before = sim.encoder_steps.copy()
+        before = sim.commanded_steps.copy()
         c0 = sim.cycle
         sim.step_frame([w, -w, w])
         n = sim.cycle - c0
-        assert np.all(np.abs(sim.encoder_steps - before) <= (n + 1) // 2)
+        assert np.all(np.abs(sim.commanded_steps - before) <= (n + 1) // 2)
     # and over many frames of odd and even cycle counts, exactly f_max on average
-    assert abs(sim.encoder_steps[0] - P.max_step_rate_hz * sim.time_s) <= 0.5
+    assert abs(sim.commanded_steps[0] - P.max_step_rate_hz * sim.time_s) <= 0.5
 
 
 def test_zero_rate_never_steps_and_zero_duration_is_noop():
     sim = KinematicSimulator(None, P)
     sim.drive([0.3, 0.0, -0.3], 0.1234)
-    before = sim.encoder_steps.copy()
+    before = sim.commanded_steps.copy()
     sim.drive([0.0, 0.0, 0.0], 3.0)
-    np.testing.assert_array_equal(sim.encoder_steps, before)
+    np.testing.assert_array_equal(sim.commanded_steps, before)
     t = sim.time_s
     assert sim.drive([0.1, 0.1, 0.1], 0.0) == []
     assert sim.time_s == t
@@ -230,7 +230,7 @@ def test_pose_after_wheel_increments_matches_simulator():
     inc = np.array([0.3, -0.7, 0.2])
     sim = KinematicSimulator(None, P, pose_world=(0.2, 0.1, -1.0))
     sim.move(inc)
-    q = sim.encoder_steps / P.steps_per_wheel_rad
+    q = sim.commanded_steps / P.steps_per_wheel_rad
     expected = pose_after_wheel_increments((0.2, 0.1, -1.0), q, P)
     assert np.allclose(sim.pose_world[:2], expected[:2], atol=1e-12)
 
@@ -263,7 +263,7 @@ def test_frame_is_what_guidance_gets():
     sim = KinematicSimulator(FakeCamera())
     f = sim.step_frame([0, 0, 0])
     assert isinstance(f, Frame) and f.index == 1 and f.image.shape == (2, 2)
-    assert f.encoder_steps.tolist() == [0, 0, 0]
+    assert f.commanded_steps.tolist() == [0, 0, 0]
     assert sim.next_frame_time_s == pytest.approx(2 / 7, abs=1e-4)
 
 

@@ -1,0 +1,158 @@
+"""Guidance states, stop reasons and tuning (the paper's Figure 6 and its parameters).
+
+References
+----------
+.. [1] Shih & Ku (2016), section 4 (Figure 6), section 5.2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+from ..motors import MotionProfile
+from ..robot import RobotParams
+
+__all__ = ["State", "STOP_REASONS", "PAPER_STEP_EVENTS", "GuidanceParams"]
+
+
+class State(IntEnum):
+    """The states of the paper's Figure 6 (logged per frame as integers)."""
+
+    WAIT = 0
+    MOVE = 1
+    ARRIVE = 2
+    RECOGNISE = 3
+
+
+#: How a mission can end short of its target, by the state that ends it (drawn in the
+#: state diagram of :mod:`ceilnav.figures.guidance`; every stop reason is one of these).
+STOP_REASONS = {
+    "WAIT": ("no_landmark_at_startup",),
+    "MOVE": ("lost", "no_route", "too_many_legs"),
+    "ARRIVE": ("lost", "servo_failed"),
+    "RECOGNISE": ("unrecognised_landmark", "unknown_landmark", "unexpected_landmark"),
+}
+
+#: Event kinds whose frames make the paper's Figure 13 panels (a)-(k), in order of a leg.
+PAPER_STEP_EVENTS = ("start", "leaves", "moves", "arrives", "final")
+
+
+def _positive(name: str, value, integer: bool = False):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"GuidanceParams.{name} must be a number > 0, got {value!r}")
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"GuidanceParams.{name} must be a finite number > 0, got {value!r}")
+    if integer and int(value) != value:
+        raise ValueError(f"GuidanceParams.{name} must be a whole number > 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class GuidanceParams:
+    """Tuning of the guidance state machine; the paper's values where it has them.
+
+    Parameters
+    ----------
+    speed_m_s : float or None
+        Travel speed V of eq. (9)-(10) and of the relative move, eq. (13).
+        ``None`` is the paper's V = ``RobotParams.max_linear_speed_m_s``
+        (10.24 cm/s, section 5.2).
+    profile : MotionProfile or None
+        Velocity profile of the eq. (13) relative move; ``None`` is the paper's
+        rectangular profile at ``speed_m_s``.
+    centre_tolerance_m : float
+        The servo of the ARRIVE state stops when the observed landmark origin
+        (eq. 11) is this close to the robot origin (2 mm; the paper's mission
+        has to end within 5 mm).
+    servo_max_iterations : int
+        Relative moves (observe, move) allowed per landmark before the mission
+        stops with reason ``"servo_failed"``.
+    travel_budget_factor, travel_budget_margin_m : float
+        A leg of map length L that has not detected its landmark after
+        travelling ``factor * L + margin`` ends the mission with reason
+        ``"lost"`` (1.5 L + 0.25 m).
+    arrive_steady_frames : int
+        Consecutive frame pairs over which ``d = ||RF - RB||_1`` of the new,
+        complete card must stay constant (section 4.2) before it counts as
+        detected.
+    arrive_steady_tol_m : float
+        "Constant" for ``d``: change between frames at most this (2 mm).
+    track_gate_m : float
+        Largest distance between a card's predicted and observed centre for the
+        two to be the same card from one frame to the next. The prediction
+        moves the card by the commanded motion, so the gate only has to absorb
+        the shift of the centroid of a card cut by the image border.
+    relocalise_radius_m : float
+        An unexpected but known card is adopted as the current landmark when
+        its map position is within this distance of the dead-reckoned position
+        (last landmark plus commanded motion); otherwise the mission stops with
+        reason ``"unexpected_landmark"``.
+    max_legs : int
+        Upper bound on the legs of one mission (every loop has a bound).
+    startup_max_frames : int
+        Frames the start-up check may wait for a landmark observation.
+
+    Raises
+    ------
+    ValueError
+        If a number is not finite and positive, or a count not whole.
+    """
+
+    speed_m_s: float | None = None
+    profile: MotionProfile | None = None
+    centre_tolerance_m: float = 0.002
+    servo_max_iterations: int = 8
+    travel_budget_factor: float = 1.5
+    travel_budget_margin_m: float = 0.25
+    arrive_steady_frames: int = 2
+    arrive_steady_tol_m: float = 0.002
+    track_gate_m: float = 0.06
+    relocalise_radius_m: float = 0.3
+    max_legs: int = 32
+    startup_max_frames: int = 3
+
+    def __post_init__(self) -> None:
+        if self.speed_m_s is not None:
+            _positive("speed_m_s", self.speed_m_s)
+        if self.profile is not None and not isinstance(self.profile, MotionProfile):
+            raise ValueError(
+                f"GuidanceParams.profile must be a MotionProfile, got {self.profile!r}"
+            )
+        for name in (
+            "centre_tolerance_m",
+            "travel_budget_factor",
+            "travel_budget_margin_m",
+            "arrive_steady_tol_m",
+            "track_gate_m",
+            "relocalise_radius_m",
+        ):
+            _positive(name, getattr(self, name))
+        for name in ("servo_max_iterations", "arrive_steady_frames", "max_legs",
+                     "startup_max_frames"):
+            _positive(name, getattr(self, name), integer=True)
+
+    def speed_for(self, params: RobotParams) -> float:
+        """The travel speed V for a robot (the paper's V when ``speed_m_s`` is None).
+
+        Raises
+        ------
+        ValueError
+            If the speed would drive a wheel above f_max.
+        """
+        v_max = params.max_linear_speed_m_s
+        v = v_max if self.speed_m_s is None else float(self.speed_m_s)
+        if v > v_max * (1.0 + 1e-12):
+            raise ValueError(
+                f"GuidanceParams.speed_m_s = {v} m/s exceeds the robot's V = {v_max:.6g} m/s "
+                "(f_max on the most loaded wheel)"
+            )
+        return min(v, v_max)
+
+    def move_profile(self, params: RobotParams) -> MotionProfile:
+        """The eq. (13) profile: ``profile`` or rectangular at the travel speed."""
+        if self.profile is not None:
+            return self.profile
+        return MotionProfile(speed_m_s=self.speed_for(params))
