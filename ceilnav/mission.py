@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .estimation import PoseEstimator
 from .frames import wrap_angle
 from .guidance import (
     PAPER_STEP_EVENTS,
@@ -46,6 +47,7 @@ from .guidance import (
     map_landmark,
 )
 from .robot import RobotParams
+from .sim.base import Robot, Simulation, SimulatorFactory
 
 __all__ = [
     "MissionResult",
@@ -55,7 +57,39 @@ __all__ = [
     "bench_mission",
     "plan_route",
     "ProgressBar",
+    "STREAMS",
+    "mission_streams",
 ]
+
+#: Names of the per-run random streams of :func:`run_mission`, in spawn order after
+#: the start heading (see :func:`mission_streams`).
+STREAMS = ("start_heading", "camera", "simulator")
+
+
+def mission_streams(seed: int) -> dict[str, np.random.Generator]:
+    """The named random streams of one mission, all from ``np.random.SeedSequence(seed)``.
+
+    ``"start_heading"`` is the root sequence itself (so ``seed`` gives the same
+    start heading as ``np.random.default_rng(seed)``, as in earlier releases);
+    ``"camera"`` (sensor noise of a degraded camera) and ``"simulator"`` (what
+    a simulator with noise or slip draws) are its two spawned children, in
+    that order. The streams are independent, and adding a consumer to one
+    never shifts another.
+
+    Raises
+    ------
+    ValueError
+        If ``seed`` is not an integer >= 0.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    root = np.random.SeedSequence(int(seed))
+    camera, simulator = root.spawn(2)
+    return {
+        "start_heading": np.random.Generator(np.random.PCG64(root)),
+        "camera": np.random.default_rng(camera),
+        "simulator": np.random.default_rng(simulator),
+    }
 
 
 def _load_map(route_map):
@@ -133,6 +167,14 @@ class MissionResult:
     truth_t_s : numpy.ndarray, (n,)
     truth_pose_world : numpy.ndarray, (n, 3)
         Ground-truth path log of the simulator (start, frames, command ends).
+    estimate_pose_world : numpy.ndarray, (m, 3)
+        The estimator's pose at every guidance frame (``guidance.log.t_s``),
+        in the estimator's start frame until the first landmark
+        (``guidance.log.localised``).
+    truth_at_frames_world : numpy.ndarray, (m, 3)
+        The true pose at the same frames (NaN where the simulator did not log one).
+    estimator : str
+        Name of the estimator's class (``"DeadReckoning"`` by default).
     guidance : GuidanceResult
         The guidance's log, events and snapshots.
     landmarks : tuple
@@ -161,6 +203,28 @@ class MissionResult:
     guidance: GuidanceResult
     landmarks: tuple
     wall_time_s: float
+    estimate_pose_world: np.ndarray
+    truth_at_frames_world: np.ndarray
+    estimator: str = "DeadReckoning"
+
+    @property
+    def final_estimate_world(self) -> np.ndarray:
+        """The estimator's final pose (NaN if no landmark was ever recognised)."""
+        return self.guidance.pose_est_world
+
+    @property
+    def final_estimate_error_m(self) -> float:
+        """Distance from the final estimate to the true final position (NaN without one)."""
+        e = self.final_estimate_world
+        return float(math.hypot(e[0] - self.final_pose_world[0], e[1] - self.final_pose_world[1]))
+
+    @property
+    def final_estimate_std(self) -> np.ndarray | None:
+        """Standard deviations (x_m, y_m, theta_rad) of the final estimate (None without)."""
+        cov = self.guidance.log.covariance_est[-1] if len(self.guidance.log) else None
+        if cov is None or not np.all(np.isfinite(cov)):
+            return None
+        return np.sqrt(np.clip(np.diag(cov), 0.0, None))
 
     @property
     def frames(self) -> int:
@@ -226,6 +290,11 @@ class MissionResult:
                  "t_s": num(e.t_s), "symbol": e.symbol}
                 for e in self.guidance.events
             ],
+            "estimator": self.estimator,
+            "final_estimate_world": [num(v) for v in self.final_estimate_world],
+            "final_estimate_error_m": num(self.final_estimate_error_m),
+            "final_estimate_std": (None if (std := self.final_estimate_std) is None
+                                   else [num(v) for v in std]),
         }
 
 
@@ -236,10 +305,13 @@ def run_mission(
     params: RobotParams | None = None,
     guidance: GuidanceParams | None = None,
     seed: int = 0,
-    simulator=None,
+    simulator: SimulatorFactory | None = None,
     progress: Callable[[float], None] | None = None,
     camera=None,
     degradation=None,
+    *,
+    robot: Simulation | None = None,
+    estimator: PoseEstimator | None = None,
 ) -> MissionResult:
     """Run a guided mission from ``start`` to ``target`` with the camera in the loop.
 
@@ -254,14 +326,16 @@ def run_mission(
     guidance : GuidanceParams, optional
         Guidance tuning; the paper's by default.
     seed : int
-        Seed of ``np.random.default_rng``, which draws the start heading
-        uniformly in [-pi, pi).
-    simulator : RobotSimulator or callable, optional
-        Either a factory ``simulator(camera, params, pose_world) ->
-        RobotSimulator`` (:class:`ceilnav.sim.KinematicSimulator` by default;
-        the physics sandbox plugs in here), or a ready simulator (anything
-        with ``step_frame``), which is used as it is: its own camera, params
-        and start pose (``seed`` then plays no part).
+        Seed of the run's one ``np.random.SeedSequence``, spawned into named
+        streams (:func:`mission_streams`): ``"start_heading"`` draws the start
+        heading uniformly in [-pi, pi) (the same heading as
+        ``np.random.default_rng(seed)``), ``"camera"`` the noise of a degraded
+        camera and ``"simulator"`` is passed to the simulator factory.
+    simulator : SimulatorFactory, optional
+        ``simulator(camera, params, pose_world, rng) -> Simulation``: a
+        simulator class such as :class:`ceilnav.sim.KinematicSimulator` (the
+        default; the physics sandbox plugs in here) or any callable of that
+        signature. ``rng`` is the ``"simulator"`` stream.
     progress : callable, optional
         Called with the simulated time after every travel frame.
     camera : object with ``capture(pose_world)``, optional
@@ -271,8 +345,17 @@ def run_mission(
         copes with a map that does not match the ceiling.
     degradation : ceilnav.camera.Degradation, optional
         Sensor and lighting effects on every frame (noise, gain and gradient,
-        blur, colour cast, Bayer demosaicing), drawn from a generator seeded
-        by ``seed``; clean frames if None.
+        blur, colour cast, Bayer demosaicing), drawn from the ``"camera"``
+        stream; clean frames if None.
+    robot : ceilnav.sim.Simulation, optional
+        A ready simulation, used as it is: its own camera, params and start
+        pose (``seed``, ``simulator``, ``camera`` and ``degradation`` then play
+        no part and may not be given). It must expose the truth
+        (``pose_world``, ``log``) for scoring; guidance itself sees only its
+        :class:`ceilnav.sim.Robot` members.
+    estimator : ceilnav.estimation.PoseEstimator, optional
+        Guidance's pose estimator; :class:`ceilnav.estimation.DeadReckoning`
+        by default.
 
     Returns
     -------
@@ -285,7 +368,9 @@ def run_mission(
         If ``start`` or ``target`` is not on the map.
     ValueError
         If the map gives no route (or a looping one) from ``start`` to ``target``,
-        or for malformed parameters.
+        for malformed parameters, for a ready simulator passed as ``simulator``
+        (pass it as ``robot``), or for ``robot`` combined with the arguments
+        that build one.
 
     References
     ----------
@@ -297,18 +382,27 @@ def run_mission(
         raise ValueError(f"params must be a RobotParams, got {params!r}")
     gp = guidance if guidance is not None else GuidanceParams()
     planned = plan_route(rm, start, target)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise ValueError(f"seed must be an integer, got {seed!r}")
-    rng = np.random.default_rng(int(seed))
+    streams = mission_streams(seed)
     lm0 = map_landmark(rm, start)
-    pose0 = np.array([lm0.x_m, lm0.y_m, rng.uniform(-math.pi, math.pi)])
-    if simulator is not None and callable(getattr(simulator, "step_frame", None)):
-        if camera is not None or degradation is not None:
+    pose0 = np.array([lm0.x_m, lm0.y_m, streams["start_heading"].uniform(-math.pi, math.pi)])
+    if simulator is not None and not isinstance(simulator, type) and isinstance(
+            simulator, Robot):
+        raise ValueError(
+            "simulator must be a factory (camera, params, pose_world, rng) -> Simulation, "
+            "such as the class KinematicSimulator; pass a ready simulator as robot=..."
+        )
+    if simulator is not None and not callable(simulator):
+        raise ValueError(f"simulator must be a callable factory, got {simulator!r}")
+    if robot is not None:
+        if simulator is not None or camera is not None or degradation is not None:
             raise ValueError(
-                "a ready simulator brings its own camera: pass camera/degradation to its "
-                "constructor, or pass a simulator factory instead"
+                "a ready simulator (robot=...) brings its own camera and body: pass "
+                "camera/degradation to its constructor, or pass a simulator factory instead"
             )
-        sim = simulator  # a ready robot: its own camera and start pose
+        if not isinstance(robot, Simulation):
+            raise ValueError("robot must be a ceilnav.sim.Simulation (the Robot members plus "
+                             f"pose_world and log, for scoring), got {robot!r}")
+        sim = robot
         p = sim.params
         pose0 = np.asarray(sim.pose_world, dtype=float).copy()
     else:
@@ -319,13 +413,16 @@ def run_mission(
         if degradation is not None:
             from .camera import DegradedCamera
 
-            camera = DegradedCamera(camera, degradation, np.random.default_rng([int(seed), 1]))
+            camera = DegradedCamera(camera, degradation, streams["camera"])
         if simulator is None:
             from .sim import KinematicSimulator
 
             simulator = KinematicSimulator
-        sim = simulator(camera, p, pose0)
-    guide = Guidance(rm, sim, gp)  # set-up (template table, tracker) is not timed
+        sim = simulator(camera, p, pose0, streams["simulator"])
+        if not isinstance(sim, Simulation):
+            raise ValueError(f"the simulator factory returned {sim!r}, not a ceilnav.sim."
+                             "Simulation (Robot members plus pose_world and log)")
+    guide = Guidance(rm, sim, gp, estimator=estimator)  # set-up (tables, tracker) is not timed
     t0 = time.perf_counter()
     g = guide.run(target, progress=progress)
     wall = time.perf_counter() - t0
@@ -337,6 +434,12 @@ def run_mission(
     else:
         pos_err = head_err = math.nan
     log = sim.log
+    truth_rows = {int(k): i for i, k in enumerate(log.frame_index) if k >= 0}
+    at_frames = np.full((len(g.log), 3), math.nan)
+    for j, k in enumerate(g.log.frame_index):
+        i = truth_rows.get(int(k))
+        if i is not None:
+            at_frames[j] = log.pose_world[i]
     return MissionResult(
         start=start,
         target=target,
@@ -357,6 +460,9 @@ def run_mission(
         guidance=g,
         landmarks=tuple(_landmarks(rm)),
         wall_time_s=float(wall),
+        estimate_pose_world=g.log.pose_est_world.copy(),
+        truth_at_frames_world=at_frames,
+        estimator=type(guide.estimator).__name__,
     )
 
 

@@ -257,7 +257,7 @@ def test_ready_simulator_and_animation(tmp_path):
     params = RobotParams()
     sim = KinematicSimulator(CeilingCamera(rm.landmarks, params), params,
                              pose_world=(0.0, 0.0, 2.5))
-    r = run_mission(rm, "K", "P", simulator=sim)
+    r = run_mission(rm, "K", "P", robot=sim)
     assert r.reached and r.start_pose_world[2] == pytest.approx(2.5)
     assert r.final_position_error_m < 0.005
     import matplotlib
@@ -307,7 +307,9 @@ def test_degradation_with_a_ready_simulator_is_refused():
     lm = rm.landmark("2")
     sim = KinematicSimulator(CeilingCamera(rm.landmarks), pose_world=(lm.x_m, lm.y_m, 0.0))
     with pytest.raises(ValueError, match="ready simulator"):
-        run_mission(rm, "2", "7", simulator=sim, degradation=Degradation(noise_sigma=2.0))
+        run_mission(rm, "2", "7", robot=sim, degradation=Degradation(noise_sigma=2.0))
+    with pytest.raises(ValueError, match="robot="):  # an instance is not a factory
+        run_mission(rm, "2", "7", simulator=sim)
 
 
 def test_degraded_camera_draws_fresh_noise_and_validates():
@@ -322,3 +324,58 @@ def test_degraded_camera_draws_fresh_noise_and_validates():
         DegradedCamera(cam, Degradation(), None)
     with pytest.raises(ValueError, match="Degradation"):
         DegradedCamera(cam, "noisy", np.random.default_rng(0))
+
+
+def test_simulator_class_is_a_factory_and_gets_the_simulator_stream(paper_runs):
+    from ceilnav.sim import KinematicSimulator
+
+    # the class itself (the bug of issue 8: it raised TypeError)
+    r = run_mission(None, "2", "7", simulator=KinematicSimulator)
+    assert r.reached and r.visited == ("2", "1", "6", "7")
+    assert r.time_s == paper_runs[0].time_s  # the default factory is this class
+    seen = {}
+
+    def factory(camera, params, pose_world, rng):
+        seen["rng"] = rng
+        seen["pose"] = np.array(pose_world)
+        return KinematicSimulator(camera, params, pose_world, rng)
+
+    r2 = run_mission(None, "2", "7", seed=0, simulator=factory)
+    assert r2.reached and isinstance(seen["rng"], np.random.Generator)
+    assert seen["pose"] == pytest.approx(r2.start_pose_world)
+    with pytest.raises(ValueError, match="factory"):
+        run_mission(None, "2", "7", simulator="kinematic")
+
+
+def test_named_streams_from_one_seed_sequence():
+    from ceilnav.mission import STREAMS, mission_streams
+
+    a, b = mission_streams(5), mission_streams(5)
+    assert tuple(a) == STREAMS
+    draws = {name: g.uniform(size=4) for name, g in a.items()}
+    for name, g in b.items():  # deterministic for a seed
+        assert np.array_equal(g.uniform(size=4), draws[name])
+    # independent streams; the start heading keeps the default_rng(seed) of earlier releases
+    assert len({tuple(v) for v in draws.values()}) == 3
+    assert np.array_equal(draws["start_heading"], np.random.default_rng(5).uniform(size=4))
+    with pytest.raises(ValueError, match="seed"):
+        mission_streams(-1)
+
+
+def test_estimate_beside_the_truth(paper_runs):
+    r = paper_runs[0]
+    n = len(r.guidance.log)
+    assert r.estimate_pose_world.shape == r.truth_at_frames_world.shape == (n, 3)
+    assert np.isfinite(r.truth_at_frames_world).all()
+    loc = r.guidance.log.localised
+    assert loc[-1] and loc.mean() > 0.9  # localised from the start landmark on
+    # dead reckoning from the commanded steps follows the no-slip truth to within millimetres
+    err = np.hypot(*(r.estimate_pose_world[loc, :2] - r.truth_at_frames_world[loc, :2]).T)
+    assert err.max() < 0.005
+    assert r.final_estimate_error_m < 0.005
+    assert r.estimator == "DeadReckoning" and r.final_estimate_std is None
+    d = r.to_json_dict()
+    assert JSON_KEYS <= set(d)
+    assert d["estimator"] == "DeadReckoning" and d["final_estimate_std"] is None
+    assert d["final_estimate_world"] == pytest.approx(list(r.final_estimate_world))
+    assert np.isnan(r.guidance.log.covariance_est).all()
