@@ -1,0 +1,215 @@
+"""Floors for the physics sandbox: surfaces, zones, presets, and the map file's ``"floor"`` key.
+
+A :class:`Floor` is a base :class:`Surface` plus polygonal zones of other
+surfaces (the last zone containing a point wins). In a route-map file the
+optional top-level ``"floor"`` key holds a preset name or
+``{"base": "tile", "zones": [{"polygon_m": [[x, y], ...], "surface": "wet"}]}``
+(a surface is a preset name or ``{"mu": ..., "roller_mu": ..., "drift": ...,
+"drift_direction_deg": ...}``); older map files without the key stay valid.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .physics_params import _num
+
+__all__ = ["Surface", "FloorZone", "Floor", "SURFACES"]
+
+
+@dataclass(frozen=True)
+class Surface:
+    """How a floor grips an omni wheel.
+
+    Parameters
+    ----------
+    name : str
+    mu : float
+        Friction coefficient between the wheel's rollers and the floor, along
+        the drive direction (0 = ice).
+    roller_mu : float
+        Resistance of the free rollers to sideways motion, as a fraction of
+        the normal load.
+    drift : float
+        Carpet drift: the pile carries a rolling wheel's contact along
+        ``drift_direction_rad`` at ``drift`` times its rim speed (metres of
+        drift per metre rolled).
+    drift_direction_rad : float
+        World direction the pile pushes.
+    """
+
+    name: str = "floor"
+    mu: float = 0.6
+    roller_mu: float = 0.01
+    drift: float = 0.0
+    drift_direction_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        s = object.__setattr__
+        if not isinstance(self.name, str):
+            raise ValueError(f"Surface.name must be a string, got {self.name!r}")
+        s(self, "mu", _num("Surface.mu", self.mu, 0.0, 2.0))
+        s(self, "roller_mu", _num("Surface.roller_mu", self.roller_mu, 0.0, 0.5))
+        s(self, "drift", _num("Surface.drift", self.drift, 0.0, 0.5))
+        s(self, "drift_direction_rad",
+          _num("Surface.drift_direction_rad", self.drift_direction_rad, -10.0, 10.0))
+
+    @property
+    def coefficients(self) -> tuple[float, float, float, float]:
+        """(mu, roller_mu, drift, drift_direction_rad) as plain floats."""
+        return (self.mu, self.roller_mu, self.drift, self.drift_direction_rad)
+
+
+#: Typical values for hard rubber rollers (textbook ranges, not measurements):
+#: dry tile mu 0.5-0.8, low-pile carpet 0.8-1.0 with more roller drag and a pile
+#: that pushes sideways, a wet or polished patch 0.05-0.2.
+SURFACES = {
+    "tile": Surface("tile", mu=0.6, roller_mu=0.01),
+    "carpet": Surface("carpet", mu=0.9, roller_mu=0.04, drift=0.02,
+                      drift_direction_rad=math.pi / 2),
+    "wet": Surface("wet", mu=0.1, roller_mu=0.005),
+    "ice": Surface("ice", mu=0.0, roller_mu=0.0),
+}
+
+
+def _surface(value, where: str) -> Surface:
+    if isinstance(value, Surface):
+        return value
+    if isinstance(value, str):
+        if value not in SURFACES:
+            raise ValueError(f"{where}: unknown surface {value!r}; expected one of "
+                             f"{sorted(SURFACES)} or an object with mu, roller_mu, drift")
+        return SURFACES[value]
+    if isinstance(value, dict):
+        known = {"name", "mu", "roller_mu", "drift", "drift_direction_deg"}
+        extra = set(value) - known
+        if extra:
+            raise ValueError(
+                f"{where}: unknown surface keys {sorted(extra)}; expected {sorted(known)}")
+        kw = {k: value[k] for k in ("name", "mu", "roller_mu", "drift") if k in value}
+        if "drift_direction_deg" in value:
+            kw["drift_direction_rad"] = math.radians(
+                _num(f"{where}.drift_direction_deg", value["drift_direction_deg"], -360, 360))
+        try:
+            return Surface(**kw)
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+    raise ValueError(f"{where}: a surface is a preset name or an object, got {value!r}")
+
+
+@dataclass(frozen=True)
+class FloorZone:
+    """A convex or concave polygon (world frame, metres) with its own surface."""
+
+    polygon_m: tuple[tuple[float, float], ...]
+    surface: Surface
+
+    def __post_init__(self) -> None:
+        try:
+            pts = np.asarray(self.polygon_m, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"FloorZone.polygon_m must be points (x, y), got {self.polygon_m!r}") from None
+        if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 3 or not np.all(np.isfinite(pts)):
+            raise ValueError("FloorZone.polygon_m must be at least 3 finite points (x, y)")
+        if np.abs(pts).max() > 1e4:
+            raise ValueError("FloorZone.polygon_m must lie within 10 km of the origin")
+        area = 0.5 * abs(np.dot(pts[:, 0], np.roll(pts[:, 1], -1))
+                         - np.dot(pts[:, 1], np.roll(pts[:, 0], -1)))
+        if area <= 1e-6:
+            raise ValueError("FloorZone.polygon_m must enclose an area")
+        object.__setattr__(self, "polygon_m", tuple(map(tuple, pts.tolist())))
+        if not isinstance(self.surface, Surface):
+            raise ValueError(f"FloorZone.surface must be a Surface, got {self.surface!r}")
+
+    @property
+    def bbox(self) -> tuple[float, float, float, float]:
+        """(x_min, y_min, x_max, y_max)."""
+        pts = np.asarray(self.polygon_m)
+        return (*pts.min(axis=0), *pts.max(axis=0))
+
+    def contains(self, x: float, y: float) -> bool:
+        """Even-odd rule point-in-polygon."""
+        inside = False
+        pts = self.polygon_m
+        n = len(pts)
+        for i in range(n):
+            x1, y1 = pts[i]
+            x2, y2 = pts[(i + 1) % n]
+            if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
+                inside = not inside
+        return inside
+
+
+@dataclass(frozen=True)
+class Floor:
+    """A floor: a base surface and zones of other surfaces (the last zone holding a point wins)."""
+
+    base: Surface = field(default_factory=lambda: SURFACES["tile"])
+    zones: tuple[FloorZone, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.base, Surface):
+            raise ValueError(f"Floor.base must be a Surface, got {self.base!r}")
+        object.__setattr__(self, "zones", tuple(self.zones))
+        if len(self.zones) > 1000:
+            raise ValueError("Floor.zones: at most 1000 zones")
+        for z in self.zones:
+            if not isinstance(z, FloorZone):
+                raise ValueError(f"Floor.zones must hold FloorZone objects, got {z!r}")
+
+    def surface_at(self, x_m: float, y_m: float) -> Surface:
+        """The surface under a world point."""
+        for z in reversed(self.zones):
+            x0, y0, x1, y1 = z.bbox
+            if x0 <= x_m <= x1 and y0 <= y_m <= y1 and z.contains(x_m, y_m):
+                return z.surface
+        return self.base
+
+    @classmethod
+    def preset(cls, name: str) -> Floor:
+        """``"tile"``, ``"carpet"``, ``"wet"`` (a whole wet floor) or ``"ice"``."""
+        return cls(base=_surface(name, "Floor.preset"))
+
+    @classmethod
+    def uniform(cls, mu: float, roller_mu: float = 0.01) -> Floor:
+        """One surface everywhere with friction ``mu``."""
+        return cls(base=Surface(f"mu={mu:g}", mu=mu, roller_mu=roller_mu))
+
+    @classmethod
+    def wet_patch(cls, polygon_m, base: str | Surface = "tile") -> Floor:
+        """A base floor (tile by default) with one wet zone."""
+        return cls(base=_surface(base, "Floor.wet_patch"),
+                   zones=(FloorZone(tuple(map(tuple, polygon_m)), SURFACES["wet"]),))
+
+    @classmethod
+    def from_dict(cls, data, where: str = "floor") -> Floor:
+        """From a map file's ``"floor"`` value (see the module docstring for the layout)."""
+        if isinstance(data, str):
+            return cls.preset(data)
+        if not isinstance(data, dict):
+            raise ValueError(
+                f"{where} must be a preset name or an object, got {type(data).__name__}")
+        extra = set(data) - {"base", "zones"}
+        if extra:
+            raise ValueError(f"{where}: unknown keys {sorted(extra)}; expected 'base', 'zones'")
+        base = _surface(data.get("base", "tile"), f"{where}.base")
+        zones = data.get("zones", [])
+        if not isinstance(zones, list):
+            raise ValueError(f"{where}.zones must be a list")
+        out = []
+        for i, z in enumerate(zones):
+            w = f"{where}.zones[{i}]"
+            if not isinstance(z, dict) or set(z) - {"polygon_m", "surface"} or "polygon_m" not in z:
+                raise ValueError(f"{w} must be an object with 'polygon_m' and 'surface'")
+            try:
+                out.append(FloorZone(tuple(map(tuple, z["polygon_m"])),
+                                     _surface(z.get("surface", "wet"), f"{w}.surface")))
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"{w}: {exc}") from None
+        return cls(base=base, zones=tuple(out))
+
+

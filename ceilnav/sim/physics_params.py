@@ -1,0 +1,205 @@
+"""Parameters of the physics sandbox's robot: mass properties, imperfections, motors.
+
+Defaults are the ideal robot (no imperfection) with documented estimates of
+the paper's hardware; see :class:`BodyParams` and :class:`DriveParams`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..robot import RobotParams
+
+__all__ = ["BodyParams", "DriveParams"]
+
+
+def _num(name, v, lo=-math.inf, hi=math.inf, lo_open=False):
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {v!r}") from None
+    if not math.isfinite(x) or x < lo or x > hi or (lo_open and x == lo):
+        rng = f"({lo}, {hi}]" if lo_open else f"[{lo}, {hi}]"
+        raise ValueError(f"{name} must be a finite number in {rng}, got {v!r}")
+    return x
+
+
+def _triple(name, v, lo, hi):
+    try:
+        vals = tuple(v)
+    except TypeError:
+        raise ValueError(f"{name} must be three numbers (one per wheel), got {v!r}") from None
+    if len(vals) != 3:
+        raise ValueError(f"{name} must be three numbers (one per wheel), got {v!r}")
+    return tuple(_num(f"{name}[{i}]", x, lo, hi) for i, x in enumerate(vals))
+
+
+def _pair(name, v, lim):
+    try:
+        vals = tuple(v)
+    except TypeError:
+        raise ValueError(f"{name} must be a pair (x, y) in metres, got {v!r}") from None
+    if len(vals) != 2:
+        raise ValueError(f"{name} must be a pair (x, y) in metres, got {v!r}")
+    return tuple(_num(f"{name}[{i}]", x, -lim, lim) for i, x in enumerate(vals))
+
+
+@dataclass(frozen=True)
+class BodyParams:
+    """Mass properties of the robot and its imperfections (defaults: the ideal robot).
+
+    Parameters
+    ----------
+    mass_kg : float
+        Chassis mass. Default 6.0 kg: an estimate from the parts the paper shows
+        (Figures 7 and 11: a 45 cm aluminium disc ~1.5 kg, DE2-115 board and
+        VEEK-MT LCD/camera ~1 kg, three geared motors ~0.4 kg each, three
+        omni wheels ~0.2 kg each, a battery ~1.5 kg), not a measurement.
+    inertia_kg_m2 : float or None
+        Moment of inertia of the chassis about its centre of mass. None: a
+        uniform disc of radius W + 2 cm, ``m r^2 / 2`` (0.18 kg m^2 by default).
+    com_offset_m : (float, float)
+        Chassis centre of mass in the robot frame (an assembly imperfection).
+    payload_kg : float
+        A point payload (0-20 kg).
+    payload_offset_m : (float, float)
+        Where the payload sits in the robot frame.
+    com_height_m : float
+        Height of the centre of mass above the floor; > 0 turns on load
+        transfer under acceleration (0: static loads).
+    wheel_radius_error : (float, float, float)
+        Relative error of each wheel's true radius (0.01 = 1 % larger than
+        the R guidance believes).
+    mounting_angle_error_rad : (float, float, float)
+        Rotation of each wheel's drive direction about its contact point.
+    """
+
+    mass_kg: float = 6.0
+    inertia_kg_m2: float | None = None
+    com_offset_m: tuple[float, float] = (0.0, 0.0)
+    payload_kg: float = 0.0
+    payload_offset_m: tuple[float, float] = (0.0, 0.0)
+    com_height_m: float = 0.0
+    wheel_radius_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    mounting_angle_error_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        s = object.__setattr__
+        s(self, "mass_kg", _num("BodyParams.mass_kg", self.mass_kg, 0.5, 200.0))
+        if self.inertia_kg_m2 is not None:
+            s(self, "inertia_kg_m2",
+              _num("BodyParams.inertia_kg_m2", self.inertia_kg_m2, 0.0, 100.0, lo_open=True))
+        s(self, "com_offset_m", _pair("BodyParams.com_offset_m", self.com_offset_m, 0.2))
+        s(self, "payload_kg", _num("BodyParams.payload_kg", self.payload_kg, 0.0, 20.0))
+        s(self, "payload_offset_m",
+          _pair("BodyParams.payload_offset_m", self.payload_offset_m, 0.3))
+        s(self, "com_height_m", _num("BodyParams.com_height_m", self.com_height_m, 0.0, 1.0))
+        s(self, "wheel_radius_error",
+          _triple("BodyParams.wheel_radius_error", self.wheel_radius_error, -0.2, 0.2))
+        s(self, "mounting_angle_error_rad",
+          _triple("BodyParams.mounting_angle_error_rad", self.mounting_angle_error_rad,
+                  -0.2, 0.2))
+
+    @property
+    def total_mass_kg(self) -> float:
+        """Chassis plus payload."""
+        return self.mass_kg + self.payload_kg
+
+    def centre_of_mass_robot(self) -> np.ndarray:
+        """Centre of mass of chassis and payload in the robot frame, metres."""
+        c = np.asarray(self.com_offset_m) * self.mass_kg
+        c = c + np.asarray(self.payload_offset_m) * self.payload_kg
+        return c / self.total_mass_kg
+
+    def inertia_about_com(self, params: RobotParams) -> float:
+        """Moment of inertia of chassis and payload about their common centre of mass."""
+        i_chassis = self.inertia_kg_m2
+        if i_chassis is None:
+            r = params.body_radius_m + 0.02
+            i_chassis = 0.5 * self.mass_kg * r * r
+        c = self.centre_of_mass_robot()
+        d_chassis = np.asarray(self.com_offset_m) - c
+        d_payload = np.asarray(self.payload_offset_m) - c
+        return float(i_chassis + self.mass_kg * d_chassis @ d_chassis
+                     + self.payload_kg * d_payload @ d_payload)
+
+
+@dataclass(frozen=True)
+class DriveParams:
+    """The three position-commanded motors behind the 246:1 gears.
+
+    The paper's motors follow a pulse train (100 pulses per motor revolution,
+    f_max = 7872 pulses/s); we model each as a synchronous drive, the way a
+    stepper behaves: it holds the commanded position while its torque suffices
+    and loses steps (in fours: one electrical period) when it does not.
+
+    Parameters
+    ----------
+    rotor_inertia_kg_m2 : float
+        Rotor inertia (motor side). Default 2 g cm^2, a small (~28 mm) motor.
+    wheel_inertia_kg_m2 : float
+        Omni wheel (wheel side): 0.2 kg, radius 5 cm, ``m r^2 / 2``.
+    gear_efficiency : float
+        Torque efficiency of the gear train (multi-stage spur: 0.6-0.8).
+    holding_torque_n_m : float
+        Pull-out torque at low step rates, motor side.
+    corner_rate_hz : float
+        Step rate at which the pull-out torque has fallen by 1/sqrt(2): the
+        datasheet-like curve ``T_po(f) = T_0 / sqrt(1 + (f / f_c)^2)`` (winding
+        inductance limits the current at high rates).
+    gearbox_coulomb_n_m, gearbox_viscous_n_m_s : float
+        Friction of gearbox and bearings referred to the wheel: constant torque
+        against the motion plus a part proportional to the wheel rate.
+    powered : bool
+        False: motors off, rotors free (no torque, friction and inertia stay).
+
+    Notes
+    -----
+    The defaults reach the rectangular profile's f_max from standstill without
+    losing steps: the rotor must gain 115 deg/s of wheel rate before it lags
+    2 steps (0.51 mrad at the wheel), which takes about J w^2 / (2 * 2 steps)
+    = 0.26 N m of motor torque; ``T_po(7872 Hz) = 0.43 N m``.
+    """
+
+    rotor_inertia_kg_m2: float = 2.0e-7
+    wheel_inertia_kg_m2: float = 2.5e-4
+    gear_efficiency: float = 0.8
+    holding_torque_n_m: float = 0.6
+    corner_rate_hz: float = 8000.0
+    gearbox_coulomb_n_m: float = 0.05
+    gearbox_viscous_n_m_s: float = 0.02
+    powered: bool = True
+
+    def __post_init__(self) -> None:
+        s = object.__setattr__
+        s(self, "rotor_inertia_kg_m2",
+          _num("DriveParams.rotor_inertia_kg_m2", self.rotor_inertia_kg_m2, 0, 1e-3, True))
+        s(self, "wheel_inertia_kg_m2",
+          _num("DriveParams.wheel_inertia_kg_m2", self.wheel_inertia_kg_m2, 0, 1.0, True))
+        s(self, "gear_efficiency",
+          _num("DriveParams.gear_efficiency", self.gear_efficiency, 0.05, 1.0))
+        s(self, "holding_torque_n_m",
+          _num("DriveParams.holding_torque_n_m", self.holding_torque_n_m, 0.0, 20.0))
+        s(self, "corner_rate_hz",
+          _num("DriveParams.corner_rate_hz", self.corner_rate_hz, 0, 1e6, True))
+        s(self, "gearbox_coulomb_n_m",
+          _num("DriveParams.gearbox_coulomb_n_m", self.gearbox_coulomb_n_m, 0.0, 10.0))
+        s(self, "gearbox_viscous_n_m_s",
+          _num("DriveParams.gearbox_viscous_n_m_s", self.gearbox_viscous_n_m_s, 0.0, 10.0))
+        if not isinstance(self.powered, (bool, np.bool_)):
+            raise ValueError(f"DriveParams.powered must be True or False, got {self.powered!r}")
+
+    def pull_out_torque_n_m(self, step_rate_hz) -> np.ndarray | float:
+        """Pull-out torque (motor side) at a step rate: ``T_0 / sqrt(1 + (f / f_c)^2)``."""
+        f = np.abs(np.asarray(step_rate_hz, dtype=float)) / self.corner_rate_hz
+        out = self.holding_torque_n_m / np.sqrt(1.0 + f * f)
+        return float(out) if out.ndim == 0 else out
+
+    def wheel_inertia_total_kg_m2(self, params: RobotParams) -> float:
+        """Rotor inertia reflected through the gear plus the wheel's own."""
+        return self.rotor_inertia_kg_m2 * params.gear_ratio ** 2 + self.wheel_inertia_kg_m2
+
+
