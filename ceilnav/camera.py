@@ -58,6 +58,7 @@ __all__ = [
     "DegradedCamera",
     "degrade",
     "bayer_mosaic",
+    "card_whole_in_view",
 ]
 
 
@@ -458,20 +459,13 @@ class CeilingCamera:
         return np.hstack([a, t[:, None]])
 
     def landmarks_in_view(self, pose_world, margin_px: float = 0.0) -> list[Landmark]:
-        """Landmarks whose whole card lies in the image, ``margin_px`` from its border."""
-        m = self.world_to_pixel_affine(pose_world)
-        rows, cols = self.params.image_shape
-        out = []
-        for lm in self.landmarks:
-            px = _poly_px(lm.corners_world(), m)
-            if (
-                px[:, 0].min() >= margin_px - 0.5
-                and px[:, 1].min() >= margin_px - 0.5
-                and px[:, 0].max() <= cols - 0.5 - margin_px
-                and px[:, 1].max() <= rows - 0.5 - margin_px
-            ):
-                out.append(lm)
-        return out
+        """Landmarks whose whole card lies in the image, ``margin_px`` from its border.
+
+        :func:`card_whole_in_view` at the camera's true image scale.
+        """
+        pose = as_pose(pose_world)
+        return [lm for lm in self.landmarks
+                if card_whole_in_view(lm, pose, self._image_params, margin_px)]
 
     def _texture(self, lm: Landmark):
         """Cached card rasters at the true image scale: (over ceiling, premultiplied, 1 - alpha).
@@ -823,3 +817,55 @@ def degrade(frame: np.ndarray, degradation: Degradation, rng=None) -> np.ndarray
     if d.bayer:
         out = cv2.cvtColor(out, cv2.COLOR_BayerBG2BGR)
     return out
+
+
+def card_whole_in_view(landmark: Landmark, poses_world, params: RobotParams | None = None,
+                       margin_px: float = 0.0) -> np.ndarray:
+    """Whether the whole card of ``landmark`` is inside the image, for each robot pose.
+
+    The card's corners go through eqs. (1)-(2) (world -> robot -> pixel) and
+    must lie inside the image (pixel centres from -0.5 to size - 0.5), in numpy
+    and for many poses. The package's one definition of "whole in view":
+    :meth:`CeilingCamera.landmarks_in_view` and :mod:`ceilnav.openloop` call it.
+
+    Parameters
+    ----------
+    landmark : Landmark
+    poses_world : array_like, shape (3,) or (n, 3)
+    params : RobotParams, optional
+    margin_px : float
+        Required distance of the corners from the image border.
+
+    Returns
+    -------
+    numpy.ndarray of bool, shape (n,) (or a bool for one pose)
+
+    References
+    ----------
+    Shih & Ku (2016), eqs. (1) and (2).
+    """
+    p = params if params is not None else RobotParams()
+    if not isinstance(p, RobotParams):
+        raise ValueError(f"params must be a RobotParams, got {params!r}")
+    if not isinstance(landmark, Landmark):
+        raise ValueError(f"landmark must be a Landmark, got {landmark!r}")
+    poses = np.asarray(poses_world, dtype=float)
+    single = poses.ndim == 1
+    poses = poses.reshape(-1, 3)
+    if not np.all(np.isfinite(poses)):
+        raise ValueError("poses_world must be finite (x, y, theta) rows")
+    corners = np.asarray(landmark.corners_world(), dtype=float)
+    rows, cols = p.image_shape
+    # eq. (1) inverted for every pose at once, then eq. (2)
+    c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
+    dx = corners[None, :, 0] - poses[:, None, 0]
+    dy = corners[None, :, 1] - poses[:, None, 1]
+    p_robot = np.stack([c * dx + s * dy, -s * dx + c * dy], axis=-1)
+    px = robot_to_pixel(p_robot.reshape(-1, 2), p).reshape(-1, corners.shape[0], 2)
+    out = (
+        (px[..., 0].min(axis=1) >= margin_px - 0.5)
+        & (px[..., 1].min(axis=1) >= margin_px - 0.5)
+        & (px[..., 0].max(axis=1) <= cols - 0.5 - margin_px)
+        & (px[..., 1].max(axis=1) <= rows - 0.5 - margin_px)
+    )
+    return bool(out[0]) if single else out

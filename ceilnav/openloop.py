@@ -54,11 +54,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .frames import robot_to_pixel
+from .camera import card_whole_in_view
 from .kinematics import forward_matrix, heading_wheel_rates
 from .landmarks import DEFAULT_DESIGN, SYMBOLS, CardDesign, Landmark
 from .motors import input_clock_hz
 from .robot import RobotParams
+from .sim.base import SimulatorFactory
 
 __all__ = [
     "step_rim_m",
@@ -443,55 +444,6 @@ def min_leg_length_m(params: RobotParams | None = None, card_radius: float | Non
 
 
 # -- simulation ------------------------------------------------------------------------
-def card_whole_in_view(landmark: Landmark, poses_world, params: RobotParams | None = None,
-                       margin_px: float = 0.0) -> np.ndarray:
-    """Whether the whole card of ``landmark`` is inside the image, for each robot pose.
-
-    The card's corners go through eqs. (1)-(2) (world -> robot -> pixel); the
-    test is that of :meth:`ceilnav.camera.CeilingCamera.landmarks_in_view`
-    (pixel centres from -0.5 to size - 0.5), in numpy and for many poses.
-
-    Parameters
-    ----------
-    landmark : Landmark
-    poses_world : array_like, shape (3,) or (n, 3)
-    params : RobotParams, optional
-    margin_px : float
-        Required distance of the corners from the image border.
-
-    Returns
-    -------
-    numpy.ndarray of bool, shape (n,) (or a bool for one pose)
-
-    References
-    ----------
-    Shih & Ku (2016), eqs. (1) and (2).
-    """
-    p = _params(params)
-    if not isinstance(landmark, Landmark):
-        raise ValueError(f"landmark must be a Landmark, got {landmark!r}")
-    poses = np.asarray(poses_world, dtype=float)
-    single = poses.ndim == 1
-    poses = poses.reshape(-1, 3)
-    if not np.all(np.isfinite(poses)):
-        raise ValueError("poses_world must be finite (x, y, theta) rows")
-    corners = np.asarray(landmark.corners_world(), dtype=float)
-    rows, cols = p.image_shape
-    # eq. (1) inverted for every pose at once, then eq. (2)
-    c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
-    dx = corners[None, :, 0] - poses[:, None, 0]
-    dy = corners[None, :, 1] - poses[:, None, 1]
-    p_robot = np.stack([c * dx + s * dy, -s * dx + c * dy], axis=-1)
-    px = robot_to_pixel(p_robot.reshape(-1, 2), p).reshape(-1, corners.shape[0], 2)
-    out = (
-        (px[..., 0].min(axis=1) >= margin_px - 0.5)
-        & (px[..., 1].min(axis=1) >= margin_px - 0.5)
-        & (px[..., 0].max(axis=1) <= cols - 0.5 - margin_px)
-        & (px[..., 1].max(axis=1) <= rows - 0.5 - margin_px)
-    )
-    return bool(out[0]) if single else out
-
-
 def _longest_run(mask: np.ndarray) -> int:
     best = run = 0
     for v in mask:
@@ -560,8 +512,10 @@ def simulate_leg(
     overshoot_m: float = 0.0,
     params: RobotParams | None = None,
     speed_m_s: float | None = None,
+    simulator: SimulatorFactory | None = None,
+    rng: np.random.Generator | None = None,
 ) -> LegSimulation:
-    """Drive one open-loop leg with a wrong heading estimate through the kinematic simulator.
+    """Drive one open-loop leg with a wrong heading estimate through a simulator.
 
     The robot believes its heading is ``theta_est = theta_g - psi`` (so that it
     commands the robot-frame direction ``psi``); its true heading is
@@ -570,7 +524,7 @@ def simulate_leg(
     target ``start + L (cos theta_g, sin theta_g)``. No camera is rendered:
     the simulator's frame clock gives the poses of the 7 frames/s, at which
     the target card (if ``landmark`` is given) is tested for being whole in
-    the image.
+    the image (:func:`ceilnav.camera.card_whole_in_view`).
 
     Parameters
     ----------
@@ -592,6 +546,14 @@ def simulate_leg(
     params : RobotParams, optional
     speed_m_s : float, optional
         The paper's V by default.
+    simulator : SimulatorFactory, optional
+        ``simulator(camera, params, pose_world, rng) -> Simulation`` (called
+        with ``camera=None``); :class:`ceilnav.sim.KinematicSimulator` by
+        default, the physics sandbox plugs in here. It must provide
+        ``drive(rates, duration_s, capture=False)``.
+    rng : numpy.random.Generator, optional
+        Passed to the factory (the kinematic simulator draws nothing);
+        ``np.random.default_rng(0)`` if None, so that a leg is reproducible.
 
     Returns
     -------
@@ -607,9 +569,18 @@ def simulate_leg(
     ----------
     Shih & Ku (2016), eqs. (3), (5), (9)-(10), sections 4.1 and 5.2.
     """
-    from .sim import KinematicSimulator
-
     p = _params(params)
+    if simulator is None:
+        from .sim import KinematicSimulator
+
+        simulator = KinematicSimulator
+    if not callable(simulator):
+        raise ValueError(f"simulator must be a factory (camera, params, pose_world, rng), "
+                         f"got {simulator!r}")
+    if rng is None:
+        rng = np.random.default_rng(0)
+    elif not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng must be a numpy.random.Generator or None, got {rng!r}")
     length = float(_lengths("leg_m", leg_m))
     delta = float(_heading_errors(heading_error_rad))
     extra = float(_lengths("overshoot_m", overshoot_m, allow_zero=True))
@@ -630,7 +601,7 @@ def simulate_leg(
     target = start + length * u
     theta_est = theta_g - psi
     theta_true = theta_est - delta
-    sim = KinematicSimulator(None, p, (start[0], start[1], theta_true))
+    sim = simulator(None, p, (start[0], start[1], theta_true), rng)
     rates = heading_wheel_rates(theta_g, theta_est, p, v)  # eq. (10) at the believed heading
     sim.drive(rates, length / v, capture=False)
     nominal = sim.pose_world
@@ -718,11 +689,13 @@ def map_legs(route_map, both_directions: bool = False) -> list[MapLeg]:
 
 def simulate_map_leg(route_map, leg: MapLeg, heading_error_rad: float, *,
                      travel_dir_robot_rad: float = 0.0, params: RobotParams | None = None,
-                     speed_m_s: float | None = None) -> LegSimulation:
+                     speed_m_s: float | None = None, simulator: SimulatorFactory | None = None,
+                     rng: np.random.Generator | None = None) -> LegSimulation:
     """:func:`simulate_leg` for a leg of a route map, its card at the map's pose.
 
     The robot drives past the target by the view's half-diagonal plus the card
-    radius, so that the whole pass by the card is seen.
+    radius, so that the whole pass by the card is seen. ``simulator`` and
+    ``rng`` as in :func:`simulate_leg`.
 
     References
     ----------
@@ -734,7 +707,8 @@ def simulate_map_leg(route_map, leg: MapLeg, heading_error_rad: float, *,
     overshoot = 0.5 * math.hypot(width_m, height_m) + card_radius_m([card.symbol], card.design)
     return simulate_leg(leg.leg_m, heading_error_rad, theta_g_rad=leg.theta_g_rad,
                         travel_dir_robot_rad=travel_dir_robot_rad, landmark=card,
-                        overshoot_m=overshoot, params=p, speed_m_s=speed_m_s)
+                        overshoot_m=overshoot, params=p, speed_m_s=speed_m_s,
+                        simulator=simulator, rng=rng)
 
 
 def simulated_max_heading_error_rad(
@@ -745,6 +719,7 @@ def simulated_max_heading_error_rad(
     travel_dirs_robot_rad: Iterable[float] = (0.0, math.pi),
     tol_rad: float = 1e-4,
     params: RobotParams | None = None,
+    simulator: SimulatorFactory | None = None,
 ) -> float:
     """Largest heading error with which a map leg still brings its card whole into view.
 
@@ -769,6 +744,8 @@ def simulated_max_heading_error_rad(
     tol_rad : float
         Bisection tolerance.
     params : RobotParams, optional
+    simulator : SimulatorFactory, optional
+        As in :func:`simulate_leg` (the kinematic simulator by default).
 
     Returns
     -------
@@ -796,7 +773,8 @@ def simulated_max_heading_error_rad(
         raise ValueError("travel_dirs_robot_rad must contain at least one direction")
 
     def seen(delta: float, psi: float) -> bool:
-        sim = simulate_map_leg(route_map, leg, delta, travel_dir_robot_rad=psi, params=p)
+        sim = simulate_map_leg(route_map, leg, delta, travel_dir_robot_rad=psi, params=p,
+                               simulator=simulator)
         return sim.frames_card_whole >= min_frames_whole
 
     hi_start = math.radians(45.0)
@@ -863,7 +841,8 @@ class LegStudy:
 
 def leg_study(leg_m, heading_error_rad, *, theta_g_rad: float = 0.0,
               travel_dir_robot_rad: float = 0.0, params: RobotParams | None = None,
-              speed_m_s: float | None = None) -> LegStudy:
+              speed_m_s: float | None = None,
+              simulator: SimulatorFactory | None = None) -> LegStudy:
     """Analytic and simulated lateral miss for every leg length and heading error of a grid.
 
     Parameters
@@ -872,7 +851,7 @@ def leg_study(leg_m, heading_error_rad, *, theta_g_rad: float = 0.0,
         Leg lengths > 0.
     heading_error_rad : array_like, (n_d,)
         Heading errors, ``|delta| < pi/2``.
-    theta_g_rad, travel_dir_robot_rad, params, speed_m_s
+    theta_g_rad, travel_dir_robot_rad, params, speed_m_s, simulator
         As :func:`simulate_leg`.
 
     Returns
@@ -894,6 +873,7 @@ def leg_study(leg_m, heading_error_rad, *, theta_g_rad: float = 0.0,
             sim[i, j] = simulate_leg(
                 float(length), float(delta), theta_g_rad=theta_g_rad,
                 travel_dir_robot_rad=travel_dir_robot_rad, params=p, speed_m_s=speed_m_s,
+                simulator=simulator,
             ).lateral_miss_m
     analytic = np.asarray(lateral_miss_m(lengths[:, None], deltas[None, :]))
     quant = np.atleast_1d(quantisation_bound_m(lengths, p, speed_m_s))
@@ -942,7 +922,8 @@ class MapLegLimit:
 
 def map_leg_limits(route_map, heading_error_rad: float, *, both_directions: bool = True,
                    params: RobotParams | None = None, tol_rad: float = 1e-4,
-                   min_frames_whole: int = 3) -> list[MapLegLimit]:
+                   min_frames_whole: int = 3,
+                   simulator: SimulatorFactory | None = None) -> list[MapLegLimit]:
     """Check every leg of a route map against the open-loop limits at a heading error.
 
     Parameters
@@ -953,7 +934,7 @@ def map_leg_limits(route_map, heading_error_rad: float, *, both_directions: bool
     both_directions : bool
         Check ``b -> a`` as well as ``a -> b`` (the card, hence the exact limit, differs).
     params : RobotParams, optional
-    tol_rad, min_frames_whole
+    tol_rad, min_frames_whole, simulator
         As :func:`simulated_max_heading_error_rad`.
 
     Returns
@@ -975,7 +956,8 @@ def map_leg_limits(route_map, heading_error_rad: float, *, both_directions: bool
             miss_m=float(miss_bound_m(leg.leg_m, delta, p)),
             max_heading_error_rad=float(max_heading_error_rad(leg.leg_m, p)),
             simulated_max_heading_error_rad=simulated_max_heading_error_rad(
-                route_map, leg, min_frames_whole=min_frames_whole, tol_rad=tol_rad, params=p),
+                route_map, leg, min_frames_whole=min_frames_whole, tol_rad=tol_rad, params=p,
+                simulator=simulator),
             max_leg_m=lmax,
         ))
     return out

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from ceilnav.camera import CeilingCamera
+from ceilnav.estimation import DeadReckoning
 from ceilnav.features import feature_points
 from ceilnav.guidance import (
     Guidance,
@@ -21,6 +22,7 @@ from ceilnav.guidance import (
     observation_alpha,
     observation_centre,
 )
+from ceilnav.kinematics import heading_wheel_rates
 from ceilnav.landmarks import DEFAULT_DESIGN, Landmark
 from ceilnav.robot import RobotParams
 from ceilnav.sim import KinematicSimulator
@@ -93,10 +95,12 @@ def two_card_map():
     return FakeMap([a, b], {("2", "1"): "1"})
 
 
-def run(route_map, scene, start, target, classify, theta0=0.7, gp=None, observe=None):
+def run(route_map, scene, start, target, classify, theta0=0.7, gp=None, observe=None,
+        estimator=None):
     sim = KinematicSimulator(CeilingCamera(scene, PARAMS), PARAMS,
                              pose_world=(start.x_m, start.y_m, theta0))
-    g = Guidance(route_map, NoTruthRobot(sim), gp, observe=observe, classify=classify)
+    g = Guidance(route_map, NoTruthRobot(sim), gp, observe=observe, classify=classify,
+                 estimator=estimator)
     return g.run(target), sim
 
 
@@ -280,3 +284,43 @@ def test_every_stop_reason_is_in_the_state_table():
     listed = {r for reasons in guidance.STOP_REASONS.values() for r in reasons}
     assert raised and raised <= listed, raised - listed
     assert set(guidance.STOP_REASONS) == {s.name for s in guidance.State}
+
+
+class RecordingEstimator(DeadReckoning):
+    """Dead reckoning that records what guidance asks of it."""
+
+    def __init__(self, params):
+        super().__init__(params)
+        self.frames, self.corrections = [], []
+
+    def predict(self, frame):
+        self.frames.append(int(frame.index))
+        return super().predict(frame)
+
+    def correct(self, observation, landmark):
+        self.corrections.append(landmark.symbol)
+        return super().correct(observation, landmark)
+
+
+def test_guidance_asks_the_estimator_and_logs_it(classify):
+    rm = two_card_map()
+    est = RecordingEstimator(PARAMS)
+    res, sim = run(rm, list(rm.landmarks.values()), rm.landmarks["2"], "1", classify,
+                   estimator=est)
+    assert res.reached
+    assert est.corrections == ["2", "1"]  # every recognised landmark
+    assert est.frames == sorted(set(est.frames))  # every frame once, in order
+    assert set(res.log.frame_index) <= set(est.frames)
+    log = res.log
+    assert log.pose_est_world.shape == (len(log), 3)
+    assert log.covariance_est.shape == (len(log), 3, 3) and np.isnan(log.covariance_est).all()
+    # the final estimate is the pose the last landmark gives: within the servo tolerance
+    assert math.hypot(*(res.pose_est_world[:2] - sim.pose_world[:2])) < 0.003
+    # eq. (10) from the estimate on every frame: the rates follow its heading
+    moving = np.flatnonzero(log.state == State.MOVE)
+    nxt, theta_g = rm.next_hop("2", "1")
+    for i in moving[1:-1]:
+        expected = heading_wheel_rates(theta_g, log.pose_est_world[i, 2], PARAMS)
+        assert np.allclose(log.wheel_rates_rad_s[i], expected, atol=1e-12)
+    with pytest.raises(ValueError, match="PoseEstimator"):
+        Guidance(rm, NoTruthRobot(sim), classify=classify, estimator=object())

@@ -178,3 +178,24 @@ def test_with_orientation_error(paper_map):
         ol.with_orientation_error(paper_map, "5", err)
     with pytest.raises(ValueError):
         ol.with_orientation_error(paper_map, "2", float("nan"))
+
+
+def test_simulate_leg_takes_a_simulator_factory():
+    from ceilnav.sim import KinematicSimulator
+
+    calls = []
+
+    def factory(camera, params, pose_world, rng):
+        calls.append((camera, np.array(pose_world), rng))
+        return KinematicSimulator(camera, params, pose_world, rng)
+
+    rng = np.random.default_rng(1)
+    a = ol.simulate_leg(1.8, 0.02, theta_g_rad=0.3, simulator=factory, rng=rng)
+    b = ol.simulate_leg(1.8, 0.02, theta_g_rad=0.3)  # the kinematic simulator by default
+    assert len(calls) == 1 and calls[0][0] is None and calls[0][2] is rng
+    np.testing.assert_array_equal(a.frame_poses_world, b.frame_poses_world)
+    assert a.cross_track_m == b.cross_track_m
+    with pytest.raises(ValueError, match="factory"):
+        ol.simulate_leg(1.0, 0.01, simulator="kinematic")
+    with pytest.raises(ValueError, match="rng"):
+        ol.simulate_leg(1.0, 0.01, rng=1)
