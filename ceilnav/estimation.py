@@ -11,7 +11,7 @@ motor controller sent, through eqs. (3) and (5), reset to theta = phi_i -
 alpha and the observed position at every recognised landmark (section 4.1).
 It has no uncertainty model (``covariance`` is None). The EKF of the next
 issue implements the same protocol and calls the measurement model
-:func:`ceilnav.recognition.fb_robot` and its Jacobian.
+:func:`ceilnav.measurement.fb_robot` and its Jacobian.
 
 Adding an estimator: implement the four members of :class:`PoseEstimator`
 and ``reset()``, and pass it as ``Guidance(..., estimator=...)``.
@@ -30,6 +30,7 @@ import numpy as np
 
 from .frames import compose_unwrapped, exp_twist, wrap_angle
 from .kinematics import forward_matrix
+from .measurement import pose_from_landmark
 from .robot import RobotParams
 
 __all__ = ["PoseEstimator", "DeadReckoning"]
@@ -80,7 +81,7 @@ class DeadReckoning:
     steps_per_wheel_rad``), into a body twist by eq. (3) and into a pose
     change by the exact constant-twist arc of eq. (5). The first frame after
     :meth:`reset` only sets the reference count. ``correct`` replaces the pose
-    by :func:`ceilnav.recognition.pose_from_landmark`: theta = phi_i - alpha
+    by :func:`ceilnav.measurement.pose_from_landmark`: theta = phi_i - alpha
     and the position that puts the observed landmark origin at its map
     position.
 
@@ -172,8 +173,6 @@ class DeadReckoning:
         ----------
         Shih & Ku (2016), section 4.1 and eqs. (1), (6), (7).
         """
-        from .recognition import pose_from_landmark
-
         x, y, th = (float(v) for v in pose_from_landmark(observation, landmark))
         self._pose = (x, y, th)
         self._localised = True

@@ -12,7 +12,7 @@ from ceilnav.camera import CeilingCamera
 from ceilnav.estimation import DeadReckoning, PoseEstimator
 from ceilnav.frames import angle_residual, relative_pose
 from ceilnav.landmarks import Landmark
-from ceilnav.recognition import fb_robot, fb_robot_jacobian, pose_from_landmark
+from ceilnav.measurement import fb_robot, fb_robot_jacobian, pose_from_landmark
 from ceilnav.sim import KinematicSimulator
 from ceilnav.vision import observe
 
@@ -100,6 +100,9 @@ def test_measurement_jacobian_matches_finite_differences(seed):
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_pose_from_landmark_inverts_the_measurement_model(seed):
+    from ceilnav import recognition
+
+    assert recognition.pose_from_landmark is pose_from_landmark  # still importable there
     rng = np.random.default_rng(10 + seed)
     lm = Landmark("9", *rng.uniform(-3, 3, 2), rng.uniform(-math.pi, math.pi))
     pose = np.array([lm.x_m + rng.uniform(-0.2, 0.2), lm.y_m + rng.uniform(-0.1, 0.1),
