@@ -125,3 +125,15 @@ def test_measurement_model_agrees_with_vision():
     assert np.hypot(*(obs[0].B - z[2:])) < 2e-3
     with pytest.raises(ValueError, match="Landmark"):
         fb_robot(pose, "1")
+
+
+def test_estimation_and_measurement_import_no_image_or_plot_code():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, ceilnav.estimation, ceilnav.measurement, ceilnav.sim\n"
+        "heavy = [m for m in ('cv2', 'matplotlib', 'pymunk', 'filterpy') if m in sys.modules]\n"
+        "assert not heavy, heavy\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
