@@ -17,7 +17,7 @@ import numpy as np
 
 from .physics_params import _num
 
-__all__ = ["Surface", "FloorZone", "Floor", "SURFACES"]
+__all__ = ["Surface", "FloorZone", "Floor", "SURFACES", "floor_from_map"]
 
 
 @dataclass(frozen=True)
@@ -213,3 +213,21 @@ class Floor:
         return cls(base=base, zones=tuple(out))
 
 
+
+
+def floor_from_map(route_map) -> Floor | None:
+    """The floor a route map's optional ``"floor"`` key describes, or None without one.
+
+    Raises
+    ------
+    ValueError
+        If the key is present but malformed (the message names the map file).
+    """
+    extras = getattr(route_map, "extras", None) or {}
+    if "floor" not in extras:
+        return None
+    source = getattr(route_map, "source", "<route map>")
+    try:
+        return Floor.from_dict(extras["floor"], where=f"{source}: floor")
+    except ValueError as exc:
+        raise ValueError(str(exc)) from None

@@ -1,0 +1,84 @@
+"""The landmark-spacing Monte Carlo: trials, cells, Wilson intervals, the design number."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ceilnav.routemap import RouteMap
+from ceilnav.sim.floor import floor_from_map
+from ceilnav.spacing import (
+    AcquisitionCell,
+    LegRecord,
+    LegTrialConfig,
+    acquisition_table,
+    leg_trial,
+    max_spacing_m,
+    spacing_configs,
+    wilson_interval,
+)
+
+
+def test_short_legs_acquire_long_crooked_legs_miss():
+    rng = np.random.default_rng(3)
+    short = [leg_trial(LegTrialConfig(1.0), rng) for _ in range(3)]
+    assert all(r.acquired for r in short)
+    assert all(abs(r.cross_track_m) < 0.05 for r in short)
+    # a 4 deg heading error at 8 m puts the card 0.56 m aside: out of the 0.59 m tall view
+    rng = np.random.default_rng(4)
+    crooked = [leg_trial(LegTrialConfig(8.0, heading_sigma_rad=math.radians(4)), rng)
+               for _ in range(3)]
+    assert sum(r.acquired for r in crooked) < 3
+    assert max(abs(r.cross_track_m) for r in crooked) > 0.2
+
+
+def test_trials_are_deterministic_for_a_seed():
+    cfg = LegTrialConfig(2.0, "carpet", "drift", 0.02, profile="trapezoidal")
+    a = leg_trial(cfg, np.random.default_rng(11))
+    b = leg_trial(cfg, np.random.default_rng(11))
+    assert a == b
+    assert a.slip_m < 1e-3                              # the ramped start does not slip
+
+
+def test_config_bounds():
+    with pytest.raises(ValueError, match="leg_m"):
+        LegTrialConfig(0.0)
+    with pytest.raises(ValueError, match="level of 'radius'"):
+        LegTrialConfig(1.0, imperfection="radius", level=0.5)
+    with pytest.raises(ValueError, match="floor"):
+        LegTrialConfig(1.0, floor="lava")
+    with pytest.raises(ValueError, match="trials"):
+        spacing_configs([1.0], trials=0)
+    cfgs = spacing_configs([1.0, 2.0], floors=("tile", "wet"), trials=3)
+    assert len(cfgs) == 12 and cfgs[0] == cfgs[2] and cfgs[3].leg_m == 2.0
+
+
+def test_wilson_interval_and_the_design_number():
+    lo, hi = wilson_interval(0, 10)
+    assert lo == 0.0 and 0.27 < hi < 0.29                 # the textbook 10-trial bound
+    lo, _ = wilson_interval(400, 400)
+    assert lo > 0.99                                       # 400 of 400 proves 99 %
+    lo, _ = wilson_interval(200, 200)
+    assert lo < 0.99                                       # 200 of 200 does not
+    cfg = LegTrialConfig(1.0)
+    recs = [LegRecord(LegTrialConfig(L), ok, 2, 0.0, 0.0, 0.0)
+            for L, ok in [(1.0, True)] * 400 + [(2.0, True)] * 400 + [(3.0, False)] * 5
+            + [(3.0, True)] * 395]
+    cells = acquisition_table(recs)
+    assert [c.leg_m for c in cells] == [1.0, 2.0, 3.0]
+    assert isinstance(cells[0], AcquisitionCell) and cells[2].acquired == 395
+    assert max_spacing_m(cells) == 2.0
+    assert cfg.floor == "tile"
+
+
+def test_a_map_may_carry_a_floor():
+    text = ('{"landmarks": [{"symbol": "A", "x_m": 0, "y_m": 0, "phi_deg": 0},'
+            ' {"symbol": "B", "x_m": 2, "y_m": 0, "phi_deg": 0}], "links": [["A", "B"]],'
+            ' "floor": {"base": "tile", "zones": [{"polygon_m": [[0.5, -0.5], [1.5, -0.5],'
+            ' [1.5, 0.5], [0.5, 0.5]], "surface": "wet"}]}}')
+    floor = floor_from_map(RouteMap.loads(text))
+    assert floor.surface_at(1.0, 0.0).name == "wet"
+    assert floor_from_map(RouteMap.loads(text.replace('"floor"', '"notes"'))) is None
+    bad = text.replace('"wet"', '"lava"')
+    with pytest.raises(ValueError, match="unknown surface 'lava'"):
+        floor_from_map(RouteMap.loads(bad))
