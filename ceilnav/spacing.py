@@ -32,7 +32,6 @@ References
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -46,7 +45,9 @@ __all__ = [
     "IMPERFECTIONS",
     "LegTrialConfig",
     "LegRecord",
+    "LegBatch",
     "leg_trial",
+    "leg_batch",
     "spacing_configs",
     "spacing_study",
     "wilson_interval",
@@ -214,12 +215,7 @@ def leg_trial(config: LegTrialConfig, rng: np.random.Generator,
     from .sim.physics import PhysicsSimulator
 
     p = params or RobotParams()
-    body, floor = _draw_body_and_floor(config, rng)
-    delta = float(np.clip(rng.normal(0.0, config.heading_sigma_rad), -1.0, 1.0))
-    psi = float(rng.uniform(-math.pi, math.pi))       # travel direction in the robot frame
-    theta_g = float(rng.uniform(-math.pi, math.pi))
-    target = Landmark("8", config.leg_m * math.cos(theta_g), config.leg_m * math.sin(theta_g),
-                      float(rng.uniform(-math.pi, math.pi)))
+    body, floor, delta, psi, theta_g, target = _draw_leg(config, rng)
     theta_est = theta_g - psi
     sim = PhysicsSimulator(None, p, (0.0, 0.0, theta_est - delta), rng, body=body, floor=floor)
     v = p.max_linear_speed_m_s
@@ -249,26 +245,104 @@ def leg_trial(config: LegTrialConfig, rng: np.random.Generator,
     )
 
 
+def _draw_leg(config: LegTrialConfig, rng: np.random.Generator):
+    """The random parts of one leg: body, floor, heading error, directions, target card."""
+    body, floor = _draw_body_and_floor(config, rng)
+    delta = float(np.clip(rng.normal(0.0, config.heading_sigma_rad), -1.0, 1.0))
+    psi = float(rng.uniform(-math.pi, math.pi))       # travel direction in the robot frame
+    theta_g = float(rng.uniform(-math.pi, math.pi))
+    target = Landmark("8", config.leg_m * math.cos(theta_g), config.leg_m * math.sin(theta_g),
+                      float(rng.uniform(-math.pi, math.pi)))
+    return body, floor, delta, psi, theta_g, target
+
+
+@dataclass(frozen=True)
+class LegBatch:
+    """``robots`` legs of one cell, driven together by :class:`ceilnav.sim.batch.BatchOmni`."""
+
+    cell: LegTrialConfig
+    robots: int = 100
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.cell, LegTrialConfig):
+            raise ValueError(f"cell must be a LegTrialConfig, got {self.cell!r}")
+        if not (isinstance(self.robots, int) and 1 <= self.robots <= 10_000):
+            raise ValueError(f"robots must be an integer in [1, 10000], got {self.robots!r}")
+
+
+def leg_batch(batch: LegBatch, rng: np.random.Generator,
+              params: RobotParams | None = None) -> tuple[LegRecord, ...]:
+    """Drive ``batch.robots`` legs of one cell at once (the vectorised twin of :func:`leg_trial`).
+
+    The same draws and the same leg as :func:`leg_trial`, on
+    :class:`ceilnav.sim.batch.BatchOmni` (same physics, tested against the
+    pymunk sandbox) instead of one :class:`ceilnav.sim.physics.PhysicsSimulator`
+    per leg: some 20 times faster per leg.
+
+    References
+    ----------
+    Shih & Ku (2016), eqs. (9)-(10), sections 4.1-4.2.
+    """
+    from .camera import card_whole_in_view
+    from .guidance import GuidanceParams
+    from .kinematics import heading_wheel_rates
+    from .sim.batch import BatchOmni
+
+    p = params or RobotParams()
+    config = batch.cell
+    draws = [_draw_leg(config, rng) for _ in range(batch.robots)]
+    poses = np.array([(0.0, 0.0, theta_g - psi - delta)
+                      for _, _, delta, psi, theta_g, _ in draws])
+    v = p.max_linear_speed_m_s
+    rates = np.array([heading_wheel_rates(theta_g, theta_g - psi, p, v)
+                      for _, _, _, psi, theta_g, _ in draws])
+    sim = BatchOmni(p, poses, [d[0] for d in draws], [d[1].base for d in draws])
+    g = GuidanceParams()
+    budget_m = g.travel_budget_factor * config.leg_m + g.travel_budget_margin_m
+    driven_m = 0.0
+    if config.profile == "trapezoidal":
+        n = max(1, math.ceil(v / TRAPEZOID_ACCEL_M_S2 / _RAMP_STEP_S))
+        for k in range(1, n + 1):
+            sim.drive_rates(rates * (k / n), _RAMP_STEP_S)
+            driven_m += v * (k / n) * _RAMP_STEP_S
+    sim.drive_rates(rates, max(0.0, config.leg_m - driven_m) / v)
+    mid = sim.pose_world
+    sim.drive_rates(rates, (budget_m - max(driven_m, config.leg_m)) / v)
+    frames = sim.frames()
+    slip = sim.slip_m.sum(axis=1)
+    out = []
+    for i, (_, _, delta, _, theta_g, target) in enumerate(draws):
+        run = _longest_run(np.atleast_1d(card_whole_in_view(target, frames[:, i], p)))
+        cross = -mid[i, 0] * math.sin(theta_g) + mid[i, 1] * math.cos(theta_g)
+        out.append(LegRecord(config, bool(run >= config.arrive_frames), int(run), float(cross),
+                             delta, float(slip[i])))
+    return tuple(out)
+
+
 def spacing_configs(legs_m: Iterable[float], floors: Sequence[str] = ("tile",),
                     imperfections: Sequence[tuple[str, float]] = (("none", 0.0),),
-                    trials: int = 100, **kwargs) -> list[LegTrialConfig]:
-    """Every (leg, floor, imperfection) cell ``trials`` times, in a fixed order."""
+                    trials: int = 100, batch: int = 100, **kwargs) -> list[LegBatch]:
+    """Every (floor, imperfection, leg) cell with ``trials`` legs, in batches of ``batch``."""
     if not (isinstance(trials, int) and 1 <= trials <= 100_000):
         raise ValueError(f"trials must be an integer in [1, 100000], got {trials!r}")
+    if not (isinstance(batch, int) and 1 <= batch <= 10_000):
+        raise ValueError(f"batch must be an integer in [1, 10000], got {batch!r}")
     cells = [LegTrialConfig(float(L), f, kind, float(level), **kwargs)
              for f in floors for kind, level in imperfections for L in legs_m]
     if len(cells) * trials > 5_000_000:
         raise ValueError(f"{len(cells)} cells x {trials} trials is more than 5e6 legs")
-    return [c for c in cells for _ in range(trials)]
+    sizes = [batch] * (trials // batch) + ([trials % batch] if trials % batch else [])
+    return [LegBatch(c, n) for c in cells for n in sizes]
 
 
-def spacing_study(configs: Sequence[LegTrialConfig], *, seed: int = 0, executor=None,
+def spacing_study(batches: Sequence[LegBatch], *, seed: int = 0, executor=None,
                   workers: int | None = None, progress: bool = True) -> list[LegRecord]:
-    """Run :func:`leg_trial` once per config on :func:`ceilnav.studies.run_trials`."""
+    """Run :func:`leg_batch` once per batch on :func:`ceilnav.studies.run_trials`; all records."""
     from .studies import run_trials
 
-    return run_trials(functools.partial(leg_trial), configs, seed=seed, executor=executor,
-                      workers=workers, progress=progress)
+    out = run_trials(leg_batch, list(batches), seed=seed, executor=executor, workers=workers,
+                     progress=progress)
+    return [r for records in out for r in records]
 
 
 def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
@@ -320,7 +394,8 @@ def acquisition_table(records: Iterable[LegRecord],
 
 def max_spacing_m(cells: Iterable[AcquisitionCell], required: float = 0.99) -> float:
     """Longest leg of a cell series (one floor/imperfection/level/profile) with every
-    shorter leg's lower bound >= ``required``; 0 if even the shortest fails."""
+    shorter leg's lower bound >= ``required``; 0 if even the shortest fails.
+    """
     best = 0.0
     for c in sorted(cells, key=lambda c: c.leg_m):
         if c.low < required:

@@ -9,12 +9,15 @@ from ceilnav.routemap import RouteMap
 from ceilnav.sim.floor import floor_from_map
 from ceilnav.spacing import (
     AcquisitionCell,
+    LegBatch,
     LegRecord,
     LegTrialConfig,
     acquisition_table,
+    leg_batch,
     leg_trial,
     max_spacing_m,
     spacing_configs,
+    spacing_study,
     wilson_interval,
 )
 
@@ -49,8 +52,9 @@ def test_config_bounds():
         LegTrialConfig(1.0, floor="lava")
     with pytest.raises(ValueError, match="trials"):
         spacing_configs([1.0], trials=0)
-    cfgs = spacing_configs([1.0, 2.0], floors=("tile", "wet"), trials=3)
-    assert len(cfgs) == 12 and cfgs[0] == cfgs[2] and cfgs[3].leg_m == 2.0
+    batches = spacing_configs([1.0, 2.0], floors=("tile", "wet"), trials=250, batch=100)
+    assert [b.robots for b in batches[:3]] == [100, 100, 50] and len(batches) == 12
+    assert batches[3].cell.leg_m == 2.0 and batches[6].cell.floor == "wet"
 
 
 def test_wilson_interval_and_the_design_number():
@@ -60,7 +64,6 @@ def test_wilson_interval_and_the_design_number():
     assert lo > 0.99                                       # 400 of 400 proves 99 %
     lo, _ = wilson_interval(200, 200)
     assert lo < 0.99                                       # 200 of 200 does not
-    cfg = LegTrialConfig(1.0)
     recs = [LegRecord(LegTrialConfig(L), ok, 2, 0.0, 0.0, 0.0)
             for L, ok in [(1.0, True)] * 400 + [(2.0, True)] * 400 + [(3.0, False)] * 5
             + [(3.0, True)] * 395]
@@ -68,7 +71,6 @@ def test_wilson_interval_and_the_design_number():
     assert [c.leg_m for c in cells] == [1.0, 2.0, 3.0]
     assert isinstance(cells[0], AcquisitionCell) and cells[2].acquired == 395
     assert max_spacing_m(cells) == 2.0
-    assert cfg.floor == "tile"
 
 
 def test_a_map_may_carry_a_floor():
@@ -82,3 +84,22 @@ def test_a_map_may_carry_a_floor():
     bad = text.replace('"wet"', '"lava"')
     with pytest.raises(ValueError, match="unknown surface 'lava'"):
         floor_from_map(RouteMap.loads(bad))
+
+
+def test_batched_legs_tell_the_same_story_as_single_legs():
+    cell = LegTrialConfig(6.0, "tile", "radius", 0.02)
+    batched = leg_batch(LegBatch(cell, 60), np.random.default_rng(0))
+    single = [leg_trial(cell, np.random.default_rng(k)) for k in range(12)]
+    rate_b = np.mean([r.acquired for r in batched])
+    rate_s = np.mean([r.acquired for r in single])
+    assert 0.2 < rate_b < 0.9 and 0.1 < rate_s < 0.95       # a marginal cell for both
+    spread_b = np.std([r.cross_track_m for r in batched])
+    spread_s = np.std([r.cross_track_m for r in single])
+    assert 0.4 < spread_b / spread_s < 2.5
+
+
+def test_study_records_in_cell_order():
+    batches = spacing_configs([1.0, 3.0], trials=6, batch=4)
+    records = spacing_study(batches, seed=5, progress=False)
+    assert [r.config.leg_m for r in records] == [1.0] * 6 + [3.0] * 6
+    assert all(r.acquired for r in records[:6])

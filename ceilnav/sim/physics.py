@@ -45,12 +45,11 @@ from dataclasses import dataclass
 import numpy as np
 import pymunk
 
-from .. import kinematics as kin
 from ..motors import MotionProfile
 from ..robot import RobotParams
 from .drive import DriveSegment, SteppedSimulator
 from .floor import SURFACES, Floor, FloorZone, Surface
-from .physics_params import BodyParams, DriveParams
+from .physics_params import G_M_S2, BodyParams, DriveParams, contact_model
 
 __all__ = [
     "PhysicsSimulator",
@@ -65,7 +64,6 @@ __all__ = [
     "G_M_S2",
 ]
 
-G_M_S2 = 9.80665
 HALF_PI = math.pi / 2
 
 #: Smallest substep rate the sandbox accepts (the rotor/traction model needs it).
@@ -103,31 +101,18 @@ class OmniBody:
         if pose.shape != (3,) or not np.all(np.isfinite(pose)):
             raise ValueError("pose_world must be three finite numbers (x_m, y_m, theta_rad), "
                              f"got {pose_world!r}")
-        pos, dirs = kin.wheel_geometry(params)
-        err = np.asarray(body.mounting_angle_error_rad)
-        c_, s_ = np.cos(err), np.sin(err)
-        dirs = np.column_stack([c_ * dirs[:, 0] - s_ * dirs[:, 1],
-                                s_ * dirs[:, 0] + c_ * dirs[:, 1]])
-        self._radius = params.wheel_radius_m * (1.0 + np.asarray(body.wheel_radius_error))
-        com = body.centre_of_mass_robot()
-        r = pos - com
-        m = body.total_mass_kg
-        inertia = body.inertia_about_com(params)
-        # static normal loads: sum N = m g, sum N p = m g c (three contacts: exactly determined)
-        self._load_matrix_inv = np.linalg.inv(np.vstack([np.ones(3), pos[:, 0], pos[:, 1]]))
-        loads = self._load_matrix_inv @ np.array([m * G_M_S2, m * G_M_S2 * com[0],
-                                                  m * G_M_S2 * com[1]])
-        if np.any(loads <= 0):
-            raise ValueError(
-                f"the centre of mass {com.round(3).tolist()} m lies outside the wheels' "
-                "triangle: the robot would tip over; move the payload inwards")
-        self._static_loads = loads
+        model = self.model = contact_model(params, body)
+        pos, dirs, com = model.positions, model.directions, model.com_robot
+        m, inertia = model.mass_kg, model.inertia_kg_m2
+        loads = model.static_loads_n
+        self._load_matrix_inv = model.load_matrix_inv
+        self._radius = model.radius_m
         self._com = com
         self._pos = pos
         self._dirs = dirs
-        self._normals = np.column_stack([-dirs[:, 1], dirs[:, 0]])
-        self._k = r[:, 0] * dirs[:, 1] - r[:, 1] * dirs[:, 0]            # r x d
-        self._kn = r[:, 0] * self._normals[:, 1] - r[:, 1] * self._normals[:, 0]
+        self._normals = model.normals
+        self._k = model.k
+        self._kn = model.kn
         self._mass, self._inertia = m, inertia
         self._j = drive.wheel_inertia_total_kg_m2(params)
         self._s = params.steps_per_wheel_rad
@@ -148,8 +133,8 @@ class OmniBody:
         self.space = pymunk.Space()
         self.body = pymunk.Body(m, inertia)
         self.body.center_of_gravity = (float(com[0]), float(com[1]))
+        self.body.angle = float(pose[2])         # before the position: pymunk turns about the COM
         self.body.position = (float(pose[0]), float(pose[1]))
-        self.body.angle = float(pose[2])
         self.space.add(self.body)
 
     # -- state --------------------------------------------------------------------
@@ -381,9 +366,7 @@ class OmniBody:
         """A^-1 and A of the slip equations ``sigma_after = sigma - A lam`` for these inertias."""
         hit = self._a_inv.get(j_eff)
         if hit is None:
-            d, k = self._dirs, self._k
-            a = (np.diag(self._radius ** 2 / np.asarray(j_eff)) + d @ d.T / self._mass
-                 + np.outer(k, k) / self._inertia)
+            a = self.model.traction_matrix(j_eff)
             if len(self._a_inv) > 64:
                 self._a_inv.clear()
             hit = self._a_inv[j_eff] = (np.linalg.inv(a).tolist(), a.tolist())

@@ -203,3 +203,90 @@ class DriveParams:
         return self.rotor_inertia_kg_m2 * params.gear_ratio ** 2 + self.wheel_inertia_kg_m2
 
 
+
+
+G_M_S2 = 9.80665
+
+
+@dataclass(frozen=True, eq=False)
+class ContactModel:
+    """The robot's three wheel contacts as the sandbox sees them (robot frame, about the COM).
+
+    Built by :func:`contact_model` from the paper's geometry (eq. 4, through
+    :func:`ceilnav.kinematics.wheel_geometry`) and a :class:`BodyParams`.
+
+    Attributes
+    ----------
+    positions : (3, 2) wheel contact points (robot frame origin)
+    directions : (3, 2) drive directions, mounting errors applied
+    normals : (3, 2) roller directions (drive direction turned +90 deg)
+    r_com : (3, 2) contact points relative to the centre of mass
+    k, kn : (3,) moments ``r x d`` and ``r x n`` about the centre of mass
+    radius_m : (3,) true wheel radii
+    com_robot : (2,) centre of mass
+    mass_kg, inertia_kg_m2 : float
+    static_loads_n : (3,) normal loads at rest
+    load_matrix_inv : (3, 3) maps (m g, m g c_x - m h a_x, m g c_y - m h a_y) to loads
+    """
+
+    positions: np.ndarray
+    directions: np.ndarray
+    normals: np.ndarray
+    r_com: np.ndarray
+    k: np.ndarray
+    kn: np.ndarray
+    radius_m: np.ndarray
+    com_robot: np.ndarray
+    mass_kg: float
+    inertia_kg_m2: float
+    static_loads_n: np.ndarray
+    load_matrix_inv: np.ndarray
+
+    def traction_matrix(self, wheel_inertia_kg_m2) -> np.ndarray:
+        """A of the slip equations ``sigma_after = sigma - A lam`` (impulses ``lam`` along d).
+
+        ``A = diag(R_i^2 / J_i) + D D^T / m + k k^T / I``: an impulse at wheel i
+        slows its rim by ``R_i^2 lam_i / J_i`` and speeds up every contact
+        through the body's translation and rotation.
+        """
+        d, k = self.directions, self.k
+        return (np.diag(self.radius_m ** 2 / np.asarray(wheel_inertia_kg_m2, dtype=float))
+                + d @ d.T / self.mass_kg + np.outer(k, k) / self.inertia_kg_m2)
+
+
+def contact_model(params: RobotParams, body: BodyParams) -> ContactModel:
+    """The contacts, masses and static loads of a robot (see :class:`ContactModel`).
+
+    Raises
+    ------
+    ValueError
+        If the centre of mass lies outside the wheels' triangle (the robot tips over).
+
+    References
+    ----------
+    Shih & Ku (2016), eq. (4) (wheel placement and drive directions).
+    """
+    from ..kinematics import wheel_geometry
+
+    pos, dirs = wheel_geometry(params)
+    err = np.asarray(body.mounting_angle_error_rad)
+    c_, s_ = np.cos(err), np.sin(err)
+    dirs = np.column_stack([c_ * dirs[:, 0] - s_ * dirs[:, 1], s_ * dirs[:, 0] + c_ * dirs[:, 1]])
+    normals = np.column_stack([-dirs[:, 1], dirs[:, 0]])
+    com = body.centre_of_mass_robot()
+    r = pos - com
+    m = body.total_mass_kg
+    load_inv = np.linalg.inv(np.vstack([np.ones(3), pos[:, 0], pos[:, 1]]))
+    loads = load_inv @ np.array([m * G_M_S2, m * G_M_S2 * com[0], m * G_M_S2 * com[1]])
+    if np.any(loads <= 0):
+        raise ValueError(
+            f"the centre of mass {com.round(3).tolist()} m lies outside the wheels' "
+            "triangle: the robot would tip over; move the payload inwards")
+    return ContactModel(
+        positions=pos, directions=dirs, normals=normals, r_com=r,
+        k=r[:, 0] * dirs[:, 1] - r[:, 1] * dirs[:, 0],
+        kn=r[:, 0] * normals[:, 1] - r[:, 1] * normals[:, 0],
+        radius_m=params.wheel_radius_m * (1.0 + np.asarray(body.wheel_radius_error)),
+        com_robot=com, mass_kg=m, inertia_kg_m2=body.inertia_about_com(params),
+        static_loads_n=loads, load_matrix_inv=load_inv,
+    )

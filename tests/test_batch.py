@@ -1,0 +1,51 @@
+"""The vectorised twin of the sandbox agrees with the pymunk one on the same commands."""
+
+import numpy as np
+import pytest
+
+from ceilnav import kinematics as kin
+from ceilnav.robot import RobotParams
+from ceilnav.sim.batch import BatchOmni
+from ceilnav.sim.physics import SURFACES, BodyParams, Floor, PhysicsSimulator, Surface
+
+P = RobotParams()
+CASES = [
+    (BodyParams(), SURFACES["tile"]),
+    (BodyParams(payload_kg=5.0, payload_offset_m=(0.05, -0.03),
+                wheel_radius_error=(0.01, -0.02, 0.0), com_height_m=0.15), SURFACES["wet"]),
+    (BodyParams(mounting_angle_error_rad=(0.02, 0.0, -0.01)),
+     Surface("pile", mu=0.8, roller_mu=0.03, drift=0.03, drift_direction_rad=1.0)),
+]
+POSES = np.array([[0.0, 0.0, 0.3], [1.0, 2.0, -1.0], [0.5, -1.0, 2.0]])
+HEADINGS = [0.1, 2.0, -2.5]
+
+
+def test_batch_matches_the_pymunk_sandbox_frame_by_frame():
+    rates = np.array([kin.heading_wheel_rates(a, POSES[i, 2], P) for i, a in enumerate(HEADINGS)])
+    batch = BatchOmni(P, POSES, [c[0] for c in CASES], [c[1] for c in CASES])
+    batch.drive_rates(rates, 3.0)
+    frames = batch.frames()
+    assert frames.shape == (21, 3, 3)
+    for i, (body, surface) in enumerate(CASES):
+        sim = PhysicsSimulator(None, P, POSES[i], body=body, floor=Floor(base=surface))
+        sim.drive(rates[i], 3.0, capture=False)
+        log = sim.log
+        truth = log.pose_world[log.is_frame]
+        np.testing.assert_allclose(log.time_s[log.is_frame], batch.frame_times_s)
+        # the sandbox follows whole pulses, the batch the exact rates: < 1 step of difference
+        assert np.abs(truth[:, :2] - frames[:, i, :2]).max() < 2e-4
+        assert np.abs(truth[:, 2] - frames[:, i, 2]).max() < 3e-4
+        np.testing.assert_allclose(sim.slip_m, batch.slip_m[i], atol=1e-4)
+        assert sim.slip_m.sum() > 1e-4                    # the comparison includes slip
+
+
+def test_batch_bounds():
+    with pytest.raises(ValueError, match="one body and one surface each"):
+        BatchOmni(P, POSES, [BodyParams()], [SURFACES["tile"]] * 3)
+    batch = BatchOmni(P, POSES[:1], [BodyParams()], [SURFACES["tile"]])
+    with pytest.raises(ValueError, match="f_max"):
+        batch.drive_rates([[10.0, 0.0, 0.0]], 1.0)
+    with pytest.raises(ValueError, match="duration_s"):
+        batch.drive_rates([[0.0, 0.0, 0.0]], float("inf"))
+    with pytest.raises(ValueError, match="substep_cycles"):
+        BatchOmni(P, POSES[:1], [BodyParams()], [SURFACES["tile"]], substep_cycles=100)
