@@ -15,7 +15,8 @@ Scores
 ``final_position_error_m``
     Distance from the robot's true position to the map position of the
     landmark it believes it is under at the end (the landmark-frame origin,
-    midpoint of F and B).
+    midpoint of F and B): ``final_position_error_from``, the target when the
+    mission was reached, the last recognised landmark when it stopped short.
 ``final_heading_error_deg``
     The heading estimate ``theta = phi_i - alpha`` of section 4.1 at the final
     landmark (phi_i from the route map, alpha from the final camera frame)
@@ -158,6 +159,9 @@ class MissionResult:
         Simulated mission time.
     final_position_error_m : float
         See the module docstring; NaN if no landmark was ever recognised.
+    final_position_error_from : str or None
+        The landmark that error is measured from (the last recognised one,
+        which is the target only if the mission was reached; None if none).
     final_heading_error_deg : float
         See the module docstring; NaN if no landmark was ever recognised.
     path_length_m : float
@@ -206,6 +210,7 @@ class MissionResult:
     estimate_pose_world: np.ndarray
     truth_at_frames_world: np.ndarray
     estimator: str = "DeadReckoning"
+    final_position_error_from: str | None = None
 
     @property
     def final_estimate_world(self) -> np.ndarray:
@@ -290,6 +295,7 @@ class MissionResult:
                  "t_s": num(e.t_s), "symbol": e.symbol}
                 for e in self.guidance.events
             ],
+            "final_position_error_from": self.final_position_error_from,
             "estimator": self.estimator,
             "final_estimate_world": [num(v) for v in self.final_estimate_world],
             "final_estimate_error_m": num(self.final_estimate_error_m),
@@ -463,6 +469,7 @@ def run_mission(
         estimate_pose_world=g.log.pose_est_world.copy(),
         truth_at_frames_world=at_frames,
         estimator=type(guide.estimator).__name__,
+        final_position_error_from=g.current,
     )
 
 

@@ -209,6 +209,34 @@ def test_rejected_card_stops_with_reason(classify):
 
     res, _ = run(rm, list(rm.landmarks.values()), rm.landmarks["2"], "1", reject_all_but_start)
     assert res.reason == "unrecognised_landmark" and res.visited == ("2",)
+    assert "in 5 of 5 frames" in res.detail and "'1' was expected" in res.detail
+    # every retry is a new frame, logged in RECOGNISE, the robot standing still
+    assert np.sum(res.log.state == State.RECOGNISE) >= 4
+
+
+@pytest.mark.parametrize("rejections, limit, reached", [(2, 5, True), (2, 2, False)])
+def test_recognition_retries_on_new_frames_before_giving_up(classify, rejections, limit,
+                                                            reached):
+    rm = two_card_map()
+    calls = []
+
+    def flaky(obs):  # the start card is named; the next one rejected `rejections` times
+        calls.append(1)
+        if 1 < len(calls) <= 1 + rejections:
+            return None
+        return classify(obs)
+
+    gp = GuidanceParams(recognise_max_frames=limit)
+    res, sim = run(rm, list(rm.landmarks.values()), rm.landmarks["2"], "1", flaky, gp=gp)
+    assert res.reached is reached
+    if reached:
+        assert res.visited == ("2", "1") and len(calls) == 2 + rejections
+        end = rm.landmarks["1"]
+        assert math.hypot(sim.pose_world[0] - end.x_m, sim.pose_world[1] - end.y_m) < 0.003
+    else:
+        assert res.reason == "unrecognised_landmark" and "2 of 2 frames" in res.detail
+    with pytest.raises(ValueError, match="recognise_max_frames"):
+        GuidanceParams(recognise_max_frames=0)
 
 
 def test_relocalises_on_a_known_card_on_the_way(classify):
@@ -245,6 +273,21 @@ def test_servo_gives_up_after_its_iteration_limit(classify):
     res, _ = run(rm, list(rm.landmarks.values()), rm.landmarks["2"], "1", classify, gp=gp,
                  observe=lambda im: [Biased(o) for o in observe(im, PARAMS)])
     assert res.reason == "servo_failed" and "3 relative moves" in res.detail
+    assert "mm away" in res.detail and "whole in" in res.detail
+
+
+def test_servo_failed_says_when_the_card_is_never_whole(classify):
+    from ceilnav.vision import observe
+
+    class Cut:  # vision that never finds the card complete (e.g. a card touching another)
+        def __init__(self, o):
+            self.F, self.B, self.complete, self.sums = o.F, o.B, False, o.sums
+
+    rm = two_card_map()
+    gp = GuidanceParams(servo_max_iterations=2)
+    res, _ = run(rm, list(rm.landmarks.values()), rm.landmarks["2"], "1", classify, gp=gp,
+                 observe=lambda im: [Cut(o) for o in observe(im, PARAMS)])
+    assert res.reason == "servo_failed" and "never seen whole" in res.detail
 
 
 def test_startup_servos_to_an_off_centre_card(classify):

@@ -143,6 +143,8 @@ def test_missing_card_is_lost_in_bounded_time(paper_map):
     budget = 1.5 * paper_map.distance_m("2", "1") + 0.25
     assert r.time_s < budget / 0.1024 + 3.0
     assert r.events[-1].kind == "stop"
+    # the error of a failed mission is measured from the last recognised landmark, and says so
+    assert r.final_position_error_from == "2" == r.to_json_dict()["final_position_error_from"]
 
 
 def test_swapped_card_is_not_ignored(paper_map):
@@ -377,5 +379,6 @@ def test_estimate_beside_the_truth(paper_runs):
     d = r.to_json_dict()
     assert JSON_KEYS <= set(d)
     assert d["estimator"] == "DeadReckoning" and d["final_estimate_std"] is None
+    assert d["final_position_error_from"] == "7" == r.final_position_error_from
     assert d["final_estimate_world"] == pytest.approx(list(r.final_estimate_world))
     assert np.isnan(r.guidance.log.covariance_est).all()

@@ -223,12 +223,15 @@ class Guidance:
         gate = self.gp.track_gate_m
         zero = (0.0, 0.0, 0.0)
         centre = np.zeros(2)
+        n_whole = n_seen = 0  # complete cards among the observations servoed on
         for _ in range(self.gp.servo_max_iterations + 1):
             if target is None:
                 target = _nearest_to_centre(self._obs)
                 if target is None:
                     raise _Stop("lost", "the landmark went out of view during the relative move")
             centre = observation_centre(target)  # eq. (11)
+            n_seen += 1
+            n_whole += _complete(target)
             if _complete(target) and float(np.hypot(*centre)) <= tol:
                 return target
             inc = move_increments(centre, self.params)  # eq. (12)
@@ -261,10 +264,21 @@ class Guidance:
                 if self._t < self.robot.time_s:  # taken while moving: logged, not acted on
                     self._log(attended, rates)
             target = None
+        dist_mm = 1e3 * float(np.hypot(*centre))
+        n = self.gp.servo_max_iterations
+        if n_whole == 0:
+            raise _Stop(
+                "servo_failed",
+                f"the card was never seen whole in {n_seen} observations over {n} relative "
+                f"moves (vision reports it cut by the image border or not card-shaped: "
+                f"another card touching it, or a degraded image); its centre is "
+                f"{dist_mm:.1f} mm away (tolerance {1e3 * tol:.1f} mm)",
+            )
         raise _Stop(
             "servo_failed",
-            f"the landmark centre is still {1e3 * float(np.hypot(*centre)):.1f} mm away after "
-            f"{self.gp.servo_max_iterations} relative moves (tolerance {1e3 * tol:.1f} mm)",
+            f"the landmark centre is still {dist_mm:.1f} mm away after {n} relative moves "
+            f"(tolerance {1e3 * tol:.1f} mm; the card was whole in {n_whole} of {n_seen} "
+            "observations)",
         )
 
     def _leaves(self, track: _Track, symbol: str) -> None:
@@ -278,10 +292,23 @@ class Guidance:
         """RECOGNISE: classify the centred card, then continue, re-localise or stop."""
         self._state = State.RECOGNISE
         match = self.classify(obs)
+        tries = 1
+        zero = (0.0, 0.0, 0.0)
+        for _ in range(self.gp.recognise_max_frames - 1):  # a rejected frame is not the end
+            if match is not None:
+                break
+            self._tick(obs, zero)  # hold still for the next frame
+            again = _nearest_to_centre(self._obs)
+            if again is None or not _complete(again):
+                continue
+            obs = again
+            match = self.classify(obs)
+            tries += 1
         if match is None:
             where = f" where {expected!r} was expected" if expected else ""
             raise _Stop("unrecognised_landmark",
-                        f"the landmark under the robot was rejected by the classifier{where}")
+                        f"the landmark under the robot was rejected by the classifier in "
+                        f"{tries} of {self.gp.recognise_max_frames} frames{where}")
         symbol = str(match.symbol)
         try:
             lm = self._landmark(symbol)

@@ -94,6 +94,11 @@ class GuidanceParams:
         Upper bound on the legs of one mission (every loop has a bound).
     startup_max_frames : int
         Frames the start-up check may wait for a landmark observation.
+    recognise_max_frames : int
+        Frames RECOGNISE may classify, the robot standing still, before a
+        card the classifier keeps rejecting stops the mission with reason
+        ``"unrecognised_landmark"`` (the first accepted frame names it; one
+        noisy frame is not the end).
 
     Raises
     ------
@@ -113,6 +118,7 @@ class GuidanceParams:
     relocalise_radius_m: float = 0.3
     max_legs: int = 32
     startup_max_frames: int = 3
+    recognise_max_frames: int = 5
 
     def __post_init__(self) -> None:
         if self.speed_m_s is not None:
@@ -131,7 +137,7 @@ class GuidanceParams:
         ):
             _positive(name, getattr(self, name))
         for name in ("servo_max_iterations", "arrive_steady_frames", "max_legs",
-                     "startup_max_frames"):
+                     "startup_max_frames", "recognise_max_frames"):
             _positive(name, getattr(self, name), integer=True)
 
     def speed_for(self, params: RobotParams) -> float:
