@@ -14,9 +14,10 @@ from ceilnav import RobotParams
 from ceilnav import kinematics as kin
 from ceilnav import motors as mot
 from ceilnav.camera import CeilingCamera
+from ceilnav.frames import compose_unwrapped, exp_twist
 from ceilnav.guidance import Guidance
 from ceilnav.routemap import load_paper_map
-from ceilnav.sim import FrameClock, KinematicSimulator, Robot, Simulation
+from ceilnav.sim import FrameClock, KinematicSimulator, Robot, Simulation, SteppedSimulator
 
 #: Every simulator the package has (the physics sandbox will be appended).
 SIMULATORS = [KinematicSimulator]
@@ -198,3 +199,51 @@ def test_guidance_refuses_an_object_that_is_not_a_robot():
 
     with pytest.raises(ValueError, match="move"):
         Guidance(load_paper_map(), NoMove())
+
+
+class SubstepBody(SteppedSimulator):
+    """A body integrated in substeps from the drive's step counts (the physics sandbox's shape).
+
+    Only the body is written here: the drive, the frame clock, the commands and
+    the log come from :class:`ceilnav.sim.SteppedSimulator`.
+    """
+
+    def __init__(self, camera, params=None, pose_world=(0.0, 0.0, 0.0), rng=None,
+                 substep_cycles=37):
+        super().__init__(camera, params)
+        self._pose = self._start_pose(pose_world)
+        self._fwd = kin.forward_matrix(self.params)
+        self._sub = substep_cycles
+        self._done = 0
+        self._start_log()
+
+    def _body_pose(self):
+        return self._pose
+
+    def _begin_segment(self, segment):
+        self._done = 0
+        self._counted = np.zeros(3)
+
+    def _advance_body(self, segment, local_cycle):
+        while self._done < local_cycle:
+            nxt = min(self._done + self._sub, local_cycle)
+            steps = np.array(segment.total_steps if nxt == segment.cycles
+                             else segment.steps_after(nxt), dtype=float)
+            d = self._fwd @ ((steps - self._counted) / self.params.steps_per_wheel_rad)
+            self._pose = compose_unwrapped(self._pose, exp_twist(*d))
+            self._counted, self._done = steps, nxt
+
+
+def test_a_body_only_simulator_reuses_the_drive_and_clock():
+    a = make(KinematicSimulator, CountingCamera())
+    b = make(SubstepBody, CountingCamera())
+    _, fa = command_sequence(a)
+    _, fb = command_sequence(b)
+    assert [(f.index, f.time_s) for f in fa] == [(f.index, f.time_s) for f in fb]
+    assert all(np.array_equal(x.commanded_steps, y.commanded_steps) for x, y in zip(fa, fb,
+                                                                                    strict=True))
+    # the same pulses through eqs. (3) and (5): the bodies agree to within a step of rim
+    step_rim_m = P.wheel_radius_m / P.steps_per_wheel_rad
+    assert np.hypot(*(a.pose_world[:2] - b.pose_world[:2])) < 2 * step_rim_m
+    test_capture_false_skips_the_camera_but_not_the_clock(SubstepBody)
+    test_f_max_cap(SubstepBody)

@@ -9,7 +9,8 @@ Two protocols split a simulated robot along the line the real one draws:
     (eqs. 12-13). Frames are the only thing that comes back.
 :class:`Simulation`
     A :class:`Robot` that also exposes the ground truth for scoring:
-    ``pose_world`` and ``log``. Only mission scoring and studies read these.
+    ``pose_world`` and ``log`` (and ``drive``, the open-loop command of
+    studies). Only mission scoring and studies use these.
 
 The frame and step rules every simulator keeps (tested by
 ``tests/test_sim_contract.py`` against every simulator of the package):
@@ -175,7 +176,14 @@ class Robot(Protocol):
 
 @runtime_checkable
 class Simulation(Robot, Protocol):
-    """A :class:`Robot` plus the ground truth, for scoring and studies only."""
+    """A :class:`Robot` plus the ground truth, for scoring and studies only.
+
+    Also ``drive``, the open-loop command of studies (:mod:`ceilnav.openloop`).
+    """
+
+    def drive(self, wheel_rates_rad_s, duration_s: float, *, capture: bool = True) -> list[Frame]:
+        """Hold wheel rates (rad/s) for a duration; return the frames taken meanwhile."""
+        ...
 
     @property
     def pose_world(self) -> np.ndarray:

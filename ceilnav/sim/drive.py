@@ -40,6 +40,7 @@ References
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from fractions import Fraction
@@ -330,8 +331,6 @@ class SteppedSimulator:
     @property
     def encoder_steps(self) -> np.ndarray:
         """Deprecated alias of :attr:`commanded_steps`, kept for one release."""
-        import warnings
-
         warnings.warn("encoder_steps is deprecated: use commanded_steps",
                       DeprecationWarning, stacklevel=2)
         return self.commanded_steps
