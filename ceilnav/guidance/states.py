@@ -83,12 +83,13 @@ class GuidanceParams:
     track_gate_m : float
         Largest distance between a card's predicted and observed centre for the
         two to be the same card from one frame to the next. The prediction
-        moves the card by the commanded motion, so the gate only has to absorb
-        the shift of the centroid of a card cut by the image border.
+        moves the card by the estimate's motion (the commanded steps, for dead
+        reckoning), so the gate only has to absorb the shift of the centroid of
+        a card cut by the image border.
     relocalise_radius_m : float
         An unexpected but known card is adopted as the current landmark when
         its map position is within this distance of the dead-reckoned position
-        (last landmark plus commanded motion); otherwise the mission stops with
+        (the estimator's position); otherwise the mission stops with
         reason ``"unexpected_landmark"``.
     max_legs : int
         Upper bound on the legs of one mission (every loop has a bound).
