@@ -83,17 +83,23 @@ class GuidanceParams:
     track_gate_m : float
         Largest distance between a card's predicted and observed centre for the
         two to be the same card from one frame to the next. The prediction
-        moves the card by the commanded motion, so the gate only has to absorb
-        the shift of the centroid of a card cut by the image border.
+        moves the card by the estimate's motion (the commanded steps, for dead
+        reckoning), so the gate only has to absorb the shift of the centroid of
+        a card cut by the image border.
     relocalise_radius_m : float
         An unexpected but known card is adopted as the current landmark when
         its map position is within this distance of the dead-reckoned position
-        (last landmark plus commanded motion); otherwise the mission stops with
+        (the estimator's position); otherwise the mission stops with
         reason ``"unexpected_landmark"``.
     max_legs : int
         Upper bound on the legs of one mission (every loop has a bound).
     startup_max_frames : int
         Frames the start-up check may wait for a landmark observation.
+    recognise_max_frames : int
+        Frames RECOGNISE may classify, the robot standing still, before a
+        card the classifier keeps rejecting stops the mission with reason
+        ``"unrecognised_landmark"`` (the first accepted frame names it; one
+        noisy frame is not the end).
 
     Raises
     ------
@@ -113,6 +119,7 @@ class GuidanceParams:
     relocalise_radius_m: float = 0.3
     max_legs: int = 32
     startup_max_frames: int = 3
+    recognise_max_frames: int = 5
 
     def __post_init__(self) -> None:
         if self.speed_m_s is not None:
@@ -131,7 +138,7 @@ class GuidanceParams:
         ):
             _positive(name, getattr(self, name))
         for name in ("servo_max_iterations", "arrive_steady_frames", "max_legs",
-                     "startup_max_frames"):
+                     "startup_max_frames", "recognise_max_frames"):
             _positive(name, getattr(self, name), integer=True)
 
     def speed_for(self, params: RobotParams) -> float:
