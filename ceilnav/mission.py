@@ -179,6 +179,9 @@ class MissionResult:
         The true pose at the same frames (NaN where the simulator did not log one).
     estimator : str
         Name of the estimator's class (``"DeadReckoning"`` by default).
+    slip_m, lost_steps : numpy.ndarray, (3,), or None
+        Per wheel, the rim travel that did not become motion and the steps lost
+        (the physics sandbox's truth; None for a simulator without them).
     guidance : GuidanceResult
         The guidance's log, events and snapshots.
     landmarks : tuple
@@ -211,6 +214,8 @@ class MissionResult:
     truth_at_frames_world: np.ndarray
     estimator: str = "DeadReckoning"
     final_position_error_from: str | None = None
+    slip_m: np.ndarray | None = None
+    lost_steps: np.ndarray | None = None
 
     @property
     def final_estimate_world(self) -> np.ndarray:
@@ -301,6 +306,8 @@ class MissionResult:
             "final_estimate_error_m": num(self.final_estimate_error_m),
             "final_estimate_std": (None if (std := self.final_estimate_std) is None
                                    else [num(v) for v in std]),
+            "slip_m": None if self.slip_m is None else [num(v) for v in self.slip_m],
+            "lost_steps": None if self.lost_steps is None else [int(v) for v in self.lost_steps],
         }
 
 
@@ -470,7 +477,15 @@ def run_mission(
         truth_at_frames_world=at_frames,
         estimator=type(guide.estimator).__name__,
         final_position_error_from=g.current,
+        slip_m=_truth_array(sim, "slip_m", float),
+        lost_steps=_truth_array(sim, "lost_steps", np.int64),
     )
+
+
+def _truth_array(sim, name: str, dtype) -> np.ndarray | None:
+    """A per-wheel truth a simulator may have (the physics sandbox's slip and lost steps)."""
+    value = getattr(sim, name, None)
+    return None if value is None else np.asarray(value, dtype=dtype).copy()
 
 
 def format_summary(result: MissionResult) -> str:

@@ -232,3 +232,13 @@ def test_the_paper_mission_is_reached_on_real_floors(floor):
     assert result.reached, result.reason
     assert result.visited == ("2", "1", "6", "7")
     assert result.final_position_error_m < 5e-3
+
+
+def test_mission_json_reports_slip_and_lost_steps():
+    result = run_mission(None, "2", "1", simulator=PhysicsSimulator, seed=1)
+    data = result.to_json_dict()
+    assert result.reached
+    assert len(data["slip_m"]) == 3 and min(data["slip_m"]) > 0.0
+    assert data["lost_steps"] == [0, 0, 0]
+    kinematic = run_mission(None, "2", "1", seed=1).to_json_dict()
+    assert kinematic["slip_m"] is None and kinematic["lost_steps"] is None

@@ -1,7 +1,7 @@
 """The simulator contract: every simulator of the package keeps these rules.
 
-Each test runs against every factory in ``SIMULATORS`` (append the physics
-sandbox there). A factory is called as ``factory(camera, params, pose_world,
+Each test runs against every factory in ``SIMULATORS`` (a new simulator is
+appended there). A factory is called as ``factory(camera, params, pose_world,
 rng)`` and must return a :class:`ceilnav.sim.Simulation`.
 """
 
@@ -18,9 +18,10 @@ from ceilnav.frames import compose_unwrapped, exp_twist
 from ceilnav.guidance import Guidance
 from ceilnav.routemap import load_paper_map
 from ceilnav.sim import FrameClock, KinematicSimulator, Robot, Simulation, SteppedSimulator
+from ceilnav.sim.physics import PhysicsSimulator
 
-#: Every simulator the package has (the physics sandbox will be appended).
-SIMULATORS = [KinematicSimulator]
+#: Every simulator the package has.
+SIMULATORS = [KinematicSimulator, PhysicsSimulator]
 
 P = RobotParams()
 F_IN = mot.input_clock_hz(P)
