@@ -35,13 +35,13 @@ def _cmd_figures(args: argparse.Namespace) -> int:
             print(f"{name:32s} {figures.get(name).caption}")
         return 0
     try:
-        paths = figures.generate(args.out, only=args.only)
+        written = figures.generate(args.out, only=args.only)
     except KeyError as exc:
         raise UserError(exc.args[0]) from None
     except OSError as exc:
         raise UserError(f"cannot write into {args.out}: {exc.strerror or exc}") from None
-    for path in paths:
-        print(path)
+    for w in written:
+        print(f"{w.status:9s} {w.path}")
     return 0
 
 

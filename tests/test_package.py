@@ -1,4 +1,4 @@
-"""Package-level checks: lint, light imports, clean notebooks, the CLI and every figure."""
+"""Package-level checks: lint, light imports, clean notebooks, the CLI (figures: test_figures)."""
 
 import json
 import shutil
@@ -62,22 +62,12 @@ def test_notebooks_are_numbered_and_open_with_the_style_call():
         assert "set_style()" in "".join(first_code["source"]), book.name
 
 
-def test_every_registered_figure_is_made(tmp_path):
-    paths = figures.generate(tmp_path)
-    assert {p.stem for p in paths} == set(figures.names())
-    for p in paths:
-        assert p.stat().st_size > 5000
-
-
-def test_figures_are_deterministic(tmp_path):
-    a = figures.generate(tmp_path / "a", only=["kinematics_speed_envelope"])[0]
-    b = figures.generate(tmp_path / "b", only=["kinematics_speed_envelope"])[0]
-    assert a.read_bytes() == b.read_bytes()
-
-
 def test_cli_figures_only_and_list(tmp_path, capsys):
     assert main(["figures", "--out", str(tmp_path), "--only", "kinematics_wheels"]) == 0
     assert (tmp_path / "kinematics_wheels.png").exists()
+    assert capsys.readouterr().out.split() == ["new", str(tmp_path / "kinematics_wheels.png")]
+    assert main(["figures", "--out", str(tmp_path), "--only", "kinematics_wheels"]) == 0
+    assert capsys.readouterr().out.split()[0] == "unchanged"
     assert main(["figures", "--list"]) == 0
     assert "kinematics_frames" in capsys.readouterr().out
 

@@ -1,10 +1,32 @@
 """One registry of figure generators, written to ``figures/`` by ``python -m ceilnav figures``.
 
 Each chapter of the package has a module in this package (``figures/kinematics.py``,
-...) whose functions are decorated with :func:`register`. A generator takes no
-arguments, is deterministic (any randomness comes from a fixed seed inside it) and
-returns a :class:`matplotlib.figure.Figure`; it never shows or saves. The notebooks
-call the same generators, so the README's pictures are the notebooks' pictures.
+...) whose functions are decorated with :func:`register`. A generator is deterministic
+(any randomness comes from a fixed seed inside it) and returns a
+:class:`matplotlib.figure.Figure`; it never shows or saves. It takes no arguments, or
+only the keyword ``quick`` (see below). The notebooks call the same generators, so the
+README's pictures are the notebooks' pictures.
+
+Reduced size
+------------
+Generators whose study takes more than a few seconds (the recognition sweeps and the
+rejection experiment) accept ``quick=True``: the same drawing code on a reduced study
+(the symbols of :data:`QUICK_SYMBOLS`, one orientation, a couple of scenes per kind),
+so a smoke test can draw every figure in seconds. Its numbers are not the study's;
+the committed files are always the full size, written by :func:`generate`.
+
+What "identical" means
+----------------------
+:func:`generate` renders every figure under one fixed style (matplotlib's defaults,
+then :func:`ceilnav.plotting.set_style`, whatever the user's ``matplotlibrc``), with
+matplotlib's bundled DejaVu Sans, a fixed dpi and no version strings in the PNG
+metadata. Image panels still pass through OpenCV (warps, blurs, noise), whose SIMD
+paths differ between CPUs and releases by a grey level or a sub-pixel shift. So a
+freshly rendered figure counts as *identical* to the file already in ``out_dir`` when
+both have the same pixel size, fewer than :data:`TOLERANCE` ``.max_share_differing``
+(0.5 %) of their pixels differ at all, and fewer than ``.max_share_strong`` (0.01 %)
+differ by more than ``.strong_grey_levels`` (8 of 255) in any channel; the file is
+then left untouched ("unchanged"), otherwise it is rewritten ("updated").
 
 Examples
 --------
@@ -16,12 +38,93 @@ True
 from __future__ import annotations
 
 import importlib
+import inspect
+import io
 import pkgutil
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
-__all__ = ["FigureSpec", "register", "names", "get", "make", "generate"]
+import numpy as np
+
+__all__ = [
+    "FigureSpec",
+    "Tolerance",
+    "ImageDifference",
+    "Written",
+    "TOLERANCE",
+    "QUICK_SYMBOLS",
+    "DPI",
+    "register",
+    "names",
+    "get",
+    "make",
+    "render_png",
+    "image_difference",
+    "generate",
+]
+
+#: Resolution of every written PNG (dots per inch).
+DPI = 110
+
+#: Symbols of the reduced-size studies behind ``make(name, quick=True)``.
+QUICK_SYMBOLS = "0O8B7"
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """When two renders of a figure count as identical (see the module docstring).
+
+    Attributes
+    ----------
+    max_share_differing : float
+        Largest share of pixels that may differ at all (0.005: 0.5 %).
+    strong_grey_levels : int
+        A pixel differs *strongly* when some channel differs by more than this (of 255).
+    max_share_strong : float
+        Largest share of pixels that may differ strongly (1e-4: 0.01 %, e.g. the
+        antialiased edge of a marker or bar top moved by a fraction of a pixel).
+    """
+
+    max_share_differing: float = 0.005
+    strong_grey_levels: int = 8
+    max_share_strong: float = 1e-4
+
+
+#: The tolerance of :func:`generate` and of the figure test.
+TOLERANCE = Tolerance()
+
+
+class ImageDifference(NamedTuple):
+    """Pixel statistics of two images (see :func:`image_difference`)."""
+
+    same_size: bool
+    n_pixels: int
+    n_differing: int
+    n_strong: int
+    max_grey_levels: int
+    tolerance: Tolerance
+
+    @property
+    def identical(self) -> bool:
+        """True when the images agree within :attr:`tolerance`."""
+        t = self.tolerance
+        return (self.same_size
+                and self.n_differing <= t.max_share_differing * self.n_pixels
+                and self.n_strong <= t.max_share_strong * self.n_pixels)
+
+
+class Written(NamedTuple):
+    """One figure handled by :func:`generate`: its name, file and what happened to it.
+
+    ``status`` is ``"new"`` (no file before), ``"updated"`` (rewritten: it differed
+    beyond :data:`TOLERANCE`) or ``"unchanged"`` (identical within it; left untouched).
+    """
+
+    name: str
+    path: Path
+    status: str
 
 
 @dataclass(frozen=True)
@@ -92,13 +195,84 @@ def get(name: str) -> FigureSpec:
         raise KeyError(f"no figure named {name!r}; registered: {', '.join(_REGISTRY)}") from None
 
 
-def make(name: str):
-    """Build one registered figure and return the :class:`matplotlib.figure.Figure`."""
-    return get(name).func()
+def make(name: str, quick: bool = False):
+    """Build one registered figure and return the :class:`matplotlib.figure.Figure`.
+
+    Parameters
+    ----------
+    name : str
+    quick : bool
+        Draw the reduced-size study (see the module docstring) where the generator
+        has one; generators without a ``quick`` keyword are always full size.
+    """
+    func = get(name).func
+    if quick and "quick" in inspect.signature(func).parameters:
+        return func(quick=True)
+    return func()
 
 
-def generate(out_dir: str | Path = "figures", only: list[str] | None = None, dpi: int = 110):
-    """Write registered figures as PNG files into ``out_dir``; return the paths written.
+def _decode(png: bytes) -> np.ndarray:
+    """RGBA uint8 array of PNG bytes."""
+    from PIL import Image
+
+    with Image.open(io.BytesIO(png)) as im:
+        return np.asarray(im.convert("RGBA"))
+
+
+def image_difference(a, b, tolerance: Tolerance = TOLERANCE) -> ImageDifference:
+    """Compare two images (PNG bytes, paths or uint8 arrays) pixel by pixel.
+
+    Returns
+    -------
+    ImageDifference
+        ``identical`` says whether they agree within ``tolerance``.
+    """
+    imgs = []
+    for x in (a, b):
+        if isinstance(x, (str, Path)):
+            x = Path(x).read_bytes()
+        imgs.append(_decode(x) if isinstance(x, bytes) else np.asarray(x, np.uint8))
+    x, y = imgs
+    if x.shape != y.shape:
+        return ImageDifference(False, int(np.prod(x.shape[:2])), 0, 0, 255, tolerance)
+    d = np.abs(x.astype(np.int16) - y.astype(np.int16)).max(axis=-1)
+    return ImageDifference(True, int(d.size), int(np.count_nonzero(d)),
+                           int(np.count_nonzero(d > tolerance.strong_grey_levels)),
+                           int(d.max(initial=0)), tolerance)
+
+
+def render_png(name: str, quick: bool = False) -> bytes:
+    """PNG bytes of one registered figure, under the fixed style of :func:`generate`.
+
+    The style is matplotlib's defaults (whatever ``matplotlibrc`` says, so the
+    bundled DejaVu Sans) followed by :func:`ceilnav.plotting.set_style`; the PNG
+    carries no ``Software`` entry, so the bytes do not name library versions.
+    """
+    import matplotlib as mpl
+    import matplotlib.pyplot as plt
+
+    from ..plotting import set_style
+
+    with mpl.rc_context():
+        mpl.rcdefaults()
+        set_style()
+        fig = make(name, quick=quick)
+        try:
+            buf = io.BytesIO()
+            fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
+        finally:
+            plt.close(fig)
+    return buf.getvalue()
+
+
+def generate(out_dir: str | Path = "figures", only: list[str] | None = None,
+             tolerance: Tolerance = TOLERANCE) -> list[Written]:
+    """Render registered figures and write those that changed into ``out_dir``.
+
+    A figure whose file already exists and is identical within ``tolerance``
+    (module docstring, :func:`image_difference`) is left untouched, so running
+    ``python -m ceilnav figures`` on another machine does not modify the checkout
+    through a grey level of OpenCV's or the rasteriser's rounding.
 
     Parameters
     ----------
@@ -106,25 +280,29 @@ def generate(out_dir: str | Path = "figures", only: list[str] | None = None, dpi
         Folder to write into (created if missing).
     only : list of str, optional
         Names to make; all registered figures by default.
-    dpi : int
-        Resolution of the PNG files.
+    tolerance : Tolerance
+        When a new render counts as the file already there.
+
+    Returns
+    -------
+    list of Written
+        One per figure, in order, with its status ``"new"``, ``"updated"`` or
+        ``"unchanged"``.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    from ..plotting import set_style
-
-    set_style()
     todo = names() if not only else [get(n).name for n in only]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    written = []
+    done = []
     for name in todo:
-        fig = make(name)
+        png = render_png(name)
         path = out / f"{name}.png"
-        fig.savefig(path, dpi=dpi, metadata={"Software": None})
-        plt.close(fig)
-        written.append(path)
-    return written
+        if not path.exists():
+            status = "new"
+        elif path.read_bytes() == png or image_difference(png, path, tolerance).identical:
+            status = "unchanged"
+        else:
+            status = "updated"
+        if status != "unchanged":
+            path.write_bytes(png)
+        done.append(Written(name, path, status))
+    return done

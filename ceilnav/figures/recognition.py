@@ -10,7 +10,7 @@ from ..landmarks import SYMBOLS
 from ..plotting import get_ax
 from ..recognition import TemplateTable
 from ..vision import observe
-from . import register
+from . import QUICK_SYMBOLS, register
 
 __all__ = [
     "SWEEP_SEED",
@@ -157,7 +157,7 @@ def sweep_figure(ours, aruco=None, extra=None):
     return fig
 
 
-def scale_invariant_sweep(table=None):
+def scale_invariant_sweep(table=None, quick: bool = False):
     """The scale sweep of the figures with ``TemplateTable(..., scale_invariant=True)``.
 
     Parameters
@@ -165,6 +165,8 @@ def scale_invariant_sweep(table=None):
     table : ceilnav.recognition.TemplateTable, optional
         Whose templates to use (default: :func:`ceilnav.experiments.default_table`);
         the new table has the default options apart from ``scale_invariant``.
+    quick : bool
+        The reduced size of :mod:`ceilnav.figures` (smoke tests only).
 
     Returns
     -------
@@ -174,8 +176,8 @@ def scale_invariant_sweep(table=None):
     """
     base = ex.default_table() if table is None else table
     si = TemplateTable(base.templates, scale_invariant=True)
-    return ex.degradation_sweep("scale", rng=np.random.default_rng(SWEEP_SEED),
-                                n_orientations=SWEEP_ORIENTATIONS, table=si)
+    return ex.degradation_sweep("scale", rng=np.random.default_rng(SWEEP_SEED), table=si,
+                                **_sweep_size(quick))
 
 
 def plot_rejection(result, axes=None):
@@ -319,62 +321,70 @@ def fig_paper_confusion():
     return confusion_figure(res)
 
 
-def _sweep_fig(kind: str, extra=None):
+def _sweep_size(quick: bool) -> dict:
+    """Keywords of the registered sweeps: full size, or the registry's reduced size."""
+    if quick:
+        return {"n_orientations": 1, "symbols": QUICK_SYMBOLS}
+    return {"n_orientations": SWEEP_ORIENTATIONS}
+
+
+def _sweep_fig(kind: str, extra=None, quick: bool = False):
     """:func:`sweep_figure` of the registered sweep of ``kind``, ceilnav beside ArUco."""
-    ours, aru = ex.sweep_pair(kind, seed=SWEEP_SEED, n_orientations=SWEEP_ORIENTATIONS)
+    ours, aru = ex.sweep_pair(kind, seed=SWEEP_SEED, **_sweep_size(quick))
     return sweep_figure(ours, aru, extra=extra)
 
 
 @register("recognition_noise", caption="Accuracy against sensor noise: ceilnav cards vs ArUco.")
-def fig_noise():
+def fig_noise(quick: bool = False):
     """Noise sweep."""
-    return _sweep_fig("noise")
+    return _sweep_fig("noise", quick=quick)
 
 
 @register("recognition_blur", caption="Accuracy against defocus blur: ceilnav cards vs ArUco.")
-def fig_blur():
+def fig_blur(quick: bool = False):
     """Blur sweep."""
-    return _sweep_fig("blur")
+    return _sweep_fig("blur", quick=quick)
 
 
 @register("recognition_gain",
           caption="Accuracy against illumination gain: ceilnav cards vs ArUco.")
-def fig_gain():
+def fig_gain(quick: bool = False):
     """Gain sweep."""
-    return _sweep_fig("gain")
+    return _sweep_fig("gain", quick=quick)
 
 
 @register("recognition_scale",
           caption="Accuracy against a ceiling-height error (image scale +-10 %): the paper's "
                   "metric templates are scale-sensitive; scale-invariant templates and ArUco "
                   "are not.")
-def fig_scale():
+def fig_scale(quick: bool = False):
     """Scale sweep, with the scale-invariant templates as a third curve."""
-    return _sweep_fig("scale", extra={"ceilnav, scale-invariant templates":
-                                      scale_invariant_sweep()})
+    si = scale_invariant_sweep(quick=quick)
+    return _sweep_fig("scale", extra={"ceilnav, scale-invariant templates": si}, quick=quick)
 
 
 @register("recognition_offset",
           caption="Accuracy against the landmark's offset from the image centre.")
-def fig_offset():
+def fig_offset(quick: bool = False):
     """Offset sweep."""
-    return _sweep_fig("offset")
+    return _sweep_fig("offset", quick=quick)
 
 
 @register("recognition_partial",
           caption="Partial views (card cut by the image border): ceilnav never names them; "
                   "ArUco reads a marker until its black border is cut.")
-def fig_partial():
+def fig_partial(quick: bool = False):
     """Partial-view sweep."""
-    return _sweep_fig("partial")
+    return _sweep_fig("partial", quick=quick)
 
 
 @register("recognition_rejection",
           caption="Non-landmarks are never named; damaged cards are mostly rejected.")
-def fig_rejection():
+def fig_rejection(quick: bool = False):
     """Rejection of non-landmarks and damaged cards."""
-    res = ex.rejection_experiment(np.random.default_rng(REJECTION_SEED),
-                                  n_per_kind=REJECTION_PER_KIND)
+    size = ({"n_per_kind": 2, "symbols": QUICK_SYMBOLS} if quick
+            else {"n_per_kind": REJECTION_PER_KIND})
+    res = ex.rejection_experiment(np.random.default_rng(REJECTION_SEED), **size)
     return rejection_figure(res)
 
 

@@ -1,0 +1,121 @@
+"""The figure registry: every figure drawn, the committed files reproduced, files left alone.
+
+The expensive figures (the recognition sweeps and the rejection study, ~90 s at full
+size) are drawn at the registry's reduced size; every other figure is rendered at full
+size and compared with the committed file under :data:`ceilnav.figures.TOLERANCE`.
+``python -m ceilnav figures`` regenerates all of them at full size.
+"""
+
+import inspect
+import os
+from pathlib import Path
+
+import matplotlib as mpl
+import numpy as np
+import pytest
+
+from ceilnav import figures
+
+ROOT = Path(__file__).resolve().parents[1]
+COMMITTED = ROOT / "figures"
+
+
+def _has_quick(name):
+    return "quick" in inspect.signature(figures.get(name).func).parameters
+
+
+EXPENSIVE = [n for n in figures.names() if _has_quick(n)]
+CHEAP = [n for n in figures.names() if not _has_quick(n)]
+
+
+def test_every_registered_figure_is_committed_and_nothing_else():
+    assert {p.stem for p in COMMITTED.glob("*.png")} == set(figures.names())
+    assert set(EXPENSIVE) == {"recognition_noise", "recognition_blur", "recognition_gain",
+                              "recognition_scale", "recognition_offset", "recognition_partial",
+                              "recognition_rejection"}
+
+
+@pytest.mark.parametrize("name", CHEAP)
+def test_committed_figure_is_reproduced_within_tolerance(name):
+    png = figures.render_png(name)
+    diff = figures.image_difference(png, COMMITTED / f"{name}.png")
+    assert diff.identical, (
+        f"{name}: {diff.n_differing} of {diff.n_pixels} pixels differ (max "
+        f"{diff.max_grey_levels} grey levels, {diff.n_strong} by more than "
+        f"{diff.tolerance.strong_grey_levels}); run `python -m ceilnav figures` and look at it")
+
+
+@pytest.mark.parametrize("name", EXPENSIVE)
+def test_expensive_figure_is_drawn_at_reduced_size(name):
+    fig = figures.make(name, quick=True)
+    try:
+        axes = fig.get_axes()
+        assert axes and all(ax.get_title() for ax in axes)
+        assert sum(len(ax.lines) + len(ax.patches) for ax in axes) >= 4
+        if name != "recognition_rejection":
+            (ax,) = axes
+            labels = ax.get_legend_handles_labels()[1]
+            assert "ceilnav card: correct" in labels and any("ArUco" in t for t in labels)
+            assert "trials per level" in ax.get_title()
+    finally:
+        mpl.pyplot.close(fig)
+    assert len(figures.render_png(name, quick=True)) > 5000
+
+
+def test_renders_are_byte_identical_within_a_process():
+    assert figures.render_png("kinematics_speed_envelope") == \
+        figures.render_png("kinematics_speed_envelope")
+
+
+def test_render_ignores_the_users_style():
+    plain = figures.render_png("kinematics_heading_rates")
+    with mpl.rc_context({"lines.linewidth": 6.0, "font.size": 20, "axes.grid": False,
+                         "figure.dpi": 40, "savefig.dpi": 40}):
+        styled = figures.render_png("kinematics_heading_rates")
+    assert styled == plain
+
+
+def test_png_carries_no_library_versions():
+    png = figures.render_png("kinematics_wheels")
+    assert b"matplotlib" not in png.lower() and b"Software" not in png
+
+
+def test_image_difference_counts_pixels_and_applies_the_tolerance():
+    a = np.full((100, 200, 4), 200, np.uint8)
+    b = a.copy()
+    b[0, :99, 0] += 2  # 99 pixels by 2 grey levels: 0.495 % < 0.5 %
+    d = figures.image_difference(a, b)
+    assert (d.n_pixels, d.n_differing, d.n_strong, d.max_grey_levels) == (20000, 99, 0, 2)
+    assert d.identical
+    b[1, :2, 1] = 0  # two more differ, strongly: 0.505 % and 0.01 %
+    d = figures.image_difference(a, b)
+    assert (d.n_differing, d.n_strong) == (101, 2) and not d.identical
+    c = a.copy()
+    c[5, :3] = 0  # 3 strong pixels: 0.015 % > 0.01 %
+    assert not figures.image_difference(a, c).identical
+    c[5, 2] = 200
+    assert figures.image_difference(a, c).identical
+    assert not figures.image_difference(a, a[:, :-1]).identical
+
+
+def test_generate_leaves_an_identical_file_untouched(tmp_path):
+    name = "kinematics_wheels"
+    (first,) = figures.generate(tmp_path, only=[name])
+    assert first.status == "new" and first.path == tmp_path / f"{name}.png"
+    # a grey level off in a few pixels, as another machine's rasteriser gives: kept
+    img = figures._decode(first.path.read_bytes()).copy()
+    img[10:14, 10:60, :3] ^= 1
+    from PIL import Image
+
+    Image.fromarray(img).save(first.path)
+    kept = first.path.read_bytes()
+    os.utime(first.path, (1_000_000, 1_000_000))
+    (again,) = figures.generate(tmp_path, only=[name])
+    assert again.status == "unchanged"
+    assert first.path.read_bytes() == kept and first.path.stat().st_mtime == 1_000_000
+    # a real change (a block painted over): rewritten with the fresh render
+    img[100:140, 100:200, :3] = 0
+    Image.fromarray(img).save(first.path)
+    (third,) = figures.generate(tmp_path, only=[name])
+    assert third.status == "updated"
+    assert first.path.read_bytes() == figures.render_png(name)
