@@ -13,7 +13,7 @@ from ..frames import pixel_to_robot, robot_to_world, rotation_matrix
 from ..landmarks import DEFAULT_DESIGN, LABEL_BLUE, LABEL_YELLOW, SYMBOLS, CardDesign
 from ..plotting import get_ax
 from ..robot import RobotParams
-from ..vision import stages
+from ..vision import observe, stages
 from . import register
 
 __all__ = [
@@ -191,26 +191,90 @@ _STAGE_TITLES = {
 }
 
 
-def plot_stages(stage_images: dict, fig=None):
-    """The pipeline stages of :func:`ceilnav.vision.stages` in a 2 x 5 grid (Figure 8)."""
+#: Stages drawn large (a second row at twice the size): their boxes and points need it.
+_LARGE_STAGES = ("blobs", "tracking")
+
+
+def _stage_legend(ax, name: str) -> None:
+    """Explain the colours :func:`ceilnav.vision.stages` draws into a large panel."""
+    line = plt.Line2D
+    if name == "blobs":
+        handles = [line([], [], color="tab:green", lw=2, label="card candidate"),
+                   line([], [], color="darkorange", lw=2, label="candidate, card incomplete"),
+                   line([], [], color="red", lw=2, label="rejected blob (reason above it)")]
+    else:
+        handles = [line([], [], ls="none", marker="o", color="blue", label="F (blue centre)"),
+                   line([], [], ls="none", marker="o", color="gold", mec="0.3",
+                        label="B (yellow centre)"),
+                   line([], [], color="red", lw=2, label="u-axis F -> B"),
+                   line([], [], ls="none", marker="o", mfc="none", mec="blue", ms=8, mew=2,
+                        label="F1 (ring)"),
+                   line([], [], ls="none", marker="o", color="blue", ms=4, label="F2"),
+                   line([], [], ls="none", marker="o", color="orange", ms=4, label="B1, B2")]
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=3,
+              fontsize=9, handlelength=1.6, columnspacing=1.2)
+
+
+def _label_f_b(ax, observations) -> None:
+    """Write "F" and "B" beside each observed card's centres, pushed apart along F - B."""
+    for o in observations:
+        f, b = np.asarray(o.F_px, float), np.asarray(o.B_px, float)
+        d = (f - b) / max(float(np.hypot(*(f - b))), 1e-9)
+        for text, p, sign in (("F", f, 1.0), ("B", b, -1.0)):
+            off = 16.0 * sign * d
+            ax.annotate(text, p, xytext=(off[0], -off[1]), textcoords="offset points",
+                        ha="center", va="center", fontsize=11, fontweight="bold",
+                        color="navy" if text == "F" else "black",
+                        bbox={"fc": "white", "ec": "none", "alpha": 0.8, "pad": 0.6})
+
+
+def plot_stages(stage_images: dict, fig=None, observations=None):
+    """The pipeline stages of :func:`ceilnav.vision.stages` (Figure 8).
+
+    The early stages are small panels in rows of four; blob analysis and tracking
+    (where the boxes, the rejection reasons and the points are) are a row of two
+    panels at twice the size, each with a legend of its colours.
+
+    Parameters
+    ----------
+    stage_images : dict of str to numpy.ndarray
+    fig : matplotlib Figure, optional
+    observations : sequence of ceilnav.vision.Observation, optional
+        The cards seen in the frame (:func:`ceilnav.vision.observe`); their F and B
+        are then labelled on the tracking panel.
+
+    Returns
+    -------
+    matplotlib Figure
+    """
     names = [n for n in _STAGE_TITLES if n in stage_images] + [
         n for n in stage_images if n not in _STAGE_TITLES
     ]
-    cols = 5
-    rows = int(np.ceil(len(names) / cols))
+    large = [n for n in names if n in _LARGE_STAGES]
+    small = [n for n in names if n not in _LARGE_STAGES]
+    cols = 4
+    rows = int(np.ceil(len(small) / cols))
     if fig is None:
-        fig = plt.figure(figsize=(13.0, 2.0 * rows + 0.3))
-    axes = fig.subplots(rows, cols, squeeze=False)
-    for ax in axes.ravel():
+        fig = plt.figure(figsize=(13.0, 2.05 * rows + (4.9 if large else 0.0)))
+    grid = fig.add_gridspec(rows + (2 if large else 0), 2 * cols,
+                            height_ratios=[1.0] * rows + [1.0, 1.0] * bool(large))
+    axes = {n: fig.add_subplot(grid[k // cols, 2 * (k % cols):2 * (k % cols) + 2])
+            for k, n in enumerate(small)}
+    for k, n in enumerate(large[:2]):
+        axes[n] = fig.add_subplot(grid[rows:rows + 2, cols * k:cols * (k + 1)])
+    for name, ax in axes.items():
         ax.set_axis_off()
-    for ax, name in zip(axes.ravel(), names, strict=False):
         img = np.asarray(stage_images[name])
         if img.ndim == 3:
             ax.imshow(img[..., ::-1])
         else:
             ax.imshow(img, cmap="gray", vmin=0, vmax=255)
-        ax.set_title(_STAGE_TITLES.get(name, name), fontsize=9)
-    fig.subplots_adjust(left=0.01, right=0.99, top=0.92, bottom=0.01, wspace=0.04, hspace=0.15)
+        ax.set_title(_STAGE_TITLES.get(name, name), fontsize=11 if name in large else 9)
+        if name in large:
+            _stage_legend(ax, name)
+    if observations is not None and "tracking" in axes:
+        _label_f_b(axes["tracking"], observations)
+    fig.subplots_adjust(left=0.01, right=0.99, top=0.96, bottom=0.06, wspace=0.08, hspace=0.3)
     return fig
 
 
@@ -229,7 +293,7 @@ def plot_invariance(result, axes=None, params: RobotParams | None = None):
     """
     params = params or RobotParams()
     if axes is None:
-        _, axes = plt.subplots(1, 2, figsize=(11.0, 4.2), gridspec_kw={"width_ratios": [1.3, 1]})
+        _, axes = plt.subplots(1, 2, figsize=(11.0, 4.8), gridspec_kw={"width_ratios": [1.2, 1]})
     ax0, ax1 = axes
     w, h = params.image_width_px, params.image_height_px
     corners_px = np.array([[0, 0], [w, 0], [w, h], [0, h]], float) - 0.5
@@ -240,29 +304,48 @@ def plot_invariance(result, axes=None, params: RobotParams | None = None):
         colour = cmap(k / max(n - 1, 1))
         poly = robot_to_world(corners_robot, pose)
         ax0.add_patch(Polygon(poly, closed=True, fill=False, ec=colour, lw=1))
-        ax0.plot(*pose[:2], "o", color=colour, ms=3)
+        ax0.plot(*pose[:2], "o", color=colour, ms=4)
     lm = result.landmark
     ax0.add_patch(Polygon(lm.corners_world(), closed=True, fc=(0.98, 0.84, 0.18), ec="k"))
     ax0.set_aspect("equal")
     ax0.autoscale_view()
     ax0.set_xlabel("$x_w$ [m]")
     ax0.set_ylabel("$y_w$ [m]")
-    ax0.set_title(f"card '{result.symbol}' (yellow) and {n} camera views")
+    ax0.set_title(f"card '{result.symbol}' (yellow) and {n} camera views", fontsize=10)
+    ax0.legend(handles=[
+        Polygon(np.zeros((3, 2)), fill=False, ec=cmap(0.5), label="camera view (one colour "
+                "per pose)"),
+        plt.Line2D([], [], ls="none", marker="o", color=cmap(0.5), ms=4,
+                   label="robot origin of that view"),
+        Polygon(np.zeros((3, 2)), fc=(0.98, 0.84, 0.18), ec="k", label="the card")],
+        loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8)
     names = ("F1", "B1", "F2", "B2")
     for i, name in enumerate(names):
         style = dict(FEATURE_STYLE[name])
-        style["ms"] = 9
-        ax1.plot(*(result.design_points[i] * 1000), ls="none", alpha=0.35, **style)
-        ax1.plot(*(result.points[:, i].T * 1000), ls="none", marker="+", color=style["color"],
-                 ms=7, label=name)
+        colour = style.pop("color")
+        marker = style["marker"]
+        ax1.plot(*(result.design_points[i] * 1000), ls="none", marker=marker, ms=16,
+                 mfc="none", mec=colour, mew=1.2, alpha=0.6)
+        ax1.plot(*(result.points[:, i].T * 1000), ls="none", marker=marker, ms=5, mfc=colour,
+                 mec="k", mew=0.4, label=name)
     ax1.axhline(0, color="0.5", lw=0.6)
     ax1.axvline(0, color="0.5", lw=0.6)
+    # square limits around every point, so the panel keeps its shape whatever the card
+    allpts = np.vstack([result.design_points, result.points.reshape(-1, 2)]) * 1000
+    centre = 0.5 * (allpts.max(axis=0) + allpts.min(axis=0))
+    half = 0.5 * float(np.ptp(allpts, axis=0).max()) * 1.2 + 5.0
+    ax1.set_xlim(centre[0] - half, centre[0] + half)
+    ax1.set_ylim(centre[1] - half, centre[1] + half)
     ax1.set_aspect("equal")
     ax1.set_xlabel("u [mm]")
     ax1.set_ylabel("v [mm]")
-    ax1.set_title(f"feature points of all views (+), design (large): spread "
-                  f"{result.spread_m * 1000:.2f} mm", fontsize=9)
-    ax1.legend(loc="best", fontsize=8)
+    ax1.set_title(f"feature points in the landmark frame: spread {result.spread_m * 1000:.2f} mm",
+                  fontsize=10)
+    handles, labels = ax1.get_legend_handles_labels()
+    handles.append(plt.Line2D([], [], ls="none", marker="o", ms=12, mfc="none", mec="0.4"))
+    labels.append("design (large, open)")
+    ax1.legend(handles, [f"{t}: {n} views" if t in names else t for t in labels],
+               loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=3, fontsize=8)
     return ax0, ax1
 
 
@@ -290,7 +373,8 @@ def fig_fb_separation():
                   "with two cards, a blue poster, a yellow lamp and a blue cable.")
 def fig_pipeline():
     """Every pipeline stage on the demo frame."""
-    return plot_stages(stages(demo_frame(seed=0)))
+    frame = demo_frame(seed=0)
+    return plot_stages(stages(frame), observations=observe(frame))
 
 
 @register("landmarks_invariance",

@@ -49,6 +49,19 @@ _METHOD_STYLE = {
     "aruco": {"color": "0.15", "label": "ArUco 4x4 (same footprint)"},
 }
 
+#: Line styles of the sweep curves: where two curves coincide (both at 100 %) the wide
+#: ceilnav line with open circles stays visible under ArUco's thin dashed line and
+#: squares; the misnamed curves use crosses and pluses.
+_CURVE_STYLE = {
+    ("ceilnav", "correct"): {"ls": "-", "marker": "o", "ms": 9, "mfc": "none", "mew": 1.6,
+                             "lw": 3.0, "zorder": 3},
+    ("ceilnav", "misnamed"): {"ls": ":", "marker": "x", "ms": 9, "mew": 1.6, "lw": 2.4,
+                              "zorder": 3},
+    ("aruco", "correct"): {"ls": "--", "marker": "s", "ms": 4, "lw": 1.2, "zorder": 5},
+    ("aruco", "misnamed"): {"ls": ":", "marker": "+", "ms": 6, "lw": 1.0, "zorder": 5},
+}
+_EXTRA_STYLE = {"ls": "-.", "marker": "^", "ms": 6, "mfc": "white", "lw": 1.6, "zorder": 4}
+
 
 def plot_table1(result, ax=None, paper: bool = True):
     """Nearest-neighbour distance of every landmark (Table 1), with the paper's beside it.
@@ -68,23 +81,27 @@ def plot_table1(result, ax=None, paper: bool = True):
     x = np.arange(len(result.symbols))
     mm = result.distance_m * 1000
     ax.bar(x, mm, color="tab:blue", label="ceilnav templates [mm]")
-    for i, nn in enumerate(result.nearest):
-        ax.text(i, mm[i], nn, ha="center", va="bottom", fontsize=7, color="tab:blue")
-    ax.set_xticks(x, list(result.symbols))
+    # the nearest neighbours as a second row under the symbols: never under a marker
+    ax.set_xticks(x, [f"{s}\n{nn}" for s, nn in zip(result.symbols, result.nearest,
+                                                      strict=True)])
+    for lab in ax.get_xticklabels():
+        lab.set_linespacing(1.6)
+    ax.text(-0.01, -0.012, "landmark\nnearest", transform=ax.transAxes, ha="right", va="top",
+            fontsize=8, linespacing=1.9, color="0.3")
     ax.set_xlim(-0.7, len(x) - 0.3)
     ax.set_ylabel("distance to nearest neighbour [mm]")
-    ax.set_title("Table 1: nearest neighbour (letter above the bar) and 1-norm distance")
+    ax.set_title("Table 1: each landmark's nearest neighbour (second row) and 1-norm distance")
     if paper:
         ax2 = ax.twinx()
         pd = [ex.PAPER_TABLE1[s][1] if s in ex.PAPER_TABLE1 else np.nan for s in result.symbols]
         ax2.plot(x, pd, "o", color="tab:red", ms=4, label="paper's Table 1 [its unit]")
         ax2.set_ylabel("paper's distance [unit not stated]", color="tab:red")
-        ax2.set_ylim(0, max(np.nanmax(pd) * 1.15, 1))
+        ax2.set_ylim(0, max(np.nanmax(pd) * 1.3, 1))
         ax2.grid(False)
         h1, l1 = ax.get_legend_handles_labels()
         h2, l2 = ax2.get_legend_handles_labels()
-        ax.legend(h1 + h2, l1 + l2, loc="upper left")
-    ax.set_ylim(0, mm.max() * 1.15)
+        ax.legend(h1 + h2, l1 + l2, loc="upper center", bbox_to_anchor=(0.5, -0.17), ncol=2)
+    ax.set_ylim(0, mm.max() * 1.3)
     return ax
 
 
@@ -131,22 +148,29 @@ def plot_sweep(ours, aruco=None, ax=None, misnamed: bool = True, extra=None):
         if res is None:
             continue
         style = _METHOD_STYLE[res.method]
-        ax.plot(res.levels, 100 * res.correct_rate, "o-", color=style["color"],
-                label=f"{style['label']}: correct")
+        ax.plot(res.levels, 100 * res.correct_rate, color=style["color"],
+                label=f"{style['label']}: correct", **_CURVE_STYLE[res.method, "correct"])
         if misnamed:
-            ax.plot(res.levels, 100 * res.misnamed_rate, "x:", color=style["color"],
-                    label=f"{style['label']}: misnamed")
+            ax.plot(res.levels, 100 * res.misnamed_rate, color=style["color"],
+                    label=f"{style['label']}: misnamed", **_CURVE_STYLE[res.method, "misnamed"])
     for k, (label, res) in enumerate((extra or {}).items()):
         col = ("tab:orange", "tab:purple", "tab:brown")[k % 3]
-        ax.plot(res.levels, 100 * res.correct_rate, "s--", color=col, ms=5, zorder=3,
-                label=f"{label}: correct")
+        ax.plot(res.levels, 100 * res.correct_rate, color=col, label=f"{label}: correct",
+                **_EXTRA_STYLE)
     spec = ours.spec
+    levels = np.asarray(ours.levels, float)
+    if levels.min() > 0 and levels.max() / levels.min() >= 20:
+        # levels spread over decades (the gain): a log axis, ticks at the levels
+        ax.set_xscale("log")
+        ax.set_xticks(levels, [f"{v:g}" for v in levels])
+        ax.minorticks_off()
     ax.set_xlabel(spec.label)
     ax.set_ylabel("trials [%]")
     ax.set_ylim(-4, 104)
     n = int(ours.n_per_level[0])
     ax.set_title(f"{spec.kind}: {n} trials per level and method", fontsize=10)
-    ax.legend(loc="best", fontsize=8)
+    # the legend below the axes, never over the data
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=8)
     return ax
 
 
