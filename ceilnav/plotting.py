@@ -14,7 +14,8 @@ import numpy as np
 from .frames import as_pose, rotation_matrix
 from .robot import RobotParams
 
-__all__ = ["set_style", "get_ax", "draw_frame", "draw_robot", "WHEEL_COLORS"]
+__all__ = ["set_style", "get_ax", "draw_frame", "draw_robot", "robot_legend_handles",
+           "WHEEL_COLORS"]
 
 #: One colour per wheel, used wherever wheels 1, 2, 3 appear.
 WHEEL_COLORS = ("tab:red", "tab:green", "tab:blue")
@@ -94,3 +95,16 @@ def draw_robot(pose_world, params: RobotParams | None = None, ax=None, color="0.
             ax.plot([a[0], b[0]], [a[1], b[1]], color=WHEEL_COLORS[i], lw=5, solid_capstyle="butt")
     ax.set_aspect("equal")
     return ax
+
+
+def robot_legend_handles(color="0.3", wheels=True) -> list:
+    """Legend entries for what :func:`draw_robot` draws: body, heading line, wheels 1-3."""
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], ls="none", marker="o", ms=10, mfc="none", mec=color, mew=1.5,
+                      label="robot body"),
+               Line2D([], [], color=color, lw=1, label="robot heading ($x_r$)")]
+    if wheels:
+        handles += [Line2D([], [], color=c, lw=5, solid_capstyle="butt", label=f"wheel {i + 1}")
+                    for i, c in enumerate(WHEEL_COLORS)]
+    return handles

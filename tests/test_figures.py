@@ -119,3 +119,24 @@ def test_generate_leaves_an_identical_file_untouched(tmp_path):
     (third,) = figures.generate(tmp_path, only=[name])
     assert third.status == "updated"
     assert first.path.read_bytes() == figures.render_png(name)
+
+
+def _red_pixels(rgb):
+    r, g, b = (rgb[..., k].astype(int) for k in range(3))
+    return int(np.count_nonzero((r > 170) & (g < 90) & (b < 90)))
+
+
+def test_animation_draws_the_path_up_to_the_current_frame(tmp_path):
+    from PIL import Image
+
+    from ceilnav.figures import guidance as gfig
+
+    gif = gfig.animate_mission(gfig.paper_mission_result(), tmp_path / "m.gif", step=60)
+    with Image.open(gif) as im:
+        n = im.n_frames
+        red = []
+        for k in (0, n // 2, n - 1):
+            im.seek(k)
+            red.append(_red_pixels(np.asarray(im.convert("RGB"))))
+    assert n >= 5
+    assert red[0] < red[1] < red[2]  # the path grows; the whole path is not there at frame 0

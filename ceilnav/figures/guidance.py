@@ -14,6 +14,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.offsetbox import AnnotationBbox, TextArea, VPacker
 from matplotlib.patches import FancyArrowPatch, FancyBboxPatch, Rectangle
 
 from .. import openloop
@@ -90,6 +91,26 @@ def _paper_map():
     return load_paper_map()
 
 
+def _map_of(result, route_map=None):
+    """The map to draw under a mission.
+
+    ``route_map`` if given, else the paper map when the mission ran on its cards,
+    else the mission's cards linked along the legs it drove.
+    """
+    if route_map is not None:
+        return route_map
+    paper = _paper_map()
+    if {lm.symbol for lm in result.landmarks} == {lm.symbol for lm in paper.landmarks}:
+        return paper
+    from ..routemap import RouteMap
+
+    legs = {}
+    for a, b in zip(result.visited, result.visited[1:], strict=False):
+        if a != b:
+            legs.setdefault(frozenset((a, b)), (a, b))
+    return RouteMap(result.landmarks, links=list(legs.values()))
+
+
 @lru_cache(maxsize=1)
 def paper_mission_result():
     """The paper's mission 2 -> 7 on the shipped map, camera in the loop, seed :data:`MISSION_SEED`.
@@ -152,6 +173,45 @@ def _draw_cards(ax, landmarks, arrow_m: float) -> None:
                     arrowprops={"arrowstyle": "-|>", "color": "tab:blue", "lw": 1.6})
 
 
+def _free_direction(blocked_rad) -> float:
+    """Of eight compass directions, the one farthest from every angle in ``blocked_rad``."""
+    best, best_gap = 0.0, -1.0
+    for k in (2, 6, 1, 3, 5, 7, 0, 4):  # up and down first: the labels are wide
+        a = k * math.pi / 4
+        gap = min((abs(math.remainder(a - b, 2 * math.pi)) for b in blocked_rad),
+                  default=math.pi)
+        if gap > best_gap + 1e-9:
+            best, best_gap = a, gap
+    return best
+
+
+def _label_cards(ax, rm, radius_m: float) -> None:
+    """Symbol and phi of every card, placed by rule clear of its phi arrow and its links.
+
+    The label sits ``radius_m`` from the card (beyond the robot body drawn over a
+    card), in the compass direction farthest from the card's phi arrow and links.
+    """
+    for lm in rm.landmarks:
+        blocked = [lm.phi_rad]
+        for a, b in rm.links:
+            if lm.symbol in (a, b):
+                other = rm.pose_world(b if a == lm.symbol else a)
+                blocked.append(math.atan2(other[1] - lm.y_m, other[0] - lm.x_m))
+        d = _free_direction(blocked)
+        c, s = math.cos(d), math.sin(d)
+        align = (0.5 if abs(c) < 0.3 else (0.0 if c > 0 else 1.0),
+                 0.5 if abs(s) < 0.3 else (0.0 if s > 0 else 1.0))
+        box = VPacker(children=[
+            TextArea(lm.symbol, textprops={"fontsize": 14, "fontweight": "bold",
+                                           "color": "navy"}),
+            TextArea(f"$\\phi$ = {math.degrees(lm.phi_rad) % 360:.0f}°",
+                     textprops={"fontsize": 8, "color": "tab:blue"})],
+            align="center", pad=0, sep=1)
+        ax.add_artist(AnnotationBbox(box, (lm.x_m + radius_m * c, lm.y_m + radius_m * s),
+                                     box_alignment=align, frameon=False, zorder=8,
+                                     annotation_clip=False))
+
+
 def plot_route_map(route_map=None, ax=None, arrow_m: float = 0.45, view_at: str | None = "2",
                    params: RobotParams | None = None):
     """Draw a route map as in the paper's Figure 5: cards, orientation arrows phi, links.
@@ -186,11 +246,7 @@ def plot_route_map(route_map=None, ax=None, arrow_m: float = 0.45, view_at: str 
                 ha="center", va="center", rotation=math.degrees(math.atan2(d[1], d[0])),
                 rotation_mode="anchor")
     _draw_cards(ax, rm.landmarks, arrow_m)
-    for lm in rm.landmarks:
-        ax.text(lm.x_m - 0.12, lm.y_m + 0.1, lm.symbol, fontsize=14, fontweight="bold",
-                color="navy", ha="right", va="bottom")
-        ax.text(lm.x_m - 0.12, lm.y_m - 0.05, f"$\\phi$ = {math.degrees(lm.phi_rad) % 360:.0f}°",
-                fontsize=8, color="tab:blue", ha="right", va="top")
+    _label_cards(ax, rm, p.body_radius_m + 0.06)
     if view_at is not None:
         x, y, _ = rm.pose_world(view_at)
         w, h = p.field_of_view_m
@@ -312,9 +368,30 @@ def _pose_at(result, t_s: float) -> np.ndarray:
     return result.truth_pose_world[int(_truth_index(result, t_s))]
 
 
-#: Where the step letters go around the path, by event kind (offset points).
-_LETTER_OFFSETS = {"start": (-16, -12), "leaves": (16, -8), "moves": (-16, 6),
-                   "arrives": (16, 8), "final": (16, -10)}
+#: Distance of a step letter from its point on the path (points).
+_LETTER_OFFSET_PT = 17.0
+
+
+def _letter_offsets(xy_path: np.ndarray, idx, far=()) -> list[tuple[float, float]]:
+    """Offsets (points) of the step letters: across the path, alternating sides.
+
+    Each letter sits perpendicular to the local direction of travel, successive
+    letters on opposite sides, so two steps at (almost) the same place (arrives /
+    final, arrives / leaves) never share a spot, and no letter lies on the path.
+    Letters whose position in ``idx`` is in ``far`` (where a robot body is drawn)
+    sit twice as far out, beyond the body.
+    """
+    out = []
+    for k, i in enumerate(idx):
+        scale = 1.8 if k in far else 1.0
+        lo, hi = max(i - 40, 0), min(i + 40, len(xy_path) - 1)
+        d = xy_path[hi] - xy_path[lo]
+        norm = float(np.hypot(*d))
+        d = d / norm if norm > 1e-6 else np.array([1.0, 0.0])
+        side = 1.0 if k % 2 == 0 else -1.0
+        r = scale * _LETTER_OFFSET_PT
+        out.append((-side * r * d[1], side * r * d[0]))
+    return out
 
 
 def plot_mission_path(result, route_map=None, ax=None, params: RobotParams | None = None):
@@ -324,7 +401,8 @@ def plot_mission_path(result, route_map=None, ax=None, params: RobotParams | Non
     ----------
     result : ceilnav.mission.MissionResult
     route_map : RouteMap, optional
-        The map to draw under the path (the paper's by default).
+        The map to draw under the path; by default the paper's when the mission ran
+        on its cards, else the mission's cards linked along the legs it drove.
     ax : matplotlib Axes, optional
     params : RobotParams, optional
 
@@ -333,17 +411,20 @@ def plot_mission_path(result, route_map=None, ax=None, params: RobotParams | Non
     matplotlib Axes
     """
     p = params or RobotParams()
-    ax = plot_route_map(route_map, ax=ax, view_at=None, arrow_m=0.3)
+    ax = plot_route_map(_map_of(result, route_map), ax=ax, view_at=None, arrow_m=0.3)
     xy = result.truth_pose_world[:, :2]
     ax.plot(xy[:, 0], xy[:, 1], color="tab:red", lw=1.6, label="true path", zorder=6)
     w, h = p.field_of_view_m
     corners_px = np.array([[0, 0], [p.image_width_px, 0], [p.image_width_px, p.image_height_px],
                            [0, p.image_height_px], [0, 0]], dtype=float)
     corners_r = pixel_to_robot(corners_px, p)
-    for letter, snap in figure13_snapshots(result):
-        pose = _pose_at(result, snap.event.t_s)
+    steps = figure13_snapshots(result)
+    rows = [int(_truth_index(result, snap.event.t_s)) for _, snap in steps]
+    far = [k for k, (_, snap) in enumerate(steps) if snap.event.kind in ("start", "final")]
+    offsets = _letter_offsets(xy, rows, far)
+    for (letter, snap), row, off in zip(steps, rows, offsets, strict=True):
+        pose = result.truth_pose_world[row]
         ax.plot(*pose[:2], "o", color="k", ms=4, zorder=7)
-        off = _LETTER_OFFSETS.get(snap.event.kind, (8, 6))
         ax.annotate(f"({letter})", pose[:2], textcoords="offset points", xytext=off,
                     fontsize=8, zorder=8, ha="center", va="center",
                     bbox={"fc": "white", "ec": "none", "alpha": 0.8, "pad": 0.5})
@@ -359,7 +440,11 @@ def plot_mission_path(result, route_map=None, ax=None, params: RobotParams | Non
         fontsize=9,
     )
     ax.plot([], [], color="tab:green", lw=0.6, label=f"camera view ({w:.2f} m x {h:.3f} m)")
-    ax.legend(loc="lower right", fontsize=8)
+    ax.plot([], [], "o", color="k", ms=4, label="steps (a)-(k) of Figure 13")
+    ax.plot([], [], "o", ms=11, mfc="none", mec="0.5", mew=1.5,
+            label="robot body and heading at the start")
+    ax.plot([], [], "o", ms=11, mfc="none", mec="0.2", mew=1.5, label="... at the end")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=2, fontsize=8)
     return ax
 
 
@@ -404,7 +489,7 @@ def plot_divider_train(steps: int, cycles: int, ax=None, offset: float = 0.0, co
     """Draw the Figure 10 divider's output for S pulses in N input cycles (one row).
 
     The levels come from :class:`ceilnav.motors.FrequencyDivider`, ticked
-    cycle by cycle.
+    cycle by cycle; the row's caption is written just right of the axes.
 
     Returns
     -------
@@ -417,9 +502,11 @@ def plot_divider_train(steps: int, cycles: int, ax=None, offset: float = 0.0, co
     x = np.arange(cycles + 1)
     y = np.append(levels, levels[-1] if len(levels) else 0)
     ax.step(x, offset + 0.8 * y, where="post", color=color, lw=1.4)
-    ax.text(cycles + 0.4, offset + 0.4,
+    # the caption right of the axes, so the x axis ends where the data end
+    ax.text(1.01, offset + 0.4, transform=ax.get_yaxis_transform(), s=
             f"S = {steps}, N = {cycles}: {div.pulses} pulse{'s' if div.pulses != 1 else ''}, "
-            f"$f_{{out}}$ = {steps / cycles:.3f} $f_{{in}}$", va="center", fontsize=8)
+            f"$f_{{out}}$ = {steps / cycles:.3f} $f_{{in}}$", va="center", fontsize=8,
+            clip_on=False)
     return ax
 
 
@@ -539,21 +626,38 @@ def plot_max_leg_length(limits=None, ax=None, stated_rad: float = STATED_HEADING
     ax.plot(deg, lmax, color="k", lw=1.6, label="$L_{max}$: card whole in view (model)")
     ax.fill_between(deg, lmin, np.maximum(lmax, lmin), color="tab:green", alpha=0.12,
                     label="usable legs")
+    box = {"fc": "white", "ec": "none", "alpha": 0.85, "pad": 1.0}
     ax.axhline(lmin, color="tab:purple", ls="--", lw=1)
-    ax.text(0.21, lmin * 0.93, f"leaves before the next card enters: L > {lmin:.2f} m",
-            fontsize=7, color="tab:purple", va="top")
-    ax.axvline(math.degrees(stated_rad), color="tab:orange", ls=":", lw=1.3)
+    ax.text(0.21, lmin * 0.93, f"leaves before the next\ncard enters: L > {lmin:.2f} m",
+            fontsize=7, color="tab:purple", va="top", bbox=box, zorder=5)
+    ax.axvline(math.degrees(stated_rad), color="tab:orange", ls=":", lw=1.3, zorder=1)
     ax.text(math.degrees(stated_rad) * 1.04, 0.55, f"stated {math.degrees(stated_rad):g}°",
-            fontsize=7, color="tab:orange")
-    for k, lim in enumerate(limits):
+            fontsize=7, color="tab:orange", bbox=box, zorder=5)
+    marker_x = []
+    for lim in limits:
         length = lim.leg.leg_m
-        ax.plot(math.degrees(stated_rad), length, "s", color="tab:orange", ms=4)
-        ax.plot(math.degrees(lim.max_heading_error_rad), length, "o", color="k", ms=4, mfc="w")
-        ax.plot(math.degrees(lim.simulated_max_heading_error_rad), length, "x", color="tab:red",
-                ms=5)
-        if k % 2 == 0:
-            ax.text(math.degrees(lim.simulated_max_heading_error_rad) * 1.12, length,
-                    lim.leg.name.replace("-", "–"), fontsize=7, va="center")
+        xs = (math.degrees(stated_rad), math.degrees(lim.max_heading_error_rad),
+              math.degrees(lim.simulated_max_heading_error_rad))
+        ax.plot(xs[0], length, "s", color="tab:orange", ms=4, zorder=4)
+        ax.plot(xs[1], length, "o", color="k", ms=4, mfc="w", zorder=4)
+        ax.plot(xs[2], length, "x", color="tab:red", ms=5, zorder=4)
+        marker_x.append(max(xs))
+    if limits:
+        # the legs named in one column right of all markers (legs of one length, e.g. both
+        # directions of a link, share a label), nudged apart on the log axis
+        groups: dict[float, list[int]] = {}
+        for k, lim in enumerate(limits):
+            groups.setdefault(round(lim.leg.leg_m, 3), []).append(k)
+        x_text = 1.35 * max(marker_x)
+        last = -np.inf
+        for length in sorted(groups):
+            ks = groups[length]
+            y = max(math.log10(length), last + 0.06)
+            last = y
+            ax.annotate(", ".join(limits[k].leg.name.replace("-", "–") for k in ks),
+                        (max(marker_x[k] for k in ks) * 1.05, length), xytext=(x_text, 10 ** y),
+                        fontsize=7, va="center",
+                        arrowprops={"arrowstyle": "-", "color": "0.6", "lw": 0.6})
     ax.plot([], [], "s", color="tab:orange", ms=4, label="map legs at the stated error")
     ax.plot([], [], "o", color="k", mfc="w", ms=4, label="their limit (model)")
     ax.plot([], [], "x", color="tab:red", ms=5, label="their limit (simulated, map's card)")
@@ -613,7 +717,9 @@ def fig_divider_pulses():
     fig, ax = plt.subplots(figsize=(9, 4.2))
     for k, (s, n) in enumerate(DIVIDER_EXAMPLES):
         plot_divider_train(s, n, ax=ax, offset=1.2 * (len(DIVIDER_EXAMPLES) - 1 - k))
-    ax.set_xlim(0, max(n for _, n in DIVIDER_EXAMPLES) + 11)
+    n_max = max(n for _, n in DIVIDER_EXAMPLES)
+    ax.set_xlim(0, n_max)
+    ax.set_xticks(np.arange(0, n_max + 1, 2))
     ax.set_yticks([])
     ax.set_xlabel(f"input clock cycle ($f_{{in}} = 2 f_{{max}}$ = {input_clock_hz():.0f} Hz)")
     ax.set_title("frequency divider (Figure 10): S pulses in N input cycles")
@@ -651,6 +757,9 @@ def animate_mission(result, path, step: int = 2, fps: float = 10.0, route_map=No
                     params: RobotParams | None = None) -> Path:
     """Write a GIF of a mission: the top view and the camera's view at each frame.
 
+    The top view keeps one box holding every card, the whole path and the camera's
+    view around it; the path is drawn up to the current frame.
+
     The camera views are re-rendered from the logged true poses with a
     :class:`ceilnav.camera.CeilingCamera` of the map's landmarks (this is a
     picture of what the robot saw, not part of the guidance).
@@ -665,7 +774,7 @@ def animate_mission(result, path, step: int = 2, fps: float = 10.0, route_map=No
     fps : float
         Frames per second of the GIF.
     route_map : RouteMap, optional
-        The map drawn under the path (the paper's by default).
+        The map drawn under the path; by default as :func:`plot_mission_path`.
     params : RobotParams, optional
         Camera; the paper's by default.
 
@@ -683,17 +792,26 @@ def animate_mission(result, path, step: int = 2, fps: float = 10.0, route_map=No
     t_log = result.guidance.log.t_s[:: max(int(step), 1)]
     poses = result.truth_pose_world
     idx = _truth_index(result, t_log)
-    fig, (ax_map, ax_cam) = plt.subplots(1, 2, figsize=(10, 4.2))
-    plot_route_map(route_map, ax=ax_map, view_at=None, arrow_m=0.3, params=p)
-    ax_map.plot(poses[:, 0], poses[:, 1], color="tab:red", lw=1, alpha=0.5)
-    ax_map.set_aspect("equal")
+    fig, (ax_map, ax_cam) = plt.subplots(1, 2, figsize=(11, 5.0),
+                                         gridspec_kw={"width_ratios": [1.0, 1.25]})
+    rm = _map_of(result, route_map)
+    plot_route_map(rm, ax=ax_map, view_at=None, arrow_m=0.3, params=p)
+    # the path so far, drawn frame by frame (not the whole path from the first frame)
+    (path_line,) = ax_map.plot([], [], color="tab:red", lw=1.2, zorder=6)
     ax_map.set_title(f"{result.start} -> {result.target}")
-    body = Circle((0.0, 0.0), p.body_radius_m, fill=False, color="0.2", lw=1.2)
+    body = Circle((0.0, 0.0), p.body_radius_m, fill=False, color="0.2", lw=1.2, zorder=7)
     ax_map.add_patch(body)
-    (heading,) = ax_map.plot([], [], color="0.2", lw=1)
-    (fov_line,) = ax_map.plot([], [], color="tab:green", lw=0.8)
+    (heading,) = ax_map.plot([], [], color="0.2", lw=1, zorder=7)
+    (fov_line,) = ax_map.plot([], [], color="tab:green", lw=0.8, zorder=7)
     w, h = p.field_of_view_m
     fov = np.array([[-w, -h], [w, -h], [w, h], [-w, h], [-w, -h]]) / 2
+    # a fixed view box holding every card, the whole path and the camera view around it
+    pts = np.vstack([poses[:, :2], *[np.asarray(lm.corners_world()) for lm in rm.landmarks]])
+    pad = 0.5 * math.hypot(w, h) + 0.1
+    ax_map.set_xlim(pts[:, 0].min() - pad, pts[:, 0].max() + pad)
+    ax_map.set_ylim(pts[:, 1].min() - pad, pts[:, 1].max() + pad)
+    ax_map.set_aspect("equal", adjustable="box")
+    ax_map.set_autoscale_on(False)
     im = ax_cam.imshow(cam.capture(poses[idx[0]])[::2, ::2, ::-1])
     ax_cam.set_axis_off()
     title = ax_cam.set_title("")
@@ -701,13 +819,14 @@ def animate_mission(result, path, step: int = 2, fps: float = 10.0, route_map=No
     def draw(j):
         x, y, th = poses[idx[j]]
         c, s = math.cos(th), math.sin(th)
+        path_line.set_data(poses[:idx[j] + 1, 0], poses[:idx[j] + 1, 1])
         body.set_center((x, y))
         heading.set_data([x, x + p.body_radius_m * c], [y, y + p.body_radius_m * s])
         pts = robot_to_world(fov, (x, y, th))  # eq. (1)
         fov_line.set_data(pts[:, 0], pts[:, 1])
         im.set_data(cam.capture(poses[idx[j]])[::2, ::2, ::-1])
         title.set_text(f"camera view, t = {t_log[j]:.1f} s")
-        return [body, heading, fov_line, im, title]
+        return [path_line, body, heading, fov_line, im, title]
 
     anim = FuncAnimation(fig, draw, frames=len(t_log), blit=False)
     out = Path(path)

@@ -7,7 +7,7 @@ import numpy as np
 
 from .. import kinematics
 from ..frames import pixel_to_robot, robot_to_world
-from ..plotting import WHEEL_COLORS, draw_frame, draw_robot, get_ax
+from ..plotting import WHEEL_COLORS, draw_frame, draw_robot, get_ax, robot_legend_handles
 from ..robot import RobotParams
 from . import register
 
@@ -69,6 +69,12 @@ def plot_frames(params: RobotParams | None = None, ax=None):
     ax.set_xlim(-0.2, 2.1)
     ax.set_ylim(-0.2, 1.55)
     ax.set_title("world, robot, pixel and landmark frames")
+    handles = robot_legend_handles() + [
+        plt.Rectangle((0, 0), 1, 1, fc="0.85", ec="0.5", label="ceiling seen by the camera"),
+        plt.Line2D([], [], ls="none", marker="o", color="tab:blue", label="F (blue centre)"),
+        plt.Line2D([], [], ls="none", marker="o", color="goldenrod", label="B (yellow centre)")]
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=4,
+              fontsize=8)
     return ax
 
 
@@ -120,6 +126,11 @@ def plot_wheel_geometry(params: RobotParams | None = None, ax=None):
     ax.set_xlabel("$x_r$ [m]")
     ax.set_ylabel("$y_r$ [m]")
     ax.set_title("wheels and drive directions implied by eq. (4)")
+    handles = robot_legend_handles(wheels=False) + [
+        plt.Line2D([], [], color="0.3", marker=">", ms=5, lw=2,
+                   label="wheel's drive direction (coloured arrow)")]
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2,
+              fontsize=8)
     return ax
 
 
