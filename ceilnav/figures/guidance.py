@@ -210,6 +210,10 @@ def _label_cards(ax, rm, radius_m: float) -> None:
         ax.add_artist(AnnotationBbox(box, (lm.x_m + radius_m * c, lm.y_m + radius_m * s),
                                      box_alignment=align, frameon=False, zorder=8,
                                      annotation_clip=False))
+        # keep the label inside the axes: its far side joins the data limits
+        far = radius_m + 0.3
+        ax.update_datalim([(lm.x_m + far * c + 0.25 * np.sign(c) * (abs(c) > 0.3),
+                            lm.y_m + far * s)])
 
 
 def plot_route_map(route_map=None, ax=None, arrow_m: float = 0.45, view_at: str | None = "2",
