@@ -28,6 +28,13 @@ both have the same pixel size, fewer than :data:`TOLERANCE` ``.max_share_differi
 differ by more than ``.strong_grey_levels`` (8 of 255) in any channel; the file is
 then left untouched ("unchanged"), otherwise it is rewritten ("updated").
 
+Measured on the package's figures: OpenCV with its SIMD paths switched off
+(``cv2.setUseOptimized(False)``) changes ``landmarks_pipeline`` in 0.07 % of its pixels
+by at most 1 grey level, ``guidance_mission_snapshots`` in 0.05 % by at most 3, and
+``guidance_mission_path`` (the path moves by a fraction of a pixel) in 0.12 %, of which
+0.008 % strongly; one changed digit in a title (``kinematics_frames``) changes 0.016 %
+strongly, so it counts as a change.
+
 Examples
 --------
 >>> from ceilnav import figures
