@@ -296,6 +296,9 @@ def generate(out_dir: str | Path = "figures", only: list[str] | None = None,
         One per figure, in order, with its status ``"new"``, ``"updated"`` or
         ``"unchanged"``.
     """
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)  # no windows while writing files (as before)
     todo = names() if not only else [get(n).name for n in only]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
