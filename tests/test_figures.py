@@ -7,6 +7,7 @@ size and compared with the committed file under :data:`ceilnav.figures.TOLERANCE
 """
 
 import inspect
+import io
 import os
 from pathlib import Path
 
@@ -57,9 +58,11 @@ def test_expensive_figure_is_drawn_at_reduced_size(name):
             labels = ax.get_legend_handles_labels()[1]
             assert "ceilnav card: correct" in labels and any("ArUco" in t for t in labels)
             assert "trials per level" in ax.get_title()
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=figures.DPI)
+        assert len(buf.getvalue()) > 5000
     finally:
         mpl.pyplot.close(fig)
-    assert len(figures.render_png(name, quick=True)) > 5000
 
 
 def test_renders_are_byte_identical_within_a_process():
