@@ -150,3 +150,13 @@ def test_readme_states_the_tolerance_of_the_writer():
     t = figures.TOLERANCE
     assert f"< {100 * t.max_share_differing:g} % of pixels different" in text
     assert f"< {100 * t.max_share_strong:g} % by more than {t.strong_grey_levels} grey" in text
+
+
+def test_text_is_drawn_with_matplotlibs_bundled_dejavu_sans():
+    from matplotlib import font_manager
+
+    with mpl.rc_context():
+        mpl.rcdefaults()
+        path = Path(font_manager.findfont(font_manager.FontProperties(family=["sans-serif"])))
+    assert path.name == "DejaVuSans.ttf"
+    assert Path(mpl.get_data_path()) in path.parents
