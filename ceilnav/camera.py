@@ -42,11 +42,10 @@ import cv2
 import numpy as np
 
 from .frames import as_pose, robot_to_pixel, robot_to_world, rotation_matrix, world_to_robot
-from .landmarks import (
-    Landmark,
-    _finite,  # one validator of finite scalars for both modules
-)
+from .landmarks import Landmark
 from .robot import RobotParams
+from .validate import finite as _finite
+from .validate import flag, in_range, non_negative, positive
 
 __all__ = [
     "SceneColours",
@@ -103,6 +102,24 @@ class SceneColours:
         return _hue_deg(self.blue_bgr), _hue_deg(self.yellow_bgr)
 
 
+#: Upper bounds of the Degradation fields, each the point past which a frame carries
+#: no more information (or costs more than a mission can afford), so a larger value
+#: is a typing error, not an experiment:
+#:  - ``noise_sigma`` 255 grey levels: the whole 8-bit range; beyond it every pixel
+#:    is clipped noise.
+#:  - ``defocus_sigma_px`` 20 px: four times the glyph's stroke width in the paper's
+#:    view; GaussianBlur costs ~0.06 s a frame at 20 px (1.9 s at 100 px, so
+#:    ``--blur 1e9`` would hang a mission).
+#:  - ``motion_blur_px`` 200 px: more than a card's width in the image (~160 px).
+_DEGRADATION_LIMITS = {"noise_sigma": 255.0, "defocus_sigma_px": 20.0, "motion_blur_px": 200.0}
+#: Illumination gain and colour-cast gains: at most 10 (at gain 10 every pixel
+#: brighter than grey 25 saturates; real rooms give 0.5-1.5).
+_MAX_GAIN = 10.0
+#: Angles of the gradient and of the motion blur: |angle| <= 1000 rad (periodic;
+#: a larger value is a unit mistake, e.g. degrees passed as radians ten times over).
+_MAX_ANGLE_RAD = 1000.0
+
+
 @dataclass(frozen=True)
 class Degradation:
     """Seeded sensor and scene degradations applied to a clean frame.
@@ -148,7 +165,9 @@ class Degradation:
     Raises
     ------
     ValueError
-        For a value outside the ranges above.
+        For a value outside the ranges above or the bounds of ``_DEGRADATION_LIMITS``
+        (noise <= 255, defocus <= 20 px, motion blur <= 200 px, gains in (0, 10],
+        |angles| <= 1000 rad), naming the field and its range.
     """
 
     noise_sigma: float = 0.0
@@ -163,33 +182,22 @@ class Degradation:
     noise_bank: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("noise_sigma", "defocus_sigma_px", "motion_blur_px"):
-            v = _finite(f"Degradation.{name}", getattr(self, name))
-            if v < 0:
-                raise ValueError(f"Degradation.{name} must be >= 0, got {v!r}")
-            object.__setattr__(self, name, v)
-        g = _finite("Degradation.gain", self.gain)
-        if g <= 0:
-            raise ValueError(f"Degradation.gain must be > 0, got {g!r}")
-        object.__setattr__(self, "gain", g)
-        gr = _finite("Degradation.gradient", self.gradient)
-        if not 0 <= gr < 2:
-            raise ValueError(f"Degradation.gradient must be in [0, 2), got {gr!r}")
-        object.__setattr__(self, "gradient", gr)
+        for name, high in _DEGRADATION_LIMITS.items():
+            object.__setattr__(self, name, non_negative(f"Degradation.{name}", getattr(self, name),
+                                                        high))
+        object.__setattr__(self, "gain", positive("Degradation.gain", self.gain, _MAX_GAIN))
+        object.__setattr__(self, "gradient", in_range("Degradation.gradient", self.gradient,
+                                                      0.0, 2.0, high_open=True))
         for name in ("gradient_angle_rad", "motion_blur_angle_rad"):
-            object.__setattr__(self, name, _finite(f"Degradation.{name}", getattr(self, name)))
+            object.__setattr__(self, name, in_range(f"Degradation.{name}", getattr(self, name),
+                                                    -_MAX_ANGLE_RAD, _MAX_ANGLE_RAD, unit="rad"))
         cc = self.colour_cast
         if not (isinstance(cc, Sequence) and len(cc) == 3):
             raise ValueError(f"Degradation.colour_cast must be (b, g, r) gains, got {cc!r}")
-        cc = tuple(_finite("Degradation.colour_cast", v) for v in cc)
-        if any(v <= 0 for v in cc):
-            raise ValueError(f"Degradation.colour_cast gains must be > 0, got {cc!r}")
+        cc = tuple(positive("Degradation.colour_cast", v, _MAX_GAIN) for v in cc)
         object.__setattr__(self, "colour_cast", cc)
         for name in ("bayer", "noise_bank"):
-            if not isinstance(getattr(self, name), (bool, np.bool_)):
-                raise ValueError(
-                    f"Degradation.{name} must be True or False, got {getattr(self, name)!r}"
-                )
+            flag(f"Degradation.{name}", getattr(self, name))
 
     @property
     def needs_rng(self) -> bool:

@@ -7,8 +7,8 @@ seed, and runs the guidance state machine (:class:`ceilnav.guidance.Guidance`)
 to ``target``. Guidance sees only the camera frames; the simulator's pose is
 used here, afterwards, to score the run.
 
-:func:`mission_main` is the command ``python -m ceilnav mission --from 2 --to 7``;
-its default run is the paper's Figure 13, 2 -> 1 -> 6 -> 7 on the paper's map.
+The command ``ceilnav mission --from 2 --to 7`` (:mod:`ceilnav.cli.mission`)
+runs it; its default run is the paper's Figure 13, 2 -> 1 -> 6 -> 7 on the paper's map.
 
 Scores
 ------
@@ -29,7 +29,6 @@ References
 from __future__ import annotations
 
 import math
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -50,11 +49,8 @@ from .robot import RobotParams
 __all__ = [
     "MissionResult",
     "run_mission",
-    "format_summary",
-    "mission_main",
     "bench_mission",
     "plan_route",
-    "ProgressBar",
 ]
 
 
@@ -360,66 +356,6 @@ def run_mission(
     )
 
 
-def format_summary(result: MissionResult) -> str:
-    """Human-readable lines: landmarks visited, time, final position and heading errors."""
-    status = "reached" if result.reached else f"NOT reached ({result.reason})"
-    lines = [
-        f"mission {result.start} -> {result.target}: {status}",
-        f"landmarks visited: {' -> '.join(result.visited) if result.visited else '(none)'}"
-        f"   (route map: {' -> '.join(result.planned)})",
-        f"time: {result.time_s:.1f} s simulated, {result.frames} camera frames, "
-        f"path {result.path_length_m:.3f} m",
-    ]
-    if math.isfinite(result.final_position_error_m):
-        lines.append(
-            f"final position error: {1e3 * result.final_position_error_m:.2f} mm, "
-            f"heading error: {result.final_heading_error_deg:+.2f} deg"
-        )
-    if not result.reached and result.detail:
-        lines.append(f"reason: {result.detail}")
-    return "\n".join(lines)
-
-
-class ProgressBar:
-    """A one-line text progress bar (no dependency), redrawn in place on a stream.
-
-    Parameters
-    ----------
-    total : float
-        The value at 100 % (e.g. an estimate of the mission's simulated time).
-    stream : file-like
-        Where to draw (stderr).
-    label : str
-        Text before the bar.
-    width : int
-        Bar width in characters.
-    """
-
-    def __init__(self, total: float, stream, label: str = "", width: int = 30) -> None:
-        self.total = max(float(total), 1e-9)
-        self.stream = stream
-        self.label = label
-        self.width = int(width)
-        self._last = -1
-
-    def __call__(self, value: float) -> None:
-        """Show progress ``value`` (capped below 100 % until :meth:`close`)."""
-        frac = min(max(float(value) / self.total, 0.0), 0.99)
-        filled = int(frac * self.width)
-        if filled == self._last:
-            return
-        self._last = filled
-        bar = "#" * filled + "-" * (self.width - filled)
-        self.stream.write(f"\r{self.label}[{bar}] {value:6.1f} s")
-        self.stream.flush()
-
-    def close(self, value: float) -> None:
-        """Draw the bar full and end the line."""
-        bar = "#" * self.width
-        self.stream.write(f"\r{self.label}[{bar}] {value:6.1f} s\n")
-        self.stream.flush()
-
-
 def _estimated_time_s(route_map, route: list[str], params: RobotParams) -> float:
     """Rough mission time: the legs at V plus about a second per landmark for the servo."""
     legs = 0.0
@@ -427,112 +363,6 @@ def _estimated_time_s(route_map, route: list[str], params: RobotParams) -> float
         la, lb = map_landmark(route_map, a), map_landmark(route_map, b)
         legs += math.hypot(lb.x_m - la.x_m, lb.y_m - la.y_m)
     return legs / params.max_linear_speed_m_s + 1.0 * len(route)
-
-
-def mission_main(
-    from_symbol: str = "2",
-    to_symbol: str = "7",
-    map_path=None,
-    seed: int = 0,
-    json_out: bool = False,
-    plot_path=None,
-    animate_path=None,
-    stream=None,
-    err=None,
-    degradation=None,
-) -> int:
-    """The command ``python -m ceilnav mission --from 2 --to 7 [...]``.
-
-    Prints the landmarks visited in order, the time taken and the final
-    position and heading errors (or, with ``json_out``, one JSON object, see
-    :meth:`MissionResult.to_json_dict`). A progress bar is drawn on ``err``
-    when it is a terminal and ``json_out`` is off.
-
-    Parameters
-    ----------
-    from_symbol, to_symbol : str
-        Start and target landmarks (the paper's Figure 13: 2 and 7).
-    map_path : path, optional
-        A route map file (JSON); the paper's map by default.
-    seed : int
-        Seed of the start heading.
-    json_out : bool
-        Print one JSON object instead of the summary.
-    plot_path, animate_path : path, optional
-        Write the path plot (PNG) and/or an animation (GIF).
-    degradation : ceilnav.camera.Degradation, optional
-        Sensor and lighting effects on every camera frame (see :func:`run_mission`).
-    stream, err : file-like, optional
-        Output and error streams (stdout and stderr by default).
-
-    Returns
-    -------
-    int
-        0 when the target was reached, 1 when the mission stopped short, 2 for a
-        user error (unknown symbol, malformed map, unreachable target), which is
-        reported as one line on ``err``.
-    """
-    import json
-
-    out = sys.stdout if stream is None else stream
-    er = sys.stderr if err is None else err
-
-    def fail(msg: str) -> int:
-        er.write(f"ceilnav mission: error: {msg}\n")
-        er.flush()
-        return 2
-
-    from .routemap import MapError
-    try:
-        rm = _load_map(map_path)
-        route = plan_route(rm, str(from_symbol), str(to_symbol))
-    except FileNotFoundError as exc:
-        return fail(f"map file not found: {exc.filename or map_path}")
-    except (MapError, KeyError, ValueError, OSError) as exc:
-        return fail(_one_line(exc))
-    bar = None
-    if not json_out and getattr(er, "isatty", lambda: False)():
-        bar = ProgressBar(_estimated_time_s(rm, route, RobotParams()), er,
-                          label=f"mission {from_symbol} -> {to_symbol} ")
-    try:
-        result = run_mission(rm, str(from_symbol), str(to_symbol), seed=seed, progress=bar,
-                             degradation=degradation)
-    except (MapError, KeyError, ValueError) as exc:
-        return fail(_one_line(exc))
-    if bar is not None:
-        bar.close(result.time_s)
-    if json_out:
-        out.write(json.dumps(result.to_json_dict()) + "\n")
-    else:
-        out.write(format_summary(result) + "\n")
-    try:
-        if plot_path is not None:
-            import matplotlib.pyplot as plt
-
-            from .figures.guidance import plot_mission_path
-            from .plotting import set_style
-
-            set_style()
-            fig, ax = plt.subplots(figsize=(7, 7))
-            plot_mission_path(result, route_map=rm, ax=ax)
-            fig.savefig(plot_path, dpi=120)
-            plt.close(fig)
-            if not json_out:
-                out.write(f"plot: {plot_path}\n")
-        if animate_path is not None:
-            from .figures.guidance import animate_mission
-
-            animate_mission(result, animate_path, route_map=rm)
-            if not json_out:
-                out.write(f"animation: {animate_path}\n")
-    except (OSError, ValueError) as exc:
-        return fail(f"cannot write output: {_one_line(exc)}")
-    return 0 if result.reached else 1
-
-
-def _one_line(exc: BaseException) -> str:
-    msg = exc.args[0] if (isinstance(exc, KeyError) and exc.args) else str(exc)
-    return " ".join(str(msg).split()) or type(exc).__name__
 
 
 def bench_mission(seed: int = 0, route_map=None, start: str = "2", target: str = "7") -> dict:

@@ -43,11 +43,12 @@ References
 
 from __future__ import annotations
 
-import bisect
+import codecs
+import functools
 import json
-import json.decoder
-import json.scanner
 import math
+import os
+import warnings
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from importlib import resources
@@ -56,22 +57,32 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 
+from . import validate
 from .landmarks import SYMBOLS, Landmark
 
 __all__ = [
     "MapError",
+    "MapWarning",
     "NoRouteError",
+    "MAX_MAP_BYTES",
+    "MAX_COORDINATE_M",
     "RouteRow",
     "RouteMap",
     "positions_from_directions",
     "data_path",
     "paper_map_path",
     "load_paper_map",
-    "table_main",
+    "shipped_map_path",
+    "SHIPPED_MAPS",
 ]
 
 #: Two landmarks closer than this (metres) are rejected as "at the same place".
 _MIN_SEPARATION_M = 1e-3
+#: Largest |x_m|, |y_m| (metres). One map is one building's ceiling and its legs are
+#: a few metres (open-loop limit, see :meth:`RouteMap.check_legs`); 10 km is far past
+#: any building and still leaves float64 a resolution of 2e-12 m, so a larger value
+#: is a typing error (1e300 made the simulated robot drive for ever).
+MAX_COORDINATE_M = 1e4
 
 _LANDMARK_KEYS = ("symbol", "x_m", "y_m", "phi_deg")
 _ROUTE_KEYS = ("current", "targets", "next", "theta_g_deg")
@@ -85,7 +96,21 @@ class NoRouteError(MapError):
     """The route map has no row for a (current, target) pair."""
 
 
+class MapWarning(UserWarning):
+    """A route map that can be driven, but only marginally (a leg short or long for the
+    open-loop model); silenced by the map key ``"accept_marginal_legs": true``.
+    """
+
+
 # -- JSON with line numbers ------------------------------------------------------------
+#: Largest map file read (bytes). A hand-written map of 36 landmarks is < 10 kB;
+#: the cap keeps ``--map /dev/zero`` (or a wrong, huge file) from being read forever.
+MAX_MAP_BYTES = 1 << 20
+#: Deepest nesting of JSON arrays and objects accepted (the format needs 3; notes
+#: may nest a little). Checked by a linear scan before parsing, so no recursion limit.
+MAX_NESTING = 32
+
+
 class _LDict(dict):
     """A JSON object that remembers the line it started on."""
 
@@ -98,61 +123,142 @@ class _LList(list):
     line: int | None = None
 
 
-class _LineDecoder(json.JSONDecoder):
-    """``json.JSONDecoder`` whose objects and arrays carry their line numbers."""
+def _scan_containers(text: str, source: str) -> tuple[list[int], list[int]]:
+    """Lines of every ``{``/``[`` in the order they open and of every ``{`` in the order it closes.
 
-    def __init__(self, text: str, source: str) -> None:
-        super().__init__()
-        self._newlines = [i for i, ch in enumerate(text) if ch == "\n"]
-        self._source = source
-        self.parse_object = self._parse_object
-        self.parse_array = self._parse_array
-        self.scan_once = json.scanner.py_make_scanner(self)
-
-    def _line(self, index: int) -> int:
-        return bisect.bisect_left(self._newlines, index) + 1
-
-    def _parse_object(self, s_and_end, strict, scan_once, object_hook, object_pairs_hook, memo):
-        pairs, end = json.decoder.JSONObject(s_and_end, strict, scan_once, None, list, memo)
-        out = _LDict()
-        out.line = self._line(s_and_end[1] - 1)
-        for key, value in pairs:
-            if key in out:
+    A linear scan that skips strings (with their escapes); it also bounds the
+    nesting depth (:data:`MAX_NESTING`). Malformed text is left to ``json``,
+    which reports line and column.
+    """
+    opened: list[int] = []
+    closed_objects: list[int] = []
+    stack: list[tuple[str, int]] = []
+    line = 1
+    i, n = 0, len(text)
+    while i < n:
+        ch = text[i]
+        if ch == "\n":
+            line += 1
+        elif ch == '"':
+            i += 1
+            while i < n and text[i] != '"':
+                if text[i] == "\\":
+                    i += 1
+                elif text[i] == "\n":
+                    line += 1
+                i += 1
+        elif ch in "{[":
+            if len(stack) >= MAX_NESTING:
                 raise MapError(
-                    f"{self._source}, line {out.line}: key {key!r} appears twice in one object"
+                    f"{source}, line {line}: JSON nested more than {MAX_NESTING} levels deep; "
+                    f"a route map needs 3"
                 )
-            out[key] = value
-        return out, end
+            stack.append((ch, line))
+            opened.append(line)
+        elif ch in "}]" and stack:
+            kind, start = stack.pop()
+            if kind == "{":
+                closed_objects.append(start)
+        i += 1
+    return opened, closed_objects
 
-    def _parse_array(self, s_and_end, scan_once):
-        values, end = json.decoder.JSONArray(s_and_end, scan_once)
-        out = _LList(values)
-        out.line = self._line(s_and_end[1] - 1)
-        return out, end
+
+def _parse_int(digits: str):
+    """JSON integers; one too long for a float becomes inf (refused as not finite later)."""
+    return int(digits) if len(digits) <= 20 else float(digits)
 
 
 def _parse_json(text: str, source: str):
+    """Parse JSON text into :class:`_LDict`/:class:`_LList` that carry their line numbers.
+
+    Uses only the public ``json.loads`` (with ``object_pairs_hook``, which also
+    refuses duplicate keys); the lines come from :func:`_scan_containers`:
+    ``json`` builds objects in the order they close, and a pre-order walk of the
+    result meets containers in the order they open.
+    """
+    opened, closed_objects = _scan_containers(text, source)
+    closing = iter(closed_objects)
+
+    def pairs_hook(pairs):
+        line = next(closing, None)
+        out = _LDict()
+        for key, value in pairs:
+            if key in out:
+                raise MapError(f"{source}, line {line}: key {key!r} appears twice in one object")
+            out[key] = value
+        return out
+
     try:
-        return _LineDecoder(text, source).decode(text)
+        data = json.loads(text, object_pairs_hook=pairs_hook, parse_int=_parse_int)
     except json.JSONDecodeError as exc:
         raise MapError(
             f"{source}, line {exc.lineno}, column {exc.colno}: malformed JSON: {exc.msg}"
         ) from None
+    except (ValueError, RecursionError) as exc:  # e.g. a float literal out of range
+        raise MapError(f"{source}: malformed JSON: {exc}") from None
+    starts = iter(opened)
+
+    def tag(value):
+        if isinstance(value, dict):
+            out = _LDict(value) if not isinstance(value, _LDict) else value
+            out.line = next(starts, None)
+            for k, v in list(out.items()):
+                out[k] = tag(v)
+            return out
+        if isinstance(value, list):
+            out = _LList(value)
+            out.line = next(starts, None)
+            out[:] = [tag(v) for v in out]
+            return out
+        return value
+
+    return tag(data)
 
 
 # -- helpers ---------------------------------------------------------------------------
+def _json_kind(value) -> str:
+    """What a parsed value is, in JSON's words (for messages)."""
+    if isinstance(value, dict):
+        return "a JSON object"
+    if isinstance(value, (list, tuple)):
+        return "a JSON array"
+    if isinstance(value, str):
+        return "a JSON string"
+    if isinstance(value, bool):
+        return f"JSON {str(value).lower()}"
+    if value is None:
+        return "JSON null"
+    if isinstance(value, (int, float)):
+        return f"the JSON number {value!r}"
+    return type(value).__name__
 def _at(source: str, obj, what: str) -> str:
     line = getattr(obj, "line", None)
     return f"{source}, line {line} ({what})" if line is not None else f"{source} ({what})"
 
 
-def _number(value, where: str, key: str) -> float:
+def _number(value, where: str, key: str, limit: float | None = None, unit: str = "") -> float:
+    """A finite number from a map file (``|value| <= limit`` if given), else MapError."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise MapError(f"{where}: {key!r} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise MapError(f"{where}: {key!r} must be a finite number, got {value!r}")
-    return v
+        raise MapError(f"{where}: {key!r} must be a number, got {_short(value)}")
+    try:
+        if limit is None:
+            return validate.finite(repr(key), value)
+        return validate.in_range(repr(key), value, -limit, limit, unit=unit)
+    except ValueError as exc:
+        raise MapError(f"{where}: {exc}") from None
+
+
+def _short(value, n: int = 60) -> str:
+    """``repr(value)`` cut to ``n`` characters (a 400-digit number must not flood a message)."""
+    text = repr(value)
+    return text if len(text) <= n else text[: n - 3] + "..."
+
+
+def _deg_to_rad(angle_deg: float) -> float:
+    """Degrees to radians, reduced modulo 360 first (exactly: ``math.fmod``), so that
+    3.6e18 deg is 0 rad, not the rounding error of a huge radian value.
+    """
+    return math.radians(math.fmod(angle_deg, 360.0))
 
 
 def _symbol(value, where: str, key: str) -> str:
@@ -299,6 +405,7 @@ class RouteMap:
         self._graph.add_nodes_from(self._landmarks)
         for a, b in self._links:
             self._graph.add_edge(a, b, weight=self.distance_m(a, b))
+        self._marginal = self._check_geometry(lines)
         if route_list is None:
             route_list = self._compute_routes()
         self._routes = self._check_routes(route_list)
@@ -307,6 +414,13 @@ class RouteMap:
         self._extras = dict(extras or {})
         for key in ("landmarks", "links", "routes"):
             self._extras.pop(key, None)
+        accept = self._extras.get("accept_marginal_legs", False)
+        if not isinstance(accept, bool):
+            raise MapError(f"{source}: 'accept_marginal_legs' must be true or false, "
+                           f"got {_short(accept)}")
+        if self._marginal and not accept:
+            for msg in self._marginal:
+                warnings.warn(MapWarning(msg), stacklevel=3)
 
     # -- construction --------------------------------------------------------------
     @classmethod
@@ -344,12 +458,12 @@ class RouteMap:
         if not isinstance(data, dict):
             raise MapError(
                 f"{_at(source, data, 'top level')}: a route map is a JSON object with "
-                f"'landmarks' and 'links' and/or 'routes', got {type(data).__name__}"
+                f"'landmarks' and 'links' and/or 'routes', got {_json_kind(data)}"
             )
         if "landmarks" not in data:
             raise MapError(f"{_at(source, data, 'top level')}: missing key 'landmarks'")
         raw_lms = data["landmarks"]
-        if not isinstance(raw_lms, list) or not raw_lms:
+        if not isinstance(raw_lms, (list, tuple)) or not raw_lms:
             raise MapError(
                 f"{_at(source, raw_lms, 'landmarks')}: 'landmarks' must be a non-empty list "
                 f"of objects {{'symbol', 'x_m', 'y_m', 'phi_deg'}}"
@@ -376,15 +490,15 @@ class RouteMap:
                     f"{list(_LANDMARK_KEYS)}"
                 )
             sym = _symbol(entry["symbol"], where, "symbol")
-            x = _number(entry["x_m"], where, "x_m")
-            y = _number(entry["y_m"], where, "y_m")
+            x = _number(entry["x_m"], where, "x_m", MAX_COORDINATE_M, "m")
+            y = _number(entry["y_m"], where, "y_m", MAX_COORDINATE_M, "m")
             phi = _number(entry["phi_deg"], where, "phi_deg")
             lines[("landmark", i)] = getattr(entry, "line", None)
-            landmarks.append(Landmark(sym, x, y, math.radians(phi)))
+            landmarks.append(Landmark(sym, x, y, _deg_to_rad(phi)))
         links = None
         if "links" in data:
             raw = data["links"]
-            if not isinstance(raw, list):
+            if not isinstance(raw, (list, tuple)):
                 raise MapError(
                     f"{_at(source, raw, 'links')}: 'links' must be a list of "
                     f"[symbol, symbol] pairs, got {raw!r}"
@@ -392,7 +506,7 @@ class RouteMap:
             links = []
             for i, pair in enumerate(raw):
                 where = _at(source, pair, f"links[{i}]")
-                if not isinstance(pair, list) or len(pair) != 2:
+                if not isinstance(pair, (list, tuple)) or len(pair) != 2:
                     raise MapError(f"{where}: a link must be a pair [symbol, symbol], got {pair!r}")
                 a = _symbol(pair[0], where, "links")
                 b = _symbol(pair[1], where, "links")
@@ -401,7 +515,7 @@ class RouteMap:
         routes = None
         if "routes" in data:
             raw = data["routes"]
-            if not isinstance(raw, list):
+            if not isinstance(raw, (list, tuple)):
                 raise MapError(
                     f"{_at(source, raw, 'routes')}: 'routes' must be a list of objects "
                     f"{{'current', 'targets', 'next', 'theta_g_deg'}}, got {raw!r}"
@@ -426,7 +540,7 @@ class RouteMap:
                 cur = _symbol(entry["current"], where, "current")
                 nxt = _symbol(entry["next"], where, "next")
                 tg = entry["targets"]
-                if not isinstance(tg, list) or not tg:
+                if not isinstance(tg, (list, tuple)) or not tg:
                     raise MapError(
                         f"{where}: 'targets' must be a non-empty list of symbols, got {tg!r}"
                     )
@@ -435,7 +549,7 @@ class RouteMap:
                 theta_rad = (
                     math.nan
                     if theta is None
-                    else math.radians(_number(theta, where, "theta_g_deg") % 360.0)
+                    else _deg_to_rad(_number(theta, where, "theta_g_deg") % 360.0)
                 )
                 routes.append(RouteRow(cur, targets, nxt, theta_rad, getattr(entry, "line", None)))
         extras = {k: v for k, v in data.items() if k not in ("landmarks", "links", "routes")}
@@ -446,6 +560,9 @@ class RouteMap:
         """A map from JSON text (see the module docstring for the format)."""
         if not isinstance(text, str):
             raise MapError(f"{source}: route map text must be a str, got {type(text).__name__}")
+        if len(text) > MAX_MAP_BYTES:
+            raise MapError(f"{source}: route map text is longer than {MAX_MAP_BYTES} characters")
+        text = text.removeprefix("\ufeff")  # a byte-order mark decoded as text
         return cls.from_dict(_parse_json(text, source), source)
 
     @classmethod
@@ -455,20 +572,38 @@ class RouteMap:
         Parameters
         ----------
         path : str or os.PathLike
-            A JSON file in the format of the module docstring.
+            A JSON file in the format of the module docstring, UTF-8 (a
+            byte-order mark is allowed), at most :data:`MAX_MAP_BYTES` long.
 
         Raises
         ------
         MapError
-            If the file cannot be read, is not valid JSON (line and column
-            given) or describes a map that cannot be driven (line and landmark
-            given).
+            If ``path`` is not a path, the file cannot be read or is too large,
+            is not valid JSON (line and column given) or describes a map that
+            cannot be driven (line and landmark given).
         """
+        if isinstance(path, (bytes, bytearray)) or not isinstance(path, (str, os.PathLike)):
+            raise MapError(
+                f"RouteMap.load expects a path to a JSON file (str or os.PathLike), got "
+                f"{type(path).__name__} {_short(path)}; for JSON text use RouteMap.loads"
+            )
+        if isinstance(path, str) and not path.strip():
+            raise MapError("RouteMap.load: the map path is empty; expected a JSON file name")
         p = Path(path)
         try:
-            text = p.read_text(encoding="utf-8")
+            with open(p, "rb") as fh:
+                raw = fh.read(MAX_MAP_BYTES + 1)
         except OSError as exc:
             raise MapError(f"{p}: cannot read route map: {exc.strerror or exc}") from None
+        if len(raw) > MAX_MAP_BYTES:
+            raise MapError(
+                f"{p}: route map file is larger than {MAX_MAP_BYTES // 1024} KiB; a map of all "
+                f"36 landmarks is a few kB (is this the right file?)"
+            )
+        if raw.startswith(codecs.BOM_UTF8):
+            raw = raw[len(codecs.BOM_UTF8):]  # UTF-8 with a byte-order mark (Windows editors)
+        try:
+            text = raw.decode("utf-8")
         except UnicodeDecodeError as exc:
             raise MapError(f"{p}: route map is not UTF-8 text: {exc.reason}") from None
         return cls.loads(text, source=str(p))
@@ -578,10 +713,106 @@ class RouteMap:
             theta = r.theta_g_rad
             if not math.isfinite(theta):
                 theta = self._theta(r.current, r.next)
+            else:
+                self._check_theta(r, at)
             out.append(
                 RouteRow(r.current, tuple(r.targets), r.next, theta % (2.0 * math.pi), r.line)
             )
         return tuple(out)
+
+    def _link_line(self, lines, a: str, b: str) -> str:
+        for i, pair in enumerate(self._links):
+            if frozenset(pair) == frozenset((a, b)) and lines.get(("link", i)):
+                return f"{self._source}, line {lines[('link', i)]}"
+        return self._source
+
+    def _check_geometry(self, lines) -> tuple[str, ...]:
+        """Refuse links the open-loop model cannot drive; return messages for marginal ones.
+
+        For every link A-B of length L (the paper's camera, ``RobotParams()``,
+        and the default card design; :mod:`ceilnav.openloop`):
+
+        - refused if ``L < 2 r`` (r = :func:`~ceilnav.openloop.card_radius_m`,
+          0.146 m: the two cards would overlap on the ceiling), or if
+          ``L > max_leg_length_m(0.5 deg)`` (16.8 m: even the vision's own
+          heading accuracy would miss the next card);
+        - marginal (a :class:`MapWarning`) if ``L < min_leg_length_m()`` (1.43 m:
+          the current card may still be in view when the next one enters, the
+          paper's leave-then-arrive order of sections 4.1-4.2 is not kept) or
+          ``L > max_leg_length_m(2 deg)`` (4.23 m: the open-loop heading budget
+          of 2 deg would miss the card);
+        - refused if another landmark C lies within ``W/2 - r`` (0.344 m) of the
+          segment A-B: for some start heading the robot would see C whole while
+          driving A -> B and re-localise there.
+
+        For every route row with an explicit theta_g: refused if it differs from
+        the direction to its next landmark by more than
+        ``min(5 deg, max_heading_error_rad(L))`` (the error with which the leg's
+        card still comes whole into view; 3.5 deg for a 2.4 m leg).
+        """
+        lim = _leg_limits()
+        marginal = []
+        syms = list(self._landmarks)
+        xy = {s: np.array([self._landmarks[s].x_m, self._landmarks[s].y_m]) for s in syms}
+        for a, b in self._links:
+            at = self._link_line(lines, a, b)
+            length = self.distance_m(a, b)
+            if length < lim["overlap_m"]:
+                raise MapError(
+                    f"{at}: link {a!r}-{b!r} is {length:.3f} m long; cards closer than "
+                    f"{lim['overlap_m']:.3f} m (two card radii) overlap on the ceiling"
+                )
+            if length > lim["refuse_long_m"]:
+                raise MapError(
+                    f"{at}: link {a!r}-{b!r} is {length:.3f} m long; an open-loop leg longer "
+                    f"than {lim['refuse_long_m']:.2f} m misses its card even with the vision's "
+                    f"0.5 deg heading accuracy (ceilnav.openloop.max_leg_length_m); add a "
+                    f"landmark between them"
+                )
+            if length < lim["short_m"]:
+                marginal.append(
+                    f"{at}: link {a!r}-{b!r} is {length:.3f} m long, shorter than "
+                    f"{lim['short_m']:.2f} m: card {a!r} may still be in view when {b!r} "
+                    f"enters (ceilnav.openloop.min_leg_length_m)"
+                )
+            elif length > lim["long_m"]:
+                marginal.append(
+                    f"{at}: link {a!r}-{b!r} is {length:.3f} m long, longer than "
+                    f"{lim['long_m']:.2f} m: a 2 deg heading error misses card {b!r} "
+                    f"(ceilnav.openloop.max_leg_length_m)"
+                )
+            d_ab = xy[b] - xy[a]
+            for c in syms:
+                if c in (a, b):
+                    continue
+                t = float(np.clip(np.dot(xy[c] - xy[a], d_ab) / (length * length), 0.0, 1.0))
+                dist = float(np.hypot(*(xy[a] + t * d_ab - xy[c])))
+                if dist < lim["pass_under_m"]:
+                    raise MapError(
+                        f"{at}: link {a!r}-{b!r} passes {dist:.3f} m from landmark {c!r} "
+                        f"(less than {lim['pass_under_m']:.3f} m, half the view's width less "
+                        f"a card radius): the robot would see {c!r} whole on the way; link "
+                        f"{a!r}-{c!r} and {c!r}-{b!r} instead"
+                    )
+        return tuple(marginal)
+
+    def _check_theta(self, r: RouteRow, at: str) -> None:
+        """An explicit theta_g must point at the row's next landmark (see ``_check_geometry``)."""
+        lim = _leg_limits()
+        bearing = self._theta(r.current, r.next)
+        off = abs(math.remainder(r.theta_g_rad - bearing, 2.0 * math.pi))
+        tol = min(math.radians(5.0), lim["heading"](self.distance_m(r.current, r.next)))
+        if off > tol:
+            raise MapError(
+                f"{at}: theta_g_deg {_fmt_deg(r.theta_g_deg)} points {math.degrees(off):.1f} deg "
+                f"away from next landmark {r.next!r}, which lies at "
+                f"{_fmt_deg(_deg(bearing))} deg; allowed {math.degrees(tol):.1f} deg"
+            )
+
+    @property
+    def marginal_legs(self) -> tuple[str, ...]:
+        """Messages about legs the open-loop model drives only marginally (empty if none)."""
+        return self._marginal
 
     def _check_chains(self) -> None:
         """Following next hops toward a target must reach it: no loops, no dead ends."""
@@ -835,6 +1066,23 @@ class RouteMap:
         )
 
 
+@functools.cache
+def _leg_limits() -> dict:
+    """The open-loop model's leg limits for the paper's camera and the default cards."""
+    from . import openloop
+
+    r = openloop.card_radius_m()
+    width_m, _ = openloop.RobotParams().field_of_view_m
+    return {
+        "overlap_m": 2.0 * r,
+        "short_m": openloop.min_leg_length_m(card_radius=r),
+        "long_m": float(openloop.max_leg_length_m(math.radians(2.0), card_radius=r)),
+        "refuse_long_m": float(openloop.max_leg_length_m(math.radians(0.5), card_radius=r)),
+        "pass_under_m": width_m / 2.0 - r,
+        "heading": lambda leg_m: float(openloop.max_heading_error_rad(leg_m, card_radius=r)),
+    }
+
+
 def _plain(value):
     """Copy parsed JSON into plain dicts and lists (dropping line bookkeeping)."""
     if isinstance(value, dict):
@@ -942,6 +1190,17 @@ def paper_map_path() -> Path:
     return data_path("paper_map.json")
 
 
+#: Short names of the maps shipped in ``ceilnav/data`` (``--map corridor``).
+SHIPPED_MAPS = {"paper": "paper_map.json", "corridor": "corridor_map.json"}
+
+
+def shipped_map_path(name: str) -> Path:
+    """Path of a shipped map by its short name (:data:`SHIPPED_MAPS`: ``paper``, ``corridor``)."""
+    if name not in SHIPPED_MAPS:
+        raise MapError(f"no shipped map {name!r}; shipped maps are {sorted(SHIPPED_MAPS)}")
+    return data_path(SHIPPED_MAPS[name])
+
+
 def load_paper_map() -> RouteMap:
     """The paper's route map: landmarks 1, 2, 6, 7, 9 and the table of Table 2.
 
@@ -950,41 +1209,3 @@ def load_paper_map() -> RouteMap:
     Shih & Ku (2016), Figure 5 and Table 2.
     """
     return RouteMap.load(paper_map_path())
-
-
-def table_main(map_path=None, computed: bool = False, stream=None, err=None) -> int:
-    """Print a route map's Table 2 (a CLI entry point); a bad map is one line on stderr.
-
-    Parameters
-    ----------
-    map_path : str or os.PathLike, optional
-        A route map file; the paper's map by default.
-    computed : bool
-        Print the table recomputed from the links instead of the file's table.
-    stream, err : text files, optional
-        Where the table and the error go (stdout and stderr by default).
-
-    Returns
-    -------
-    int
-        0 on success, 2 if the map was rejected (the :class:`MapError` message
-        is printed on ``err``, no traceback).
-
-    References
-    ----------
-    Shih & Ku (2016), Table 2.
-    """
-    import sys
-
-    out = stream if stream is not None else sys.stdout
-    bad = err if err is not None else sys.stderr
-    try:
-        m = load_paper_map() if map_path is None else RouteMap.load(map_path)
-        if computed:
-            m = m.with_computed_routes()
-    except MapError as exc:
-        print(f"error: {exc}", file=bad)
-        return 2
-    m.print_table(file=out)
-    return 0
-

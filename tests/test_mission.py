@@ -1,6 +1,5 @@
 """End-to-end missions (ceilnav.mission): route map, camera, vision, recognition, guidance."""
 
-import io
 import json
 import math
 
@@ -8,11 +7,10 @@ import numpy as np
 import pytest
 
 from ceilnav.camera import CeilingCamera
+from ceilnav.cli.mission import format_summary
 from ceilnav.landmarks import Landmark
 from ceilnav.mission import (
     MissionResult,
-    format_summary,
-    mission_main,
     plan_route,
     run_mission,
 )
@@ -119,12 +117,9 @@ def test_hand_written_map_file(tmp_path):
     })
     path = tmp_path / "office.json"
     path.write_text(text)
-    out, err = io.StringIO(), io.StringIO()
-    assert mission_main("K", "P", map_path=path, seed=5, json_out=True, stream=out, err=err) == 0
-    d = json.loads(out.getvalue())
+    d = run_mission(path, "K", "P", seed=5).to_json_dict()  # the CLI run: tests/test_cli.py
     assert d["visited"] == ["K", "P"] and d["reached"]
     assert d["final_position_error_m"] < 0.005
-    assert err.getvalue() == ""  # no progress bar with --json
 
 
 def test_no_landmark_at_startup(paper_map):
@@ -175,57 +170,6 @@ def test_unreachable_target(tmp_path):
     else:
         with pytest.raises((MapError, KeyError, ValueError)):
             run_mission(rm, "A", "D")
-    err = io.StringIO()
-    assert mission_main("A", "D", map_path=path, stream=io.StringIO(), err=err) == 2
-    assert err.getvalue().count("\n") == 1 and "error" in err.getvalue()
-
-
-@pytest.mark.parametrize(
-    "args",
-    [
-        {"from_symbol": "2", "to_symbol": "Q"},  # not on the map
-        {"from_symbol": "X", "to_symbol": "7"},
-        {"from_symbol": "2", "to_symbol": "7", "map_path": "/nonexistent/map.json"},
-    ],
-)
-def test_mission_main_user_errors(args):
-    out, err = io.StringIO(), io.StringIO()
-    assert mission_main(**args, stream=out, err=err) == 2
-    msg = err.getvalue()
-    assert msg.count("\n") == 1 and msg.startswith("ceilnav mission: error:")
-    assert "Traceback" not in msg and out.getvalue() == ""
-
-
-def test_mission_main_malformed_map(tmp_path):
-    path = tmp_path / "bad.json"
-    path.write_text('{"landmarks": [{"symbol": "1", "x_m": 0.0}\n')
-    err = io.StringIO()
-    assert mission_main("1", "2", map_path=path, stream=io.StringIO(), err=err) == 2
-    assert err.getvalue().count("\n") == 1
-
-
-def test_mission_main_failed_mission_exit_status(tmp_path, monkeypatch):
-    # a mission that stops short (the target's card is missing) exits 1, not 0 or 2
-    import ceilnav.mission as mission
-
-    real = mission.run_mission
-
-    def without_target_card(rm, start, target, **kw):
-        scene = [lm for lm in rm.landmarks if lm.symbol != target]
-        return real(rm, start, target, camera=CeilingCamera(scene), **kw)
-
-    monkeypatch.setattr(mission, "run_mission", without_target_card)
-    path = tmp_path / "short.json"
-    path.write_text(json.dumps({
-        "landmarks": [
-            {"symbol": "K", "x_m": 0.0, "y_m": 0.0, "phi_deg": 10},
-            {"symbol": "P", "x_m": 1.5, "y_m": 0.0, "phi_deg": 200},
-        ],
-        "links": [["K", "P"]],
-    }))
-    out = io.StringIO()
-    assert mission_main("K", "P", map_path=path, stream=out, err=io.StringIO()) == 1
-    assert "NOT reached (lost)" in out.getvalue()
 
 
 def test_heading_error_definition(paper_runs):

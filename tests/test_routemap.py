@@ -186,7 +186,7 @@ def test_corridor_map_routes_are_shortest_paths():
         assert _angle_diff_deg(math.degrees(theta), math.degrees(math.atan2(d[1], d[0]))) < 1e-9
     # the side aisle is a real alternative: B reaches G through E, not through C and D
     assert m.path("B", "G") == ["B", "E", "F", "G"]
-    assert m.extras["ceiling_height_m"] == 2.6
+    assert "notes" in m.extras and "ceiling_height_m" not in m.extras  # nothing read it
 
 
 def test_round_trip_preserves_everything(tmp_path):
@@ -335,8 +335,9 @@ def test_valid_table_loads():
 @pytest.mark.parametrize(
     "changes, pattern",
     [
-        ({(1, "next"): "1"}, r"t\.json, lines \[12, 13\]: the routing table loops forever toward "
-         r"target '3': 1 -> 2 -> 1"),
+        ({(1, "next"): "1", (1, "theta_g_deg"): 180},
+         r"t\.json, lines \[12, 13\]: the routing table loops forever toward target '3': "
+         r"1 -> 2 -> 1"),
         ({(0, "next"): "3"}, r"line 12 \(routes\[0\], current landmark '1'\): next landmark '3' "
          r"is not a neighbour of '1'"),
         ({(0, "next"): "X"}, r"line 12 .*next names unknown landmark 'X'"),
@@ -359,7 +360,8 @@ def test_table_rejections(changes, pattern):
 
 def test_loop_is_named_as_a_cycle():
     with pytest.raises(MapError) as err:
-        RouteMap.loads(_dump_lines(_with_routes({(1, "next"): "1"})), source="t.json")
+        RouteMap.loads(_dump_lines(_with_routes({(1, "next"): "1", (1, "theta_g_deg"): 180})),
+                       source="t.json")
     msg = str(err.value)
     assert "loops forever toward target '3'" in msg
     assert "1 -> 2 -> 1" in msg or "2 -> 1 -> 2" in msg
@@ -419,20 +421,3 @@ def test_route_row_and_paths():
                              "theta_g_deg": pytest.approx(349.0)}
 
 
-def test_table_main_prints_or_fails_cleanly(tmp_path):
-    import io
-
-    from ceilnav.routemap import table_main
-
-    out, err = io.StringIO(), io.StringIO()
-    assert table_main(stream=out, err=err) == 0
-    assert "169 deg" in out.getvalue() and err.getvalue() == ""
-    out = io.StringIO()
-    assert table_main(data_path("corridor_map.json"), computed=True, stream=out) == 0
-    assert "(b) Route map landmark orientation" in out.getvalue()
-    bad = _write(tmp_path, '{"landmarks": [}')
-    out, err = io.StringIO(), io.StringIO()
-    assert table_main(bad, stream=out, err=err) == 2
-    lines = err.getvalue().splitlines()
-    assert len(lines) == 1 and "line 1, column 16: malformed JSON" in lines[0]
-    assert out.getvalue() == ""

@@ -1,0 +1,64 @@
+"""Command-line interface: ``ceilnav <command> ...`` (or ``python -m ceilnav <command> ...``).
+
+One module per subcommand (:mod:`.mission`, :mod:`.figures`, :mod:`.route_table`,
+:mod:`.print_landmarks`, :mod:`.recognize`, :mod:`.bench`); :mod:`._common`
+holds the error type, the one error printer, argument types and progress bars;
+:mod:`.readme` regenerates the command outputs quoted in the README.
+
+Every message is one line on stderr, ``ceilnav <command>: error: ...``, never a
+traceback. Exit statuses: 0 success, 1 a negative outcome (the mission stopped
+short of its target), 2 a user error (bad usage, value, map or output path,
+found before the work starts), 3 an internal error (an unexpected exception,
+one line ``ceilnav <command>: internal error: ...``).
+"""
+
+from __future__ import annotations
+
+import sys
+
+from . import bench, figures, mission, print_landmarks, recognize, route_table
+from ._common import EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, Parser, UserError, one_line, say
+
+__all__ = ["main", "build_parser", "UserError"]
+
+_COMMANDS = (figures, mission, recognize, print_landmarks, bench, route_table)
+
+
+def build_parser(prog: str = "ceilnav") -> Parser:
+    """The argument parser with every subcommand (``prog`` is what usage lines show)."""
+    parser = Parser(
+        prog=prog,
+        description="Image-based robot guidance with artificial ceiling landmarks "
+        "(Shih & Ku 2016), reproduced and extended. Exit status: 0 success, 1 the mission "
+        "stopped short, 2 a user error, 3 an internal error.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    sub.required = True
+    for module in _COMMANDS:
+        p = module.add_parser(sub)
+        p.command = p.prog.split()[-1]
+    return parser
+
+
+def main(argv: list[str] | None = None, prog: str = "ceilnav") -> int:
+    """Run the command line; return the exit status (see the module docstring)."""
+    parser = build_parser(prog)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error (2, already printed)
+        return int(exc.code or 0)
+    try:
+        return int(args.func(args) or 0)
+    except UserError as exc:
+        say(args.command, "error", one_line(exc))
+        return EXIT_USAGE
+    except BrokenPipeError:  # output piped into e.g. `head`
+        sys.stderr.close()
+        return EXIT_OK
+    except KeyboardInterrupt:
+        say(args.command, "error", "interrupted")
+        return 130
+    except Exception as exc:  # noqa: BLE001 - the one place that turns a bug into a line
+        say(args.command, "internal error", f"{type(exc).__name__}: {one_line(exc)} "
+            f"(a bug in ceilnav; please report it with the command line)")
+        return EXIT_INTERNAL

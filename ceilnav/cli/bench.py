@@ -1,0 +1,53 @@
+"""``ceilnav bench``: vision time per frame against cv2.aruco, and the mission real-time factor."""
+
+from __future__ import annotations
+
+import argparse
+
+from ._common import EXIT_OK, count_arg, seed_arg
+
+__all__ = ["add_parser", "run", "format_mission_bench"]
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    """Register ``bench`` on the subparsers ``sub``."""
+    p = sub.add_parser(
+        "bench", help="time vision (vs cv2.aruco) and the mission's real-time factor"
+    )
+    p.add_argument("--frames", type=count_arg(1, 10_000), default=40,
+                   help="frames of each kind, 1-10000 (40)")
+    p.add_argument("--repeats", type=count_arg(1, 100), default=5,
+                   help="timing passes over the frames, 1-100 (5)")
+    p.add_argument("--seed", type=seed_arg(), default=0,
+                   help="seed of the frames, 0 <= N < 2**63 (0)")
+    p.add_argument("--no-mission", action="store_true", help="skip the mission benchmark")
+    p.set_defaults(func=run)
+    return p
+
+
+def format_mission_bench(m: dict) -> str:
+    """The lines of :func:`ceilnav.mission.bench_mission`'s record."""
+    return "\n".join([
+        "mission: the paper's 2 -> 7 with camera rendering and vision, one OpenCV thread",
+        f"simulated {m['sim_time_s']:.1f} s in {m['wall_time_s']:.2f} s wall "
+        f"({m['cpu_time_s']:.2f} s CPU), {m['frames']} frames, {m['ms_per_frame']:.2f} ms/frame",
+        f"real-time factor: {m['real_time_factor']:.0f}x wall, "
+        f"{m['cpu_real_time_factor']:.0f}x CPU (target >= 50x)",
+    ])
+
+
+def run(args: argparse.Namespace) -> int:
+    """Time vision, then (unless ``--no-mission``) the paper's mission."""
+    import numpy as np
+
+    from ..experiments import bench_vision, format_bench
+    from ..mission import bench_mission
+
+    print("vision: observe + classify against cv2.aruco on the same frames", flush=True)
+    result = bench_vision(n_frames=args.frames, rng=np.random.default_rng(args.seed),
+                          repeats=args.repeats)
+    print(format_bench(result), flush=True)
+    if not args.no_mission:
+        print()
+        print(format_mission_bench(bench_mission(seed=args.seed)))
+    return EXIT_OK

@@ -1,0 +1,181 @@
+"""``ceilnav mission``: a guided mission with the camera in the loop (default: the paper's 2 -> 7).
+
+Prints the landmarks visited, the time and the final errors (or one JSON
+object with ``--json``); exit status 0 when the target was reached, 1 when
+the robot stopped short (the reason is printed), 2 for a user error, found
+before the run starts (a bad value, map or output path).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from ._common import (
+    EXIT_OK,
+    EXIT_SHORT,
+    UserError,
+    add_progress,
+    float_arg,
+    load_map,
+    one_line,
+    output_file,
+    progress_bar,
+    seed_arg,
+)
+
+__all__ = ["format_summary", "plural", "add_parser", "run"]
+
+#: Formats ``--plot`` can write (matplotlib's savefig), and ``--animate`` (pillow's GIF writer).
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+ANIMATE_SUFFIXES = (".gif",)
+
+#: The Degradation field behind each flag (to name the flag in a refusal; the
+#: bounds themselves live in one place, :class:`ceilnav.camera.Degradation`).
+_FLAGS = {"noise_sigma": "--noise", "gain": "--gain", "defocus_sigma_px": "--blur"}
+
+
+def plural(n: int, word: str) -> str:
+    """``"1 camera frame"``, ``"423 camera frames"``."""
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
+
+
+def format_summary(result) -> str:
+    """Human-readable lines of a :class:`ceilnav.mission.MissionResult`: landmarks
+    visited, time, final position and heading errors, and the reason of a failure.
+    """
+    status = "reached" if result.reached else f"NOT reached ({result.reason})"
+    lines = [
+        f"mission {result.start} -> {result.target}: {status}",
+        f"landmarks visited: {' -> '.join(result.visited) if result.visited else '(none)'}"
+        f"   (route map: {' -> '.join(result.planned)})",
+        f"time: {result.time_s:.1f} s simulated, {plural(result.frames, 'camera frame')}, "
+        f"path {result.path_length_m:.3f} m",
+    ]
+    if math.isfinite(result.final_position_error_m):
+        lines.append(
+            f"final position error: {1e3 * result.final_position_error_m:.2f} mm, "
+            f"heading error: {result.final_heading_error_deg:+.2f} deg"
+        )
+    if not result.reached and result.detail:
+        lines.append(f"reason: {result.detail}")
+    return "\n".join(lines)
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    """Register ``mission`` on the subparsers ``sub``."""
+    p = sub.add_parser(
+        "mission",
+        help="run a guidance mission with the camera in the loop (default: the paper's 2 -> 7)",
+    )
+    p.add_argument("--from", dest="start", default="2", metavar="SYMBOL",
+                   help="start landmark; the robot starts directly under it (2)")
+    p.add_argument("--to", dest="target", default="7", metavar="SYMBOL", help="target landmark (7)")
+    p.add_argument("--map", default=None, metavar="FILE|NAME",
+                   help="route map: a JSON file, or a shipped map by name (paper, corridor); "
+                        "the paper's map of Figure 5 by default")
+    p.add_argument("--force", action="store_true",
+                   help="drive a map whose legs the open-loop model calls marginal")
+    p.add_argument("--seed", type=seed_arg(), default=0,
+                   help="seed of the start heading and the sensor noise, 0 <= N < 2**63 (0)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument("--plot", type=Path, default=None, metavar="OUT.png",
+                   help="write the path plot (.png, .pdf or .svg; .png appended if no extension)")
+    p.add_argument("--animate", type=Path, default=None, metavar="OUT.gif",
+                   help="write an animation of the run (.gif; appended if no extension)")
+    p.add_argument("--noise", type=float_arg(None, None), default=0.0, metavar="SIGMA",
+                   help="sensor noise on every frame, grey levels, 0-255 (0)")
+    p.add_argument("--gain", type=float_arg(None, None), default=1.0,
+                   help="illumination gain, (0, 10] (1)")
+    p.add_argument("--blur", type=float_arg(None, None), default=0.0, metavar="PX",
+                   help="defocus blur sigma, pixels, 0-20 (0)")
+    p.add_argument("--bayer", action="store_true",
+                   help="sample a Bayer mosaic and demosaic it, as the paper's sensor")
+    add_progress(p)
+    p.set_defaults(func=run)
+    return p
+
+
+def _degradation(args):
+    if not (args.noise or args.gain != 1.0 or args.blur or args.bayer):
+        return None
+    from ..camera import Degradation
+
+    try:
+        return Degradation(noise_sigma=args.noise, gain=args.gain,
+                           defocus_sigma_px=args.blur, bayer=args.bayer)
+    except ValueError as exc:
+        msg = one_line(exc)
+        for field, flag in _FLAGS.items():
+            msg = msg.replace(f"Degradation.{field}", flag)
+        raise UserError(msg) from None
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``mission``; every check on the inputs and outputs happens before the run."""
+    from ..mission import _estimated_time_s, plan_route, run_mission
+    from ..robot import RobotParams
+    from ..routemap import MapError
+
+    plot = None if args.plot is None else output_file("--plot", args.plot, PLOT_SUFFIXES, ".png")
+    anim = (None if args.animate is None
+            else output_file("--animate", args.animate, ANIMATE_SUFFIXES, ".gif"))
+    degradation = _degradation(args)
+    rm = load_map("mission", args.map, force=args.force)
+    try:
+        route = plan_route(rm, args.start, args.target)
+    except (MapError, KeyError, ValueError) as exc:
+        raise UserError(one_line(exc)) from None
+    bar = progress_bar(args, _estimated_time_s(rm, route, RobotParams()),
+                       f"mission {args.start} -> {args.target}", "s simulated")
+    last = [0.0]
+
+    def progress(t_s: float) -> None:
+        bar.update(t_s - last[0])
+        last[0] = t_s
+
+    try:
+        result = run_mission(rm, args.start, args.target, seed=args.seed,
+                             progress=progress if bar is not None else None,
+                             degradation=degradation)
+    except (MapError, KeyError, ValueError) as exc:
+        raise UserError(one_line(exc)) from None
+    finally:
+        if bar is not None:
+            bar.close()
+    if args.json:
+        print(json.dumps(result.to_json_dict()))
+    else:
+        print(format_summary(result))
+    if plot is not None:
+        import matplotlib
+
+        matplotlib.use("Agg", force=True)
+        import matplotlib.pyplot as plt
+
+        from ..figures.guidance import plot_mission_path
+        from ..plotting import set_style
+
+        set_style()
+        fig, ax = plt.subplots(figsize=(7, 7))
+        plot_mission_path(result, route_map=rm, ax=ax)
+        try:
+            fig.savefig(plot, dpi=120)
+        except OSError as exc:
+            raise UserError(f"cannot write {plot}: {exc.strerror or exc}") from None
+        finally:
+            plt.close(fig)
+        if not args.json:
+            print(f"plot: {plot}")
+    if anim is not None:
+        from ..figures.guidance import animate_mission
+
+        try:
+            animate_mission(result, anim, route_map=rm)
+        except OSError as exc:
+            raise UserError(f"cannot write {anim}: {exc.strerror or exc}") from None
+        if not args.json:
+            print(f"animation: {anim}")
+    return EXIT_OK if result.reached else EXIT_SHORT

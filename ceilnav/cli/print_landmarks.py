@@ -1,0 +1,75 @@
+"""``ceilnav print-landmarks``: the landmark cards at true scale, as a PDF to print."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ._common import EXIT_OK, UserError, output_file
+
+__all__ = ["add_parser", "run"]
+
+
+def _papers() -> list[str]:
+    from ..landmarks import PAPER_M
+
+    return list(PAPER_M)
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    """Register ``print-landmarks`` on the subparsers ``sub``."""
+    papers = _papers()
+    p = sub.add_parser(
+        "print-landmarks", help="write the 36 landmark cards at true scale on paper pages (PDF)"
+    )
+    p.add_argument("out", type=Path, metavar="OUT.pdf", help="PDF file to write (.pdf)")
+    p.add_argument("--symbols", default=None,
+                   help="only these symbols, each once, e.g. 1269 (all 36)")
+    p.add_argument("--paper", default=papers[0], choices=papers,
+                   help=f"paper size ({papers[0]})")
+    p.add_argument("--no-mirror", action="store_true",
+                   help="print the cards unmirrored (see the page note on mirroring)")
+    p.set_defaults(func=run)
+    return p
+
+
+def _symbols(text: str | None) -> str:
+    from ..landmarks import SYMBOLS
+
+    if text is None:
+        return SYMBOLS
+    if not text:
+        raise UserError("--symbols is empty; give symbols of SYMBOLS, e.g. 1269")
+    dup = sorted({s for s in text if text.count(s) > 1})
+    if dup:
+        raise UserError(f"--symbols {text}: symbol(s) {''.join(dup)} given more than once; "
+                        f"give each symbol once")
+    return text
+
+
+def run(args: argparse.Namespace) -> int:
+    """Check the output, the symbols and that the card fits the paper, then write the PDF."""
+    from ..landmarks import PAPER_M, cards_page_layout, write_cards_pdf
+
+    out = output_file("output file", args.out, (".pdf",), None)
+    symbols = _symbols(args.symbols)
+    try:
+        cards_page_layout(paper=args.paper)
+    except ValueError as exc:
+        fits = []
+        for name in PAPER_M:
+            try:
+                cards_page_layout(paper=name)
+                fits.append(name)
+            except ValueError:
+                pass
+        hint = f"use --paper {fits[0]}" if fits else "no supported paper size is large enough"
+        raise UserError(f"the card design does not fit on {args.paper}: {exc}; {hint}") from None
+    try:
+        path = write_cards_pdf(out, symbols=symbols, mirror=not args.no_mirror, paper=args.paper)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    except OSError as exc:
+        raise UserError(f"cannot write {out}: {exc.strerror or exc}") from None
+    print(path)
+    return EXIT_OK
