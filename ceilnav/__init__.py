@@ -19,7 +19,9 @@ Communications 4, 1-14. Modules, one per concern:
 - :mod:`ceilnav.mission` -- a mission with the camera in the loop (the main job);
 - :mod:`ceilnav.openloop` -- how far an open-loop leg may go;
 - :mod:`ceilnav.experiments` -- the recognition experiments and the benchmark;
-- :mod:`ceilnav.plotting`, :mod:`ceilnav.figures` -- plots and the figure registry.
+- :mod:`ceilnav.plotting`, :mod:`ceilnav.figures` -- plots and the figure registry;
+- :mod:`ceilnav.validate` -- checks of user-supplied values (one place for the messages);
+- :mod:`ceilnav.cli` -- the command line, one module per subcommand (terminal I/O only there).
 
 Heavy dependencies (OpenCV, pymunk, filterpy, matplotlib) are imported only by
 the modules that need them, so ``import ceilnav`` stays light.

@@ -251,3 +251,20 @@ def test_bad_arguments():
         Stripe(0, 0, 0, 0, 0.01)
     with pytest.raises(ValueError, match="uint8"):
         degrade(np.zeros((4, 4)), Degradation())
+
+
+@pytest.mark.parametrize("field, bad, good, message", [
+    ("noise_sigma", 256.0, 255.0, r"Degradation\.noise_sigma must be in \[0, 255\]"),
+    ("defocus_sigma_px", 1e9, 20.0, r"Degradation\.defocus_sigma_px must be in \[0, 20\]"),
+    ("motion_blur_px", 201.0, 200.0, r"Degradation\.motion_blur_px must be in \[0, 200\]"),
+    ("gain", 10.5, 10.0, r"Degradation\.gain must be in \(0, 10\]"),
+    ("gradient_angle_rad", 1e4, -1000.0, r"gradient_angle_rad must be in \[-1000, 1000\] rad"),
+    ("motion_blur_angle_rad", math.inf, 3.0, r"motion_blur_angle_rad must be"),
+    ("colour_cast", (1.0, 11.0, 1.0), (1.0, 10.0, 1.0), r"colour_cast must be in \(0, 10\]"),
+    ("noise_sigma", True, 1.0, r"noise_sigma must be a finite number"),
+])
+def test_degradation_bounds(field, bad, good, message):
+    # a value past the physically meaningful range is refused up front, naming the field
+    with pytest.raises(ValueError, match=message):
+        Degradation(**{field: bad})
+    assert getattr(Degradation(**{field: good}), field) == good  # the bound itself is allowed

@@ -421,3 +421,174 @@ def test_route_row_and_paths():
                              "theta_g_deg": pytest.approx(349.0)}
 
 
+
+
+# -- hardening (issue 7, sections 3 and 4) ------------------------------------------------
+def _two(length_m=1.6, **extra):
+    return {"landmarks": [{"symbol": "K", "x_m": 0.0, "y_m": 0.0, "phi_deg": 10},
+                          {"symbol": "P", "x_m": length_m, "y_m": 0.0, "phi_deg": 200}],
+            "links": [["K", "P"]], **extra}
+
+
+def test_shipped_maps_load_without_warnings():
+    import warnings
+
+    from ceilnav.routemap import SHIPPED_MAPS, shipped_map_path
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for name in SHIPPED_MAPS:
+            m = RouteMap.load(shipped_map_path(name))
+            assert m.marginal_legs == ()
+    assert shipped_map_path("paper") == paper_map_path()
+    with pytest.raises(MapError, match="shipped maps are"):
+        shipped_map_path("office")
+
+
+@pytest.mark.parametrize("path, needle", [
+    (None, "expects a path"), (123, "expects a path"), (b"{}", "expects a path"),
+    ("", "path is empty"), ("  ", "path is empty"),
+])
+def test_load_wants_a_path(path, needle):
+    with pytest.raises(MapError, match=needle):
+        RouteMap.load(path)
+
+
+def test_load_folder_is_a_clear_error(tmp_path):
+    with pytest.raises(MapError, match="cannot read route map"):
+        RouteMap.load(tmp_path)
+
+
+def test_huge_integer_and_deep_nesting_are_map_errors(tmp_path):
+    text = json.dumps(_two()).replace('"x_m": 1.6', '"x_m": 1' + "0" * 400)
+    with pytest.raises(MapError, match="'x_m' must be"):
+        RouteMap.loads(text)
+    text = json.dumps(_two()).replace('"x_m": 1.6', '"x_m": 1' + "0" * 5000)  # > int limit
+    with pytest.raises(MapError, match="'x_m' must be"):
+        RouteMap.loads(text)
+    deep = json.dumps(_two())[:-1] + ', "notes": ' + "[" * 400 + "]" * 400 + "}"
+    with pytest.raises(MapError, match="nested more than 32 levels"):
+        RouteMap.loads(deep)
+    ok = json.dumps(_two(notes=[[["fine"]]]))
+    assert RouteMap.loads(ok).extras["notes"] == [[["fine"]]]
+
+
+def test_map_files_are_capped(tmp_path):
+    from ceilnav.routemap import MAX_MAP_BYTES
+
+    p = tmp_path / "big.json"
+    p.write_text(json.dumps(_two(notes="x" * MAX_MAP_BYTES)))
+    with pytest.raises(MapError, match="larger than 1024 KiB"):
+        RouteMap.load(p)
+    with pytest.raises(MapError, match="larger than 1024 KiB"):
+        RouteMap.load("/dev/zero")
+
+
+def test_bom_is_accepted(tmp_path):
+    p = tmp_path / "bom.json"
+    p.write_bytes(b"\xef\xbb\xbf" + json.dumps(_two()).encode())
+    assert RouteMap.load(p).symbols == ("K", "P")
+    assert RouteMap.loads("\ufeff" + json.dumps(_two())).symbols == ("K", "P")
+
+
+def test_top_level_array_is_named_in_json_terms():
+    with pytest.raises(MapError, match="got a JSON array"):
+        RouteMap.loads("[1, 2]")
+    with pytest.raises(MapError, match="got a JSON string"):
+        RouteMap.loads('"map"')
+
+
+def test_from_dict_accepts_tuples():
+    d = _two()
+    d["links"] = (("K", "P"),)
+    d["landmarks"] = tuple(d["landmarks"])
+    assert RouteMap.from_dict(d).links == (("K", "P"),)
+
+
+def test_line_numbers_without_json_internals():
+    import ceilnav.routemap as rm
+
+    assert "scanner" not in vars(rm) and not hasattr(rm, "_LineDecoder")
+    text = '{\n"landmarks": [\n {"symbol": "K", "x_m": 0, "y_m": 0, "phi_deg": 0},\n' \
+           ' {"symbol": "P", "x_m": 2, "y_m": 0, "phi_deg": "x"}],\n "links": [["K", "P"]]}'
+    with pytest.raises(MapError, match=r"line 4 \(landmarks\[1\], landmark 'P'\)"):
+        RouteMap.loads(text)
+    # brackets and escaped quotes inside strings do not shift the lines
+    text = text.replace('"x"}],', '0}],\n "notes": "a \\" [{ tricky",').replace(
+        '[["K", "P"]]', '[\n["K", "Q"]]')
+    with pytest.raises(MapError, match=r"line 7: links\[0\] 'K'-'Q' names unknown landmark"):
+        RouteMap.loads(text)
+
+
+@pytest.mark.parametrize("phi_deg, expect_deg", [(3.6e18, 0.0), (1e300, 1e300 % 360.0),
+                                                 (-720.0, 0.0), (725.0, 5.0), (335.0, 335.0)])
+def test_phi_is_reduced_before_radians(phi_deg, expect_deg):
+    d = _two()
+    d["landmarks"][0]["phi_deg"] = phi_deg
+    m = RouteMap.from_dict(d)
+    assert m.landmark("K").phi_rad == pytest.approx(math.radians(expect_deg), abs=1e-15)
+    if phi_deg == 3.6e18:
+        assert m.landmark("K").phi_rad == 0.0  # exactly
+
+
+def test_positions_are_bounded():
+    with pytest.raises(MapError, match=r"'x_m' must be in \[-10000, 10000\] m"):
+        RouteMap.from_dict(_two(1e300))
+    with pytest.raises(MapError, match=r"'y_m' must be in"):
+        d = _two()
+        d["landmarks"][1]["y_m"] = -2e4
+        RouteMap.from_dict(d)
+
+
+def test_theta_g_must_point_at_the_next_landmark():
+    def table(theta):
+        return _two(2.0, routes=[
+            {"current": "K", "targets": ["P"], "next": "P", "theta_g_deg": theta},
+            {"current": "P", "targets": ["K"], "next": "K", "theta_g_deg": 180}])
+
+    with pytest.raises(MapError, match=r"theta_g_deg 180 points 180\.0 deg away from next "
+                                       r"landmark 'P', which lies at 0 deg"):
+        RouteMap.from_dict(table(180))
+    # tolerance min(5 deg, max heading error of the leg): 4.2 deg for 2 m
+    assert RouteMap.from_dict(table(4.0)).next_hop("K", "P")[0] == "P"
+    assert RouteMap.from_dict(table(-4.0)).next_hop("K", "P")[0] == "P"
+    with pytest.raises(MapError, match=r"allowed 4\.2 deg"):
+        RouteMap.from_dict(table(4.5))
+    paper = load_paper_map()  # its rows are as printed and within 0.03 deg of the positions
+    assert paper.routes_given
+
+
+def test_link_passing_under_another_card_is_refused():
+    lms = [Landmark(s, x, y, 0.0) for s, x, y in (("A", 0, 0), ("B", 2, 0.3), ("C", 4, 0))]
+    with pytest.raises(MapError, match=r"link 'A'-'C' passes 0\.300 m from landmark 'B'"):
+        RouteMap.from_links(lms, [("A", "B"), ("B", "C"), ("A", "C")])
+    far = [Landmark(s, x, y, 0.0) for s, x, y in (("A", 0, 0), ("B", 2, 0.4), ("C", 4, 0))]
+    assert len(RouteMap.from_links(far, [("A", "B"), ("B", "C"), ("A", "C")]).links) == 3
+
+
+def test_leg_lengths_against_the_open_loop_model():
+    import warnings
+
+    from ceilnav import openloop
+    from ceilnav.routemap import MapWarning
+
+    r = openloop.card_radius_m()
+    lo, hi = openloop.min_leg_length_m(), openloop.max_leg_length_m(math.radians(2.0))
+    with pytest.raises(MapError, match="overlap on the ceiling"):
+        RouteMap.from_dict(_two(0.05))
+    with pytest.raises(MapError, match="misses its card even with the vision's 0.5 deg"):
+        RouteMap.from_dict(_two(openloop.max_leg_length_m(math.radians(0.5)) + 0.01))
+    for length in (2 * r + 0.01, lo - 0.01, hi + 0.01):
+        with pytest.warns(MapWarning, match=f"{length:.3f} m long"):
+            m = RouteMap.from_dict(_two(length))
+        assert len(m.marginal_legs) == 1
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            RouteMap.from_dict(_two(length, accept_marginal_legs=True))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert RouteMap.from_dict(_two(lo + 0.01)).marginal_legs == ()
+        assert RouteMap.from_dict(_two(hi - 0.01)).marginal_legs == ()
+    with pytest.raises(MapError, match="accept_marginal_legs"):
+        RouteMap.from_dict(_two(accept_marginal_legs="yes"))
+    assert issubclass(MapWarning, UserWarning)

@@ -34,9 +34,11 @@ def build_parser(prog: str = "ceilnav") -> Parser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
+    parser.commands = {}
     for module in _COMMANDS:
         p = module.add_parser(sub)
         p.command = p.prog.split()[-1]
+        parser.commands[p.command] = p
     return parser
 
 
@@ -44,7 +46,9 @@ def main(argv: list[str] | None = None, prog: str = "ceilnav") -> int:
     """Run the command line; return the exit status (see the module docstring)."""
     parser = build_parser(prog)
     try:
-        args = parser.parse_args(argv)
+        args, extra = parser.parse_known_args(argv)
+        if extra:  # reported by the subcommand, so the message carries its name
+            parser.commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:  # --help (0) or a usage error (2, already printed)
         return int(exc.code or 0)
     try:

@@ -76,7 +76,7 @@ def _number(name: str, text: str) -> float:
         raise ValueError(f"{name} must be a number, got {text!r}") from None
 
 
-def seed_arg() -> callable:
+def seed_arg():
     """A seed: whole number in [0, 2**63)."""
     return _arg(validate.seed, "seed")
 
@@ -170,8 +170,9 @@ def load_map(command: str, map_arg: str | None, force: bool | None):
         raise UserError(one_line(exc)) from None
     marginal = [str(w.message) for w in caught if issubclass(w.category, MapWarning)]
     if marginal and force is False:
-        raise UserError(f"{marginal[0]}; {len(marginal)} marginal leg(s) in all: pass --force "
-                        f"or set \"accept_marginal_legs\": true in the map to drive it anyway")
+        more = f" (and {len(marginal) - 1} more)" if len(marginal) > 1 else ""
+        raise UserError(f"{marginal[0]}{more}; pass --force or set \"accept_marginal_legs\": "
+                        f"true in the map to drive it anyway")
     for msg in marginal:
         say(command, "warning", msg)
     return rm

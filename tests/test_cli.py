@@ -1,0 +1,323 @@
+"""The command line through ``python -m ceilnav`` in a subprocess: exit statuses, one-line
+errors (never a traceback), inputs and outputs checked before the work."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+from ceilnav.cli import readme
+from ceilnav.cli.mission import format_summary
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "ceilnav", *map(str, args)],
+                          capture_output=True, text=True, cwd=cwd, timeout=600)
+
+
+def one_error(res, rc=2, *needles, command=None):
+    """rc as expected, exactly one stderr line with the house prefix, no traceback."""
+    assert res.returncode == rc, (res.returncode, res.stderr)
+    assert "Traceback" not in res.stderr
+    lines = res.stderr.splitlines()
+    assert len(lines) == 1, lines
+    if command is not None:
+        assert lines[0].startswith(f"ceilnav {command}: ")
+    for n in needles:
+        assert n in lines[0], (n, lines[0])
+    return lines[0]
+
+
+def write_map(tmp_path, data, name="m.json"):
+    p = tmp_path / name
+    p.write_text(data if isinstance(data, str) else json.dumps(data))
+    return p
+
+
+def two(length_m=1.6, **extra):
+    return {"landmarks": [{"symbol": "K", "x_m": 0.0, "y_m": 0.0, "phi_deg": 10},
+                          {"symbol": "P", "x_m": length_m, "y_m": 0.0, "phi_deg": 200}],
+            "links": [["K", "P"]], **extra}
+
+
+# -- section 3: seeds and counts name their flag -------------------------------------------
+@pytest.mark.parametrize("args, flag", [
+    (["recognize", "--seed", "-1", "--quick"], "--seed"),
+    (["bench", "--seed", "-3", "--no-mission", "--frames", "2"], "--seed"),
+    (["mission", "--seed", "-1"], "--seed"),
+    (["mission", "--seed", str(2**63)], "--seed"),
+    (["mission", "--seed", "1.5"], "--seed"),
+    (["bench", "--frames", "0", "--no-mission"], "--frames"),
+    (["bench", "--frames", "100000000", "--no-mission"], "--frames"),
+    (["bench", "--repeats", "1000", "--no-mission"], "--repeats"),
+])
+def test_bad_numbers_name_the_flag(args, flag):
+    line = one_error(run(*args), 2, flag, command=args[0])
+    assert line.startswith(f"ceilnav {args[0]}: error: argument {flag}:")
+
+
+def test_unknown_command_and_usage_errors_are_one_line():
+    one_error(run("bogus"), 2, "invalid choice")
+    one_error(run("mission", "--no-such-flag"), 2, "--no-such-flag", command="mission")
+
+
+# -- section 2: every input bounded, refused up front ----------------------------------------
+@pytest.mark.parametrize("args, needle", [
+    (["--blur", "1e9"], "--blur must be in [0, 20]"),
+    (["--blur", "nan"], "--blur"),
+    (["--noise", "300"], "--noise must be in [0, 255]"),
+    (["--noise", "-1"], "--noise"),
+    (["--gain", "0"], "--gain must be in (0, 10]"),
+    (["--gain", "1e6"], "--gain"),
+])
+def test_degradation_flags_are_bounded(args, needle):
+    res = run("mission", *args)
+    one_error(res, 2, needle, command="mission")
+    assert res.stdout == ""  # refused before the run
+
+
+def test_far_landmark_is_refused_at_load(tmp_path):
+    far = write_map(tmp_path, two(1e300))
+    one_error(run("mission", "--map", far, "--from", "K", "--to", "P"), 2,
+              "'x_m' must be in [-10000, 10000] m", command="mission")
+    ten_km = write_map(tmp_path, two(1e4), "ten_km.json")
+    one_error(run("mission", "--map", ten_km, "--from", "K", "--to", "P"), 2,
+              "misses its card", command="mission")
+
+
+# -- section 3: map files that used to crash ----------------------------------------------
+@pytest.mark.parametrize("text, needle", [
+    ('{"landmarks": [{"symbol": "K", "x_m": 1' + "0" * 400 + ', "y_m": 0, "phi_deg": 0}],'
+     ' "links": []}', "'x_m' must be"),
+    ('{"notes": ' + "[" * 400 + "]" * 400 + ', "landmarks": []}', "nested more than"),
+    ("[1, 2]", "got a JSON array"),
+    ('{"landmarks": [}', "line 1, column 16: malformed JSON"),
+])
+def test_bad_map_files_are_one_line(tmp_path, text, needle):
+    p = write_map(tmp_path, text)
+    one_error(run("route-table", "--map", p), 2, needle, command="route-table")
+    one_error(run("mission", "--map", p), 2, needle, command="mission")
+
+
+def test_map_size_is_capped():
+    one_error(run("route-table", "--map", "/dev/zero"), 2, "larger than 1024 KiB",
+              command="route-table")
+
+
+def test_empty_and_missing_map_paths(tmp_path):
+    one_error(run("route-table", "--map", ""), 2, "path is empty", command="route-table")
+    one_error(run("mission", "--map", tmp_path / "none.json"), 2, "cannot read route map",
+              command="mission")
+    one_error(run("mission", "--map", tmp_path), 2, "cannot read route map", command="mission")
+
+
+def test_bom_map_is_accepted(tmp_path):
+    p = tmp_path / "bom.json"
+    p.write_bytes(b"\xef\xbb\xbf" + json.dumps(two()).encode())
+    res = run("route-table", "--map", p)
+    assert res.returncode == 0 and res.stderr == "" and "K" in res.stdout
+
+
+def test_route_table_prints_or_fails_cleanly(tmp_path):
+    res = run("route-table")
+    assert res.returncode == 0 and "169 deg" in res.stdout and res.stderr == ""
+    res = run("route-table", "--map", "corridor", "--computed")
+    assert res.returncode == 0 and "(b) Route map landmark orientation" in res.stdout
+    bad = write_map(tmp_path, '{"landmarks": [\n')
+    res = run("route-table", "--map", bad)
+    one_error(res, 2, "line 2", command="route-table")
+    assert res.stdout == ""
+
+
+def test_huge_phi_is_reduced_before_radians(tmp_path):
+    d = two()
+    d["landmarks"][0]["phi_deg"] = 3.6e18
+    res = run("route-table", "--map", write_map(tmp_path, d))
+    assert res.returncode == 0
+    assert res.stdout.splitlines()[-1].split()[2:] == ["0", "deg", "200", "deg"]
+
+
+# -- section 4: undrivable maps refused, marginal ones warned ---------------------------------
+def test_theta_g_pointing_away_is_refused(tmp_path):
+    d = two(2.0)
+    d["routes"] = [{"current": "K", "targets": ["P"], "next": "P", "theta_g_deg": 180},
+                   {"current": "P", "targets": ["K"], "next": "K"}]
+    one_error(run("mission", "--map", write_map(tmp_path, d), "--from", "K", "--to", "P"), 2,
+              "points 180.0 deg away from next landmark 'P'", command="mission")
+
+
+def test_link_under_another_card_is_refused(tmp_path):
+    d = {"landmarks": [{"symbol": s, "x_m": x, "y_m": 0.0, "phi_deg": 0}
+                       for s, x in (("A", 0.0), ("B", 2.0), ("C", 4.0))],
+         "links": [["A", "B"], ["B", "C"], ["A", "C"]]}
+    one_error(run("mission", "--map", write_map(tmp_path, d), "--from", "A", "--to", "C"), 2,
+              "link 'A'-'C' passes 0.000 m from landmark 'B'", command="mission")
+
+
+def test_cards_overlapping_are_refused(tmp_path):
+    one_error(run("route-table", "--map", write_map(tmp_path, two(0.05))), 2,
+              "overlap on the ceiling", command="route-table")
+
+
+def test_marginal_leg_needs_force(tmp_path):
+    p = write_map(tmp_path, two(1.0))
+    res = run("mission", "--map", p, "--from", "K", "--to", "P")
+    one_error(res, 2, "shorter than 1.43 m", "--force", command="mission")
+    assert res.stdout == ""
+    res = run("mission", "--map", p, "--from", "K", "--to", "P", "--force", "--no-progress")
+    line = one_error(res, 0, "shorter than 1.43 m", command="mission")
+    assert line.startswith("ceilnav mission: warning:") and "reached" in res.stdout
+    res = run("route-table", "--map", p)  # a command that does not drive only warns
+    assert res.returncode == 0 and len(res.stderr.splitlines()) == 1 and "warning" in res.stderr
+    quiet = write_map(tmp_path, two(1.0, accept_marginal_legs=True), "quiet.json")
+    res = run("route-table", "--map", quiet)
+    assert res.returncode == 0 and res.stderr == ""
+
+
+# -- section 3: exit statuses mean one thing ---------------------------------------------------
+def test_mission_exit_statuses(tmp_path):
+    res = run("mission", "--no-progress")
+    assert res.returncode == 0 and res.stderr == "" and ": reached" in res.stdout
+    res = run("mission", "--gain", "0.02", "--no-progress")  # a dark room: stops short
+    assert res.returncode == 1 and res.stderr == ""
+    assert "NOT reached (no_landmark_at_startup)" in res.stdout
+    one_error(run("mission", "--to", "Q"), 2, "'Q'", command="mission")
+    one_error(run("mission", "--from", "X"), 2, "'X'", command="mission")
+    islands = write_map(tmp_path, {
+        "landmarks": [{"symbol": "A", "x_m": 0.0, "y_m": 0.0, "phi_deg": 0},
+                      {"symbol": "B", "x_m": 2.0, "y_m": 0.0, "phi_deg": 90},
+                      {"symbol": "C", "x_m": 0.0, "y_m": 5.0, "phi_deg": 45},
+                      {"symbol": "D", "x_m": 2.0, "y_m": 5.0, "phi_deg": 135}],
+        "links": [["A", "B"], ["C", "D"]]})
+    one_error(run("mission", "--map", islands, "--from", "A", "--to", "D"), 2,
+              command="mission")
+
+
+def test_hand_written_map_json_run(tmp_path):
+    res = run("mission", "--map", write_map(tmp_path, two()), "--from", "K", "--to", "P",
+              "--seed", "5", "--json")
+    assert res.returncode == 0 and res.stderr == ""
+    d = json.loads(res.stdout)
+    assert d["visited"] == ["K", "P"] and d["reached"] and d["final_position_error_m"] < 0.005
+
+
+def test_internal_error_is_rc_3_and_one_line():
+    code = ("import sys, ceilnav.cli.route_table as rt\n"
+            "def boom(*a, **k):\n    raise RuntimeError('simulated bug')\n"
+            "rt.load_map = boom\n"
+            "from ceilnav.cli import main\nsys.exit(main(['route-table']))\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    line = one_error(res, 3, "internal error: RuntimeError: simulated bug",
+                     command="route-table")
+    assert "error" in line
+
+
+def test_usage_names_how_it_was_run():
+    res = run("--help")
+    assert res.returncode == 0 and res.stdout.startswith("usage: python -m ceilnav")
+    script = "import sys; from ceilnav.cli import main; sys.exit(main())"  # the console script
+    res = subprocess.run([sys.executable, "-c", script, "mission", "--help"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0 and res.stdout.startswith("usage: ceilnav mission")
+
+
+# -- section 6: outputs checked before the work ------------------------------------------------
+@pytest.mark.parametrize("flag, value, needle", [
+    ("--plot", "{tmp}/", "is a folder"),
+    ("--plot", "{tmp}", "is a folder"),
+    ("--plot", "{tmp}/missing/p.png", "does not exist"),
+    ("--plot", "{tmp}/p.jpg", "unsupported extension '.jpg'"),
+    ("--animate", "{tmp}/a.mp4", "unsupported extension '.mp4'"),
+    ("--animate", "{tmp}/a.xyz", "expected .gif"),
+])
+def test_outputs_checked_before_the_run(tmp_path, flag, value, needle):
+    res = run("mission", flag, value.format(tmp=tmp_path))
+    one_error(res, 2, needle, command="mission")
+    assert res.stdout == ""  # nothing ran, nothing printed
+
+
+def test_plot_without_extension_gets_png(tmp_path):
+    res = run("mission", "--map", "corridor", "--from", "A", "--to", "B", "--no-progress",
+              "--plot", tmp_path / "noext")
+    assert res.returncode == 0 and res.stderr == ""
+    assert f"plot: {tmp_path / 'noext.png'}" in res.stdout
+    assert (tmp_path / "noext.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_print_landmarks_checks(tmp_path):
+    one_error(run("print-landmarks", tmp_path / "cards.png"), 2, "expected .pdf",
+              command="print-landmarks")
+    one_error(run("print-landmarks", tmp_path / "c.pdf", "--symbols", "1122"), 2,
+              "12 given more than once", command="print-landmarks")
+    one_error(run("print-landmarks", tmp_path / "c.pdf", "--symbols", "1a"), 2, "SYMBOLS",
+              command="print-landmarks")
+    one_error(run("print-landmarks", tmp_path / "c.pdf", "--paper", "B5"), 2, "--paper",
+              command="print-landmarks")
+    res = run("print-landmarks", tmp_path / "a3.pdf", "--symbols", "12", "--paper", "A3")
+    assert res.returncode == 0 and (tmp_path / "a3.pdf").read_bytes().startswith(b"%PDF")
+    assert not (tmp_path / "c.pdf").exists()
+
+
+def test_print_landmarks_names_a_paper_that_fits(tmp_path, monkeypatch, capsys):
+    import ceilnav.landmarks as lm
+    from ceilnav.cli import main
+
+    real = lm.cards_page_layout
+
+    def only_a3(design=lm.DEFAULT_DESIGN, paper="A4", **kw):
+        if paper != "A3":
+            raise ValueError(f"the card does not fit on {paper}")
+        return real(design, paper, **kw)
+
+    monkeypatch.setattr(lm, "cards_page_layout", only_a3)
+    assert main(["print-landmarks", str(tmp_path / "c.pdf")]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "does not fit on A4" in err[0] and "use --paper A3" in err[0]
+
+
+def test_shipped_maps_by_name():
+    res = run("mission", "--map", "corridor", "--from", "A", "--to", "C", "--json")
+    assert res.returncode == 0 and json.loads(res.stdout)["visited"] == ["A", "B", "C"]
+    res = run("route-table", "--map", "paper")
+    assert res.returncode == 0 and "349 deg" in res.stdout
+
+
+def test_figures_command(tmp_path):
+    res = run("figures", "--out", tmp_path, "--only", "kinematics_wheels", "--no-progress")
+    assert res.returncode == 0 and (tmp_path / "kinematics_wheels.png").exists()
+    one_error(run("figures", "--out", tmp_path, "--only", "no_such_figure"), 2,
+              "no_such_figure", "kinematics_frames", command="figures")
+
+
+# -- section 7: the README's quoted outputs are the outputs ------------------------------------
+def test_readme_quoted_outputs_are_current():
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    blocks = readme.quoted_outputs(text)
+    assert [b.args[:1] for b in blocks][:1] == [("mission",)]  # the Quick-start mission
+    for b in blocks:
+        assert readme.run_command(b.args, cwd=ROOT) == b.quoted, (
+            f"README block for `ceilnav {' '.join(b.args)}` is stale: "
+            f"run `python -m ceilnav.cli.readme` to refresh it")
+
+
+def test_readme_refresh_rewrites_a_stale_block(tmp_path):
+    p = tmp_path / "README.md"
+    p.write_text("x\n<!-- output of: ceilnav route-table --map paper -->\n```\nold\n```\ny\n")
+    assert readme.refresh(p, check=True) == ["ceilnav route-table --map paper"]
+    assert "old" in p.read_text()
+    assert readme.refresh(p) == ["ceilnav route-table --map paper"]
+    assert readme.refresh(p, check=True) == [] and "349 deg" in p.read_text()
+
+
+def test_summary_pluralises():
+    res = SimpleNamespace(start="1", target="2", reached=False, reason="lost", visited=("1",),
+                          planned=("1", "2"), time_s=0.1, frames=1, path_length_m=0.0,
+                          final_position_error_m=float("nan"), detail="gone")
+    text = format_summary(res)
+    assert "1 camera frame," in text and "frames" not in text
+    assert "2 camera frames" in format_summary(SimpleNamespace(**{**vars(res), "frames": 2}))
