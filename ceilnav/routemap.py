@@ -29,12 +29,20 @@ File format (JSON)
 - ``routes`` (optional): the rows of Table 2(a); ``theta_g_deg`` may be omitted
   (then computed from the positions). With ``routes`` and no ``links``, the
   links are the (current, next) pairs of the rows.
-- Any other top-level key (``notes``, ``ceiling_height_m``, ``floor_regions``,
-  ...) is kept as it is and written back by :meth:`RouteMap.save`.
+- ``accept_marginal_legs`` (optional, true/false): drive legs the open-loop
+  model calls marginal without a :class:`MapWarning`.
+- Any other top-level key (``notes``, ``floor_regions``, ...) is kept as it is
+  and written back by :meth:`RouteMap.save`.
 
 Unknown keys *inside* a landmark or a route are rejected (a misspelt
 ``theta_g_deg`` must not silently become a computed direction). Every error is
-a :class:`MapError` naming the file, the line and the landmark at fault.
+a :class:`MapError` naming the file, the line and the landmark at fault. Files
+are read up to :data:`MAX_MAP_BYTES`, nesting is bounded (:data:`MAX_NESTING`),
+positions are bounded (:data:`MAX_COORDINATE_M`), angles are reduced modulo 360
+deg before conversion, and the geometry is checked against the open-loop model
+(``RouteMap._check_geometry``: leg lengths, links passing under another card,
+theta_g against the positions). Line numbers come from a small scan of the text
+beside the public ``json.loads``, not from ``json``'s private scanner.
 
 References
 ----------

@@ -592,3 +592,19 @@ def test_leg_lengths_against_the_open_loop_model():
     with pytest.raises(MapError, match="accept_marginal_legs"):
         RouteMap.from_dict(_two(accept_marginal_legs="yes"))
     assert issubclass(MapWarning, UserWarning)
+
+
+def test_readme_quotes_the_map_limits():
+    from pathlib import Path
+
+    from ceilnav.routemap import _leg_limits
+
+    lim = _leg_limits()
+    text = " ".join((Path(__file__).resolve().parents[1] / "README.md").read_text().split())
+    for value, fmt in ((lim["overlap_m"], "shorter than {:.3f} m"),
+                       (lim["refuse_long_m"], "longer than {:.1f} m"),
+                       (lim["pass_under_m"], "within {:.3f} m"),
+                       (lim["short_m"], "link shorter than {:.2f} m"),
+                       (lim["long_m"], "longer than {:.2f} m (a 2°"),
+                       (math.degrees(lim["heading"](2.0)), "e.g. {:.1f}° for a 2 m leg")):
+        assert fmt.format(value) in text, fmt.format(value)
