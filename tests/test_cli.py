@@ -321,3 +321,21 @@ def test_summary_pluralises():
     text = format_summary(res)
     assert "1 camera frame," in text and "frames" not in text
     assert "2 camera frames" in format_summary(SimpleNamespace(**{**vars(res), "frames": 2}))
+
+
+def test_progress_on_stderr_when_not_a_terminal(tmp_path, monkeypatch, capsys):
+    # the bar waits PROGRESS_DELAY_S (2 s) before it appears; with no delay it shows at once,
+    # on a captured (non-terminal) stderr, and --no-progress silences it
+    import ceilnav.cli._common as common
+    from ceilnav.cli import main
+
+    monkeypatch.setattr(common, "PROGRESS_DELAY_S", 0.0)
+    assert main(["mission", "--map", "corridor", "--from", "A", "--to", "B"]) == 0
+    captured = capsys.readouterr()
+    assert "mission A -> B: " in captured.err and "s simulated" in captured.err
+    assert captured.out.startswith("mission A -> B: reached")
+    assert main(["figures", "--out", str(tmp_path), "--only", "kinematics_wheels"]) == 0
+    assert "figures: " in capsys.readouterr().err
+    assert main(["mission", "--map", "corridor", "--from", "A", "--to", "B",
+                 "--no-progress"]) == 0
+    assert capsys.readouterr().err == ""
