@@ -326,6 +326,8 @@ def test_summary_pluralises():
 def test_progress_on_stderr_when_not_a_terminal(tmp_path, monkeypatch, capsys):
     # the bar waits PROGRESS_DELAY_S (2 s) before it appears; with no delay it shows at once,
     # on a captured (non-terminal) stderr, and --no-progress silences it
+    import matplotlib
+
     import ceilnav.cli._common as common
     from ceilnav.cli import main
 
@@ -334,7 +336,8 @@ def test_progress_on_stderr_when_not_a_terminal(tmp_path, monkeypatch, capsys):
     captured = capsys.readouterr()
     assert "mission A -> B: " in captured.err and "s simulated" in captured.err
     assert captured.out.startswith("mission A -> B: reached")
-    assert main(["figures", "--out", str(tmp_path), "--only", "kinematics_wheels"]) == 0
+    with matplotlib.rc_context():  # the figure style must not leak into later tests
+        assert main(["figures", "--out", str(tmp_path), "--only", "kinematics_wheels"]) == 0
     assert "figures: " in capsys.readouterr().err
     assert main(["mission", "--map", "corridor", "--from", "A", "--to", "B",
                  "--no-progress"]) == 0

@@ -136,3 +136,17 @@ def test_cli_recognize_quick(capsys):
 def test_figure_registry_rejects_bad_names():
     with pytest.raises(ValueError):
         figures.register("bad name/with slash")
+
+
+def test_cli_lives_in_the_cli_package():
+    # argument parsing, *_main functions and terminal formatting live in ceilnav/cli only
+    import ceilnav.mission as mission
+    import ceilnav.routemap as routemap
+
+    pyproject = (ROOT / "pyproject.toml").read_text()
+    assert '[project.scripts]\nceilnav = "ceilnav.cli:main"\n' in pyproject
+    for module in (mission, routemap):
+        assert not [n for n in vars(module) if n.endswith("_main") or n == "ProgressBar"]
+    for path in (ROOT / "ceilnav").rglob("*.py"):
+        if "cli" not in path.relative_to(ROOT / "ceilnav").parts:
+            assert "import argparse" not in path.read_text(), path
