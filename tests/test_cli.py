@@ -172,8 +172,9 @@ def test_marginal_leg_needs_force(tmp_path):
     res = run("mission", "--map", p, "--from", "K", "--to", "P", "--force", "--no-progress")
     line = one_error(res, 0, "shorter than 1.43 m", command="mission")
     assert line.startswith("ceilnav mission: warning:") and "reached" in res.stdout
-    res = run("route-table", "--map", p)  # a command that does not drive only warns
-    assert res.returncode == 0 and len(res.stderr.splitlines()) == 1 and "warning" in res.stderr
+    for extra in ([], ["--computed"]):  # a command that does not drive only warns, once
+        res = run("route-table", "--map", p, *extra)
+        one_error(res, 0, "warning", command="route-table")
     quiet = write_map(tmp_path, two(1.0, accept_marginal_legs=True), "quiet.json")
     res = run("route-table", "--map", quiet)
     assert res.returncode == 0 and res.stderr == ""

@@ -102,8 +102,9 @@ def add_progress(p: argparse.ArgumentParser) -> None:
 def progress_bar(args, total: float | None, desc: str, unit: str):
     """A tqdm bar on stderr, or None with ``--no-progress``.
 
-    Shown after :data:`PROGRESS_DELAY_S`; redrawn every 0.1 s on a terminal and
-    every 5 s otherwise (a log file gets a line every 5 s, not a flood).
+    Shown after :data:`PROGRESS_DELAY_S` and redrawn every 0.1 s on a terminal;
+    otherwise first drawn after 5 s and redrawn every 5 s (a log file gets a line
+    every 5 s, not a flood).
     """
     if not getattr(args, "progress", False):
         return None

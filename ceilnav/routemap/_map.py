@@ -443,10 +443,16 @@ class RouteMap(_MapChecks):
         return out
 
     def with_computed_routes(self) -> RouteMap:
-        """The same landmarks and links, with the table recomputed from the links."""
-        return RouteMap.from_links(
-            self.landmarks, self._links, self._extras, source=self._source
-        )
+        """The same landmarks and links, with the table recomputed from the links.
+
+        The links are this map's, so their marginal legs were warned about when it
+        was made; they are not warned about again (``marginal_legs`` still lists them).
+        """
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", MapWarning)
+            return RouteMap.from_links(
+                self.landmarks, self._links, self._extras, source=self._source
+            )
 
     # -- Table 2 -------------------------------------------------------------------
     def table_rows(self) -> list[dict]:
