@@ -18,9 +18,10 @@ from ._base import _MIN_SEPARATION_M, MapError, RouteRow, _deg, _fmt_deg, _symbo
 def _leg_limits() -> dict:
     """The open-loop model's leg limits for the paper's camera and the default cards."""
     from .. import openloop
+    from ..robot import RobotParams
 
     r = openloop.card_radius_m()
-    width_m, _ = openloop.RobotParams().field_of_view_m
+    width_m, _ = RobotParams().field_of_view_m
     return {
         "overlap_m": 2.0 * r,
         "short_m": openloop.min_leg_length_m(card_radius=r),
