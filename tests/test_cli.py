@@ -343,3 +343,44 @@ def test_progress_on_stderr_when_not_a_terminal(tmp_path, monkeypatch, capsys):
     assert main(["mission", "--map", "corridor", "--from", "A", "--to", "B",
                  "--no-progress"]) == 0
     assert capsys.readouterr().err == ""
+
+
+# -- issue 9: the physics sandbox from the command line ---------------------------------
+@pytest.mark.parametrize("floor", ["tile", "carpet"])
+def test_mission_on_the_physics_sandbox(floor):
+    res = run("mission", "--sim", "physics", "--floor", floor, "--json", "--no-progress")
+    assert res.returncode == 0, res.stderr
+    data = json.loads(res.stdout)
+    assert data["reached"] and data["visited"] == ["2", "1", "6", "7"]
+    assert data["final_position_error_m"] < 5e-3
+    assert len(data["slip_m"]) == 3 and min(data["slip_m"]) > 0
+    assert data["lost_steps"] == [0, 0, 0]
+
+
+@pytest.mark.parametrize("floor", ["wet", "ice"])
+def test_slippery_floors_are_outcomes_not_crashes(floor):
+    res = run("mission", "--sim", "physics", "--floor", floor, "--no-progress")
+    assert res.returncode == 1, res.stderr                # stopped short: a real outcome
+    assert "NOT reached" in res.stdout and "wheel slip:" in res.stdout
+    assert "Traceback" not in res.stderr
+
+
+def test_trapezoidal_profile_servos_out_low_friction():
+    res = run("mission", "--sim", "physics", "--mu", "0.3", "--profile", "trapezoidal",
+              "--json", "--no-progress")
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["final_position_error_m"] < 5e-3
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--floor", "wet"], "--floor needs --sim physics"),
+    (["--sim", "physics", "--mu", "3"], "--mu"),
+    (["--sim", "physics", "--floor", "lava"], "--floor"),
+    (["--sim", "physics", "--floor", "tile", "--mu", "0.5"], "not allowed with"),
+    (["--sim", "physics", "--wheel-radius-error", "50"], "--wheel-radius-error"),
+    (["--sim", "physics", "--payload-offset", "1,2"], "--payload-offset"),
+    (["--sim", "physics", "--payload-offset", "0.25,0.25", "--payload-kg", "20"], "tip over"),
+    (["--sim", "physics", "--profile", "sine"], "--profile"),
+])
+def test_physics_flags_are_checked_before_the_run(args, needle):
+    one_error(run("mission", *args), 2, needle, command="mission")

@@ -62,6 +62,10 @@ def format_summary(result) -> str:
             f"final position error: {1e3 * result.final_position_error_m:.2f} mm, "
             f"heading error: {result.final_heading_error_deg:+.2f} deg{where}"
         )
+    if result.slip_m is not None:
+        slip = ", ".join(f"{1e3 * v:.1f}" for v in result.slip_m)
+        lost = ", ".join(str(int(v)) for v in result.lost_steps)
+        lines.append(f"wheel slip: {slip} mm; lost steps: {lost} (wheels 1, 2, 3)")
     if not result.reached and result.detail:
         lines.append(f"reason: {result.detail}")
     return "\n".join(lines)
@@ -96,9 +100,86 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="defocus blur sigma, pixels, 0-20 (0)")
     p.add_argument("--bayer", action="store_true",
                    help="sample a Bayer mosaic and demosaic it, as the paper's sensor")
+    p.add_argument("--profile", choices=("rectangular", "trapezoidal"), default="rectangular",
+                   help="velocity profile of the relative moves (eq. 13): the paper's "
+                        "rectangular one, or trapezoidal at 0.5 m/s^2 (rectangular)")
+    phys = p.add_argument_group("physics sandbox (with --sim physics)")
+    phys.add_argument("--sim", choices=("kinematic", "physics"), default="kinematic",
+                      help="kinematic: exact, no slip (default); physics: the pymunk sandbox "
+                           "with wheel slip and lost steps")
+    floor = phys.add_mutually_exclusive_group()
+    floor.add_argument("--floor", choices=("tile", "carpet", "wet", "ice"), default=None,
+                       help="floor preset (default: the map's \"floor\" key, else tile)")
+    floor.add_argument("--mu", type=float_arg(0.0, 2.0), default=None,
+                       help="a uniform floor with this friction coefficient, 0-2")
+    phys.add_argument("--payload-offset", type=_pair_arg, default=None, metavar="X,Y",
+                      help="put a payload of --payload-kg at X,Y metres in the robot frame")
+    phys.add_argument("--payload-kg", type=float_arg(0.0, 20.0), default=3.0,
+                      help="payload mass for --payload-offset, kg, 0-20 (3)")
+    phys.add_argument("--wheel-radius-error", type=_radius_arg, default=None, metavar="PCT",
+                      help="true wheel radius off by PCT %% (one value for all wheels, or "
+                           "P1,P2,P3), each within +-20")
     add_progress(p)
     p.set_defaults(func=run)
     return p
+
+
+def _pair_arg(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        x, y = (float(v) for v in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y in metres, got {text!r}") from None
+    if not all(math.isfinite(v) and abs(v) <= 0.3 for v in (x, y)):
+        raise argparse.ArgumentTypeError(f"X and Y must be within +-0.3 m, got {text!r}")
+    return (x, y)
+
+
+def _radius_arg(text: str) -> tuple[float, float, float]:
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected PCT or P1,P2,P3, got {text!r}") from None
+    if len(vals) == 1:
+        vals *= 3
+    if len(vals) != 3 or not all(math.isfinite(v) and abs(v) <= 20 for v in vals):
+        raise argparse.ArgumentTypeError(
+            f"expected one or three percentages within +-20, got {text!r}")
+    return tuple(v / 100.0 for v in vals)
+
+
+def _simulator(args, rm):
+    """The simulator factory the flags ask for (None: the kinematic default)."""
+    physics_flags = {"--floor": args.floor, "--mu": args.mu,
+                     "--payload-offset": args.payload_offset,
+                     "--wheel-radius-error": args.wheel_radius_error}
+    if args.sim != "physics":
+        used = [flag for flag, value in physics_flags.items() if value is not None]
+        if used:
+            raise UserError(f"{used[0]} needs --sim physics")
+        return None
+    import functools
+
+    from ..sim.floor import Floor, floor_from_map
+    from ..sim.physics import BodyParams, PhysicsSimulator
+
+    try:
+        if args.mu is not None:
+            floor = Floor.uniform(args.mu)
+        elif args.floor is not None:
+            floor = Floor.preset(args.floor)
+        else:
+            floor = floor_from_map(rm) or Floor()
+        kw = {}
+        if args.payload_offset is not None:
+            kw.update(payload_kg=args.payload_kg, payload_offset_m=args.payload_offset)
+        if args.wheel_radius_error is not None:
+            kw.update(wheel_radius_error=args.wheel_radius_error)
+        body = BodyParams(**kw)
+        PhysicsSimulator(None, body=body, floor=floor)  # refuse a tipping payload now
+    except ValueError as exc:
+        raise UserError(one_line(exc)) from None
+    return functools.partial(PhysicsSimulator, body=body, floor=floor)
 
 
 def _degradation(args):
@@ -127,6 +208,13 @@ def run(args: argparse.Namespace) -> int:
             else output_file("--animate", args.animate, ANIMATE_SUFFIXES, ".gif"))
     degradation = _degradation(args)
     rm = load_map("mission", args.map, force=args.force)
+    simulator = _simulator(args, rm)
+    guidance = None
+    if args.profile == "trapezoidal":
+        from ..guidance import GuidanceParams
+        from ..motors import MotionProfile
+
+        guidance = GuidanceParams(profile=MotionProfile(accel_m_s2=0.5))
     try:
         route = plan_route(rm, args.start, args.target)
     except (MapError, KeyError, ValueError) as exc:
@@ -142,7 +230,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = run_mission(rm, args.start, args.target, seed=args.seed,
                              progress=progress if bar is not None else None,
-                             degradation=degradation)
+                             degradation=degradation, simulator=simulator, guidance=guidance)
     except (MapError, KeyError, ValueError) as exc:
         raise UserError(one_line(exc)) from None
     finally:
