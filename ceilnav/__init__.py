@@ -19,6 +19,7 @@ Communications 4, 1-14. Modules, one per concern:
 - :mod:`ceilnav.mission` -- a mission with the camera in the loop (the main job);
 - :mod:`ceilnav.openloop` -- how far an open-loop leg may go;
 - :mod:`ceilnav.experiments` -- the recognition experiments and the benchmark;
+- :mod:`ceilnav.studies` -- many independent trials on one core, a process pool or a cluster;
 - :mod:`ceilnav.plotting`, :mod:`ceilnav.figures` -- plots and the figure registry.
 
 Heavy dependencies (OpenCV, pymunk, filterpy, matplotlib) are imported only by

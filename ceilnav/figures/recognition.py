@@ -6,23 +6,24 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .. import experiments as ex
+from ..experiments.settings import (
+    PAPER_SEED,
+    REJECTION_PER_KIND,
+    REJECTION_SEED,
+    SWEEP_ORIENTATIONS,
+    SWEEP_SEED,
+)
 from ..landmarks import SYMBOLS
 from ..plotting import get_ax
-from ..recognition import TemplateTable
 from ..vision import observe
 from . import register
 
 __all__ = [
-    "SWEEP_SEED",
-    "SWEEP_ORIENTATIONS",
-    "PAPER_SEED",
-    "REJECTION_SEED",
     "plot_table1",
     "plot_confusion",
     "plot_sweep",
     "plot_rejection",
     "sweep_figure",
-    "scale_invariant_sweep",
     "table1_figure",
     "confusion_figure",
     "rejection_figure",
@@ -33,16 +34,6 @@ __all__ = [
 #: (kind, level) of the example views: clean, and where the two methods part.
 VIEW_CONDITIONS = (("noise", 0.0), ("noise", 64.0), ("blur", 6.5), ("gain", 0.1),
                    ("gain", 3.0), ("scale", 1.05), ("partial", 0.1))
-
-#: Seed and size of the sweeps behind the figures (the notebook uses the same).
-SWEEP_SEED = 2026
-SWEEP_ORIENTATIONS = 3
-#: Seed of the paper's experiment behind the confusion figure.
-PAPER_SEED = 360
-#: Seed of the rejection experiment behind its figure.
-REJECTION_SEED = 17
-#: Scenes per non-landmark kind in the rejection figure.
-REJECTION_PER_KIND = 12
 
 _METHOD_STYLE = {
     "ceilnav": {"color": "tab:blue", "label": "ceilnav card"},
@@ -155,27 +146,6 @@ def sweep_figure(ours, aruco=None, extra=None):
     fig, ax = plt.subplots(figsize=(6.4, 3.8))
     plot_sweep(ours, aruco, ax, extra=extra)
     return fig
-
-
-def scale_invariant_sweep(table=None):
-    """The scale sweep of the figures with ``TemplateTable(..., scale_invariant=True)``.
-
-    Parameters
-    ----------
-    table : ceilnav.recognition.TemplateTable, optional
-        Whose templates to use (default: :func:`ceilnav.experiments.default_table`);
-        the new table has the default options apart from ``scale_invariant``.
-
-    Returns
-    -------
-    ceilnav.experiments.SweepResult
-        Drawn with :data:`SWEEP_SEED` and :data:`SWEEP_ORIENTATIONS`, paired with the
-        ``recognition_scale`` sweep.
-    """
-    base = ex.default_table() if table is None else table
-    si = TemplateTable(base.templates, scale_invariant=True)
-    return ex.degradation_sweep("scale", rng=np.random.default_rng(SWEEP_SEED),
-                                n_orientations=SWEEP_ORIENTATIONS, table=si)
 
 
 def plot_rejection(result, axes=None):
@@ -351,7 +321,7 @@ def fig_gain():
 def fig_scale():
     """Scale sweep, with the scale-invariant templates as a third curve."""
     return _sweep_fig("scale", extra={"ceilnav, scale-invariant templates":
-                                      scale_invariant_sweep()})
+                                      ex.scale_invariant_sweep()})
 
 
 @register("recognition_offset",
