@@ -156,7 +156,11 @@ def run_trials(
     workers : int, optional
         Without an executor: run on a :class:`~concurrent.futures.ProcessPoolExecutor`
         of this many processes, created and shut down here. Neither given: serial,
-        in this process.
+        in this process. The processes are started by ``forkserver`` (``spawn``
+        where there is none), never ``fork``, which can hang a child of a process
+        whose OpenCV threads are running; so, as on macOS and Windows, the trial
+        must be importable and a script must guard its entry point with
+        ``if __name__ == "__main__":``.
     progress : bool
         Show a ``tqdm`` progress bar on stderr.
     chunk_size : int, optional
@@ -211,9 +215,14 @@ def run_trials(
         if executor is not None:
             return _run_on(executor, trial, items, bar, chunk_size, max_pending,
                            getattr(executor, "_max_workers", None) or os.cpu_count() or 1)
+        import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        with ProcessPoolExecutor(max_workers=workers, initializer=_one_opencv_thread) as pool:
+        # never "fork": a child forked while the parent's OpenCV thread pool runs can hang
+        methods = multiprocessing.get_all_start_methods()
+        context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                 initializer=_one_opencv_thread) as pool:
             return _run_on(pool, trial, items, bar, chunk_size, max_pending, workers)
     finally:
         bar.close()

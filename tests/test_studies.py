@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from ceilnav import experiments as ex
+from ceilnav.recognition import TemplateTable
 from ceilnav.studies import TrialError, run_trials
-
 
 TRIAL_FIELDS = ("truth", "predicted", "distance_m", "detected", "level", "orientation_rad",
                 "n_spurious", "complete", "true_distance_m")
@@ -178,3 +178,22 @@ def test_a_dask_cluster_gives_the_serial_records():
                                        executor=executor, **scenes)
     assert records == run_trials(draw, range(12), seed=9, progress=False)
     assert same_trials(serial.trials, on_dask.trials)
+
+
+def test_rejection_and_leave_one_out_tables_are_the_same_on_threads():
+    base = ex.default_table()
+
+    def uniform(templates):  # a local function: the tables are made here, not in the workers
+        return TemplateTable(templates, threshold_m=base.threshold_m)
+
+    kw = dict(n_per_symbol=1, symbols="FPGO", base_table=base, make_table=uniform)
+    serial = ex.unknown_landmark_experiment(np.random.default_rng(0), **kw)
+    with ThreadPoolExecutor(max_workers=2) as threads:
+        threaded = ex.unknown_landmark_experiment(np.random.default_rng(0), executor=threads,
+                                                  **kw)
+        rej_kw = dict(n_per_kind=1, damage_levels=(0.5,), symbols="7K")
+        rej = ex.rejection_experiment(np.random.default_rng(4), executor=threads, **rej_kw)
+    assert same_trials(serial, threaded) and serial.rejected.all()
+    rej_serial = ex.rejection_experiment(np.random.default_rng(4), **rej_kw)
+    assert same_trials(rej.non_landmarks, rej_serial.non_landmarks)
+    assert same_trials(rej.damaged, rej_serial.damaged)
