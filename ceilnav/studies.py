@@ -80,19 +80,24 @@ def _one_opencv_thread() -> None:
         cv2.setNumThreads(1)
 
 
-def _run_chunk(trial: Callable, items: list, parent_pid: int) -> list:
-    """Run ``trial`` on ``(index, config, seed_sequence)`` items; return their records.
+def _run_chunk(trial: Callable, start: int, configs: list, root: tuple, parent_pid: int) -> list:
+    """Run ``trial`` on ``configs``, which are ``configs[start:start + len]`` of the study.
 
-    In a process other than the caller's (a process pool, a Dask worker) OpenCV
-    is first limited to one thread; in the caller's own process (serial, a
-    thread pool) its setting is left alone.
+    Trial ``start + k`` gets the generator of the study's child ``start + k``, made
+    here from the root ``(entropy, spawn_key, pool_size)`` exactly as
+    :meth:`numpy.random.SeedSequence.spawn` makes it. In a process other than the
+    caller's (a process pool, a Dask worker) OpenCV is first limited to one
+    thread; in the caller's own process (serial, a thread pool) its setting is
+    left alone.
     """
     if os.getpid() != parent_pid:
         _one_opencv_thread()
+    entropy, spawn_key, pool_size = root
     records = []
-    for index, config, seq in items:
+    for index, config in enumerate(configs, start):
+        child = np.random.SeedSequence(entropy, spawn_key=(*spawn_key, index), pool_size=pool_size)
         try:
-            records.append(trial(config, np.random.default_rng(seq)))
+            records.append(trial(config, np.random.default_rng(child)))
         except Exception as exc:
             raise TrialError(
                 f"trial {_trial_name(trial)} failed on configs[{index}] = {config!r}: "
@@ -101,21 +106,23 @@ def _run_chunk(trial: Callable, items: list, parent_pid: int) -> list:
     return records
 
 
-def _seed_sequence(seed) -> np.random.SeedSequence:
-    if isinstance(seed, np.random.SeedSequence):
-        return seed
-    if isinstance(seed, (bool, np.bool_)) or isinstance(seed, np.random.Generator):
+def _root(seed) -> tuple:
+    """(entropy, spawn_key, pool_size) of ``SeedSequence(seed)`` (or of a SeedSequence)."""
+    if isinstance(seed, (bool, np.bool_, np.random.Generator)):
+        seq = None
+    elif isinstance(seed, np.random.SeedSequence):
+        seq = seed
+    else:
+        try:
+            seq = np.random.SeedSequence(seed)
+        except (TypeError, ValueError):
+            seq = None
+    if seq is None:
         raise ValueError(
             f"seed must be an int >= 0, a sequence of them or a numpy.random.SeedSequence, "
             f"got {seed!r}"
         )
-    try:
-        return np.random.SeedSequence(seed)
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"seed must be an int >= 0, a sequence of them or a numpy.random.SeedSequence, "
-            f"got {seed!r}"
-        ) from None
+    return seq.entropy, tuple(seq.spawn_key), seq.pool_size
 
 
 def _positive(name: str, value) -> int | None:
@@ -148,8 +155,10 @@ def run_trials(
         Small picklable configurations, one trial each.
     seed : int, sequence of int or numpy.random.SeedSequence
         Trial ``i`` gets ``numpy.random.default_rng(children[i])`` with
-        ``children = SeedSequence(seed).spawn(len(configs))`` (a SeedSequence
-        passed in is spawned as it is: pass a fresh one to repeat a study).
+        ``children = SeedSequence(seed).spawn(len(configs))``. A SeedSequence
+        stands for its entropy and spawn key: the children are those of a fresh
+        copy, so passing the same one repeats the study. Children are made in
+        the workers, one chunk at a time.
     executor : concurrent.futures.Executor, optional
         Where to run: a thread or process pool, ``client.get_executor()`` of
         ``dask.distributed``, ... It is used, not shut down.
@@ -190,7 +199,7 @@ def run_trials(
     """
     if not callable(trial):
         raise ValueError(f"trial must be callable as trial(config, rng), got {trial!r}")
-    seq = _seed_sequence(seed)
+    root = _root(seed)
     workers = _positive("workers", workers)
     chunk_size = _positive("chunk_size", chunk_size)
     max_pending = _positive("max_pending", max_pending)
@@ -199,7 +208,6 @@ def run_trials(
                          "pool; an executor brings its own workers)")
     configs = list(configs)
     n = len(configs)
-    items = list(zip(range(n), configs, seq.spawn(n), strict=True))
 
     from tqdm import tqdm
 
@@ -208,12 +216,12 @@ def run_trials(
     try:
         if executor is None and workers is None:
             records = []
-            for item in items:
-                records.extend(_run_chunk(trial, [item], os.getpid()))
+            for index, config in enumerate(configs):
+                records.extend(_run_chunk(trial, index, [config], root, os.getpid()))
                 bar.update(1)
             return records
         if executor is not None:
-            return _run_on(executor, trial, items, bar, chunk_size, max_pending,
+            return _run_on(executor, trial, configs, root, bar, chunk_size, max_pending,
                            getattr(executor, "_max_workers", None) or os.cpu_count() or 1)
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
@@ -223,16 +231,16 @@ def run_trials(
         context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
         with ProcessPoolExecutor(max_workers=workers, mp_context=context,
                                  initializer=_one_opencv_thread) as pool:
-            return _run_on(pool, trial, items, bar, chunk_size, max_pending, workers)
+            return _run_on(pool, trial, configs, root, bar, chunk_size, max_pending, workers)
     finally:
         bar.close()
 
 
-def _run_on(executor, trial, items, bar, chunk_size, max_pending, n_workers) -> list:
-    """Submit ``items`` in chunks, at most ``max_pending`` at a time; records in order."""
+def _run_on(executor, trial, configs, root, bar, chunk_size, max_pending, n_workers) -> list:
+    """Submit ``configs`` in chunks, at most ``max_pending`` at a time; records in order."""
     from concurrent.futures import FIRST_COMPLETED, wait
 
-    n = len(items)
+    n = len(configs)
     if chunk_size is None:
         chunk_size = max(1, min(_MAX_DEFAULT_CHUNK, math.ceil(n / (4 * n_workers))))
     if max_pending is None:
@@ -247,8 +255,8 @@ def _run_on(executor, trial, items, bar, chunk_size, max_pending, n_workers) -> 
                 start = next(starts, None)
                 if start is None:
                     break
-                chunk = items[start:start + chunk_size]
-                pending[executor.submit(_run_chunk, trial, chunk, parent)] = start
+                chunk = configs[start:start + chunk_size]
+                pending[executor.submit(_run_chunk, trial, start, chunk, root, parent)] = start
             if not pending:
                 return records
             done, _ = wait(pending, return_when=FIRST_COMPLETED)

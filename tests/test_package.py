@@ -24,7 +24,7 @@ def test_ruff_lint_passes():
 
 def test_library_modules_do_not_import_matplotlib():
     mods = ["camera", "experiments", "features", "guidance", "landmarks", "mission", "motors",
-            "openloop", "recognition", "routemap", "sim", "vision"]
+            "openloop", "recognition", "routemap", "sim", "studies", "vision"]
     code = (
         "import importlib, sys\n"
         f"for m in {mods!r}: importlib.import_module('ceilnav.' + m)\n"

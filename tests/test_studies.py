@@ -46,6 +46,13 @@ def test_records_follow_the_configs_and_the_per_config_seed_sequence():
         rng = np.random.default_rng(child)
         assert record[1:] == (float(rng.normal()), int(rng.integers(1 << 30)))
     assert run_trials(draw, configs, seed=12, progress=False) != records
+    used = np.random.SeedSequence(11)
+    used.spawn(3)  # a SeedSequence stands for its entropy and key, not for its spawn count
+    assert run_trials(draw, configs, seed=used, progress=False) == records
+    study = np.random.SeedSequence(11).spawn(2)[1]  # one study of several
+    children = study.spawn(len(configs))
+    assert [r[1] for r in run_trials(draw, configs, seed=study, progress=False)] == [
+        float(np.random.default_rng(c).normal()) for c in children]
     assert run_trials(draw, [], seed=11, progress=False) == []
 
 
