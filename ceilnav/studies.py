@@ -15,6 +15,8 @@ not images). Then::
 
     records = run_trials(trial, configs, seed=7)               # serial
     records = run_trials(trial, configs, seed=7, workers=4)    # 4 processes
+    with process_pool(4) as pool:                              # several studies, one pool
+        records = run_trials(trial, configs, seed=7, executor=pool)
     with distributed.Client(cluster) as client:                # a cluster
         records = run_trials(trial, configs, seed=7, executor=client.get_executor())
 
@@ -33,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["run_trials", "TrialError"]
+__all__ = ["run_trials", "process_pool", "TrialError"]
 
 #: Chunks in flight per worker: enough to keep every worker busy while results come back.
 _PENDING_PER_WORKER = 2
@@ -133,6 +135,36 @@ def _positive(name: str, value) -> int | None:
     return int(value)
 
 
+def process_pool(workers: int):
+    """A :class:`~concurrent.futures.ProcessPoolExecutor` for studies: one OpenCV thread each.
+
+    The processes are started by ``forkserver`` (``spawn`` where there is
+    none), never ``fork``, which can hang a child of a process whose OpenCV
+    threads are running; so, as on macOS and Windows, trials must be importable
+    (module-level) and a script must guard its entry point with
+    ``if __name__ == "__main__":``. Use it as a context manager, or shut it down.
+
+    Parameters
+    ----------
+    workers : int
+        Number of processes, >= 1.
+
+    Returns
+    -------
+    concurrent.futures.ProcessPoolExecutor
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    workers = _positive("workers", workers)
+    if workers is None:
+        raise ValueError("workers must be an int >= 1, got None")
+    methods = multiprocessing.get_all_start_methods()
+    context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                               initializer=_one_opencv_thread)
+
+
 def run_trials(
     trial: Callable[[Any, np.random.Generator], Any],
     configs: Iterable,
@@ -163,13 +195,10 @@ def run_trials(
         Where to run: a thread or process pool, ``client.get_executor()`` of
         ``dask.distributed``, ... It is used, not shut down.
     workers : int, optional
-        Without an executor: run on a :class:`~concurrent.futures.ProcessPoolExecutor`
-        of this many processes, created and shut down here. Neither given: serial,
-        in this process. The processes are started by ``forkserver`` (``spawn``
-        where there is none), never ``fork``, which can hang a child of a process
-        whose OpenCV threads are running; so, as on macOS and Windows, the trial
-        must be importable and a script must guard its entry point with
-        ``if __name__ == "__main__":``.
+        Without an executor: run on a :func:`process_pool` of this many
+        processes, created and shut down here (to run several studies on one
+        pool, make it once and pass it as ``executor``). Neither given: serial,
+        in this process.
     progress : bool
         Show a ``tqdm`` progress bar on stderr.
     chunk_size : int, optional
@@ -223,14 +252,7 @@ def run_trials(
         if executor is not None:
             return _run_on(executor, trial, configs, root, bar, chunk_size, max_pending,
                            getattr(executor, "_max_workers", None) or os.cpu_count() or 1)
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-
-        # never "fork": a child forked while the parent's OpenCV thread pool runs can hang
-        methods = multiprocessing.get_all_start_methods()
-        context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                                 initializer=_one_opencv_thread) as pool:
+        with process_pool(workers) as pool:
             return _run_on(pool, trial, configs, root, bar, chunk_size, max_pending, workers)
     finally:
         bar.close()

@@ -1,6 +1,7 @@
 """ceilnav.studies.run_trials: order, determinism on any executor, errors, progress, batching."""
 
 import functools
+import io
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -10,7 +11,7 @@ import pytest
 
 from ceilnav import experiments as ex
 from ceilnav.recognition import TemplateTable
-from ceilnav.studies import TrialError, run_trials
+from ceilnav.studies import TrialError, process_pool, run_trials
 
 TRIAL_FIELDS = ("truth", "predicted", "distance_m", "detected", "level", "orientation_rad",
                 "n_spurious", "complete", "true_distance_m")
@@ -64,7 +65,11 @@ def test_same_records_serial_process_pool_and_threads():
         threaded = run_trials(draw, configs, seed=5, executor=threads, progress=False)
         chunked = run_trials(draw, configs, seed=5, executor=threads, chunk_size=4,
                              max_pending=2, progress=False)
+    with process_pool(2) as processes:
+        reused = [run_trials(draw, configs, seed=5, executor=processes, progress=False)
+                  for _ in range(2)]
     assert pool == serial and threaded == serial and chunked == serial
+    assert reused == [serial, serial]
 
 
 def test_a_partial_of_a_module_level_function_is_a_trial():
@@ -140,6 +145,8 @@ def test_bad_arguments_are_clear_errors():
         run_trials(draw, [1], seed=0, workers=0)
     with pytest.raises(ValueError, match="trial must be callable"):
         run_trials("draw", [1], seed=0)
+    with pytest.raises(ValueError, match="workers must be"):
+        process_pool(0)
 
 
 def test_studies_import_neither_opencv_nor_tqdm():
@@ -185,6 +192,15 @@ def test_a_dask_cluster_gives_the_serial_records():
                                        executor=executor, **scenes)
     assert records == run_trials(draw, range(12), seed=9, progress=False)
     assert same_trials(serial.trials, on_dask.trials)
+
+
+def test_recognize_main_on_two_workers_prints_the_serial_report():
+    def report(**kw):
+        buf = io.StringIO()
+        assert ex.recognize_main(stream=buf, seed=3, quick=True, **kw) == 0
+        return [line for line in buf.getvalue().splitlines() if not line.startswith("done in")]
+
+    assert report(workers=2) == report()
 
 
 def test_rejection_and_leave_one_out_tables_are_the_same_on_threads():

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..landmarks import SYMBOLS
 from ..recognition import default_table
+from ..studies import process_pool
 from .paper import paper_experiment
 from .rejection import rejection_experiment, unknown_landmark_experiment
 from .sweeps import SWEEPS, sweep_pair
@@ -56,6 +57,9 @@ def recognize_main(stream=None, seed: int = 0, quick: bool = False, *, executor=
     ----------
     Shih & Ku (2016), section 5.1 and Table 1.
     """
+    if workers is not None and executor is None:  # one pool for all the experiments
+        with process_pool(workers) as pool:
+            return recognize_main(stream, seed, quick, executor=pool, progress=progress)
     out = sys.stdout if stream is None else stream
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
