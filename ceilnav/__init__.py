@@ -14,11 +14,17 @@ Communications 4, 1-14. Modules, one per concern:
 - :mod:`ceilnav.features` -- the landmark frame and feature points, eqs. (6)-(8);
 - :mod:`ceilnav.recognition` -- template table, nearest neighbour, pose from a landmark;
 - :mod:`ceilnav.routemap` -- route maps and the next-hop table (Table 2);
-- :mod:`ceilnav.sim` -- the kinematic simulator and the simulator protocol;
+- :mod:`ceilnav.sim` -- the simulator seam (``Robot``/``Simulation``, the shared stepper
+  drive and frame clock), the kinematic simulator, the pymunk physics sandbox
+  (:mod:`ceilnav.sim.physics`) and its vectorised twin (:mod:`ceilnav.sim.batch`);
+- :mod:`ceilnav.estimation`, :mod:`ceilnav.measurement` -- where guidance believes it is
+  (``PoseEstimator``, ``DeadReckoning``) and the landmark measurement model with its Jacobian;
 - :mod:`ceilnav.guidance` -- the state machine of Figure 6;
 - :mod:`ceilnav.mission` -- a mission with the camera in the loop (the main job);
 - :mod:`ceilnav.openloop` -- how far an open-loop leg may go;
+- :mod:`ceilnav.spacing` -- how far apart the cards may be: leg Monte Carlo in the sandbox;
 - :mod:`ceilnav.experiments` -- the recognition experiments and the benchmark;
+- :mod:`ceilnav.studies` -- many independent trials on one core, a process pool or a cluster;
 - :mod:`ceilnav.plotting`, :mod:`ceilnav.figures` -- plots and the figure registry;
 - :mod:`ceilnav.validate` -- checks of user-supplied values (one place for the messages);
 - :mod:`ceilnav.cli` -- the command line, one module per subcommand (terminal I/O only there).
