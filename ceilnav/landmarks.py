@@ -40,41 +40,55 @@ under the ceiling sees the mirror image of this view; see
 
 Design choice (recorded numbers)
 --------------------------------
+The glyphs are the package's own single-stroke sans (``ceilnav/data/stroke_font.json``,
+drawn by :mod:`ceilnav.strokefont`): no OpenCV font is involved, so the cards,
+their centres and templates are the same bit for bit with every OpenCV
+(``tests/test_card_design.py`` pins them). Confusable pairs differ by shape: a
+slashed, narrower 0 against a round O, I with bars against 1 with flag and
+base, a flat-topped 5 against S, B with a stem against 8, a curved 2 against
+Z, D with a stem against O, a 7 with a bar, G with a wide mouth and a bar.
+
 Criterion: the recognition margin, i.e. the smallest nearest-neighbour
 distance between the 36 templates (the paper's delta, the sum of the 1-norms
 of the four feature-point differences, Table 1), computed in the landmark
-frame from a 0.25 mm raster (:func:`design_separation`), subject to
-|F - B| >= 20 mm for every symbol. As a check on robustness we also computed
-the *tolerance*: the error in F or B (mm, worst direction) that moves a
-symbol's features half-way to its nearest neighbour, min over symbols.
+frame from a 0.25 mm raster (:func:`design_separation`, ``min_nn_m``),
+subject to |F - B| >= 20 mm for every symbol, a stroke of at least 10 mm (8
+camera pixels, so that it survives blur at 1.225 mm/px), at least 7 mm of
+yellow between the ink and the card's edge, and at least about 440 mm^2 of
+blue on each side of the bisector for every symbol (so that no feature point
+rests on a sliver of ink). Card 160 x 200 mm portrait, glyph in the lower-left
+(see above). With a first version of the glyphs, 135 random designs (95 with
+the box anywhere, the three fonts, a quarter italic; 40 with it in the
+lower-left, "sans"; stroke 10-16 mm) and coordinate descent from the best;
+then the glyphs of the nearest pairs were reshaped (0 wider, 8 with a smaller
+top loop, W with a full-height middle, G's mouth wider, 7 barred, H's bar
+raised, L's foot shorter) and coordinate descent rerun from four starts.
+Variants with the final glyphs: smallest blue area on one side of the
+bisector (mm^2, 0.5 mm raster, with its symbol), min |F - B| (mm, with its
+symbol), min nearest-neighbour distance (mm, with its pair):
 
-About 2,400 random designs (card 12-22 cm, glyph box, offset, five Hershey
-fonts, stroke 6-22 mm, italic), then a local search, then these variants at
-0.25 mm (min |F-B|, min NN distance, min tolerance, in mm):
+    square 179 mm, glyph centred (the paper's layout)         881 (L)   0.0 (0)    0.0 (6-9)
+    16 x 20 cm, box 100 x 137 at (-16, -24.5), 12 mm          472 (T)  13.2 (7)    8.5 (8-X)
+    default box, stroke 10 mm                                 306 (L)  19.9 (7)    5.0 (H-M)
+    default box, stroke 12 mm                                 360 (L)  20.7 (7)    6.5 (H-M)
+    default box, stroke 14 mm                                 410 (L)  21.6 (7)    8.5 (H-M)
+    default box, stroke 18 mm                                 501 (L)  23.4 (7)   10.1 (H-N)
+    default box, italic                                       609 (T)  31.0 (7)    5.3 (H-N)
+    default box, sans_condensed                               526 (T)  24.7 (7)    4.9 (8-X)
+    default box, sans_wide                                    345 (L)  23.0 (7)    6.9 (H-M)
+    box 97 x 127 at (-24, -18), 15 mm                         334 (L)  21.3 (7)   11.9 (8-S)
+    box 97 x 138 at (-24, -24), 16 mm (DEFAULT)               457 (L)  22.5 (7)   10.7 (8-A)
 
-    square 20 cm, glyph centred (the paper's layout)         0.0   2.6   0.03
-    portrait 14 x 20 cm, glyph at the top, simplex 14 mm    26.4   2.2   0.27
-    landscape 20 x 14 cm, glyph at the left, simplex 14 mm  37.9   2.2   0.28
-    19.5 x 19 cm, glyph upper-left, simplex 13 mm           31.4   5.2   0.77
-    16 x 20 cm, glyph lower-left, simplex 18.5 mm           19.1   5.3   0.80
-    16 x 20 cm, glyph lower-left, duplex 18.5 mm            22.3   5.5   0.88
-    16 x 20 cm, glyph lower-left, plain 18.5 mm             22.2   7.0   1.13
-    16 x 20 cm, glyph lower-left, plain 14 mm               22.1   7.3   1.25
-    16 x 20 cm, glyph lower-left, plain 10 mm               21.9   8.0   1.30
-    16 x 20 cm, glyph lower-left, plain 8 mm                22.1   8.0   1.37
-    16 x 20 cm, glyph lower-left, plain 12 mm (DEFAULT)     22.2   7.7   1.29
-
-Thinner strokes separate slightly better on paper but get fragile under blur
-at 1.225 mm/px (8 mm is 6.5 px), so the default uses 12 mm (about 10 px).
-Default design: card 160 x 200 mm (diagonal 256 mm, well inside the
-0.98 x 0.588 m view at any rotation), glyph box 100 x 137 mm centred at
-(-16, -24.5) mm from the card centre, Hershey "plain" font, 12 mm stroke.
-Its numbers: min |F - B| = 22.2 mm (symbol 7; median about 40 mm),
-min nearest-neighbour distance = 7.7 mm (G-O), min tolerance 1.3 mm (about
-1 px of F or B error). Rendered by the camera (1.225 mm/px, clean) and
-classified against the design's templates with plain hue thresholds, 360
-trials (10 random poses per symbol) are 100 % correct with a median distance
-of 1.4 mm to the own template and a smallest margin of 5.6 mm.
+(A centred glyph makes 6 and 9, 180-degree turns of each other, identical;
+the 97 x 127 box separates best but leaves the L too little ink beyond the
+bisector.) Default design: card 160 x 200 mm (diagonal 256 mm, well inside
+the 0.98 x 0.588 m view at any rotation), glyph box 97 x 138 mm centred at
+(-24, -24) mm from the card centre, font "sans", 16 mm stroke (13 camera
+pixels). Its numbers: min |F - B| = 22.5 mm (symbol 7), min nearest-neighbour
+distance = 10.7 mm (8-A). The previous card, drawn by OpenCV's Hershey
+"plain" font with a 12 mm stroke, had 22.2 mm and 7.7 mm (G-O) under OpenCV
+5.1's outline font and 10.1 mm and 7.5 mm (0-O) under OpenCV 4.12's
+single-stroke glyphs. ``tests/test_landmarks.py`` keeps the default row true.
 
 References
 ----------
@@ -94,17 +108,19 @@ import numpy as np
 
 from .features import HalfPlaneSums, feature_points_from_sums
 from .frames import as_points, robot_to_world, rotation_matrix
+from .strokefont import STROKE_FONTS, glyph_paths, stroke_mask
 
 __all__ = [
     "SYMBOLS",
     "LABEL_NONE",
     "LABEL_YELLOW",
     "LABEL_BLUE",
-    "HERSHEY_FONTS",
+    "STROKE_FONTS",
     "CardDesign",
     "DEFAULT_DESIGN",
     "Landmark",
     "design_separation",
+    "fb_distances_m",
     "cards_page_layout",
     "write_cards_pdf",
     "iter_card_pages",
@@ -119,18 +135,6 @@ SYMBOLS = "0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZ"
 
 #: Label raster values: not card, yellow background, blue glyph.
 LABEL_NONE, LABEL_YELLOW, LABEL_BLUE = 0, 1, 2
-
-#: cv2 Hershey fonts by name (no font files needed).
-HERSHEY_FONTS = {
-    "simplex": cv2.FONT_HERSHEY_SIMPLEX,
-    "plain": cv2.FONT_HERSHEY_PLAIN,
-    "duplex": cv2.FONT_HERSHEY_DUPLEX,
-    "complex": cv2.FONT_HERSHEY_COMPLEX,
-    "triplex": cv2.FONT_HERSHEY_TRIPLEX,
-    "complex_small": cv2.FONT_HERSHEY_COMPLEX_SMALL,
-    "script_simplex": cv2.FONT_HERSHEY_SCRIPT_SIMPLEX,
-    "script_complex": cv2.FONT_HERSHEY_SCRIPT_COMPLEX,
-}
 
 #: Pitch (pixels per metre) of the fine raster behind the design's analytic numbers: 0.25 mm.
 _FINE_PX_PER_M = 4000.0
@@ -174,11 +178,13 @@ class CardDesign:
         Centre of the glyph box (and of the glyph's ink bounding box) in the
         card frame. Off the card centre by design (see module docstring).
     font : str
-        A key of :data:`HERSHEY_FONTS` (cv2 Hershey fonts).
+        A key of :data:`STROKE_FONTS`: the package's own single-stroke fonts
+        (``ceilnav/data/stroke_font.json``, see :mod:`ceilnav.strokefont`).
     stroke_m : float
-        Stroke width of the Hershey glyph.
+        Stroke width of the glyph: the glyph is the union of round-capped
+        capsules of this width along the font's polylines.
     italic : bool
-        Use the italic variant of the Hershey font.
+        Shear the glyph (x += 0.21 y, about 12 degrees).
     glyph_mask : callable, optional
         A user-supplied glyph renderer ``glyph_mask(symbol, height_px, width_px)``
         returning a boolean array of that shape (True = blue) that fills the
@@ -196,10 +202,10 @@ class CardDesign:
 
     width_m: float = 0.16
     height_m: float = 0.20
-    glyph_box_m: tuple[float, float] = (0.100, 0.137)
-    glyph_centre_m: tuple[float, float] = (-0.016, -0.0245)
-    font: str = "plain"
-    stroke_m: float = 0.012
+    glyph_box_m: tuple[float, float] = (0.097, 0.138)
+    glyph_centre_m: tuple[float, float] = (-0.024, -0.024)
+    font: str = "sans"
+    stroke_m: float = 0.016
     italic: bool = False
     glyph_mask: GlyphMaskFn | None = field(default=None, compare=True)
     symbols: str = SYMBOLS
@@ -233,9 +239,9 @@ class CardDesign:
                 f"{self.glyph_box_m} at {self.glyph_centre_m} on a "
                 f"{self.width_m} x {self.height_m} m card"
             )
-        if self.glyph_mask is None and self.font not in HERSHEY_FONTS:
+        if self.glyph_mask is None and self.font not in STROKE_FONTS:
             raise ValueError(
-                f"CardDesign.font must be one of {sorted(HERSHEY_FONTS)}, got {self.font!r}"
+                f"CardDesign.font must be one of {sorted(STROKE_FONTS)}, got {self.font!r}"
             )
         if self.glyph_mask is not None and not callable(self.glyph_mask):
             raise ValueError("CardDesign.glyph_mask must be callable(symbol, height_px, width_px)")
@@ -365,6 +371,18 @@ class CardDesign:
         blue = cv2.resize(blue, (cols, rows), interpolation=cv2.INTER_AREA)
         return card, blue
 
+    def glyph_polylines(self, symbol: str) -> list[np.ndarray]:
+        """Stroke centre lines of the glyph in the card frame (metres), each (N, 2).
+
+        The glyph drawn by :meth:`render_labels` (and printed by
+        :func:`write_cards_pdf`) is the union of round-capped capsules of width
+        ``stroke_m`` along these polylines. Not available for a ``glyph_mask`` design.
+        """
+        self.check_symbol(symbol)
+        if self.glyph_mask is not None:
+            raise ValueError("a CardDesign with a glyph_mask has no stroke polylines")
+        return [p.copy() for p in _glyph_card(self, symbol)]
+
     # -- analytic centres and features ----------------------------------------------
     def pixel_sets(self, symbol: str, px_per_m: float = _FINE_PX_PER_M):
         """Card-frame coordinates (metres) of the blue and yellow pixel centres.
@@ -424,46 +442,48 @@ def _affine_card_to_raster(src_c, src_r, dst_c, dst_r, rot_rad) -> np.ndarray:
     return np.hstack([a, t[:, None]])
 
 
-@functools.lru_cache(maxsize=512)
-def _hershey_unit(font: int, italic: bool, symbol: str) -> tuple[float, float]:
-    """Ink (width, height) of a Hershey glyph per unit fontScale, stroke excluded."""
-    scale, thick = 20.0, 1
-    ff = font | (cv2.FONT_ITALIC if italic else 0)
-    (tw, th), base = cv2.getTextSize(symbol, ff, scale, thick)
-    canvas = np.zeros((th + base + 40, tw + 40), np.uint8)
-    cv2.putText(canvas, symbol, (20, th + 20), ff, scale, 255, thick, cv2.LINE_8)
-    ys, xs = np.nonzero(canvas)
-    return ((xs.max() - xs.min() + 1 - thick) / scale, (ys.max() - ys.min() + 1 - thick) / scale)
-
-
 def _glyph_raster(design: CardDesign, symbol: str, px_per_m: float) -> np.ndarray:
-    """Boolean glyph ink, cropped to its bounding box, at ``px_per_m``."""
+    """Boolean mask of a user's ``glyph_mask`` filling the glyph box at ``px_per_m``."""
     bw = design.glyph_box_m[0] * px_per_m
     bh = design.glyph_box_m[1] * px_per_m
-    if design.glyph_mask is not None:
-        w, h = max(1, round(bw)), max(1, round(bh))
-        mask = np.asarray(design.glyph_mask(symbol, h, w))
-        if mask.shape != (h, w):
-            raise ValueError(
-                f"glyph_mask({symbol!r}, {h}, {w}) must return shape {(h, w)}, got {mask.shape}"
-            )
-        return mask.astype(bool)
-    font = HERSHEY_FONTS[design.font]
-    ff = font | (cv2.FONT_ITALIC if design.italic else 0)
-    t = max(1, round(design.stroke_m * px_per_m))
-    uw, uh = _hershey_unit(font, design.italic, symbol)
-    scale = min((bw - t) / max(uw, 1e-9), (bh - t) / max(uh, 1e-9))
+    w, h = max(1, round(bw)), max(1, round(bh))
+    mask = np.asarray(design.glyph_mask(symbol, h, w))
+    if mask.shape != (h, w):
+        raise ValueError(
+            f"glyph_mask({symbol!r}, {h}, {w}) must return shape {(h, w)}, got {mask.shape}"
+        )
+    return mask.astype(bool)
+
+
+@functools.lru_cache(maxsize=512)
+def _glyph_card(design: CardDesign, symbol: str) -> tuple[np.ndarray, ...]:
+    """Stroke centre lines of the glyph in the card frame (metres), fitted to the glyph box.
+
+    The font's polylines are scaled (keeping their aspect ratio) so that the
+    ink, i.e. the polylines' bounding box grown by the stroke width, fits the
+    glyph box and touches it on at least one side, and centred on
+    ``glyph_centre_m``. Only ``+ - * /`` and comparisons: bit-exact everywhere.
+    """
+    paths = glyph_paths(design.font, symbol, bool(design.italic))
+    pts = np.concatenate(paths)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    span = hi - lo
+    t = design.stroke_m
+    fits = [(box - t) / s for box, s in zip(design.glyph_box_m, span, strict=True) if s > 0]
+    scale = min(fits, default=0.0)
     if scale <= 0:
         raise ValueError(
             f"CardDesign.stroke_m = {design.stroke_m!r} m is too thick for its glyph box "
             f"{design.glyph_box_m} m: the stroke must be thinner than the box's sides"
         )
-    (tw, th), base = cv2.getTextSize(symbol, ff, scale, t)
-    margin = 2 * t + 4
-    canvas = np.zeros((th + base + 2 * margin, tw + 2 * margin), np.uint8)
-    cv2.putText(canvas, symbol, (margin, th + margin), ff, scale, 1, t, cv2.LINE_8)
-    ys, xs = np.nonzero(canvas)
-    return canvas[ys.min() : ys.max() + 1, xs.min() : xs.max() + 1].astype(bool)
+    mid = (lo + hi) / 2.0
+    centre = np.array(design.glyph_centre_m)
+    out = []
+    for p in paths:
+        q = (p - mid) * scale + centre
+        q.setflags(write=False)
+        out.append(q)
+    return tuple(out)
 
 
 def _draw_labels(
@@ -478,6 +498,15 @@ def _draw_labels(
     c0, c1 = math.ceil(cx - half_w - 0.5), math.ceil(cx + half_w - 0.5)
     r0, r1 = math.ceil(cy - half_h - 0.5), math.ceil(cy + half_h - 0.5)
     lab[max(r0, 0) : max(r1, 0), max(c0, 0) : max(c1, 0)] = LABEL_YELLOW
+    if design.glyph_mask is None:
+        # the package's own rasteriser: capsules along the font's polylines
+        paths_px = [
+            np.stack([cx + p[:, 0] * k, cy - p[:, 1] * k], axis=1)
+            for p in _glyph_card(design, symbol)
+        ]
+        ink = stroke_mask(paths_px, design.stroke_m * k / 2.0, (rows, cols))
+        lab[ink & (lab == LABEL_YELLOW)] = LABEL_BLUE
+        return lab
     glyph = _glyph_raster(design, symbol, k)
     gh, gw = glyph.shape
     gx, gy = design.glyph_centre_m
@@ -603,6 +632,26 @@ def _design_features(design: CardDesign, symbol: str) -> np.ndarray:
     return feats
 
 
+def fb_distances_m(design: CardDesign, symbols: str | None = None) -> dict[str, float]:
+    """|F - B| (metres) of each symbol, from the design's 0.25 mm raster.
+
+    The same numbers as ``design_separation(design)["fb_m"]``, without the
+    template comparison.
+
+    Parameters
+    ----------
+    design : CardDesign
+    symbols : str, optional
+        Default: all the design's symbols.
+
+    Returns
+    -------
+    dict of str to float
+    """
+    syms = design.symbols if symbols is None else symbols
+    return {s: design.fb_distance_m(s) for s in syms}
+
+
 def design_separation(design: CardDesign, symbols: str | None = None) -> dict:
     """Recognition margin of a design: nearest-neighbour 1-norm template distances.
 
@@ -627,7 +676,7 @@ def design_separation(design: CardDesign, symbols: str | None = None) -> dict:
     d = np.abs(feats[:, None, :] - feats[None, :, :]).sum(axis=2)
     np.fill_diagonal(d, np.inf)
     nn = {s: (syms[int(np.argmin(d[i]))], float(d[i].min())) for i, s in enumerate(syms)}
-    fb = {s: design.fb_distance_m(s) for s in syms}
+    fb = fb_distances_m(design, syms)
     return {
         "min_fb_m": min(fb.values()),
         "fb_m": fb,
@@ -790,7 +839,10 @@ def write_cards_pdf(
     Each card is drawn at its exact physical size (the axes holding it span
     exactly ``design.width_m x design.height_m`` of the page), with a thin grey
     cutting outline, its symbol, its size and a 50 mm scale bar under it to check
-    the print. Print at 100 % ("actual size", no "fit to page").
+    the print. Print at 100 % ("actual size", no "fit to page"). The glyph is
+    vector: the font's polylines (:meth:`CardDesign.glyph_polylines`) stroked at
+    ``stroke_m`` with round caps and joins, the same shape the package's
+    rasteriser draws (a ``glyph_mask`` design is embedded as a raster).
 
     Mirroring: the camera model of eq. (2) gives a *map view* of the ceiling
     (x_r right, y_r up, as if looking down through the ceiling from above),
@@ -813,7 +865,8 @@ def write_cards_pdf(
     mirror : bool
         Print mirrored for the camera (see above).
     dpi : float
-        Resolution of the card rasters embedded in the PDF (>= 72).
+        Resolution of the card raster embedded in the PDF for a ``glyph_mask``
+        design (>= 72); the package's fonts are written as vector strokes.
     blue_rgb, yellow_rgb : (float, float, float)
         Printed colours, sRGB in 0..1.
     paper : str
@@ -880,6 +933,7 @@ def iter_card_pages(
     page_w, page_h = layout["page_m"]
     w, h = design.width_m, design.height_m
     px_per_m = dpi / _INCH_M
+    stroke_pt = design.stroke_m / _INCH_M * 72.0
     per_page = layout["per_page"]
     note = (
         "MIRRORED on purpose: the robot camera (eq. 2, map view) sees it un-mirrored. "
@@ -893,11 +947,24 @@ def iter_card_pages(
         for slot, sym in enumerate(symbols[first : first + per_page]):
             x0, y0 = layout["origins_m"][slot]
             ax = fig.add_axes((x0 / page_w, y0 / page_h, w / page_w, h / page_h))
-            lab = design.render_labels(sym, px_per_m)
-            if mirror:
-                lab = lab[:, ::-1]
-            ax.imshow(lut[lab], extent=(-w / 2, w / 2, -h / 2, h / 2),
-                      interpolation="none", aspect="auto")
+            if design.glyph_mask is None:
+                # vector: the yellow card and the font's polylines stroked with round
+                # caps and joins at the design's stroke width (PDF "1 J 1 j")
+                ax.add_patch(MplRectangle((-w / 2, -h / 2), w, h, facecolor=colours[1],
+                                          edgecolor="none", linewidth=0))
+                for line in design.glyph_polylines(sym):
+                    x = -line[:, 0] if mirror else line[:, 0]
+                    y = line[:, 1]
+                    if len(line) == 1:  # a dot: a zero-length stroke with round caps
+                        x, y = np.repeat(x, 2), np.repeat(y, 2)
+                    ax.plot(x, y, color=colours[0], linewidth=stroke_pt,
+                            solid_capstyle="round", solid_joinstyle="round")
+            else:
+                lab = design.render_labels(sym, px_per_m)
+                if mirror:
+                    lab = lab[:, ::-1]
+                ax.imshow(lut[lab], extent=(-w / 2, w / 2, -h / 2, h / 2),
+                          interpolation="none", aspect="auto")
             ax.set_xlim(-w / 2, w / 2)
             ax.set_ylim(-h / 2, h / 2)
             ax.set_axis_off()

@@ -3,6 +3,7 @@ import re
 
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from ceilnav.features import feature_points_from_masks
 from ceilnav.landmarks import (
@@ -22,7 +23,7 @@ from ceilnav.landmarks import (
 
 #: Stated design guarantees (see the module docstring of ceilnav.landmarks).
 MIN_FB_M = 0.020
-MIN_NN_M = 0.004
+MIN_NN_M = 0.010
 
 
 @pytest.fixture(scope="module")
@@ -48,6 +49,20 @@ def test_template_separation(separation):
     for sym, (nn, dist) in separation["nn"].items():
         assert nn != sym
         assert separation["nn"][nn][1] <= dist + 1e-12
+
+
+def test_default_design_numbers_as_documented(separation):
+    # the DEFAULT row of the module docstring's table and the README's card paragraph
+    fb, nn = separation["fb_m"], separation["nn"]
+    assert min(fb, key=fb.get) == "7"
+    assert separation["min_fb_m"] * 1000 == pytest.approx(22.5, abs=0.05)
+    pair = min(nn, key=lambda s: nn[s][1])
+    assert {pair, nn[pair][0]} == {"8", "A"}
+    assert separation["min_nn_m"] * 1000 == pytest.approx(10.7, abs=0.05)
+    assert DEFAULT_DESIGN.font == "sans" and DEFAULT_DESIGN.stroke_m == 0.016
+    assert DEFAULT_DESIGN.glyph_box_m == (0.097, 0.138)
+    assert DEFAULT_DESIGN.glyph_centre_m == (-0.024, -0.024)
+    assert DEFAULT_DESIGN.stroke_m >= 8 * 1.225e-3  # the stroke survives blur: >= 8 camera px
 
 
 def test_feature_points_match_features_module_on_a_raster():
@@ -174,9 +189,9 @@ def test_render_coverage_area():
     "design",
     [
         CardDesign(width_m=0.15, height_m=0.15, glyph_box_m=(0.08, 0.09),
-                   glyph_centre_m=(-0.025, 0.02), font="triplex", stroke_m=0.008),
+                   glyph_centre_m=(-0.025, 0.02), font="sans_condensed", stroke_m=0.008),
         CardDesign(width_m=0.30, height_m=0.22, glyph_box_m=(0.16, 0.18),
-                   glyph_centre_m=(-0.05, 0.0), font="complex", stroke_m=0.012, italic=True),
+                   glyph_centre_m=(-0.05, 0.0), font="sans_wide", stroke_m=0.012, italic=True),
     ],
 )
 def test_other_card_sizes_and_fonts(design):
@@ -226,6 +241,7 @@ def test_card_pages_true_scale_and_mirrored():
     assert len(figs) == math.ceil(len(symbols) / per_page)
     inch = 0.0254
     w, h = DEFAULT_DESIGN.size_m
+    stroke_pt = DEFAULT_DESIGN.stroke_m / inch * 72
     seen = []
     for fig in figs:
         fw, fh = fig.get_size_inches() * inch
@@ -237,11 +253,41 @@ def test_card_pages_true_scale_and_mirrored():
             assert ax.get_xlim() == pytest.approx((-w / 2, w / 2))
             sym = ax.get_label().split()[-1]
             seen.append(sym)
-            img = ax.images[0].get_array()
-            lab = DEFAULT_DESIGN.render_labels(sym, 100 / inch)
-            blue = (img[..., 2] > 150) & (img[..., 0] < 100)  # the print blue: high B, low R
-            np.testing.assert_array_equal(blue, (lab == LABEL_BLUE)[:, ::-1])
+            # the glyph is vector: the design's polylines, mirrored, stroked at stroke_m
+            # with round caps and joins
+            lines = DEFAULT_DESIGN.glyph_polylines(sym)
+            assert len(ax.lines) == len(lines)
+            for drawn, line in zip(ax.lines, lines, strict=True):
+                np.testing.assert_array_equal(drawn.get_xdata(), -line[:, 0])
+                np.testing.assert_array_equal(drawn.get_ydata(), line[:, 1])
+                assert drawn.get_linewidth() == pytest.approx(stroke_pt)
+                assert drawn.get_solid_capstyle() == "round"
+                assert drawn.get_solid_joinstyle() == "round"
+            # and what is printed is what the rasteriser draws (mirrored): render the page
+            dpi = 150.0
+            canvas = FigureCanvasAgg(fig)
+            fig.set_dpi(dpi)
+            canvas.draw()
+            rgb = np.asarray(canvas.buffer_rgba())[..., :3].astype(int)
+            x0, y0 = pos.x0 * fw / inch * dpi, (1 - pos.y1) * fh / inch * dpi
+            k = dpi / inch
+            lab = DEFAULT_DESIGN.render_labels(sym, k)
+            r0, c0 = round(y0), round(x0)
+            crop = rgb[r0 : r0 + lab.shape[0], c0 : c0 + lab.shape[1]]
+            blue = (crop[..., 2] > 150) & (crop[..., 0] < 100)  # the print blue
+            want = (lab == LABEL_BLUE)[:, ::-1]
+            assert (blue != want).sum() < 0.03 * want.sum(), sym
     assert seen == list(symbols)
+
+
+def test_glyph_mask_cards_are_embedded_as_rasters():
+    design = CardDesign(glyph_mask=_block_glyph)
+    (fig,) = list(iter_card_pages(design, "K", dpi=100))
+    (ax,) = fig.axes
+    img = ax.images[0].get_array()
+    lab = design.render_labels("K", 100 / 0.0254)
+    blue = (img[..., 2] > 150) & (img[..., 0] < 100)
+    np.testing.assert_array_equal(blue, (lab == LABEL_BLUE)[:, ::-1])
 
 
 def test_write_cards_pdf(tmp_path):

@@ -124,7 +124,7 @@ def test_non_landmark_is_rejected(table):
 def test_custom_design_table_recognises_its_cards():
     design = CardDesign(
         width_m=0.2, height_m=0.26, glyph_box_m=(0.17, 0.15), glyph_centre_m=(0.0, 0.045),
-        font="duplex", stroke_m=0.018, symbols="ABC123",
+        font="sans_wide", stroke_m=0.018, symbols="ABC123",
     )
     frames = {
         s: CeilingCamera([Landmark(s, 0.0, 0.0, 0.0, design=design)]).capture(np.zeros(3))

@@ -10,7 +10,14 @@ from matplotlib.patches import Polygon
 
 from ..experiments import demo_frame, pose_invariance
 from ..frames import pixel_to_robot, robot_to_world, rotation_matrix
-from ..landmarks import DEFAULT_DESIGN, LABEL_BLUE, LABEL_YELLOW, SYMBOLS, CardDesign
+from ..landmarks import (
+    DEFAULT_DESIGN,
+    LABEL_BLUE,
+    LABEL_YELLOW,
+    SYMBOLS,
+    CardDesign,
+    fb_distances_m,
+)
 from ..plotting import get_ax
 from ..robot import RobotParams
 from ..vision import stages
@@ -128,16 +135,7 @@ def plot_feature_grid(design: CardDesign = DEFAULT_DESIGN, symbols: str = SYMBOL
     return fig
 
 
-def _fb_mm(design: CardDesign, symbols: str, px_per_m: float) -> np.ndarray:
-    """|F - B| in millimetres of each symbol, from the design's raster at ``px_per_m``."""
-    out = []
-    for s in symbols:
-        blue, yellow = design.pixel_sets(s, px_per_m)
-        out.append(1000.0 * np.hypot(*(blue.mean(axis=0) - yellow.mean(axis=0))))
-    return np.array(out)
-
-
-def plot_fb_separation(designs=None, symbols: str = SYMBOLS, px_per_m: float = 2000.0, ax=None,
+def plot_fb_separation(designs=None, symbols: str = SYMBOLS, ax=None,
                        params: RobotParams | None = None):
     """|F - B| of every symbol for several designs, with one camera pixel marked.
 
@@ -146,11 +144,12 @@ def plot_fb_separation(designs=None, symbols: str = SYMBOLS, px_per_m: float = 2
     designs : dict of str to CardDesign, optional
         Label -> design; default: the package's design and :data:`CENTRED_DESIGN`.
     symbols : str
-    px_per_m : float
-        Raster pitch used for the centres (2000: 0.5 mm).
     ax : matplotlib Axes, optional
     params : RobotParams, optional
         For the camera pixel line (1.225 mm).
+
+    The bars are :func:`ceilnav.landmarks.fb_distances_m` (the design's 0.25 mm
+    raster), the numbers ``design_separation`` and the README quote.
 
     Returns
     -------
@@ -163,7 +162,8 @@ def plot_fb_separation(designs=None, symbols: str = SYMBOLS, px_per_m: float = 2
     x = np.arange(len(symbols))
     width = 0.8 / len(designs)
     for i, (label, design) in enumerate(designs.items()):
-        fb = _fb_mm(design, symbols, px_per_m)
+        dist = fb_distances_m(design, symbols)
+        fb = 1000.0 * np.array([dist[s] for s in symbols])
         ax.bar(x + (i - (len(designs) - 1) / 2) * width, fb, width,
                label=f"{label}: min {fb.min():.1f} mm")
     ax.axhline(params.metres_per_pixel * 1000, color="k", lw=0.8, ls="--")
