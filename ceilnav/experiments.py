@@ -1639,22 +1639,26 @@ def bench_vision(
         phi = float(rng.uniform(-np.pi, np.pi))
         lm = Landmark(sym, 0.0, 0.0, phi)
         cam = CeilingCamera([lm], params)
-        for _attempt in range(50):
-            pose = np.array(
-                [rng.uniform(-0.2, 0.2), rng.uniform(-0.1, 0.1), rng.uniform(-np.pi, np.pi)]
-            )
-            if cam.landmarks_in_view(pose, margin_px=4):
-                break
-        else:  # the card is smaller than the view, so this means a camera unlike the paper's
-            raise ValueError(
-                f"no robot pose within 0.2 m of card {sym!r} shows it whole: the camera's "
-                f"field of view {params.field_of_view_m} m is too small for the card"
-            )
-        ours.append(cam.capture(pose, degradation, rng=rng))
         # the same footprint at the same place: a square marker of the card's area
         aruco_cam = CeilingCamera(
             [Landmark(sym, *lm.card_pose_world[:2], phi, design=marker)], params, ARUCO_COLOURS
         )
+        for _attempt in range(50):
+            pose = np.array(
+                [rng.uniform(-0.2, 0.2), rng.uniform(-0.1, 0.1), rng.uniform(-np.pi, np.pi)]
+            )
+            # both the card and the marker seen whole, so that both methods can succeed
+            if cam.landmarks_in_view(pose, margin_px=4) and aruco_cam.landmarks_in_view(
+                pose, margin_px=4
+            ):
+                break
+        else:  # the card is smaller than the view, so this means a camera unlike the paper's
+            raise ValueError(
+                f"no robot pose within 0.2 m of card {sym!r} shows it and its ArUco "
+                f"counterpart whole: the camera's field of view {params.field_of_view_m} m "
+                "is too small for the card"
+            )
+        ours.append(cam.capture(pose, degradation, rng=rng))
         theirs.append(aruco_cam.capture(pose, degradation, rng=rng))
         truth.append(sym)
     # tracked sequence: drive past one card

@@ -61,7 +61,7 @@ rests on a sliver of ink). Card 160 x 200 mm portrait, glyph in the lower-left
 the box anywhere, the three fonts, a quarter italic; 40 with it in the
 lower-left, "sans"; stroke 10-16 mm) and coordinate descent from the best;
 then the glyphs of the nearest pairs were reshaped (0 wider, 8 with a smaller
-top loop, W with a full-height middle, G's mouth wider, 7 barred, H's bar
+top loop, W with a full-height middle, G's mouth wider, 7 barred, H's and F's bars
 raised, L's foot shorter) and coordinate descent rerun from four starts.
 Variants with the final glyphs: smallest blue area on one side of the
 bisector (mm^2, 0.5 mm raster, with its symbol), min |F - B| (mm, with its

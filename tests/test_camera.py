@@ -17,6 +17,7 @@ from ceilnav.camera import (
 from ceilnav.frames import pixel_to_robot, robot_to_pixel, robot_to_world, world_to_robot
 from ceilnav.landmarks import Landmark
 from ceilnav.robot import RobotParams
+from ceilnav.vision import observe
 
 S = RobotParams().metres_per_pixel
 
@@ -100,9 +101,12 @@ def test_scale_override_emulates_ceiling_height():
     pose = (0.0, 0.0, 0.0)
     near = CeilingCamera([lm]).capture(pose)
     far = CeilingCamera([lm], true_metres_per_pixel=1.1 * S).capture(pose)
-    cn = centroid_px(colour_masks(near)[0]) - (400, 240)
-    cf = centroid_px(colour_masks(far)[0]) - (400, 240)
-    np.testing.assert_allclose(cf, cn / 1.1, atol=0.3)
+    # content shrinks by 1.1 about the optical axis: the sub-pixel blue and yellow centres
+    # (a thresholded mask's centroid moves by up to half a pixel with the glyph's edges)
+    axis = robot_to_pixel(np.zeros(2))
+    on, of = observe(near)[0], observe(far)[0]
+    np.testing.assert_allclose(of.F_px - axis, (on.F_px - axis) / 1.1, atol=0.2)
+    np.testing.assert_allclose(of.B_px - axis, (on.B_px - axis) / 1.1, atol=0.2)
     assert colour_masks(far)[0].sum() == pytest.approx(colour_masks(near)[0].sum() / 1.21, rel=0.03)
 
 
