@@ -13,7 +13,7 @@ card is c = (A_g F + A_y B) / (A_g + A_y), hence ``B - c = -(A_g/A_y)(F - c)`` a
     F - B = (F - c) (1 + A_g/A_y).
 
 A glyph centred on the card makes F = B for every centrally symmetric symbol
-(0, O, H, I, N, S, X, Z, 8 ...), and nearly so for the rest. The default design
+(0, I, N, O, X in the package's font), and nearly so for the rest. The default design
 therefore puts the glyph in the lower-left part of a portrait card, so that
 ``|F - c|`` is set by the design and not by the symbol: |F - B| is large for
 *every* symbol, and the bisector of F and B (the u = 0 line that splits the

@@ -65,6 +65,18 @@ def test_default_design_numbers_as_documented(separation):
     assert DEFAULT_DESIGN.stroke_m >= 8 * 1.225e-3  # the stroke survives blur: >= 8 camera px
 
 
+def test_centred_glyph_breaks_f_ne_b_and_confuses_6_with_9():
+    # the README's reason for the off-centre glyph: centred on a square card of the same
+    # area, symmetric glyphs get F = B and 6, 9 (180-degree turns of each other) coincide
+    side = math.sqrt(DEFAULT_DESIGN.width_m * DEFAULT_DESIGN.height_m)
+    centred = CardDesign(width_m=side, height_m=side, glyph_box_m=DEFAULT_DESIGN.glyph_box_m,
+                         glyph_centre_m=(0.0, 0.0))
+    sep = design_separation(centred, symbols="069INOX")
+    assert sep["nn"]["6"] == ("9", pytest.approx(0.0, abs=1e-4))
+    for sym in "0INOX":
+        assert sep["fb_m"][sym] < 1.225e-3, sym  # below one camera pixel
+
+
 def test_feature_points_match_features_module_on_a_raster():
     # the design's analytic features agree with H2's feature points of a rendered card
     px_per_m = 2000.0
