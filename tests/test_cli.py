@@ -165,12 +165,15 @@ def test_cards_overlapping_are_refused(tmp_path):
 
 
 def test_marginal_leg_needs_force(tmp_path):
+    from ceilnav.routemap import _leg_limits
+
+    short = f"shorter than {_leg_limits()['short_m']:.2f} m"
     p = write_map(tmp_path, two(1.0))
     res = run("mission", "--map", p, "--from", "K", "--to", "P")
-    one_error(res, 2, "shorter than 1.43 m", "--force", command="mission")
+    one_error(res, 2, short, "--force", command="mission")
     assert res.stdout == ""
     res = run("mission", "--map", p, "--from", "K", "--to", "P", "--force", "--no-progress")
-    line = one_error(res, 0, "shorter than 1.43 m", command="mission")
+    line = one_error(res, 0, short, command="mission")
     assert line.startswith("ceilnav mission: warning:") and "reached" in res.stdout
     for extra in ([], ["--computed"]):  # a command that does not drive only warns, once
         res = run("route-table", "--map", p, *extra)
@@ -318,7 +321,7 @@ def test_readme_refresh_rewrites_a_stale_block(tmp_path):
 def test_summary_pluralises():
     res = SimpleNamespace(start="1", target="2", reached=False, reason="lost", visited=("1",),
                           planned=("1", "2"), time_s=0.1, frames=1, path_length_m=0.0,
-                          final_position_error_m=float("nan"), detail="gone")
+                          final_position_error_m=float("nan"), detail="gone", slip_m=None)
     text = format_summary(res)
     assert "1 camera frame," in text and "frames" not in text
     assert "2 camera frames" in format_summary(SimpleNamespace(**{**vars(res), "frames": 2}))

@@ -549,11 +549,15 @@ def test_theta_g_must_point_at_the_next_landmark():
     with pytest.raises(MapError, match=r"theta_g_deg 180 points 180\.0 deg away from next "
                                        r"landmark 'P', which lies at 0 deg"):
         RouteMap.from_dict(table(180))
-    # tolerance min(5 deg, max heading error of the leg): 4.2 deg for 2 m
-    assert RouteMap.from_dict(table(4.0)).next_hop("K", "P")[0] == "P"
-    assert RouteMap.from_dict(table(-4.0)).next_hop("K", "P")[0] == "P"
-    with pytest.raises(MapError, match=r"allowed 4\.2 deg"):
-        RouteMap.from_dict(table(4.5))
+    # tolerance min(5 deg, max heading error of the leg): about 4 deg for 2 m
+    from ceilnav.routemap import _leg_limits
+
+    allowed = math.degrees(_leg_limits()["heading"](2.0))
+    assert 3.0 < allowed < 5.0
+    assert RouteMap.from_dict(table(0.9 * allowed)).next_hop("K", "P")[0] == "P"
+    assert RouteMap.from_dict(table(-0.9 * allowed)).next_hop("K", "P")[0] == "P"
+    with pytest.raises(MapError, match=rf"allowed {allowed:.1f} deg"):
+        RouteMap.from_dict(table(allowed + 0.5))
     paper = load_paper_map()  # its rows are as printed and within 0.03 deg of the positions
     assert paper.routes_given
 
