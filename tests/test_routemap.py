@@ -1,6 +1,7 @@
 import itertools
 import json
 import math
+import warnings
 
 import networkx as nx
 import numpy as np
@@ -566,8 +567,11 @@ def test_link_passing_under_another_card_is_refused():
     lms = [Landmark(s, x, y, 0.0) for s, x, y in (("A", 0, 0), ("B", 2, 0.3), ("C", 4, 0))]
     with pytest.raises(MapError, match=r"link 'A'-'C' passes 0\.300 m from landmark 'B'"):
         RouteMap.from_links(lms, [("A", "B"), ("B", "C"), ("A", "C")])
-    far = [Landmark(s, x, y, 0.0) for s, x, y in (("A", 0, 0), ("B", 2, 0.4), ("C", 4, 0))]
-    assert len(RouteMap.from_links(far, [("A", "B"), ("B", "C"), ("A", "C")]).links) == 3
+    # 0.4 m aside is far enough; A-C is 3.8 m, within the open-loop limit (no warning)
+    far = [Landmark(s, x, y, 0.0) for s, x, y in (("A", 0, 0), ("B", 1.9, 0.4), ("C", 3.8, 0))]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert len(RouteMap.from_links(far, [("A", "B"), ("B", "C"), ("A", "C")]).links) == 3
 
 
 def test_leg_lengths_against_the_open_loop_model():
