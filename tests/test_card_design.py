@@ -13,8 +13,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from ceilnav import landmarks
 from ceilnav.landmarks import DEFAULT_DESIGN, LABEL_BLUE, SYMBOLS, CardDesign, design_separation
+from ceilnav.landmarks import _raster as landmark_raster
+from ceilnav.landmarks import design as landmark_design
 from ceilnav.strokefont import (
     FONT_PATH,
     STROKE_FONTS,
@@ -96,7 +97,8 @@ class _NoCv2:
 def test_design_does_not_use_opencv(monkeypatch):
     # a design not yet in the caches, with cv2 taken away from the module
     design = replace(DEFAULT_DESIGN, stroke_m=DEFAULT_DESIGN.stroke_m + 1e-4)
-    monkeypatch.setattr(landmarks, "cv2", _NoCv2())
+    for module in (landmark_design, landmark_raster):  # every module of the package using cv2
+        monkeypatch.setattr(module, "cv2", _NoCv2())
     lab = design.render_labels("Q", 4000.0)
     assert (lab == LABEL_BLUE).sum() > 0
     design.centres("Q")
