@@ -267,6 +267,19 @@ def test_print_landmarks_checks(tmp_path):
     assert not (tmp_path / "c.pdf").exists()
 
 
+def test_print_landmarks_letter_paper_and_marks(tmp_path):
+    import re
+
+    res = run("print-landmarks", tmp_path / "l.pdf", "--symbols", "7", "--paper", "letter")
+    assert res.returncode == 0 and res.stderr == "" and "Traceback" not in res.stdout
+    data = (tmp_path / "l.pdf").read_bytes()
+    box = re.findall(rb"/MediaBox\s*\[\s*0\s+0\s+([\d.]+)\s+([\d.]+)\s*\]", data)
+    assert [sorted(float(v) for v in b) for b in box] == [[612.0, 792.0]]  # 8.5 x 11 in
+    res = run("print-landmarks", tmp_path / "n.pdf", "--symbols", "7", "--no-marks")
+    assert res.returncode == 0 and res.stderr == ""
+    assert (tmp_path / "n.pdf").stat().st_size < len(data)
+
+
 def test_print_landmarks_names_a_paper_that_fits(tmp_path, monkeypatch, capsys):
     import ceilnav.landmarks as lm
     from ceilnav.cli import main

@@ -17,6 +17,7 @@ from ceilnav.landmarks import (
     Landmark,
     cards_page_layout,
     design_separation,
+    fb_arrow_card,
     iter_card_pages,
     write_cards_pdf,
 )
@@ -317,3 +318,119 @@ def test_write_cards_pdf(tmp_path):
     with pytest.raises(ValueError, match=re.escape(SYMBOLS)):
         write_cards_pdf(tmp_path / "bad.pdf", symbols="a")
     assert not (tmp_path / "bad.pdf").exists()
+
+
+def _pdf_streams(data: bytes) -> list[bytes]:
+    import zlib
+
+    out = []
+    for m in re.finditer(rb"stream\r?\n(.*?)endstream", data, re.S):
+        try:
+            out.append(zlib.decompress(m.group(1)))
+        except zlib.error:
+            pass
+    return out
+
+
+_NUM = rb"(-?[\d.]+)"
+
+
+def _pdf_arrows_and_cards(data: bytes):
+    """(arrow polygon in points, card rectangle x, y, w, h in points) per card of a PDF."""
+    found = []
+    for s in _pdf_streams(data):
+        # each card's artists are clipped to its rectangle; the arrow is the 7-point
+        # polygon filled in the mark grey
+        pat = (rb"q " + _NUM + rb" " + _NUM + rb" " + _NUM + rb" " + _NUM
+               + rb" re W n\s+0\.15\s+g 0\.15 G 0\.15 g\s+((?:-?[\d.]+ -?[\d.]+ [ml]\s+){7})h\s+f")
+        for m in re.finditer(pat, s):
+            rect = [float(v) for v in m.groups()[:4]]
+            pts = np.array([float(v) for v in re.findall(rb"-?[\d.]+", m.group(5))]).reshape(7, 2)
+            found.append((pts, rect))
+    return found
+
+
+def _tip_and_tail(pts: np.ndarray):
+    """Arrow tip and tail mid-point of a polygon arrow (the tip stands alone at its end)."""
+    c = pts - pts.mean(axis=0)
+    axis = np.linalg.svd(c)[2][0]
+    p = c @ axis
+    order = np.argsort(p)
+    if p[order[1]] - p[order[0]] > p[order[-1]] - p[order[-2]]:
+        order = order[::-1]  # the lone vertex is the tip
+    tip = pts[order[-1]]
+    tail = pts[order[:2]].mean(axis=0)
+    return tip, tail
+
+
+@pytest.mark.parametrize("mirror", [True, False])
+def test_printed_arrow_gives_the_cards_phi(tmp_path, mirror):
+    symbols = "7AQ"
+    data = write_cards_pdf(tmp_path / "c.pdf", symbols=symbols, mirror=mirror).read_bytes()
+    cards = _pdf_arrows_and_cards(data)
+    assert len(cards) == len(symbols)  # one vector arrow per card
+    pt_per_m = 72 / 0.0254
+    sx = -1.0 if mirror else 1.0
+    for sym, (pts, (x, y, w, h)) in zip(symbols, cards, strict=True):
+        assert (w, h) == pytest.approx((DEFAULT_DESIGN.width_m * pt_per_m,
+                                        DEFAULT_DESIGN.height_m * pt_per_m), abs=0.01)
+        tip, tail = _tip_and_tail(pts)
+        centre = np.array([x + w / 2, y + h / 2])
+        f, b = (centre + np.array([sx * p[0], p[1]]) * pt_per_m
+                for p in DEFAULT_DESIGN.centres(sym))
+        u = (tip - tail) / np.hypot(*(tip - tail))
+        for p in (f, b):  # the arrow runs through the printed F and B ...
+            r = p - tail
+            assert abs(u[0] * r[1] - u[1] * r[0]) < 0.05  # points (1/72 inch)
+        assert (b - f) @ u > 0  # ... and points from F to B
+        # stuck printed side down, the page seen from above is mirrored in x: the map view
+        alpha_page = math.atan2(u[1], u[0])
+        seen_from_above = math.atan2(u[1], -u[0])
+        beta = DEFAULT_DESIGN.landmark_frame(sym)[1]
+        if mirror:  # the camera sees the design: the arrow's map direction is its F->B angle
+            assert math.remainder(seen_from_above - beta, math.tau) == pytest.approx(0, abs=1e-4)
+        else:  # the page shows the design unmirrored
+            assert math.remainder(alpha_page - beta, math.tau) == pytest.approx(0, abs=1e-4)
+
+
+def test_printed_arrow_is_a_phi_a_landmark_would_have():
+    # a card stuck with its card x axis along the map's x axis has phi = the F->B angle;
+    # the arrow's edge points lie along phi in the world
+    sym = "G"
+    tail, head, f, b = fb_arrow_card(DEFAULT_DESIGN, sym)
+    lm = Landmark(sym, 1.0, 2.0, DEFAULT_DESIGN.landmark_frame(sym)[1])
+    assert lm.card_pose_world[2] == pytest.approx(0.0, abs=1e-12)
+    t_w, h_w = lm.card_to_world(np.stack([tail, head]))
+    assert math.atan2(*(h_w - t_w)[::-1]) == pytest.approx(lm.phi_rad, abs=1e-9)
+    half = np.array(DEFAULT_DESIGN.size_m) / 2
+    u = (head - tail) / np.hypot(*(head - tail))
+    for p, out in ((tail, -u), (head, u)):  # edge to edge, 5 mm (along it) inside the card
+        assert np.max(np.abs(p + 0.005 * out) - half) == pytest.approx(0.0, abs=1e-9)
+        assert np.max(np.abs(p) - half) < 0
+
+
+def test_no_marks_prints_no_arrow(tmp_path):
+    data = write_cards_pdf(tmp_path / "c.pdf", symbols="7", marks=False).read_bytes()
+    assert _pdf_arrows_and_cards(data) == []
+
+
+def test_write_cards_pdf_ignores_global_rc(tmp_path):
+    import matplotlib as mpl
+
+    from ceilnav.plotting import set_style
+
+    clean = write_cards_pdf(tmp_path / "clean.pdf", symbols="7A").read_bytes()
+    with mpl.rc_context():
+        set_style()  # savefig.bbox = "tight" among others
+        mpl.rcParams.update({"lines.linewidth": 9.0, "font.size": 30, "patch.linewidth": 4})
+        styled = write_cards_pdf(tmp_path / "styled.pdf", symbols="7A").read_bytes()
+        assert mpl.rcParams["savefig.bbox"] == "tight"  # left as it was
+    box = rb"/MediaBox\s*\[\s*0\s+0\s+([\d.]+)\s+([\d.]+)\s*\]"
+    assert re.findall(box, styled) == re.findall(box, clean)
+    assert _pdf_streams(styled) == _pdf_streams(clean)
+
+
+def test_letter_paper():
+    layout = cards_page_layout(DEFAULT_DESIGN, "letter")
+    assert sorted(layout["page_m"]) == pytest.approx([8.5 * 0.0254, 11 * 0.0254])
+    assert layout["per_page"] == 1

@@ -29,6 +29,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help=f"paper size ({papers[0]})")
     p.add_argument("--no-mirror", action="store_true",
                    help="print the cards unmirrored (see the page note on mirroring)")
+    p.add_argument("--no-marks", action="store_true",
+                   help="leave out the F, B and F->B arrow marks (the arrow gives phi_deg)")
     p.set_defaults(func=run)
     return p
 
@@ -66,7 +68,8 @@ def run(args: argparse.Namespace) -> int:
         hint = f"use --paper {fits[0]}" if fits else "no supported paper size is large enough"
         raise UserError(f"the card design does not fit on {args.paper}: {exc}; {hint}") from None
     try:
-        path = write_cards_pdf(out, symbols=symbols, mirror=not args.no_mirror, paper=args.paper)
+        path = write_cards_pdf(out, symbols=symbols, mirror=not args.no_mirror, paper=args.paper,
+                               marks=not args.no_marks)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     except OSError as exc:

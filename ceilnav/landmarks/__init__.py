@@ -103,9 +103,12 @@ from .design import DEFAULT_DESIGN, CardDesign, Landmark, design_separation, fb_
 from .printing import (
     A4_M,
     PAPER_M,
+    PHI_HOW_TO,
     PRINT_BLUE_RGB,
+    PRINT_MARK_RGB,
     PRINT_YELLOW_RGB,
     cards_page_layout,
+    fb_arrow_card,
     iter_card_pages,
     write_cards_pdf,
 )
@@ -128,4 +131,7 @@ __all__ = [
     "PAPER_M",
     "PRINT_BLUE_RGB",
     "PRINT_YELLOW_RGB",
+    "PRINT_MARK_RGB",
+    "PHI_HOW_TO",
+    "fb_arrow_card",
 ]
