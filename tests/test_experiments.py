@@ -1,6 +1,7 @@
 """Recognition experiments: the paper's trials, sweeps, ArUco comparison, rejection, CLI."""
 
 import io
+import re
 
 import numpy as np
 import pytest
@@ -146,6 +147,12 @@ def test_recognize_main_prints_the_table_and_returns_zero():
     assert "paper's experiment" in text and "(100.0 %)" in text
     for kind in ex.SWEEPS:
         assert f"  {kind} " in text
+    # every level is printed with its unit
+    assert re.search(r"^  noise +\d+(\.\d+)? grey lvl ", text, re.M)
+    assert re.search(r"^  blur +\d+(\.\d+)? px ", text, re.M)
+    for kind, spec in ex.SWEEPS.items():
+        rows = re.findall(rf"^  {kind} +\S+ (\S+)", text, re.M)
+        assert rows and set(rows) == {spec.unit.split()[0]}, kind
     assert "non-landmarks" in text and "0 named" in text
 
 

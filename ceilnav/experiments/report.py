@@ -84,7 +84,10 @@ def recognize_main(stream=None, seed: int = 0, quick: bool = False, *, executor=
     sweep_syms = _QUICK_SYMBOLS[:4] if quick else SYMBOLS
     print("accuracy under degradations (ceilnav cards vs ArUco DICT_4X4_50, same footprint):",
           file=out)
-    print(f"  {'sweep':<8} {'level':>7} {'ceilnav':>8} {'rejected':>9} {'misnamed':>9} "
+    print("  level units: grey lvl = noise sigma in grey levels of 255, px = blur sigma in "
+          "pixels, x = a factor (gain; scale = true / assumed m per px), frac = a fraction "
+          "(offset: of the way to the border; partial: of the card beyond it)", file=out)
+    print(f"  {'sweep':<8} {'level':>16} {'ceilnav':>8} {'rejected':>9} {'misnamed':>9} "
           f"{'aruco':>7}", file=out)
     for kind, spec in SWEEPS.items():
         lv = spec.levels[:: 3 if quick else 2] + ((spec.levels[-1],) if not quick else ())
@@ -93,7 +96,7 @@ def recognize_main(stream=None, seed: int = 0, quick: bool = False, *, executor=
         ours, aru = sweep_pair(kind, lv, seed=sub, n_orientations=1, table=table,
                                symbols=sweep_syms, **run)
         for i, level in enumerate(ours.levels):
-            print(f"  {kind:<8} {level:>7.3g} {100 * ours.correct_rate[i]:>7.1f}% "
+            print(f"  {kind:<8} {level:>7.3g} {spec.unit:<8} {100 * ours.correct_rate[i]:>7.1f}% "
                   f"{100 * ours.rejected_rate[i]:>8.1f}% {100 * ours.misnamed_rate[i]:>8.1f}% "
                   f"{100 * aru.correct_rate[i]:>6.1f}%", file=out)
     rej = rejection_experiment(rng, n_per_kind=2 if quick else 6,

@@ -56,12 +56,16 @@ class SweepSpec:
         Axis label of the level.
     description : str
         What one level means.
+    unit : str
+        Short unit of a level for tables (``"grey lvl"``, ``"px"``; ``"x"`` for a
+        factor, ``"frac"`` for a fraction).
     """
 
     kind: str
     levels: tuple[float, ...]
     label: str
     description: str
+    unit: str = ""
 
 
 #: The sweeps of :func:`degradation_sweep` with their default levels.
@@ -69,28 +73,34 @@ SWEEPS = MappingProxyType({
     "noise": SweepSpec(
         "noise", (0.0, 12.0, 24.0, 36.0, 48.0, 64.0), "sensor noise sigma [grey levels]",
         "additive Gaussian noise of this standard deviation on 8-bit frames",
+        "grey lvl",
     ),
     "blur": SweepSpec(
         "blur", (0.0, 2.0, 3.0, 4.0, 5.0, 6.5), "defocus blur sigma [px]",
         "Gaussian defocus of this sigma in pixels",
+        "px",
     ),
     "gain": SweepSpec(
         "gain", (0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 3.0), "illumination gain",
         "the whole frame times this gain (1 = as rendered; > 1.25 saturates the ceiling)",
+        "x",
     ),
     "scale": SweepSpec(
         "scale", (0.9, 0.95, 0.98, 0.99, 1.0, 1.01, 1.02, 1.05, 1.1),
         "true / assumed metres per pixel",
         "ceiling height error: the image is formed at this multiple of 1.225 mm/px",
+        "x",
     ),
     "offset": SweepSpec(
         "offset", (0.0, 0.2, 0.4, 0.6, 0.8, 0.95), "offset [fraction of the way to the border]",
         "the landmark moved from the image centre towards the border along a random "
         "direction; 1 = the card touches the border",
+        "frac",
     ),
     "partial": SweepSpec(
         "partial", (0.0, 0.05, 0.1, 0.2, 0.35, 0.5), "card cut off by the border [fraction]",
         "fraction of the card's extent beyond one image border (0 = touching it)",
+        "frac",
     ),
 })
 

@@ -161,19 +161,22 @@ def plot_fb_separation(designs=None, symbols: str = SYMBOLS, ax=None,
                           "glyph centred on a square card": CENTRED_DESIGN}
     x = np.arange(len(symbols))
     width = 0.8 / len(designs)
+    top = 0.0
     for i, (label, design) in enumerate(designs.items()):
         dist = fb_distances_m(design, symbols)
         fb = 1000.0 * np.array([dist[s] for s in symbols])
+        top = max(top, float(fb.max()))
         ax.bar(x + (i - (len(designs) - 1) / 2) * width, fb, width,
                label=f"{label}: min {fb.min():.1f} mm")
-    ax.axhline(params.metres_per_pixel * 1000, color="k", lw=0.8, ls="--")
-    ax.text(len(symbols) - 0.5, params.metres_per_pixel * 1000, "one camera pixel",
-            ha="right", va="bottom", fontsize=8)
+    # the pixel line is explained in the legend, not by a label over the bars
+    ax.axhline(params.metres_per_pixel * 1000, color="k", lw=0.8, ls="--",
+               label=f"one camera pixel ({params.metres_per_pixel * 1000:.3f} mm)")
     ax.set_xticks(x, list(symbols))
     ax.set_xlim(-0.7, len(symbols) - 0.3)
+    ax.set_ylim(0, 1.45 * top)  # headroom: the legend sits above the bars
     ax.set_ylabel("|F - B| [mm]")
     ax.set_title("separation of the blue and yellow centres, every symbol")
-    ax.legend(loc="upper left")
+    ax.legend(loc="upper left", ncol=2, fontsize=9)
     return ax
 
 
