@@ -65,6 +65,7 @@ __all__ = [
 ]
 
 _NORMS = ("l1", "l2")
+_MASS_SHARES = ("total", "per_colour")
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,6 +163,18 @@ class TemplateTable:
         the largest difference of intact cards under noise, blur, gain, colour
         cast and Bayer demosaicing; a cover over part of a glyph changes them
         more). None, or a template without mass fractions, skips the check.
+    mass_shares : {"total", "per_colour"}
+        What the check compares. ``"total"`` (default): the four masses behind
+        F1, B1, F2, B2 as shares of the card's whole mass. ``"per_colour"``: the
+        blue masses as shares of the blue, the yellow as shares of the yellow
+        (halved, so that the four still sum to 1). Defocus blur moves weight from
+        the blue strokes to the yellow around them, which changes the blue/yellow
+        ratio but hardly how each colour splits between the half-planes; damage
+        to part of a glyph changes that split. Measured with ``mass_tolerance =
+        0.02`` (notebook 03's sweeps and rejection experiment, seeds of
+        :mod:`ceilnav.experiments`): blurred cards named at sigma 4 / 5 px 99.1 %
+        / 68.5 % (``"total"``: 4.6 % / 0 %), damaged cards 48 of 180 named
+        correctly (``"total"``: 53) and none misnamed with either.
 
     Raises
     ------
@@ -182,6 +195,7 @@ class TemplateTable:
         threshold_m: float | None = None,
         scale_invariant: bool = False,
         mass_tolerance: float | None = 0.02,
+        mass_shares: str = "total",
     ) -> None:
         temps = list(templates)
         if not temps:
@@ -222,6 +236,9 @@ class TemplateTable:
                 f"mass_tolerance must be None or a finite number > 0, got {mass_tolerance!r}"
             )
         self.mass_tolerance = None if mass_tolerance is None else float(mass_tolerance)
+        if mass_shares not in _MASS_SHARES:
+            raise ValueError(f"mass_shares must be one of {_MASS_SHARES}, got {mass_shares!r}")
+        self.mass_shares = mass_shares
         fb = np.array([t.fb_m for t in temps], dtype=float)
         if self.scale_invariant and not np.all(np.isfinite(fb) & (fb > 0)):
             raise ValueError("a scale-invariant table needs every template's fb_m (|F - B| > 0)")
@@ -254,7 +271,7 @@ class TemplateTable:
             observation (eq. 7), which equals phi for an aligned robot.
         **kwargs
             Passed to :class:`TemplateTable` (``norm``, ``reject_fraction``,
-            ``threshold_m``, ``scale_invariant``, ``mass_tolerance``).
+            ``threshold_m``, ``scale_invariant``, ``mass_tolerance``, ``mass_shares``).
 
         Returns
         -------
@@ -460,7 +477,11 @@ class TemplateTable:
             return None
         expected = self.templates[i].mass_fractions
         if self.mass_tolerance is not None and masses is not None and expected is not None:
-            if float(np.abs(masses - expected).sum()) > self.mass_tolerance:
+            if self.mass_shares == "per_colour":
+                masses, expected = _per_colour(masses), _per_colour(expected)
+            if masses is None or expected is None or (
+                float(np.abs(masses - expected).sum()) > self.mass_tolerance
+            ):
                 return None
         j = None
         if len(d) > 1:
@@ -533,6 +554,15 @@ def _aligned_frames(design, symbols, params: RobotParams) -> dict[str, np.ndarra
         cam = CeilingCamera([lm], params)
         frames[s] = cam.capture(np.zeros(3))
     return frames
+
+
+def _per_colour(shares: np.ndarray) -> np.ndarray | None:
+    """Shares of the total mass (F1, B1, F2, B2) as halved shares of each colour's own mass."""
+    s = np.asarray(shares, dtype=float)
+    blue, yellow = s[0] + s[2], s[1] + s[3]
+    if not (blue > 0 and yellow > 0):
+        return None
+    return np.array([s[0] / blue, s[1] / yellow, s[2] / blue, s[3] / yellow]) / 2.0
 
 
 def _mass_fractions(fp: FeaturePoints) -> np.ndarray | None:
