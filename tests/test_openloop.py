@@ -199,3 +199,31 @@ def test_simulate_leg_takes_a_simulator_factory():
         ol.simulate_leg(1.0, 0.01, simulator="kinematic")
     with pytest.raises(ValueError, match="rng"):
         ol.simulate_leg(1.0, 0.01, rng=1)
+
+
+def test_leg_study_runs_its_legs_on_run_trials_with_the_same_results():
+    from concurrent.futures import ThreadPoolExecutor
+
+    lengths, deltas = [1.0, 2.5], np.radians([-1.0, 3.0])
+    # what the study computed before it ran on run_trials: one simulate_leg per cell
+    direct = [[ol.simulate_leg(length, delta, theta_g_rad=0.4).lateral_miss_m
+               for delta in deltas] for length in lengths]
+    serial = ol.leg_study(lengths, deltas, theta_g_rad=0.4)
+    with ThreadPoolExecutor(2) as pool:
+        pooled = ol.leg_study(lengths, deltas, theta_g_rad=0.4, executor=pool, seed=5)
+    assert np.array_equal(serial.simulated_m, direct)
+    assert np.array_equal(pooled.simulated_m, direct)
+
+
+def test_map_leg_limits_run_their_legs_on_run_trials_with_the_same_results(paper_map):
+    from concurrent.futures import ThreadPoolExecutor
+
+    legs = ol.map_legs(paper_map)[:3]
+    direct = [ol.simulated_max_heading_error_rad(paper_map, leg, tol_rad=2e-3) for leg in legs]
+    with ThreadPoolExecutor(2) as pool:
+        limits = ol.map_leg_limits(paper_map, STATED_HEADING_ERROR_RAD, both_directions=False,
+                                   tol_rad=2e-3, executor=pool)
+    assert [lim.leg for lim in limits] == ol.map_legs(paper_map)
+    assert [lim.simulated_max_heading_error_rad for lim in limits[:3]] == direct
+    with pytest.raises(ValueError, match="rng"):
+        ol.simulated_max_heading_error_rad(paper_map, legs[0], rng=3)

@@ -47,22 +47,21 @@ References
 ----------
 .. [1] Shih & Ku (2016), sections 2, 4.1-4.2 (eqs. 9-10) and 5.2.
 
-Modules: :mod:`ceilnav.openloop.model` (the analytic model) and
-:mod:`ceilnav.openloop.legs` (legs driven through a simulator); every name is
-importable from ``ceilnav.openloop``.
+Modules: :mod:`ceilnav.openloop.model` (the analytic model),
+:mod:`ceilnav.openloop.legs` (legs driven through a simulator, the leg study)
+and :mod:`ceilnav.openloop.maplegs` (a route map's legs against the limits);
+every name is importable from ``ceilnav.openloop``. The studies run their legs
+on :func:`ceilnav.studies.run_trials` (``executor=``, ``workers=``).
 """
 
 from ..camera import card_whole_in_view
-from .legs import (
-    LegSimulation,
-    LegStudy,
+from .legs import LegSimulation, LegStudy, leg_study, simulate_leg
+from .maplegs import (
     MapLeg,
     MapLegLimit,
     format_leg_limits,
-    leg_study,
     map_leg_limits,
     map_legs,
-    simulate_leg,
     simulate_map_leg,
     simulated_max_heading_error_rad,
     with_orientation_error,

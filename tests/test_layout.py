@@ -1,0 +1,174 @@
+"""The package's layering, read from its source: no import cycle, no oversize module, heavy
+imports only where they belong (the run-time check of the last is in test_package).
+"""
+
+from __future__ import annotations
+
+import ast
+import fnmatch
+from dataclasses import dataclass
+from pathlib import Path
+
+import networkx as nx
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "ceilnav"
+
+MAX_LINES = 600
+# Modules other helpers are splitting right now. The integrator removes an entry when its
+# split lands; nothing else may be added here (split the module instead).
+OVERSIZE_ALLOWED = {
+    "ceilnav/camera.py",
+    "ceilnav/vision.py",
+    "ceilnav/landmarks.py",
+}
+
+# Where each heavy third-party package may be imported (module or function level), as glob
+# patterns on the path relative to the repository root.
+HEAVY_ALLOWED = {
+    "cv2": (
+        # the image modules: rendering, vision, the cards' raster, the ArUco baseline
+        "ceilnav/camera.py", "ceilnav/camera/*.py",
+        "ceilnav/vision.py", "ceilnav/vision/*.py",
+        "ceilnav/landmarks.py", "ceilnav/landmarks/*.py",
+        "ceilnav/experiments/aruco.py", "ceilnav/experiments/bench.py",
+        # one OpenCV thread per worker / per timed run (cv2.setNumThreads only)
+        "ceilnav/studies.py", "ceilnav/mission.py",
+    ),
+    "pymunk": ("ceilnav/sim/physics.py",),
+    "filterpy": ("ceilnav/estimation.py",),
+    "matplotlib": (
+        "ceilnav/figures/*.py", "ceilnav/plotting.py", "ceilnav/cli/*.py",
+        # the printable cards' PDF writer (function level); the landmarks split may move it
+        "ceilnav/landmarks.py", "ceilnav/landmarks/*.py",
+    ),
+}
+
+
+@dataclass(frozen=True)
+class Import:
+    source: str       # importing module, dotted
+    target: str       # imported name, dotted (a module, or a module's attribute)
+    line: int
+    top_level: bool   # executed on import (module body, incl. if/try blocks), not in a function
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _imports(path: Path) -> list[Import]:
+    """Every import statement of a source file, with relative imports made absolute."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    name = _module_name(path)
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    top = set()
+
+    def mark(nodes):
+        for node in nodes:
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                top.add(id(node))
+            elif isinstance(node, (ast.If, ast.Try, ast.With)):
+                for field in ("body", "orelse", "finalbody", "handlers"):
+                    mark(getattr(node, field, []))
+            elif isinstance(node, ast.ExceptHandler):
+                mark(node.body)
+
+    mark(tree.body)
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - (node.level - 1)]
+                module = ".".join(base + ([node.module] if node.module else []))
+            else:
+                module = node.module
+            targets = [module] + [f"{module}.{a.name}" for a in node.names]
+        else:
+            continue
+        out += [Import(name, t, node.lineno, id(node) in top) for t in targets]
+    return out
+
+
+SOURCES = sorted(PACKAGE.rglob("*.py"))
+MODULES = {_module_name(p): p for p in SOURCES}
+IMPORTS = [imp for p in SOURCES for imp in _imports(p)]
+
+
+def _graph(top_level_only: bool) -> nx.DiGraph:
+    g = nx.DiGraph()
+    g.add_nodes_from(MODULES)
+    for imp in IMPORTS:
+        if imp.target in MODULES and imp.target != imp.source and (imp.top_level
+                                                                   or not top_level_only):
+            g.add_edge(imp.source, imp.target, line=imp.line)
+    return g
+
+
+def _subpackage_graph(g: nx.DiGraph) -> nx.DiGraph:
+    """Modules folded into the direct children of ceilnav (ceilnav.sim.physics -> ceilnav.sim)."""
+    def fold(m):
+        return ".".join(m.split(".")[:2])
+    p = nx.DiGraph()
+    p.add_edges_from((fold(a), fold(b)) for a, b in g.edges if fold(a) != fold(b))
+    return p
+
+
+def test_the_walker_sees_the_package():
+    g = _graph(top_level_only=True)
+    assert len(MODULES) > 50
+    # one relative import of each kind and one absolute one, known to be there
+    assert g.has_edge("ceilnav.openloop", "ceilnav.openloop.legs")      # from .legs import
+    assert g.has_edge("ceilnav.openloop.legs", "ceilnav.sim.base")      # from ..sim.base import
+    assert g.has_edge("ceilnav.sim.physics", "ceilnav.sim.floor")
+    assert any(imp.source == "ceilnav.sim.physics" and imp.target == "pymunk" and imp.top_level
+               for imp in IMPORTS)
+    assert any(imp.source == "ceilnav.mission" and imp.target == "cv2" and not imp.top_level
+               for imp in IMPORTS)
+    # function-level imports are seen, and kept apart
+    full = _graph(top_level_only=False)
+    assert full.number_of_edges() > g.number_of_edges()
+    assert full.has_edge("ceilnav.routemap._checks", "ceilnav.openloop")
+
+
+@pytest.mark.parametrize("level", ["modules", "subpackages"])
+def test_no_import_cycle_at_module_level(level):
+    g = _graph(top_level_only=True)
+    if level == "subpackages":
+        g = _subpackage_graph(g)
+    cycles = list(nx.simple_cycles(g))
+    assert not cycles, f"import cycles between ceilnav {level}: {cycles}"
+
+
+def test_no_import_cycle_through_function_level_imports():
+    # a function-level import hides a cycle, it does not remove it: the layering holds for both
+    g = _subpackage_graph(_graph(top_level_only=False))
+    cycles = list(nx.simple_cycles(g))
+    assert not cycles, f"import cycles through function-level imports: {cycles}"
+
+
+def test_no_module_is_oversize():
+    sizes = {p.relative_to(ROOT).as_posix(): len(p.read_text().splitlines()) for p in SOURCES}
+    over = {p: n for p, n in sizes.items() if n > MAX_LINES and p not in OVERSIZE_ALLOWED}
+    assert not over, f"modules over {MAX_LINES} lines (split them by concern): {over}"
+    # the allow-list names real files only (an entry whose split landed must be removed)
+    assert OVERSIZE_ALLOWED <= set(sizes)
+
+
+@pytest.mark.parametrize("package", sorted(HEAVY_ALLOWED))
+def test_heavy_imports_only_where_they_belong(package):
+    allowed = HEAVY_ALLOWED[package]
+    bad = sorted(
+        f"{MODULES[imp.source].relative_to(ROOT).as_posix()}:{imp.line}"
+        for imp in IMPORTS
+        if imp.target.split(".")[0] == package and not any(
+            fnmatch.fnmatch(MODULES[imp.source].relative_to(ROOT).as_posix(), pat)
+            for pat in allowed)
+    )
+    assert not bad, f"{package} imported outside {allowed}: {bad}"
