@@ -1,9 +1,13 @@
-"""Figures of chapter 4: route map, guidance state machine, the mission, motors, open-loop legs.
+"""Figures of chapter 4: route map, guidance state machine, the mission and its animation.
 
 Plot helpers take ``ax=None`` (a new axes when missing) and return the axes;
 the registered generators build whole figures. The mission figures share one
 seeded run of the paper's mission (Figure 13, 2 -> 1 -> 6 -> 7), cached per
 process by :func:`paper_mission_result`.
+
+The chapter's motor figures are drawn by :mod:`ceilnav.figures.motor_pulses` and
+its open-loop figures by :mod:`ceilnav.figures.openloop`; their names are
+importable from here too (``gfig.example_moves``, ``gfig.STATED_HEADING_ERROR_RAD``).
 """
 
 from __future__ import annotations
@@ -17,14 +21,21 @@ import numpy as np
 from matplotlib.offsetbox import AnnotationBbox, TextArea, VPacker
 from matplotlib.patches import FancyArrowPatch, FancyBboxPatch, Rectangle
 
-from .. import openloop
 from ..frames import pixel_to_robot, robot_to_world
 from ..guidance import STOP_REASONS, State
-from ..kinematics import move_increments
-from ..motors import FrequencyDivider, MotionProfile, StepMove, input_clock_hz, plan_move
-from ..plotting import WHEEL_COLORS, draw_robot, get_ax
+from ..plotting import draw_robot, get_ax
 from ..robot import RobotParams
 from . import register
+from .motor_pulses import (
+    DIVIDER_EXAMPLES,
+    EXAMPLE_MOVE_ROBOT_M,
+    EXAMPLE_TRAPEZOID_ACCEL_M_S2,
+    example_moves,
+    plot_divider_train,
+    plot_move_pulse_levels,
+    plot_move_step_rates,
+)
+from .openloop import STATED_HEADING_ERROR_RAD, plot_max_leg_length, plot_openloop_miss
 
 __all__ = [
     "MISSION_SEED",
@@ -67,18 +78,6 @@ FIGURE13_STEPS = (
     ("j", "arrives", 'arrives "7"'),
     ("k", "final", 'final location: Landmark "7"'),
 )
-
-#: (S, N) commands of the Figure 10 divider drawn in the pulse-train figure.
-DIVIDER_EXAMPLES = ((1, 8), (3, 10), (5, 16), (7, 16), (8, 16))
-
-#: The relative move of the motor figure: a card centre seen at this robot-frame offset (eq. 11).
-EXAMPLE_MOVE_ROBOT_M = (0.030, -0.020)
-
-#: Rim acceleration of the trapezoidal profile in the motor figure, m/s^2.
-EXAMPLE_TRAPEZOID_ACCEL_M_S2 = 0.5
-
-#: The heading error the paper map's legs were chosen for (see ceilnav/data/paper_map.json).
-STATED_HEADING_ERROR_RAD = math.radians(2.0)
 
 #: Failure exits of the state machine: state -> stop reasons of ceilnav.guidance.
 STATE_EXITS = STOP_REASONS  # the guidance module's own table of stop reasons
@@ -139,26 +138,6 @@ def figure13_snapshots(result):
     list of (letter, Snapshot)
     """
     return result.figure_13_snapshots()
-
-
-@lru_cache(maxsize=1)
-def example_moves() -> tuple[StepMove, StepMove]:
-    """The motor figure's relative move (:data:`EXAMPLE_MOVE_ROBOT_M`), rectangular and trapezoidal.
-
-    References
-    ----------
-    Shih & Ku (2016), eqs. (11)-(13) and section 5.2.
-    """
-    params = RobotParams()
-    delta = move_increments(np.asarray(EXAMPLE_MOVE_ROBOT_M), params)  # eq. (12)
-    rect = plan_move(delta, params, MotionProfile())
-    trap = plan_move(delta, params, MotionProfile(accel_m_s2=EXAMPLE_TRAPEZOID_ACCEL_M_S2))
-    return rect, trap
-
-
-@lru_cache(maxsize=1)
-def _paper_leg_limits():
-    return tuple(openloop.map_leg_limits(_paper_map(), STATED_HEADING_ERROR_RAD))
 
 
 # -- the route map (Figure 5) ----------------------------------------------------------
@@ -488,193 +467,6 @@ def plot_snapshot_grid(result, axes, params: RobotParams | None = None):
     return np.asarray(axes)
 
 
-# -- motors (Figure 10, eq. 13) ---------------------------------------------------------
-def plot_divider_train(steps: int, cycles: int, ax=None, offset: float = 0.0, color="k"):
-    """Draw the Figure 10 divider's output for S pulses in N input cycles (one row).
-
-    The levels come from :class:`ceilnav.motors.FrequencyDivider`, ticked
-    cycle by cycle; the row's caption is written just right of the axes.
-
-    Returns
-    -------
-    matplotlib Axes
-    """
-    ax = get_ax(ax)
-    div = FrequencyDivider()
-    div.load(steps, cycles)
-    levels = div.run()
-    x = np.arange(cycles + 1)
-    y = np.append(levels, levels[-1] if len(levels) else 0)
-    ax.step(x, offset + 0.8 * y, where="post", color=color, lw=1.4)
-    # the caption right of the axes, so the x axis ends where the data end
-    ax.text(1.01, offset + 0.4, transform=ax.get_yaxis_transform(), s=
-            f"S = {steps}, N = {cycles}: {div.pulses} pulse{'s' if div.pulses != 1 else ''}, "
-            f"$f_{{out}}$ = {steps / cycles:.3f} $f_{{in}}$", va="center", fontsize=8,
-            clip_on=False)
-    return ax
-
-
-def plot_move_pulse_levels(move: StepMove, ax=None, window_s: float = 0.03):
-    """The three wheels' step pulses (rising edges) in the first ``window_s`` of a move.
-
-    Returns
-    -------
-    matplotlib Axes
-    """
-    ax = get_ax(ax)
-    for i in range(3):
-        t_ms = move.pulse_times_s(i) * 1e3
-        t_ms = t_ms[t_ms < window_s * 1e3]
-        ax.eventplot(t_ms, lineoffsets=2 - i, linelengths=0.7, colors=WHEEL_COLORS[i],
-                     linewidths=0.8)
-        ax.text(window_s * 1e3 * 1.01, 2 - i, f"wheel {i + 1}\n{move.steps[i]:+d} steps",
-                fontsize=7, va="center", color=WHEEL_COLORS[i])
-    ax.set_yticks([])
-    ax.set_xlim(0, window_s * 1e3 * 1.16)
-    ax.set_xlabel("time from the move's start [ms]")
-    ax.set_title(f"{move.kind}: step pulses in the first {window_s * 1e3:.0f} ms", fontsize=9)
-    return ax
-
-
-def plot_move_step_rates(move: StepMove, ax=None, bin_s: float = 0.01,
-                         params: RobotParams | None = None):
-    """Step rate of the three wheels over a move (pulses counted in bins of ``bin_s``).
-
-    Returns
-    -------
-    matplotlib Axes
-    """
-    p = params or RobotParams()
-    ax = get_ax(ax)
-    edges = np.linspace(0.0, move.duration_s, max(1, math.ceil(move.duration_s / bin_s)) + 1)
-    for i in range(3):
-        counts, _ = np.histogram(move.pulse_times_s(i), bins=edges)
-        rate = np.sign(move.steps[i]) * counts / np.diff(edges)
-        ax.stairs(rate, edges, color=WHEEL_COLORS[i], lw=1.3, label=f"wheel {i + 1}")
-    ax.axhline(p.max_step_rate_hz, color="0.5", ls="--", lw=1)
-    ax.axhline(-p.max_step_rate_hz, color="0.5", ls="--", lw=1)
-    ax.text(0.0, p.max_step_rate_hz * 1.04, f"$f_{{max}}$ = {p.max_step_rate_hz:.0f} steps/s",
-            fontsize=7, color="0.4", va="bottom")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("step rate [steps/s]")
-    ax.set_ylim(-1.3 * p.max_step_rate_hz, 1.3 * p.max_step_rate_hz)
-    ax.set_title(f"{move.kind}: T = {move.duration_s:.3f} s", fontsize=9)
-    ax.legend(loc="lower right", fontsize=7, ncol=3)
-    return ax
-
-
-# -- open-loop legs ---------------------------------------------------------------------
-def plot_openloop_miss(study, ax=None, params: RobotParams | None = None):
-    """Lateral miss over leg length for several heading errors, model and simulation.
-
-    Parameters
-    ----------
-    study : ceilnav.openloop.LegStudy
-    ax : matplotlib Axes, optional
-    params : RobotParams, optional
-
-    Returns
-    -------
-    matplotlib Axes
-    """
-    p = params or RobotParams()
-    ax = get_ax(ax)
-    lengths = np.linspace(0.05, study.leg_m.max(), 200)
-    cmap = plt.get_cmap("viridis")
-    for j, delta in enumerate(study.heading_error_rad):
-        c = cmap(j / max(len(study.heading_error_rad) - 1, 1))
-        ax.plot(lengths, 1e3 * np.asarray(openloop.lateral_miss_m(lengths, delta)), color=c,
-                lw=1.3, label=f"{math.degrees(delta):g}°")
-        ax.plot(study.leg_m, 1e3 * study.simulated_m[:, j], "o", color=c, ms=3.5, mfc="none")
-    _, h = p.field_of_view_m
-    ax.axhline(1e3 * study.allowable_m, color="tab:red", lw=1.2)
-    ax.text(0.05, 1e3 * study.allowable_m + 5, "card whole in view (H/2 - r)", fontsize=7,
-            color="tab:red", va="bottom")
-    ax.axhline(1e3 * h / 2, color="0.5", ls=":", lw=1.2)
-    ax.text(0.05, 1e3 * h / 2 + 5, "landmark origin at the view's edge (H/2)", fontsize=7,
-            color="0.4", va="bottom")
-    ax.set_ylim(0, 1e3 * h / 2 * 1.35)
-    ax.set_xlim(0, study.leg_m.max())
-    ax.set_xlabel("leg length L [m]")
-    ax.set_ylabel("lateral miss [mm]")
-    ax.set_title("miss = L |sin $\\delta$| (lines), kinematic simulator (circles)", fontsize=9)
-    ax.legend(title="heading\nerror $\\delta$", fontsize=7, title_fontsize=7, loc="upper left",
-              bbox_to_anchor=(1.0, 1.0))
-    return ax
-
-
-def plot_max_leg_length(limits=None, ax=None, stated_rad: float = STATED_HEADING_ERROR_RAD,
-                        params: RobotParams | None = None):
-    """Longest open-loop leg over heading error, with a route map's legs marked.
-
-    Parameters
-    ----------
-    limits : list of ceilnav.openloop.MapLegLimit, optional
-        The legs to mark (the paper map's, at :data:`STATED_HEADING_ERROR_RAD`, by default).
-    ax : matplotlib Axes, optional
-    stated_rad : float
-        Heading error to mark with a vertical line.
-    params : RobotParams, optional
-
-    Returns
-    -------
-    matplotlib Axes
-    """
-    p = params or RobotParams()
-    ax = get_ax(ax)
-    limits = list(limits) if limits is not None else list(_paper_leg_limits())
-    deltas = np.radians(np.geomspace(0.2, 30.0, 300))
-    lmax = np.asarray(openloop.max_leg_length_m(deltas, p))
-    lmin = openloop.min_leg_length_m(p)
-    deg = np.degrees(deltas)
-    ax.plot(deg, lmax, color="k", lw=1.6, label="$L_{max}$: card whole in view (model)")
-    ax.fill_between(deg, lmin, np.maximum(lmax, lmin), color="tab:green", alpha=0.12,
-                    label="usable legs")
-    box = {"fc": "white", "ec": "none", "alpha": 0.85, "pad": 1.0}
-    ax.axhline(lmin, color="tab:purple", ls="--", lw=1)
-    ax.text(0.21, lmin * 0.93, f"leaves before the next\ncard enters: L > {lmin:.2f} m",
-            fontsize=7, color="tab:purple", va="top", bbox=box, zorder=5)
-    ax.axvline(math.degrees(stated_rad), color="tab:orange", ls=":", lw=1.3, zorder=1)
-    ax.text(math.degrees(stated_rad) * 1.04, 0.55, f"stated {math.degrees(stated_rad):g}°",
-            fontsize=7, color="tab:orange", bbox=box, zorder=5)
-    marker_x = []
-    for lim in limits:
-        length = lim.leg.leg_m
-        xs = (math.degrees(stated_rad), math.degrees(lim.max_heading_error_rad),
-              math.degrees(lim.simulated_max_heading_error_rad))
-        ax.plot(xs[0], length, "s", color="tab:orange", ms=4, zorder=4)
-        ax.plot(xs[1], length, "o", color="k", ms=4, mfc="w", zorder=4)
-        ax.plot(xs[2], length, "x", color="tab:red", ms=5, zorder=4)
-        marker_x.append(max(xs))
-    if limits:
-        # the legs named in one column right of all markers (legs of one length, e.g. both
-        # directions of a link, share a label), nudged apart on the log axis
-        groups: dict[float, list[int]] = {}
-        for k, lim in enumerate(limits):
-            groups.setdefault(round(lim.leg.leg_m, 3), []).append(k)
-        x_text = 1.35 * max(marker_x)
-        last = -np.inf
-        for length in sorted(groups):
-            ks = groups[length]
-            y = max(math.log10(length), last + 0.06)
-            last = y
-            ax.annotate(", ".join(limits[k].leg.name.replace("-", "–") for k in ks),
-                        (max(marker_x[k] for k in ks) * 1.05, length), xytext=(x_text, 10 ** y),
-                        fontsize=7, va="center",
-                        arrowprops={"arrowstyle": "-", "color": "0.6", "lw": 0.6})
-    ax.plot([], [], "s", color="tab:orange", ms=4, label="map legs at the stated error")
-    ax.plot([], [], "o", color="k", mfc="w", ms=4, label="their limit (model)")
-    ax.plot([], [], "x", color="tab:red", ms=5, label="their limit (simulated, map's card)")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("heading error $\\delta$ [deg]")
-    ax.set_ylabel("leg length [m]")
-    ax.set_ylim(0.5, 60)
-    ax.set_title("longest open-loop leg", fontsize=9)
-    ax.legend(fontsize=7, loc="upper right")
-    return ax
-
-
 # -- registered figures -----------------------------------------------------------------
 @register("guidance_route_map", caption="The paper's route map (Figure 5) with orientations phi")
 def fig_route_map():
@@ -712,48 +504,6 @@ def fig_mission_snapshots():
     plot_snapshot_grid(result, axes)
     fig.suptitle("camera view at the paper's steps (red +: robot origin, pixel (400, 240))",
                  fontsize=10)
-    return fig
-
-
-@register("guidance_divider_pulses", caption="Frequency-divider pulse trains (Figure 10)")
-def fig_divider_pulses():
-    """S pulses at 50 % duty in N input cycles, for the (S, N) of DIVIDER_EXAMPLES."""
-    fig, ax = plt.subplots(figsize=(9, 4.2))
-    for k, (s, n) in enumerate(DIVIDER_EXAMPLES):
-        plot_divider_train(s, n, ax=ax, offset=1.2 * (len(DIVIDER_EXAMPLES) - 1 - k))
-    n_max = max(n for _, n in DIVIDER_EXAMPLES)
-    ax.set_xlim(0, n_max)
-    ax.set_xticks(np.arange(0, n_max + 1, 2))
-    ax.set_yticks([])
-    ax.set_xlabel(f"input clock cycle ($f_{{in}} = 2 f_{{max}}$ = {input_clock_hz():.0f} Hz)")
-    ax.set_title("frequency divider (Figure 10): S pulses in N input cycles")
-    return fig
-
-
-@register("guidance_move_pulses",
-          caption="Step pulses of one relative move, rectangular vs trapezoidal profile")
-def fig_move_pulses():
-    """The three wheels' pulses and step rates for the move EXAMPLE_MOVE_ROBOT_M (eqs. 12-13)."""
-    rect, trap = example_moves()
-    fig, axes = plt.subplots(2, 2, figsize=(12, 6.5), layout="constrained")
-    for col, move in enumerate((rect, trap)):
-        plot_move_pulse_levels(move, ax=axes[0, col])
-        plot_move_step_rates(move, ax=axes[1, col])
-    dx, dy = EXAMPLE_MOVE_ROBOT_M
-    fig.suptitle(f"relative move ($\\Delta x_r$, $\\Delta y_r$) = ({1e3 * dx:.0f}, "
-                 f"{1e3 * dy:.0f}) mm: rectangular (eq. 13) and trapezoidal "
-                 f"({EXAMPLE_TRAPEZOID_ACCEL_M_S2:g} m/s$^2$)", fontsize=10)
-    return fig
-
-
-@register("guidance_openloop_legs",
-          caption="Open-loop leg: miss vs leg length and heading error, longest leg")
-def fig_openloop_legs():
-    """Miss over leg length (model and simulation) and the longest leg per heading error."""
-    study = openloop.leg_study(np.arange(0.5, 6.01, 0.5), np.radians([0.5, 1.0, 2.0, 4.0, 8.0]))
-    fig, axes = plt.subplots(1, 2, figsize=(12.5, 4.8), layout="constrained")
-    plot_openloop_miss(study, ax=axes[0])
-    plot_max_leg_length(ax=axes[1])
     return fig
 
 
