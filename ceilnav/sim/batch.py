@@ -253,7 +253,7 @@ class BatchOmni:
 
 
 def _clamped_impulses(sigma, limit, lam, a):
-    """Vectorised active set of :func:`ceilnav.sim.physics._clamped_impulses`.
+    """Vectorised active set of :func:`ceilnav.sim.physics_params.clamped_impulses`.
 
     Per robot: clamp the wheels over their limit, solve the free ones exactly
     (clamped rows replaced by identity rows), at most 3 rounds, then clip.

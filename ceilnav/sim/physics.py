@@ -49,7 +49,7 @@ from ..motors import MotionProfile
 from ..robot import RobotParams
 from .drive import DriveSegment, SteppedSimulator
 from .floor import SURFACES, Floor, FloorZone, Surface
-from .physics_params import G_M_S2, BodyParams, DriveParams, contact_model
+from .physics_params import G_M_S2, BodyParams, DriveParams, clamped_impulses, contact_model
 
 __all__ = [
     "PhysicsSimulator",
@@ -329,7 +329,7 @@ class OmniBody:
         m0, m1, m2 = surfs[0][0] * loads[0] * dt_s, surfs[1][0] * loads[1] * dt_s, \
             surfs[2][0] * loads[2] * dt_s
         if abs(l0) > m0 or abs(l1) > m1 or abs(l2) > m2:
-            l0, l1, l2 = _clamped_impulses(sigma, (m0, m1, m2), (l0, l1, l2), a)
+            l0, l1, l2 = clamped_impulses(sigma, (m0, m1, m2), (l0, l1, l2), a)
         lam = (l0, l1, l2)
         slip = self._slip_list
         for i in range(3):
@@ -380,41 +380,6 @@ class OmniBody:
         self.body.apply_impulse_at_world_point(
             tuple(map(float, impulse_world)),
             (self.body.position.x + c * x - s * y, self.body.position.y + s * x + c * y))
-
-
-def _clamped_impulses(sigma, limit, lam, a) -> list[float]:
-    """Traction impulses under the Coulomb limits.
-
-    Clamp the wheels whose impulse exceeds ``limit`` and solve the rest exactly
-    (a 2 x 2 or 1 x 1 system), until no free wheel exceeds its limit (at most 3 rounds).
-    """
-    out = list(lam)
-    clamped = [False, False, False]
-    for _ in range(3):
-        changed = False
-        for i in range(3):
-            if not clamped[i] and abs(out[i]) > limit[i]:
-                clamped[i] = True
-                changed = True
-        if not changed:
-            break
-        for i in range(3):
-            if clamped[i]:
-                out[i] = max(-limit[i], min(limit[i], out[i]))
-        free = [i for i in range(3) if not clamped[i]]
-        rhs = [sigma[i] - sum(a[i][c] * out[c] for c in range(3) if clamped[c]) for i in free]
-        if len(free) == 2:
-            i0, i1 = free
-            a00, a01, a10, a11 = a[i0][i0], a[i0][i1], a[i1][i0], a[i1][i1]
-            det = a00 * a11 - a01 * a10
-            out[i0] = (a11 * rhs[0] - a01 * rhs[1]) / det
-            out[i1] = (a00 * rhs[1] - a10 * rhs[0]) / det
-        elif len(free) == 1:
-            i0 = free[0]
-            out[i0] = rhs[0] / a[i0][i0]
-        else:
-            break
-    return [max(-limit[i], min(limit[i], out[i])) for i in range(3)]
 
 
 @dataclass(frozen=True)
