@@ -172,3 +172,58 @@ def test_heavy_imports_only_where_they_belong(package):
             for pat in allowed)
     )
     assert not bad, f"{package} imported outside {allowed}: {bad}"
+
+
+def _readme_section(title: str) -> str:
+    text = (ROOT / "README.md").read_text()
+    start = text.index(f"\n## {title}\n")
+    end = text.find("\n## ", start + 1)
+    return text[start:end if end >= 0 else None]
+
+
+def _resolve(dotted: str):
+    import importlib
+
+    parts = dotted.split(".")
+    for k in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:k]))
+        except ModuleNotFoundError:
+            continue
+        for name in parts[k:]:
+            obj = getattr(obj, name)
+        return obj
+    raise ImportError(dotted)
+
+
+def test_the_readme_architecture_names_exist():
+    import re
+
+    section = _readme_section("Architecture")
+    names = set(re.findall(r"\bceilnav(?:\.[A-Za-z_]\w*)+", section))
+    assert len(names) > 20
+    for dotted in sorted(names):
+        _resolve(dotted)  # raises if a module or attribute quoted there is missing
+    # the recipes' hooks and members, quoted without their class
+    from ceilnav.estimation import PoseEstimator
+    from ceilnav.sim import SteppedSimulator
+
+    for hook in ("_begin_segment", "_advance_body", "_body_pose", "_frame_readings",
+                 "_start_pose", "_start_log"):
+        assert f"`{hook}(" in section or f"{hook}(" in section, hook
+        assert callable(getattr(SteppedSimulator, hook)), hook
+    for member in ("pose", "covariance", "localised", "reset", "predict", "correct"):
+        assert hasattr(PoseEstimator, member), member
+    assert "SIMULATORS = [" in (ROOT / "tests" / "test_sim_contract.py").read_text()
+    # the keywords the recipes pass exist
+    import inspect
+
+    from ceilnav.guidance import Guidance
+    from ceilnav.mission import run_mission
+    from ceilnav.openloop import leg_study
+    from ceilnav.studies import run_trials
+
+    assert {"simulator", "estimator"} <= set(inspect.signature(run_mission).parameters)
+    assert "estimator" in inspect.signature(Guidance).parameters
+    assert "simulator" in inspect.signature(leg_study).parameters
+    assert {"seed", "workers", "executor"} <= set(inspect.signature(run_trials).parameters)
