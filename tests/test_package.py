@@ -36,7 +36,8 @@ def test_library_modules_do_not_import_matplotlib():
 
 def test_import_is_light():
     code = (
-        "import sys, ceilnav, ceilnav.frames, ceilnav.kinematics\n"
+        "import sys, ceilnav, ceilnav.frames, ceilnav.kinematics, ceilnav.motors\n"
+        "import ceilnav.measurement, ceilnav.estimation, ceilnav.studies\n"
         "heavy = [m for m in ('cv2', 'matplotlib', 'pymunk', 'filterpy') if m in sys.modules]\n"
         "assert not heavy, heavy\n"
     )
