@@ -1,31 +1,34 @@
-"""Figures of chapter 4: route map, guidance state machine, the mission and its animation.
+"""Figures of chapter 4: the guidance state machine, the mission's path and its snapshots.
 
 Plot helpers take ``ax=None`` (a new axes when missing) and return the axes;
 the registered generators build whole figures. The mission figures share one
 seeded run of the paper's mission (Figure 13, 2 -> 1 -> 6 -> 7), cached per
 process by :func:`paper_mission_result`.
 
-The chapter's motor figures are drawn by :mod:`ceilnav.figures.motor_pulses` and
-its open-loop figures by :mod:`ceilnav.figures.openloop`; their names are
-importable from here too (``gfig.example_moves``, ``gfig.STATED_HEADING_ERROR_RAD``).
+The chapter's route map is drawn by :mod:`ceilnav.figures.mission_map`, the
+mission's GIF by :mod:`ceilnav.figures.animation`, the motor figures by
+:mod:`ceilnav.figures.motor_pulses` and the open-loop figures by
+:mod:`ceilnav.figures.openloop`; their public names are importable from here too
+(``gfig.plot_route_map``, ``gfig.animate_mission``, ``gfig.example_moves``,
+``gfig.STATED_HEADING_ERROR_RAD``).
 """
 
 from __future__ import annotations
 
 import math
 from functools import lru_cache
-from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.offsetbox import AnnotationBbox, TextArea, VPacker
-from matplotlib.patches import FancyArrowPatch, FancyBboxPatch, Rectangle
+from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
 
 from ..frames import pixel_to_robot, robot_to_world
 from ..guidance import STOP_REASONS, State
 from ..plotting import draw_robot, get_ax
 from ..robot import RobotParams
 from . import register
+from .animation import animate_mission
+from .mission_map import _map_of, _paper_map, _truth_index, plot_route_map
 from .motor_pulses import (
     DIVIDER_EXAMPLES,
     EXAMPLE_MOVE_ROBOT_M,
@@ -83,33 +86,6 @@ FIGURE13_STEPS = (
 STATE_EXITS = STOP_REASONS  # the guidance module's own table of stop reasons
 
 
-# -- shared data -------------------------------------------------------------------------
-def _paper_map():
-    from ..routemap import load_paper_map
-
-    return load_paper_map()
-
-
-def _map_of(result, route_map=None):
-    """The map to draw under a mission.
-
-    ``route_map`` if given, else the paper map when the mission ran on its cards,
-    else the mission's cards linked along the legs it drove.
-    """
-    if route_map is not None:
-        return route_map
-    paper = _paper_map()
-    if {lm.symbol for lm in result.landmarks} == {lm.symbol for lm in paper.landmarks}:
-        return paper
-    from ..routemap import RouteMap
-
-    legs = {}
-    for a, b in zip(result.visited, result.visited[1:], strict=False):
-        if a != b:
-            legs.setdefault(frozenset((a, b)), (a, b))
-    return RouteMap(result.landmarks, links=list(legs.values()))
-
-
 @lru_cache(maxsize=1)
 def paper_mission_result():
     """The paper's mission 2 -> 7 on the shipped map, camera in the loop, seed :data:`MISSION_SEED`.
@@ -138,111 +114,6 @@ def figure13_snapshots(result):
     list of (letter, Snapshot)
     """
     return result.figure_13_snapshots()
-
-
-# -- the route map (Figure 5) ----------------------------------------------------------
-def _draw_cards(ax, landmarks, arrow_m: float) -> None:
-    for lm in landmarks:
-        corners = np.asarray(lm.corners_world())
-        ax.fill(corners[:, 0], corners[:, 1], color="gold", alpha=0.6, ec="0.35", lw=0.8,
-                zorder=3)
-        ax.plot(*lm.F_world, "o", color="tab:blue", ms=2.5, zorder=4)
-        tip = (lm.x_m + arrow_m * math.cos(lm.phi_rad), lm.y_m + arrow_m * math.sin(lm.phi_rad))
-        ax.annotate("", xy=tip, xytext=(lm.x_m, lm.y_m), zorder=5,
-                    arrowprops={"arrowstyle": "-|>", "color": "tab:blue", "lw": 1.6})
-
-
-def _free_direction(blocked_rad) -> float:
-    """Of eight compass directions, the one farthest from every angle in ``blocked_rad``."""
-    best, best_gap = 0.0, -1.0
-    for k in (2, 6, 1, 3, 5, 7, 0, 4):  # up and down first: the labels are wide
-        a = k * math.pi / 4
-        gap = min((abs(math.remainder(a - b, 2 * math.pi)) for b in blocked_rad),
-                  default=math.pi)
-        if gap > best_gap + 1e-9:
-            best, best_gap = a, gap
-    return best
-
-
-def _label_cards(ax, rm, radius_m: float) -> None:
-    """Symbol and phi of every card, placed by rule clear of its phi arrow and its links.
-
-    The label sits ``radius_m`` from the card (beyond the robot body drawn over a
-    card), in the compass direction farthest from the card's phi arrow and links.
-    """
-    for lm in rm.landmarks:
-        blocked = [lm.phi_rad]
-        for a, b in rm.links:
-            if lm.symbol in (a, b):
-                other = rm.pose_world(b if a == lm.symbol else a)
-                blocked.append(math.atan2(other[1] - lm.y_m, other[0] - lm.x_m))
-        d = _free_direction(blocked)
-        c, s = math.cos(d), math.sin(d)
-        align = (0.5 if abs(c) < 0.3 else (0.0 if c > 0 else 1.0),
-                 0.5 if abs(s) < 0.3 else (0.0 if s > 0 else 1.0))
-        box = VPacker(children=[
-            TextArea(lm.symbol, textprops={"fontsize": 14, "fontweight": "bold",
-                                           "color": "navy"}),
-            TextArea(f"$\\phi$ = {math.degrees(lm.phi_rad) % 360:.0f}°",
-                     textprops={"fontsize": 8, "color": "tab:blue"})],
-            align="center", pad=0, sep=1)
-        ax.add_artist(AnnotationBbox(box, (lm.x_m + radius_m * c, lm.y_m + radius_m * s),
-                                     box_alignment=align, frameon=False, zorder=8,
-                                     annotation_clip=False))
-        # keep the label inside the axes: its far side joins the data limits
-        far = radius_m + 0.3
-        ax.update_datalim([(lm.x_m + far * c + 0.25 * np.sign(c) * (abs(c) > 0.3),
-                            lm.y_m + far * s)])
-
-
-def plot_route_map(route_map=None, ax=None, arrow_m: float = 0.45, view_at: str | None = "2",
-                   params: RobotParams | None = None):
-    """Draw a route map as in the paper's Figure 5: cards, orientation arrows phi, links.
-
-    Parameters
-    ----------
-    route_map : RouteMap, optional
-        The shipped paper map by default.
-    ax : matplotlib Axes, optional
-    arrow_m : float
-        Length of the phi arrows (world metres).
-    view_at : str or None
-        Draw the camera's view (to scale, robot heading 0) under this landmark.
-    params : RobotParams, optional
-        Camera for the view rectangle.
-
-    Returns
-    -------
-    matplotlib Axes
-    """
-    rm = route_map if route_map is not None else _paper_map()
-    p = params or RobotParams()
-    ax = get_ax(ax)
-    for a, b in rm.links:
-        pa, pb = rm.pose_world(a)[:2], rm.pose_world(b)[:2]
-        ax.plot([pa[0], pb[0]], [pa[1], pb[1]], color="0.55", ls="--", lw=1, zorder=1)
-        d = (pb - pa) / max(float(np.hypot(*(pb - pa))), 1e-12)
-        if d[0] < 0 or (d[0] == 0 and d[1] < 0):
-            d = -d  # keep the label upright
-        mid = 0.5 * (pa + pb) + 0.1 * np.array([-d[1], d[0]])
-        ax.text(mid[0], mid[1], f"{rm.distance_m(a, b):.2f} m", fontsize=8, color="0.35",
-                ha="center", va="center", rotation=math.degrees(math.atan2(d[1], d[0])),
-                rotation_mode="anchor")
-    _draw_cards(ax, rm.landmarks, arrow_m)
-    _label_cards(ax, rm, p.body_radius_m + 0.06)
-    if view_at is not None:
-        x, y, _ = rm.pose_world(view_at)
-        w, h = p.field_of_view_m
-        ax.add_patch(Rectangle((x - w / 2, y - h / 2), w, h, fill=False, ls=":", color="tab:green",
-                               lw=1.2, zorder=2))
-        ax.text(x - w / 2, y - h / 2 - 0.04, f"camera view {w:.2f} m x {h:.3f} m", fontsize=7,
-                color="tab:green", va="top")
-    ax.set_aspect("equal")
-    ax.set_xlabel("$x_w$ [m]")
-    ax.set_ylabel("$y_w$ [m]")
-    ax.margins(0.08)
-    ax.set_title("route map (Figure 5): cards, orientations $\\phi$, links")
-    return ax
 
 
 # -- the state machine (Figure 6) ------------------------------------------------------
@@ -341,12 +212,6 @@ def plot_state_machine(ax=None):
 
 
 # -- the mission (Figure 13) ------------------------------------------------------------
-def _truth_index(result, t_s):
-    """Row(s) of the ground-truth log at (or just after) the time(s) ``t_s``."""
-    t = result.truth_t_s
-    return np.clip(np.searchsorted(t, np.asarray(t_s) - 1e-9), 0, len(t) - 1)
-
-
 def _pose_at(result, t_s: float) -> np.ndarray:
     return result.truth_pose_world[int(_truth_index(result, t_s))]
 
@@ -468,14 +333,6 @@ def plot_snapshot_grid(result, axes, params: RobotParams | None = None):
 
 
 # -- registered figures -----------------------------------------------------------------
-@register("guidance_route_map", caption="The paper's route map (Figure 5) with orientations phi")
-def fig_route_map():
-    """The shipped paper map: cards to scale, phi arrows, links with lengths, the camera view."""
-    fig, ax = plt.subplots(figsize=(7.5, 7.0))
-    plot_route_map(ax=ax)
-    return fig
-
-
 @register("guidance_state_machine", caption="The guidance state machine (Figure 6)")
 def fig_state_machine():
     """WAIT, MOVE, ARRIVE, RECOGNISE and the failure exits."""
@@ -505,85 +362,3 @@ def fig_mission_snapshots():
     fig.suptitle("camera view at the paper's steps (red +: robot origin, pixel (400, 240))",
                  fontsize=10)
     return fig
-
-
-def animate_mission(result, path, step: int = 2, fps: float = 10.0, route_map=None,
-                    params: RobotParams | None = None) -> Path:
-    """Write a GIF of a mission: the top view and the camera's view at each frame.
-
-    The top view keeps one box holding every card, the whole path and the camera's
-    view around it; the path is drawn up to the current frame.
-
-    The camera views are re-rendered from the logged true poses with a
-    :class:`ceilnav.camera.CeilingCamera` of the map's landmarks (this is a
-    picture of what the robot saw, not part of the guidance).
-
-    Parameters
-    ----------
-    result : ceilnav.mission.MissionResult
-    path : path
-        Output ``.gif``.
-    step : int
-        Use every ``step``-th camera frame.
-    fps : float
-        Frames per second of the GIF.
-    route_map : RouteMap, optional
-        The map drawn under the path; by default as :func:`plot_mission_path`.
-    params : RobotParams, optional
-        Camera; the paper's by default.
-
-    Returns
-    -------
-    pathlib.Path
-    """
-    from matplotlib.animation import FuncAnimation, PillowWriter
-    from matplotlib.patches import Circle
-
-    from ..camera import CeilingCamera
-
-    p = params if params is not None else RobotParams()
-    cam = CeilingCamera(result.landmarks, p)
-    t_log = result.guidance.log.t_s[:: max(int(step), 1)]
-    poses = result.truth_pose_world
-    idx = _truth_index(result, t_log)
-    fig, (ax_map, ax_cam) = plt.subplots(1, 2, figsize=(11, 5.0),
-                                         gridspec_kw={"width_ratios": [1.0, 1.25]})
-    rm = _map_of(result, route_map)
-    plot_route_map(rm, ax=ax_map, view_at=None, arrow_m=0.3, params=p)
-    # the path so far, drawn frame by frame (not the whole path from the first frame)
-    (path_line,) = ax_map.plot([], [], color="tab:red", lw=1.2, zorder=6)
-    ax_map.set_title(f"{result.start} -> {result.target}")
-    body = Circle((0.0, 0.0), p.body_radius_m, fill=False, color="0.2", lw=1.2, zorder=7)
-    ax_map.add_patch(body)
-    (heading,) = ax_map.plot([], [], color="0.2", lw=1, zorder=7)
-    (fov_line,) = ax_map.plot([], [], color="tab:green", lw=0.8, zorder=7)
-    w, h = p.field_of_view_m
-    fov = np.array([[-w, -h], [w, -h], [w, h], [-w, h], [-w, -h]]) / 2
-    # a fixed view box holding every card, the whole path and the camera view around it
-    pts = np.vstack([poses[:, :2], *[np.asarray(lm.corners_world()) for lm in rm.landmarks]])
-    pad = 0.5 * math.hypot(w, h) + 0.1
-    ax_map.set_xlim(pts[:, 0].min() - pad, pts[:, 0].max() + pad)
-    ax_map.set_ylim(pts[:, 1].min() - pad, pts[:, 1].max() + pad)
-    ax_map.set_aspect("equal", adjustable="box")
-    ax_map.set_autoscale_on(False)
-    im = ax_cam.imshow(cam.capture(poses[idx[0]])[::2, ::2, ::-1])
-    ax_cam.set_axis_off()
-    title = ax_cam.set_title("")
-
-    def draw(j):
-        x, y, th = poses[idx[j]]
-        c, s = math.cos(th), math.sin(th)
-        path_line.set_data(poses[:idx[j] + 1, 0], poses[:idx[j] + 1, 1])
-        body.set_center((x, y))
-        heading.set_data([x, x + p.body_radius_m * c], [y, y + p.body_radius_m * s])
-        pts = robot_to_world(fov, (x, y, th))  # eq. (1)
-        fov_line.set_data(pts[:, 0], pts[:, 1])
-        im.set_data(cam.capture(poses[idx[j]])[::2, ::2, ::-1])
-        title.set_text(f"camera view, t = {t_log[j]:.1f} s")
-        return [path_line, body, heading, fov_line, im, title]
-
-    anim = FuncAnimation(fig, draw, frames=len(t_log), blit=False)
-    out = Path(path)
-    anim.save(out, writer=PillowWriter(fps=fps))
-    plt.close(fig)
-    return out
