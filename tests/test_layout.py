@@ -129,7 +129,7 @@ def test_the_walker_sees_the_package():
     assert g.has_edge("ceilnav.sim.physics", "ceilnav.sim.floor")
     assert any(imp.source == "ceilnav.sim.physics" and imp.target == "pymunk" and imp.top_level
                for imp in IMPORTS)
-    assert any(imp.source == "ceilnav.mission" and imp.target == "cv2" and not imp.top_level
+    assert any(imp.source == "ceilnav.studies" and imp.target == "cv2" and not imp.top_level
                for imp in IMPORTS)
     # function-level imports are seen, and kept apart
     full = _graph(top_level_only=False)
