@@ -18,7 +18,7 @@ drift of ``level`` in a random direction, or a floor of friction ``level``)
 -- and drives the leg through :class:`ceilnav.sim.physics.PhysicsSimulator`.
 The camera is not rendered: the frames' true poses are tested with
 :func:`ceilnav.camera.card_whole_in_view` (the "geometric observer");
-:func:`observer_agreement` checks it against rendering and vision.
+:func:`observer_check` checks it against rendering and vision.
 
 :func:`spacing_study` runs the trials on :func:`ceilnav.studies.run_trials`
 (any executor); :func:`acquisition_table` gives the success rate with Wilson
@@ -46,8 +46,10 @@ __all__ = [
     "LegTrialConfig",
     "LegRecord",
     "LegBatch",
+    "ObserverCheck",
     "leg_trial",
     "leg_batch",
+    "observer_check",
     "spacing_configs",
     "spacing_study",
     "wilson_interval",
@@ -258,26 +260,28 @@ def _draw_leg(config: LegTrialConfig, rng: np.random.Generator):
 
 @dataclass(frozen=True)
 class LegBatch:
-    """``robots`` legs of one cell, driven together by :class:`ceilnav.sim.batch.BatchOmni`."""
+    """Legs driven together by :class:`ceilnav.sim.batch.BatchOmni`, one robot per config."""
 
-    cell: LegTrialConfig
-    robots: int = 100
+    legs: tuple[LegTrialConfig, ...]
 
     def __post_init__(self) -> None:
-        if not isinstance(self.cell, LegTrialConfig):
-            raise ValueError(f"cell must be a LegTrialConfig, got {self.cell!r}")
-        if not (isinstance(self.robots, int) and 1 <= self.robots <= 10_000):
-            raise ValueError(f"robots must be an integer in [1, 10000], got {self.robots!r}")
+        legs = tuple(self.legs)
+        if not (1 <= len(legs) <= 20_000) or not all(
+                isinstance(c, LegTrialConfig) for c in legs):
+            raise ValueError("legs must be 1-20000 LegTrialConfig objects")
+        object.__setattr__(self, "legs", legs)
 
 
 def leg_batch(batch: LegBatch, rng: np.random.Generator,
               params: RobotParams | None = None) -> tuple[LegRecord, ...]:
-    """Drive ``batch.robots`` legs of one cell at once (the vectorised twin of :func:`leg_trial`).
+    """Drive a batch of legs at once (the vectorised twin of :func:`leg_trial`).
 
     The same draws and the same leg as :func:`leg_trial`, on
     :class:`ceilnav.sim.batch.BatchOmni` (same physics, tested against the
     pymunk sandbox) instead of one :class:`ceilnav.sim.physics.PhysicsSimulator`
-    per leg: some 20 times faster per leg.
+    per leg. The legs may belong to different cells: all robots drive until
+    the longest travel budget of the batch is spent, and each leg is judged
+    only on the frames within its own budget.
 
     References
     ----------
@@ -289,8 +293,8 @@ def leg_batch(batch: LegBatch, rng: np.random.Generator,
     from .sim.batch import BatchOmni
 
     p = params or RobotParams()
-    config = batch.cell
-    draws = [_draw_leg(config, rng) for _ in range(batch.robots)]
+    legs = batch.legs
+    draws = [_draw_leg(c, rng) for c in legs]
     poses = np.array([(0.0, 0.0, theta_g - psi - delta)
                       for _, _, delta, psi, theta_g, _ in draws])
     v = p.max_linear_speed_m_s
@@ -298,51 +302,151 @@ def leg_batch(batch: LegBatch, rng: np.random.Generator,
                       for _, _, _, psi, theta_g, _ in draws])
     sim = BatchOmni(p, poses, [d[0] for d in draws], [d[1].base for d in draws])
     g = GuidanceParams()
-    budget_m = g.travel_budget_factor * config.leg_m + g.travel_budget_margin_m
-    driven_m = 0.0
-    if config.profile == "trapezoidal":
-        n = max(1, math.ceil(v / TRAPEZOID_ACCEL_M_S2 / _RAMP_STEP_S))
-        for k in range(1, n + 1):
-            sim.drive_rates(rates * (k / n), _RAMP_STEP_S)
-            driven_m += v * (k / n) * _RAMP_STEP_S
-    sim.drive_rates(rates, max(0.0, config.leg_m - driven_m) / v)
-    mid = sim.pose_world
-    sim.drive_rates(rates, (budget_m - max(driven_m, config.leg_m)) / v)
+    length = np.array([c.leg_m for c in legs])
+    budget = g.travel_budget_factor * length + g.travel_budget_margin_m
+    trap = np.array([c.profile == "trapezoidal" for c in legs])
+    # distance driven as a function of time: the ramp (trapezoidal legs), then V
+    n_ramp = max(1, math.ceil(v / TRAPEZOID_ACCEL_M_S2 / _RAMP_STEP_S)) if trap.any() else 0
+    ramp_m = np.where(trap, v * _RAMP_STEP_S * (n_ramp + 1) / 2.0, v * _RAMP_STEP_S * n_ramp)
+    for k in range(1, n_ramp + 1):
+        scale = np.where(trap, k / n_ramp, 1.0)
+        sim.drive_rates(rates * scale[:, None], _RAMP_STEP_S)
+    t_ramp = n_ramp * _RAMP_STEP_S
+    sim.drive_rates(rates, float(max(0.0, (budget - ramp_m).max()) / v), steady=True)
     frames = sim.frames()
+    times = np.asarray(sim.frame_times_s)
     slip = sim.slip_m.sum(axis=1)
     out = []
     for i, (_, _, delta, _, theta_g, target) in enumerate(draws):
-        run = _longest_run(np.atleast_1d(card_whole_in_view(target, frames[:, i], p)))
-        cross = -mid[i, 0] * math.sin(theta_g) + mid[i, 1] * math.cos(theta_g)
-        out.append(LegRecord(config, bool(run >= config.arrive_frames), int(run), float(cross),
-                             delta, float(slip[i])))
+        driven = ramp_m[i] + v * (times - t_ramp)
+        mine = driven <= budget[i] + 1e-9
+        run = _longest_run(np.atleast_1d(card_whole_in_view(target, frames[mine, i], p)))
+        k = int(np.argmin(np.abs(driven - length[i])))
+        cross = -frames[k, i, 0] * math.sin(theta_g) + frames[k, i, 1] * math.cos(theta_g)
+        out.append(LegRecord(legs[i], bool(run >= legs[i].arrive_frames), int(run),
+                             float(cross), delta, float(slip[i])))
     return tuple(out)
 
 
 def spacing_configs(legs_m: Iterable[float], floors: Sequence[str] = ("tile",),
                     imperfections: Sequence[tuple[str, float]] = (("none", 0.0),),
-                    trials: int = 100, batch: int = 100, **kwargs) -> list[LegBatch]:
-    """Every (floor, imperfection, leg) cell with ``trials`` legs, in batches of ``batch``."""
+                    trials: int = 100, **kwargs) -> list[LegTrialConfig]:
+    """Every (floor, imperfection, leg) cell ``trials`` times: one config per leg, cell by cell."""
     if not (isinstance(trials, int) and 1 <= trials <= 100_000):
         raise ValueError(f"trials must be an integer in [1, 100000], got {trials!r}")
-    if not (isinstance(batch, int) and 1 <= batch <= 10_000):
-        raise ValueError(f"batch must be an integer in [1, 10000], got {batch!r}")
     cells = [LegTrialConfig(float(L), f, kind, float(level), **kwargs)
              for f in floors for kind, level in imperfections for L in legs_m]
     if len(cells) * trials > 5_000_000:
         raise ValueError(f"{len(cells)} cells x {trials} trials is more than 5e6 legs")
-    sizes = [batch] * (trials // batch) + ([trials % batch] if trials % batch else [])
-    return [LegBatch(c, n) for c in cells for n in sizes]
+    return [c for c in cells for _ in range(trials)]
 
 
-def spacing_study(batches: Sequence[LegBatch], *, seed: int = 0, executor=None,
-                  workers: int | None = None, progress: bool = True) -> list[LegRecord]:
-    """Run :func:`leg_batch` once per batch on :func:`ceilnav.studies.run_trials`; all records."""
+def _drifts(config: LegTrialConfig) -> bool:
+    from .sim.floor import Floor
+
+    return config.imperfection == "drift" or Floor.preset(config.floor).base.drift > 0.0
+
+
+def spacing_study(legs: Sequence[LegTrialConfig], *, seed: int = 0, batch: int = 2000,
+                  executor=None, workers: int | None = None,
+                  progress: bool = True) -> list[LegRecord]:
+    """Drive every leg, in batches of up to ``batch`` robots, on :func:`ceilnav.studies.run_trials`.
+
+    Legs are sorted by length into batches (so that a batch drives about as long
+    as its legs need; legs on drifting floors apart, since only the others reach
+    the steady state that :meth:`ceilnav.sim.batch.BatchOmni.drive_rates` shortcuts);
+    the records come back in the order of ``legs``. Results
+    depend on ``seed`` and ``batch``, not on the executor or the worker count.
+    """
     from .studies import run_trials
 
-    out = run_trials(leg_batch, list(batches), seed=seed, executor=executor, workers=workers,
-                     progress=progress)
-    return [r for records in out for r in records]
+    if not (isinstance(batch, int) and 1 <= batch <= 20_000):
+        raise ValueError(f"batch must be an integer in [1, 20000], got {batch!r}")
+    legs = list(legs)
+    # drifting floors have no steady state (BatchOmni's shortcut): keep them in their own batches
+    order = sorted(range(len(legs)), key=lambda i: (_drifts(legs[i]), legs[i].leg_m))
+    chunks = [order[k:k + batch] for k in range(0, len(order), batch)]
+    out = run_trials(leg_batch, [LegBatch(tuple(legs[i] for i in c)) for c in chunks],
+                     seed=seed, executor=executor, workers=workers, progress=progress)
+    records: list = [None] * len(legs)
+    for chunk, recs in zip(chunks, out, strict=True):
+        for i, r in zip(chunk, recs, strict=True):
+            records[i] = r
+    return records
+
+
+@dataclass(frozen=True)
+class ObserverCheck:
+    """One leg seen twice: by the geometric observer and by rendering plus vision.
+
+    Attributes
+    ----------
+    config : LegTrialConfig
+    frames : int
+        Frames within the leg's travel budget.
+    both, geometry_only, vision_only : int
+        Frames where both call the next card whole, only the geometry does
+        (e.g. a corner a fraction of a pixel inside the border), only vision does.
+    acquired_geometry, acquired_vision : bool
+        The leg's verdict by each (``arrive_frames`` consecutive frames).
+    """
+
+    config: LegTrialConfig
+    frames: int
+    both: int
+    geometry_only: int
+    vision_only: int
+    acquired_geometry: bool
+    acquired_vision: bool
+
+
+def observer_check(config: LegTrialConfig, rng: np.random.Generator,
+                   params: RobotParams | None = None) -> ObserverCheck:
+    """Drive one leg of :func:`leg_trial` with the camera rendering and the vision in the loop.
+
+    Every frame within the travel budget is rendered by
+    :class:`ceilnav.camera.CeilingCamera` and processed by
+    :func:`ceilnav.vision.observe`; "whole" for vision is an observation with
+    ``complete`` set. The same frames' true poses go through
+    :func:`ceilnav.camera.card_whole_in_view` (the Monte Carlo's observer).
+
+    References
+    ----------
+    Shih & Ku (2016), sections 4.2 and 5.1.
+    """
+    from .camera import CeilingCamera, card_whole_in_view
+    from .guidance import GuidanceParams
+    from .kinematics import heading_wheel_rates
+    from .sim.physics import PhysicsSimulator
+    from .vision import observe
+
+    p = params or RobotParams()
+    body, floor, delta, psi, theta_g, target = _draw_leg(config, rng)
+    theta_est = theta_g - psi
+    profile = None
+    sim = PhysicsSimulator(CeilingCamera([target], p), p, (0.0, 0.0, theta_est - delta), rng,
+                           body=body, floor=floor, profile=profile)
+    v = p.max_linear_speed_m_s
+    rates = heading_wheel_rates(theta_g, theta_est, p, v)
+    g = GuidanceParams()
+    budget_m = g.travel_budget_factor * config.leg_m + g.travel_budget_margin_m
+    frames = []
+    if config.profile == "trapezoidal":
+        n = max(1, math.ceil(v / TRAPEZOID_ACCEL_M_S2 / _RAMP_STEP_S))
+        for k in range(1, n + 1):
+            frames += sim.drive(rates * (k / n), _RAMP_STEP_S)
+        budget_m -= v * _RAMP_STEP_S * (n + 1) / 2.0
+    frames += sim.drive(rates, budget_m / v)
+    log = sim.log
+    poses = log.pose_world[log.is_frame]
+    geometry = np.atleast_1d(card_whole_in_view(target, poses, p))
+    seen = np.array([any(o.complete for o in observe(f.image, p)) for f in frames])
+    return ObserverCheck(
+        config=config, frames=len(frames), both=int(np.sum(geometry & seen)),
+        geometry_only=int(np.sum(geometry & ~seen)), vision_only=int(np.sum(seen & ~geometry)),
+        acquired_geometry=_longest_run(geometry) >= config.arrive_frames,
+        acquired_vision=_longest_run(seen) >= config.arrive_frames,
+    )
 
 
 def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:

@@ -49,3 +49,25 @@ def test_batch_bounds():
         batch.drive_rates([[0.0, 0.0, 0.0]], float("inf"))
     with pytest.raises(ValueError, match="substep_cycles"):
         BatchOmni(P, POSES[:1], [BodyParams()], [SURFACES["tile"]], substep_cycles=100)
+
+
+def test_the_steady_shortcut_matches_full_integration():
+    rng = np.random.default_rng(0)
+    n = 12
+    bodies = [BodyParams(wheel_radius_error=tuple(rng.uniform(-0.01, 0.01, 3)),
+                         mounting_angle_error_rad=tuple(rng.uniform(-0.01, 0.01, 3)),
+                         payload_kg=float(rng.uniform(0, 5)),
+                         payload_offset_m=tuple(rng.uniform(-0.07, 0.07, 2)))
+              for _ in range(n)]
+    surfaces = [SURFACES[("tile", "wet")[k % 2]] for k in range(n)]
+    poses = np.column_stack([np.zeros(n), np.zeros(n), rng.uniform(-3, 3, n)])
+    rates = np.array([kin.heading_wheel_rates(rng.uniform(-3, 3), poses[i, 2], P)
+                      for i in range(n)])
+    full, fast = (BatchOmni(P, poses, bodies, surfaces) for _ in range(2))
+    full.drive_rates(rates, 40.0)
+    fast.drive_rates(rates, 40.0, steady=True)
+    assert fast.frame_times_s == full.frame_times_s
+    np.testing.assert_allclose(fast.frames(), full.frames(), rtol=0, atol=5e-5)
+    np.testing.assert_allclose(fast.slip_m, full.slip_m, rtol=0, atol=1e-6)
+    assert fast.cycle == full.cycle
+    assert np.hypot(*(full.pose_world[:, :2].T)).min() > 3.5   # robots really drove 4 m

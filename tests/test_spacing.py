@@ -52,9 +52,9 @@ def test_config_bounds():
         LegTrialConfig(1.0, floor="lava")
     with pytest.raises(ValueError, match="trials"):
         spacing_configs([1.0], trials=0)
-    batches = spacing_configs([1.0, 2.0], floors=("tile", "wet"), trials=250, batch=100)
-    assert [b.robots for b in batches[:3]] == [100, 100, 50] and len(batches) == 12
-    assert batches[3].cell.leg_m == 2.0 and batches[6].cell.floor == "wet"
+    legs = spacing_configs([1.0, 2.0], floors=("tile", "wet"), trials=25)
+    assert len(legs) == 100 and legs[0] == legs[24] and legs[25].leg_m == 2.0
+    assert legs[50].floor == "wet"
 
 
 def test_wilson_interval_and_the_design_number():
@@ -88,7 +88,7 @@ def test_a_map_may_carry_a_floor():
 
 def test_batched_legs_tell_the_same_story_as_single_legs():
     cell = LegTrialConfig(6.0, "tile", "radius", 0.02)
-    batched = leg_batch(LegBatch(cell, 60), np.random.default_rng(0))
+    batched = leg_batch(LegBatch((cell,) * 60), np.random.default_rng(0))
     single = [leg_trial(cell, np.random.default_rng(k)) for k in range(12)]
     rate_b = np.mean([r.acquired for r in batched])
     rate_s = np.mean([r.acquired for r in single])
@@ -98,8 +98,13 @@ def test_batched_legs_tell_the_same_story_as_single_legs():
     assert 0.4 < spread_b / spread_s < 2.5
 
 
-def test_study_records_in_cell_order():
-    batches = spacing_configs([1.0, 3.0], trials=6, batch=4)
-    records = spacing_study(batches, seed=5, progress=False)
-    assert [r.config.leg_m for r in records] == [1.0] * 6 + [3.0] * 6
-    assert all(r.acquired for r in records[:6])
+def test_study_records_in_the_order_of_the_legs():
+    legs = spacing_configs([3.0, 1.0], trials=6) + [LegTrialConfig(2.0, profile="trapezoidal")]
+    records = spacing_study(legs, seed=5, batch=4, progress=False)
+    assert [r.config for r in records] == legs
+    assert all(r.acquired for r in records)
+    again = spacing_study(legs, seed=5, batch=4, progress=False)
+    assert again == records
+    # a mixed batch judges each leg on its own budget: the 1 m legs match their own batch
+    alone = spacing_study(legs[6:12], seed=5, batch=6, progress=False)
+    assert [r.frames_whole > 0 for r in alone] == [True] * 6

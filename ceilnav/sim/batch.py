@@ -152,8 +152,25 @@ class BatchOmni:
         return np.stack(self.frame_poses)
 
     # -- commands ---------------------------------------------------------------------
-    def drive_rates(self, wheel_rates_rad_s, duration_s: float) -> None:
-        """Hold per-robot wheel rates (N, 3) for ``duration_s`` (rounded to motor cycles)."""
+    def drive_rates(self, wheel_rates_rad_s, duration_s: float, *, steady: bool = False) -> None:
+        """Hold per-robot wheel rates (N, 3) for ``duration_s`` (rounded to motor cycles).
+
+        Parameters
+        ----------
+        wheel_rates_rad_s : array_like, (N, 3)
+        duration_s : float
+            0-3600 s.
+        steady : bool
+            Allow the steady-state shortcut: once every robot's velocities (robot
+            frame) and wheel rates have stopped changing (by less than 1e-9 m/s and
+            1e-8 rad/s a substep, for 20 substeps), the rest of the segment is the
+            exact solution of the same equations at their fixed point -- a constant
+            twist, i.e. a circular arc, with slip accruing at its last rate -- and is
+            evaluated in closed form at the frame times. A drifting floor's push
+            turns with a turning robot, so such a batch rarely settles and is then
+            integrated in full. Results agree with full integration to a small
+            fraction of a millimetre (``tests/test_batch.py``).
+        """
         rates = np.asarray(wheel_rates_rad_s, dtype=float)
         if rates.shape != (self.n, 3) or not np.all(np.isfinite(rates)):
             raise ValueError(f"wheel_rates_rad_s must be finite, shape ({self.n}, 3)")
@@ -163,16 +180,70 @@ class BatchOmni:
             raise ValueError(f"duration_s must be in [0, 3600] s, got {duration_s!r}")
         end = self.cycle + int(round(duration_s * self.f_in_hz))
         steps_per_cycle = rates * self._s / self.f_in_hz
+        shortcut = steady
+        quiet, prev = 0, None
         while self.cycle < end:
             frame_cycle = self._next_frame * self._frame_num // self._frame_den
             stop = min((self.cycle // self._ticks + 1) * self._ticks, end, frame_cycle)
             cmd = self._cmd + steps_per_cycle * (stop - self.cycle)
+            slip0 = self._slip.copy() if shortcut else None
             self._step(cmd, (stop - self.cycle) / self.f_in_hz)
+            dt = (stop - self.cycle) / self.f_in_hz
             self.cycle = stop
             if stop == frame_cycle:
                 self.frame_times_s.append(stop / self.f_in_hz)
                 self.frame_poses.append(self.pose_world)
                 self._next_frame += 1
+            if shortcut:
+                now = np.column_stack([self._velocity_robot(), self._w])
+                if prev is not None and (np.abs(now[:, :3] - prev[:, :3]).max() < 1e-9
+                                         and np.abs(now[:, 3:] - prev[:, 3:]).max() < 1e-8):
+                    quiet += 1
+                else:
+                    quiet = 0
+                prev = now
+                if quiet >= 20 and self.cycle < end:
+                    self._coast(end, steps_per_cycle, (self._slip - slip0) / dt)
+                    return
+
+    def _velocity_robot(self) -> np.ndarray:
+        """(N, 3): the centre of mass's velocity in the robot frame and the turn rate."""
+        c, s = np.cos(self._th), np.sin(self._th)
+        vx, vy = self._v[:, 0], self._v[:, 1]
+        return np.column_stack([c * vx + s * vy, -s * vx + c * vy, self._om])
+
+    def _coast(self, end: int, steps_per_cycle: np.ndarray, slip_rate: np.ndarray) -> None:
+        """The rest of a steady segment in closed form: every body on its constant-twist arc."""
+        f_in = self.f_in_hz
+        t0 = self.cycle / f_in
+        u = self._velocity_robot()
+        p0, th0 = self._p.copy(), self._th.copy()
+
+        def com_at(t):
+            """COM positions and angles after t seconds on the arc (t scalar)."""
+            a = self._om * t
+            small = np.abs(a) < 1e-6
+            safe = np.where(small, 1.0, self._om)
+            sa = np.where(small, t * (1 - a * a / 6), np.sin(a) / safe)
+            ca = np.where(small, t * a / 2, (1 - np.cos(a)) / safe)
+            dx = sa * u[:, 0] - ca * u[:, 1]              # in the start's robot frame
+            dy = ca * u[:, 0] + sa * u[:, 1]
+            c, s = np.cos(th0), np.sin(th0)
+            return p0 + np.column_stack([c * dx - s * dy, s * dx + c * dy]), th0 + a
+
+        while (fc := self._next_frame * self._frame_num // self._frame_den) <= end:
+            self._p, self._th = com_at(fc / f_in - t0)
+            self.frame_times_s.append(fc / f_in)
+            self.frame_poses.append(self.pose_world)
+            self._next_frame += 1
+        t = end / f_in - t0
+        self._p, self._th = com_at(t)
+        c, s = np.cos(self._th), np.sin(self._th)
+        self._v = np.column_stack([c * u[:, 0] - s * u[:, 1], s * u[:, 0] + c * u[:, 1]])
+        self._q = self._q + self._w * t
+        self._cmd = self._cmd + steps_per_cycle * (end - self.cycle)
+        self._slip = self._slip + slip_rate * t
+        self.cycle = end
 
     # -- the substep (OmniBody.step, vectorised) -----------------------------------------
     def _step(self, pos_new: np.ndarray, dt: float) -> None:
