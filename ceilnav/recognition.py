@@ -16,11 +16,9 @@ distances instead. Distances are in metres (Table 1 in millimetres).
 Rejection
 ---------
 The nearest template k is accepted only if its distance is at most
-``reject_fraction`` (default 0.5) times the distance from template k to its
-own nearest other template (the Table 1 distance of k). With the factor 0.5
-these acceptance balls are disjoint (the radii of two templates sum to at most
-their distance), so an accepted observation is unambiguous: it could not be
-that close to any other template. The smallest of the radii, half the table's
+``reject_fraction`` (default 0.5) times its Table 1 distance (to its nearest
+other template). With 0.5 these acceptance balls are disjoint: an accepted
+observation could not be that close to any other template. The smallest of the radii, half the table's
 minimum separation, is ``threshold_m`` (an explicit ``threshold_m`` gives every
 template that one radius instead). An unknown symbol, a damaged card or a blob
 that is not a landmark lands farther from every template and is rejected
@@ -548,12 +546,8 @@ def _aligned_frames(design, symbols, params: RobotParams) -> dict[str, np.ndarra
     from .camera import CeilingCamera
     from .landmarks import Landmark
 
-    frames = {}
-    for s in symbols:
-        lm = Landmark(s, 0.0, 0.0, 0.0, design=design)
-        cam = CeilingCamera([lm], params)
-        frames[s] = cam.capture(np.zeros(3))
-    return frames
+    return {s: CeilingCamera([Landmark(s, 0.0, 0.0, 0.0, design=design)], params).capture(
+        np.zeros(3)) for s in symbols}
 
 
 def _per_colour(shares: np.ndarray) -> np.ndarray | None:

@@ -21,7 +21,6 @@ MAX_LINES = 600
 OVERSIZE_ALLOWED = {
     "ceilnav/camera.py",
     "ceilnav/vision.py",
-    "ceilnav/landmarks.py",
 }
 
 # Where each heavy third-party package may be imported (module or function level), as glob
@@ -68,10 +67,24 @@ def _imports(path: Path) -> list[Import]:
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     top = set()
 
+    def type_checking_only(node) -> bool:
+        """``if TYPE_CHECKING:`` blocks run for type checkers only, never at import."""
+        test = getattr(node, "test", None)
+        return isinstance(node, ast.If) and (
+            (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING")
+            or (isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"))
+
+    skip = set()
+    for node in ast.walk(tree):
+        if type_checking_only(node):
+            skip.update(id(n) for stmt in node.body for n in ast.walk(stmt))
+
     def mark(nodes):
         for node in nodes:
             if isinstance(node, (ast.Import, ast.ImportFrom)):
                 top.add(id(node))
+            elif type_checking_only(node):
+                continue
             elif isinstance(node, (ast.If, ast.Try, ast.With)):
                 for field in ("body", "orelse", "finalbody", "handlers"):
                     mark(getattr(node, field, []))
@@ -91,6 +104,8 @@ def _imports(path: Path) -> list[Import]:
                 module = node.module
             targets = [module] + [f"{module}.{a.name}" for a in node.names]
         else:
+            continue
+        if id(node) in skip:
             continue
         out += [Import(name, t, node.lineno, id(node) in top) for t in targets]
     return out
