@@ -18,8 +18,8 @@ Rejection
 The nearest template k is accepted only if its distance is at most
 ``reject_fraction`` (default 0.5) times its Table 1 distance (to its nearest
 other template). With 0.5 these acceptance balls are disjoint: an accepted
-observation could not be that close to any other template. The smallest of the radii, half the table's
-minimum separation, is ``threshold_m`` (an explicit ``threshold_m`` gives every
+observation could not be that close to any other template. The smallest radius,
+half the table's minimum separation, is ``threshold_m`` (an explicit ``threshold_m`` gives every
 template that one radius instead). An unknown symbol, a damaged card or a blob
 that is not a landmark lands farther from every template and is rejected
 (``classify`` returns None), and so is any observation whose ``complete`` flag
