@@ -493,11 +493,13 @@ def _estimated_time_s(route_map, route: list[str], params: RobotParams) -> float
     return legs / params.max_linear_speed_m_s + 1.0 * len(route)
 
 
-def bench_mission(seed: int = 0, route_map=None, start: str = "2", target: str = "7") -> dict:
+def bench_mission(seed: int = 0, route_map=None, start: str = "2", target: str = "7",
+                  simulator: SimulatorFactory | None = None) -> dict:
     """Real-time factor of the paper's mission, camera rendering and vision included.
 
-    Runs :func:`run_mission` (the paper's map, 2 -> 7 by default) with one
-    OpenCV thread and reports simulated time per wall-clock (and per CPU) second.
+    Runs :func:`run_mission` (the paper's map, 2 -> 7 by default; on ``simulator``,
+    the kinematic one by default) with one OpenCV thread and reports simulated
+    time per wall-clock (and per CPU) second.
 
     Returns
     -------
@@ -512,9 +514,9 @@ def bench_mission(seed: int = 0, route_map=None, start: str = "2", target: str =
     cv2.setNumThreads(1)
     try:
         rm = _load_map(route_map)
-        run_mission(rm, start, target, seed=seed)  # warm-up: card textures, templates
+        run_mission(rm, start, target, seed=seed, simulator=simulator)  # warm-up: textures
         c0, w0 = time.process_time(), time.perf_counter()
-        res = run_mission(rm, start, target, seed=seed)
+        res = run_mission(rm, start, target, seed=seed, simulator=simulator)
         cpu, wall = time.process_time() - c0, time.perf_counter() - w0
     finally:
         cv2.setNumThreads(threads)

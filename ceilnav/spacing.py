@@ -56,6 +56,7 @@ __all__ = [
     "AcquisitionCell",
     "acquisition_table",
     "max_spacing_m",
+    "bench_legs",
 ]
 
 #: What a trial may vary, and the unit of its level.
@@ -506,3 +507,33 @@ def max_spacing_m(cells: Iterable[AcquisitionCell], required: float = 0.99) -> f
             break
         best = c.leg_m
     return best
+
+
+def bench_legs(n_legs: int = 400, leg_m: float = 4.0, *, workers: int | None = None,
+               rendered_legs: int = 3, seed: int = 0) -> dict:
+    """Throughput of the leg Monte Carlo, in legs per second of wall time.
+
+    ``geometric``: :func:`spacing_study` (the batched sandbox and the geometric
+    observer) on ``workers`` processes (serial by default); ``rendered``:
+    :func:`observer_check` (the pymunk sandbox with the camera rendering every
+    frame and the vision reading it), serial, on ``rendered_legs`` legs.
+    """
+    import time
+
+    if not (isinstance(n_legs, int) and 1 <= n_legs <= 100_000):
+        raise ValueError(f"n_legs must be an integer in [1, 100000], got {n_legs!r}")
+    if not (isinstance(rendered_legs, int) and 0 <= rendered_legs <= 100):
+        raise ValueError(f"rendered_legs must be an integer in [0, 100], got {rendered_legs!r}")
+    legs = spacing_configs([leg_m], trials=n_legs)
+    per = -(-n_legs // (workers or 1))
+    t0 = time.perf_counter()
+    spacing_study(legs, seed=seed, batch=per, workers=workers, progress=False)
+    geometric = n_legs / (time.perf_counter() - t0)
+    rendered = math.nan
+    if rendered_legs:
+        t0 = time.perf_counter()
+        for k in range(rendered_legs):
+            observer_check(legs[0], np.random.default_rng([seed, k]))
+        rendered = rendered_legs / (time.perf_counter() - t0)
+    return {"n_legs": n_legs, "leg_m": float(leg_m), "workers": workers or 1,
+            "geometric_legs_per_s": geometric, "rendered_legs_per_s": rendered}

@@ -20,19 +20,32 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="timing passes over the frames, 1-100 (5)")
     p.add_argument("--seed", type=seed_arg(), default=0,
                    help="seed of the frames, 0 <= N < 2**63 (0)")
-    p.add_argument("--no-mission", action="store_true", help="skip the mission benchmark")
+    p.add_argument("--no-mission", action="store_true", help="skip the mission benchmarks")
+    p.add_argument("--no-physics", action="store_true",
+                   help="skip the physics sandbox's mission and Monte Carlo benchmarks")
     p.set_defaults(func=run)
     return p
 
 
-def format_mission_bench(m: dict) -> str:
+def format_mission_bench(m: dict, what: str = "mission", target: float = 50.0) -> str:
     """The lines of :func:`ceilnav.mission.bench_mission`'s record."""
     return "\n".join([
-        "mission: the paper's 2 -> 7 with camera rendering and vision, one OpenCV thread",
+        f"{what}: the paper's 2 -> 7 with camera rendering and vision, one OpenCV thread",
         f"simulated {m['sim_time_s']:.1f} s in {m['wall_time_s']:.2f} s wall "
         f"({m['cpu_time_s']:.2f} s CPU), {m['frames']} frames, {m['ms_per_frame']:.2f} ms/frame",
         f"real-time factor: {m['real_time_factor']:.0f}x wall, "
-        f"{m['cpu_real_time_factor']:.0f}x CPU (target >= 50x)",
+        f"{m['cpu_real_time_factor']:.0f}x CPU (target >= {target:g}x)",
+    ])
+
+
+def format_legs_bench(b: dict) -> str:
+    """The lines of :func:`ceilnav.spacing.bench_legs`'s record."""
+    return "\n".join([
+        f"Monte Carlo: {b['n_legs']} open-loop legs of {b['leg_m']:g} m in the physics sandbox",
+        f"without rendering (batched sandbox, geometric observer, {b['workers']} "
+        f"worker{'s' if b['workers'] != 1 else ''}): {b['geometric_legs_per_s']:.1f} legs/s",
+        f"with rendering and vision (pymunk sandbox, serial): "
+        f"{b['rendered_legs_per_s']:.2f} legs/s",
     ])
 
 
@@ -49,5 +62,16 @@ def run(args: argparse.Namespace) -> int:
     print(format_bench(result), flush=True)
     if not args.no_mission:
         print()
-        print(format_mission_bench(bench_mission(seed=args.seed)))
+        print(format_mission_bench(bench_mission(seed=args.seed)), flush=True)
+    if not args.no_mission and not args.no_physics:
+        import os
+
+        from ..sim.physics import PhysicsSimulator
+        from ..spacing import bench_legs
+
+        print()
+        print(format_mission_bench(bench_mission(seed=args.seed, simulator=PhysicsSimulator),
+                                   "physics mission (tile)", target=100.0), flush=True)
+        print()
+        print(format_legs_bench(bench_legs(workers=os.cpu_count() or 1, seed=args.seed)))
     return EXIT_OK

@@ -66,6 +66,8 @@ __all__ = [
 
 HALF_PI = math.pi / 2
 
+_SET_FORCE, _SET_TORQUE = pymunk.Body.force.fset, pymunk.Body.torque.fset
+
 #: Smallest substep rate the sandbox accepts (the rotor/traction model needs it).
 MIN_SUBSTEP_HZ = 500.0
 
@@ -128,6 +130,8 @@ class OmniBody:
         self._pos_list = [tuple(map(float, r)) for r in pos]
         self._load_matrix_inv = self._load_matrix_inv.tolist()
         self._a_inv = {}
+        self._b_list = None
+        self._radius_list = [float(r) for r in self._radius]
         self._setup_fast()
         self.time_s = 0.0
         self.space = pymunk.Space()
@@ -213,8 +217,10 @@ class OmniBody:
 
         Parameters
         ----------
-        commanded_steps : array_like of int, (3,)
-            Every pulse sent so far, per motor, at the end of the substep.
+        commanded_steps : array_like of int, (3,), or None
+            Every pulse sent so far, per motor, at the end of the substep; None
+            keeps the last count (the simulator passes the count only at frames
+            and segment ends, where it is read: the dynamics use ``command_steps``).
         dt_s : float
             Substep length.
         command_steps : array_like of float, (3,), optional
@@ -257,7 +263,8 @@ class OmniBody:
                      for x, y in self._pos_list]
         else:
             surfs = self._base3
-        cmd_new = [int(x) for x in commanded_steps]
+        cmd_new = (self._cmd_list if commanded_steps is None
+                   else [int(x) for x in commanded_steps])
         pos_new = cmd_new if command_steps is None else [float(x) for x in command_steps]
         pos_old = self._pos_cmd
         lost = self._lost_list
@@ -353,12 +360,12 @@ class OmniBody:
                     lost[i] -= 4 * math.ceil((-lag - 2.0) / 4.0)
         if not powered:
             for i in range(3):                      # a free rotor holds no position
-                lost[i] = cmd_new[i] - round(q[i] * steps)
+                lost[i] = round(pos_new[i]) - round(q[i] * steps)
         self._cmd_list = cmd_new
         self._pos_cmd = pos_new
         self._acc_robot = (fx / m, fy / m)
-        body.force = (c * fx - s * fy, s * fx + c * fy)
-        body.torque = tq
+        _SET_FORCE(body, (c * fx - s * fy, s * fx + c * fy))   # the property setters, without
+        _SET_TORQUE(body, tq)                                   # pymunk's attribute-name check
         self.space.step(dt_s)
         self.time_s += dt_s
 
@@ -366,10 +373,16 @@ class OmniBody:
         """A^-1 and A of the slip equations ``sigma_after = sigma - A lam`` for these inertias."""
         hit = self._a_inv.get(j_eff)
         if hit is None:
-            a = self.model.traction_matrix(j_eff)
+            # A = B + diag(R^2 / J), B the body's part (constant); inverted by cofactors in
+            # plain floats: the wheel inertias change with the commanded rate every frame
+            if self._b_list is None:
+                self._b_list = self.model.traction_matrix((math.inf,) * 3).tolist()
+            a = [row[:] for row in self._b_list]
+            for i in range(3):
+                a[i][i] += self._radius_list[i] ** 2 / j_eff[i]
             if len(self._a_inv) > 64:
                 self._a_inv.clear()
-            hit = self._a_inv[j_eff] = (np.linalg.inv(a).tolist(), a.tolist())
+            hit = self._a_inv[j_eff] = (_inverse3(a), a)
         return hit
 
     def push(self, impulse_world, point_robot=(0.0, 0.0)) -> None:
@@ -566,8 +579,20 @@ class PhysicsSimulator(SteppedSimulator):
             g = start + self._local
             end_local = min((g // ticks + 1) * ticks - start, local_cycle)
             u = segment.progress(end_local) if end_local < n else 1.0
-            done = tot if end_local == n else segment.steps_after(end_local)
-            step((s0[0] + done[0], s0[1] + done[1], s0[2] + done[2]),
-                 (end_local - self._local) / f_in,
+            count = None  # the whole-pulse count is only read at a frame or a segment's end
+            if end_local == local_cycle:
+                done = tot if end_local == n else segment.steps_after(end_local)
+                count = (s0[0] + done[0], s0[1] + done[1], s0[2] + done[2])
+            step(count, (end_local - self._local) / f_in,
                  (s0[0] + u * tot[0], s0[1] + u * tot[1], s0[2] + u * tot[2]))
             self._local = end_local
+
+
+def _inverse3(a: list[list[float]]) -> list[list[float]]:
+    """The inverse of a 3 x 3 matrix (lists of floats) by cofactors."""
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
+    c00, c01, c02 = a11 * a22 - a12 * a21, a12 * a20 - a10 * a22, a10 * a21 - a11 * a20
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    return [[c00 / det, (a02 * a21 - a01 * a22) / det, (a01 * a12 - a02 * a11) / det],
+            [c01 / det, (a00 * a22 - a02 * a20) / det, (a02 * a10 - a00 * a12) / det],
+            [c02 / det, (a01 * a20 - a00 * a21) / det, (a00 * a11 - a01 * a10) / det]]
