@@ -108,3 +108,16 @@ def test_study_records_in_the_order_of_the_legs():
     # a mixed batch judges each leg on its own budget: the 1 m legs match their own batch
     alone = spacing_study(legs[6:12], seed=5, batch=6, progress=False)
     assert [r.frames_whole > 0 for r in alone] == [True] * 6
+
+
+def test_readme_quotes_the_design_chart_study():
+    from pathlib import Path
+
+    from ceilnav.figures.physics import SPACING_STUDY
+
+    text = " ".join((Path(__file__).resolve().parents[1] / "README.md").read_text().split())
+    full = SPACING_STUDY["sizes"]["full"]
+    assert f"({full['trials']} legs per point" in text
+    assert f"at least {100 * full['required']:g} % of legs acquire" in text
+    assert "N(0, 0.5°)" in text and math.isclose(LegTrialConfig(1.0).heading_sigma_rad,
+                                                   math.radians(0.5))
