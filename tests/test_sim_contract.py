@@ -5,6 +5,7 @@ appended there). A factory is called as ``factory(camera, params, pose_world,
 rng)`` and must return a :class:`ceilnav.sim.Simulation`.
 """
 
+import functools
 import math
 
 import numpy as np
@@ -19,9 +20,12 @@ from ceilnav.guidance import Guidance
 from ceilnav.routemap import load_paper_map
 from ceilnav.sim import FrameClock, KinematicSimulator, Robot, Simulation, SteppedSimulator
 from ceilnav.sim.physics import PhysicsSimulator
+from ceilnav.sim.sensors import Compass, Gyro
 
 #: Every simulator the package has.
-SIMULATORS = [KinematicSimulator, PhysicsSimulator]
+#: The kinematic simulator also with sensors (a gyro stops the body at its samples).
+KinematicWithSensors = functools.partial(KinematicSimulator, sensors=(Gyro(), Compass()))
+SIMULATORS = [KinematicSimulator, PhysicsSimulator, KinematicWithSensors]
 
 P = RobotParams()
 F_IN = mot.input_clock_hz(P)
@@ -95,7 +99,8 @@ def test_whole_steps_and_frame_fields(factory):
     _, frames = command_sequence(sim)
     for f in frames:
         assert f.commanded_steps.dtype == np.int64 and f.commanded_steps.shape == (3,)
-        assert len(f.readings) == 0  # no sensors configured
+        assert set(f.readings) == ({"gyro_rad_s", "gyro_dt_s", "gyro_t_s", "compass_rad"}
+                                   if factory is KinematicWithSensors else set())
     before = sim.log.commanded_steps[-1].copy()
     steps = np.array([4000, -2500, 123])
     sim.move_steps(steps)

@@ -59,6 +59,7 @@ from ..motors import (
 )
 from ..robot import RobotParams
 from .base import _NO_READINGS, Frame, SimLog
+from .sensors import Compass, CompassSampler, Gyro, GyroSampler, check_sensors
 
 __all__ = ["DriveSegment", "StepperDrive", "FrameClock", "SteppedSimulator"]
 
@@ -281,10 +282,24 @@ class SteppedSimulator:
         The paper's by default.
     profile : MotionProfile, optional
         Default profile of :meth:`move` (the paper's rectangular one at V).
+    sensors : sequence of Gyro / Compass, optional
+        Sensor models (:mod:`ceilnav.sim.sensors`) whose readings fill every
+        frame's ``readings``; none by default.
+    rng : numpy.random.Generator, optional
+        The run's simulator stream; the sensors' noise is drawn from it
+        (required when ``sensors`` are given).
+
+    Notes
+    -----
+    With a gyro, the body is advanced to every gyro sample instant (on the
+    motor clock) and the sampler is given the true heading there, so the
+    samples integrate the true rate; a subclass needs nothing for that
+    beyond ``_advance_body`` accepting any increasing ``local_cycle``.
     """
 
     def __init__(self, camera, params: RobotParams | None = None,
-                 profile: MotionProfile | None = None) -> None:
+                 profile: MotionProfile | None = None, *, sensors=None,
+                 rng: np.random.Generator | None = None) -> None:
         if camera is not None and not callable(getattr(camera, "capture", None)):
             raise ValueError(
                 f"camera must have a capture(pose_world) method (or be None), got {camera!r}"
@@ -301,6 +316,18 @@ class SteppedSimulator:
         self._clock = FrameClock(self._params.frame_rate_hz, self._drive.f_in_hz)
         self._log_rows: list[tuple] = []
         self._log_cache: SimLog | None = None
+        self._gyro: GyroSampler | None = None
+        self._compass: CompassSampler | None = None
+        items = check_sensors(sensors)
+        if items and not isinstance(rng, np.random.Generator):
+            raise ValueError("sensors draw their noise from the run's rng: pass "
+                             f"rng=numpy.random.Generator, got {rng!r}")
+        for model in items:
+            if isinstance(model, Gyro):
+                self._gyro = model.sampler(rng, self._drive.f_in_hz)
+            elif isinstance(model, Compass):
+                self._compass = model.sampler(rng)
+        self.sensors = items
 
     # -- state ---------------------------------------------------------------------
     @property
@@ -483,7 +510,23 @@ class SteppedSimulator:
 
     def _frame_readings(self) -> Mapping[str, np.ndarray]:
         """Sensor readings for the frame being taken (none without sensors)."""
-        return _NO_READINGS
+        if self._gyro is None and self._compass is None:
+            return _NO_READINGS
+        out: dict[str, np.ndarray] = {}
+        if self._gyro is not None:
+            out.update(self._gyro.flush())
+        if self._compass is not None:
+            out.update(self._compass.read(self._body_pose()))
+        return out
+
+    def _sample_gyro(self, segment: DriveSegment, upto_cycle: int) -> None:
+        """Advance the body to every gyro sample instant up to ``upto_cycle`` and sample it."""
+        g = self._gyro
+        if g is None:
+            return
+        while (c := g.next_cycle()) <= upto_cycle:
+            self._advance_body(segment, c - segment.start_cycle)
+            g.sample(c, self._body_pose()[2])
 
     # -- internals -------------------------------------------------------------------
     def _prof(self, profile) -> MotionProfile:
@@ -499,6 +542,8 @@ class SteppedSimulator:
 
     def _start_log(self) -> None:
         """Log the start row (call once the body's start pose is set)."""
+        if self._gyro is not None:
+            self._gyro.start(self._body_pose()[2])
         self._record(-1)
 
     def _run(self, segment: DriveSegment, capture: bool) -> list[Frame]:
@@ -509,6 +554,7 @@ class SteppedSimulator:
         f_in = self._drive.f_in_hz
         for k, fc in self._clock.take_until(end):
             local = fc - start
+            self._sample_gyro(segment, fc)
             self._advance_body(segment, local)
             self._drive.advance(segment, local)
             self._record(k)
@@ -517,6 +563,7 @@ class SteppedSimulator:
                 frames.append(Frame(k, fc / f_in, image, self.commanded_steps,
                                     self._frame_readings()))
         if segment.cycles:
+            self._sample_gyro(segment, end)
             self._advance_body(segment, segment.cycles)
         self._drive.advance(segment, segment.cycles)
         if self._log_rows[-1][0] != end:

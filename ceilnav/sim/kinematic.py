@@ -101,10 +101,13 @@ class KinematicSimulator(SteppedSimulator):
     pose_world : array_like, shape (3,)
         Ground-truth start pose (x, y, theta).
     rng : numpy.random.Generator, optional
-        The factory protocol's random stream; this simulator is exact and
-        draws nothing from it.
+        The factory protocol's random stream; the body is exact and draws
+        nothing from it, the sensors (if any) draw their noise from it.
     profile : MotionProfile, optional
         Default profile of :meth:`move` (the paper's rectangular one at V).
+    sensors : sequence of ceilnav.sim.sensors.Gyro / Compass, optional
+        Sensors filling ``Frame.readings`` (``functools.partial(
+        KinematicSimulator, sensors=(Gyro(),))`` is a factory).
 
     Examples
     --------
@@ -126,10 +129,11 @@ class KinematicSimulator(SteppedSimulator):
         rng: np.random.Generator | None = None,
         *,
         profile: MotionProfile | None = None,
+        sensors=None,
     ) -> None:
         if rng is not None and not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng must be a numpy.random.Generator or None, got {rng!r}")
-        super().__init__(camera, params, profile)
+        super().__init__(camera, params, profile, sensors=sensors, rng=rng)
         self._fwd = tuple(tuple(float(v) for v in row) for row in forward_matrix(self._params))
         self._steps_per_rad = self._params.steps_per_wheel_rad
         self._pose = self._start_pose(pose_world)

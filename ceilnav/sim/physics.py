@@ -457,8 +457,8 @@ class PhysicsSimulator(SteppedSimulator):
     pose_world : array_like, (3,)
         True start pose.
     rng : numpy.random.Generator, optional
-        The run's simulator stream (the sandbox is deterministic and draws
-        nothing from it today; sensors will).
+        The run's simulator stream (the body is deterministic and draws
+        nothing from it; the sensors draw their noise from it).
     body : BodyParams, optional
         Mass, inertia, payload and imperfections (default: the ideal robot).
     floor : Floor, optional
@@ -475,6 +475,8 @@ class PhysicsSimulator(SteppedSimulator):
     encoder_ticks_per_rev : int or None
         With a number, every frame carries ``readings["wheel_ticks"]``: what
         each wheel really turned, in encoder ticks (int64 (3,)).
+    sensors : sequence of ceilnav.sim.sensors.Gyro / Compass, optional
+        Sensors filling ``Frame.readings``, their noise drawn from ``rng``.
 
     Notes
     -----
@@ -495,6 +497,7 @@ class PhysicsSimulator(SteppedSimulator):
         substep_hz: float = 508.0,
         profile: MotionProfile | None = None,
         encoder_ticks_per_rev: int | None = None,
+        sensors=None,
     ) -> None:
         if rng is not None and not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng must be a numpy.random.Generator or None, got {rng!r}")
@@ -502,7 +505,7 @@ class PhysicsSimulator(SteppedSimulator):
                                  ("drive", drive, DriveParams)):
             if value is not None and not isinstance(value, cls):
                 raise ValueError(f"{name} must be a {cls.__name__} or None, got {value!r}")
-        super().__init__(camera, params, profile)
+        super().__init__(camera, params, profile, sensors=sensors, rng=rng)
         f_in = self._drive.f_in_hz
         try:
             hz = float(substep_hz)
@@ -579,10 +582,11 @@ class PhysicsSimulator(SteppedSimulator):
                                 tuple(o._q_list), tuple(o._loads)))
 
     def _frame_readings(self):
+        base = super()._frame_readings()
         if self._encoder is None:
-            return super()._frame_readings()
+            return base
         ticks = np.floor(self._omni.wheel_angle_rad / (2 * math.pi) * self._encoder)
-        return {"wheel_ticks": ticks.astype(np.int64)}
+        return {**base, "wheel_ticks": ticks.astype(np.int64)}
 
     def _begin_segment(self, segment: DriveSegment) -> None:
         self._segment = segment

@@ -1,0 +1,144 @@
+"""Sensor models of ceilnav.sim.sensors on both simulators."""
+
+import functools
+import math
+
+import numpy as np
+import pytest
+
+from ceilnav.frames import wrap_angle
+from ceilnav.sim import KinematicSimulator
+from ceilnav.sim.physics import PhysicsSimulator
+from ceilnav.sim.sensors import Compass, Gyro, MagneticDisturbance
+
+QUIET_GYRO = Gyro(noise_density_rad_s_rthz=0.0, bias_rad_s=0.0, bias_walk_rad_s_rts=0.0)
+SIMS = [KinematicSimulator, functools.partial(PhysicsSimulator, substep_hz=508.0)]
+
+
+def _sim(factory, sensors, seed=0, pose=(0.1, -0.2, 0.3)):
+    return factory(None, None, pose, np.random.default_rng(seed), sensors=sensors)
+
+
+@pytest.mark.parametrize("factory", SIMS)
+def test_noise_free_gyro_integrates_the_true_heading_change(factory):
+    sim = _sim(factory, (QUIET_GYRO,))
+    total = 0.0
+    th0 = float(sim.log.pose_world[-1, 2])
+    for rates in ([1.9, 1.9, 1.9], [1.0, -0.5, 0.3], [0.0, 0.0, 0.0], [-2.0, 1.0, 2.0]):
+        for _ in range(3):
+            fr = sim.step_frame(rates)
+            w, dt = fr.readings["gyro_rad_s"], fr.readings["gyro_dt_s"]
+            assert w.shape == dt.shape and 12 <= len(w) <= 16  # 100 Hz at 7 frames/s
+            total += float(np.sum(w * dt))
+            # the last sample ends at most one sample period before the frame
+            gap_s = fr.time_s - float(fr.readings["gyro_t_s"][-1])
+            assert 0 <= gap_s < 0.01
+            assert total == pytest.approx(float(sim.log.pose_world[-1, 2]) - th0,
+                                          abs=0.5 * gap_s + 1e-9)
+    frames = sim.move([0.5, -0.2, 0.1])
+    frames += [sim.step_frame([0, 0, 0]) for _ in range(3)]  # standing still: all sampled
+    total += sum(float(np.sum(f.readings["gyro_rad_s"] * f.readings["gyro_dt_s"]))
+                 for f in frames)
+    assert total == pytest.approx(float(sim.log.pose_world[-1, 2]) - th0, abs=1e-9)
+
+
+def test_gyro_samples_are_contiguous_on_their_clock():
+    sim = _sim(KinematicSimulator, (Gyro(rate_hz=200.0),))
+    ts, dts = [], []
+    for _ in range(10):
+        fr = sim.step_frame([1.0, 1.0, 1.0])
+        ts.extend(fr.readings["gyro_t_s"])
+        dts.extend(fr.readings["gyro_dt_s"])
+        assert ts[-1] <= fr.time_s
+    t = np.array(ts)
+    assert np.allclose(np.diff(t), np.array(dts)[1:])
+    assert np.allclose(np.diff(t), 1 / 200.0, atol=1.1 / sim._drive.f_in_hz)
+
+
+def test_gyro_noise_bias_and_walk_have_their_stated_size():
+    g = Gyro(rate_hz=100.0, noise_density_rad_s_rthz=0.01, bias_rad_s=0.02,
+             bias_walk_rad_s_rts=0.0)
+    sim = _sim(KinematicSimulator, (g,))
+    w = np.concatenate([sim.step_frame([0, 0, 0]).readings["gyro_rad_s"] for _ in range(300)])
+    assert w.mean() == pytest.approx(0.02, abs=3 * 0.01 * math.sqrt(100) / math.sqrt(len(w)))
+    assert w.std() == pytest.approx(0.01 * math.sqrt(100), rel=0.05)
+    walk = Gyro(noise_density_rad_s_rthz=0.0, bias_rad_s=0.0, bias_walk_rad_s_rts=0.01)
+    ends = []
+    for seed in range(200):
+        s = _sim(KinematicSimulator, (walk,), seed=seed)
+        s.drive([0, 0, 0], 4.0, capture=False)
+        ends.append(s._gyro.bias_rad_s)
+    assert np.std(ends) == pytest.approx(0.01 * 2.0, rel=0.15)  # sigma * sqrt(4 s)
+
+
+def test_same_seed_same_readings_different_seed_different():
+    def run(seed):
+        sim = _sim(KinematicSimulator, (Gyro(), Compass()), seed=seed)
+        return [sim.step_frame([1.0, 0.5, 0.0]).readings for _ in range(5)]
+    a, b, c = run(3), run(3), run(4)
+    for ra, rb in zip(a, b, strict=True):
+        assert all(np.array_equal(ra[k], rb[k]) for k in ra)
+    assert not np.array_equal(a[0]["gyro_rad_s"], c[0]["gyro_rad_s"])
+
+
+@pytest.mark.parametrize("factory", SIMS)
+def test_compass_reads_true_heading_plus_zone_offset(factory):
+    zone = MagneticDisturbance((0.0, 0.0), 0.5, math.radians(20.0))
+    sim = _sim(factory, (Compass(noise_rad=0.0, disturbances=(zone,)),), pose=(0.0, 0.0, 3.0))
+    fr = sim.step_frame([1.0, 1.0, 1.0])
+    th = float(sim.pose_world[2])
+    assert fr.readings["compass_rad"].shape == (1,)
+    assert float(fr.readings["compass_rad"][0]) == pytest.approx(
+        wrap_angle(th + math.radians(20.0)), abs=1e-12)
+    far = _sim(factory, (Compass(noise_rad=0.0, disturbances=(zone,)),), pose=(2.0, 0.0, 0.2))
+    fr = far.step_frame([0, 0, 0])
+    assert float(fr.readings["compass_rad"][0]) == pytest.approx(0.2, abs=1e-12)
+
+
+def test_compass_noise_has_its_stated_size():
+    sim = _sim(KinematicSimulator, (Compass(noise_rad=0.02),), pose=(0, 0, 0.5))
+    z = np.array([sim.step_frame([0, 0, 0]).readings["compass_rad"][0] for _ in range(2000)])
+    assert z.mean() == pytest.approx(0.5, abs=0.002)
+    assert z.std() == pytest.approx(0.02, rel=0.06)
+
+
+def test_physics_readings_merge_encoder_ticks_and_sensors():
+    sim = PhysicsSimulator(None, None, (0, 0, 0), np.random.default_rng(1),
+                           encoder_ticks_per_rev=1024, sensors=(Gyro(), Compass()))
+    fr = sim.step_frame([1.0, 1.0, 1.0])
+    assert {"wheel_ticks", "gyro_rad_s", "gyro_dt_s", "gyro_t_s", "compass_rad"} <= set(
+        fr.readings)
+
+
+def test_no_sensors_no_readings_and_the_same_run():
+    a = KinematicSimulator(None)
+    b = KinematicSimulator(None, None, (0, 0, 0), np.random.default_rng(0),
+                           sensors=(QUIET_GYRO,))
+    fa, fb = a.step_frame([1.0, 0.2, -0.4]), b.step_frame([1.0, 0.2, -0.4])
+    assert dict(fa.readings) == {}
+    assert np.allclose(a.pose_world, b.pose_world, atol=1e-12)
+    assert np.array_equal(fa.commanded_steps, fb.commanded_steps)
+
+
+@pytest.mark.parametrize("bad, match", [
+    (dict(rate_hz=0.0), "rate_hz"), (dict(noise_density_rad_s_rthz=-1.0), "noise_density"),
+    (dict(bias_rad_s=math.inf), "bias_rad_s"), (dict(bias_walk_rad_s_rts="x"), "bias_walk"),
+])
+def test_bad_gyro_values_are_refused(bad, match):
+    with pytest.raises(ValueError, match=match):
+        Gyro(**bad)
+
+
+def test_bad_sensor_configurations_are_refused():
+    with pytest.raises(ValueError, match="noise_rad"):
+        Compass(noise_rad=-0.1)
+    with pytest.raises(ValueError, match="MagneticDisturbance"):
+        Compass(disturbances=((0, 0, 1),))
+    with pytest.raises(ValueError, match="radius_m"):
+        MagneticDisturbance((0, 0), 0.0, 0.1)
+    with pytest.raises(ValueError, match="rng"):
+        KinematicSimulator(None, sensors=(Gyro(),))
+    with pytest.raises(ValueError, match="at most one"):
+        KinematicSimulator(None, rng=np.random.default_rng(0), sensors=(Gyro(), Gyro()))
+    with pytest.raises(ValueError, match="Gyro or Compass"):
+        KinematicSimulator(None, rng=np.random.default_rng(0), sensors=("gyro",))
