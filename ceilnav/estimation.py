@@ -9,9 +9,13 @@ recognised landmark (``correct(observation, landmark)``) and reads ``pose``
 :class:`DeadReckoning` is the paper's estimator: odometry from the pulses the
 motor controller sent, through eqs. (3) and (5), reset to theta = phi_i -
 alpha and the observed position at every recognised landmark (section 4.1).
-It has no uncertainty model (``covariance`` is None). The EKF of the next
-issue implements the same protocol and calls the measurement model
-:func:`ceilnav.measurement.fb_robot` and its Jacobian.
+It has no uncertainty model (``covariance`` is None).
+
+:class:`EkfEstimator` implements the same protocol as an extended Kalman
+filter (filterpy's, imported when the filter is built) over (x, y, theta) and
+optionally a gyro bias: the same motion model (:func:`motion_model`, with its
+Jacobians :func:`motion_jacobians`), the measurement model
+:func:`ceilnav.measurement.fb_robot` and its Jacobian, gated updates.
 
 Adding an estimator: implement the four members of :class:`PoseEstimator`
 and ``reset()``, and pass it as ``Guidance(..., estimator=...)``.
@@ -24,16 +28,78 @@ References
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .frames import compose_unwrapped, exp_twist, wrap_angle
+from .frames import angle_residual, compose_unwrapped, exp_twist, wrap_angle
 from .kinematics import forward_matrix
-from .measurement import pose_from_landmark
+from .measurement import fb_robot, fb_robot_jacobian, pose_from_landmark
 from .robot import RobotParams
 
-__all__ = ["PoseEstimator", "DeadReckoning"]
+__all__ = ["PoseEstimator", "DeadReckoning", "wheel_twist", "motion_model", "motion_jacobians",
+           "EkfParams", "EkfEstimator", "UpdateRecord"]
+
+
+def wheel_twist(delta_wheels_rad, fwd) -> tuple[float, float, float]:
+    """Body twist (robot frame) of wheel increments, eq. (3): ``xi = M delta_wheels``.
+
+    Parameters
+    ----------
+    delta_wheels_rad : sequence of 3 floats
+        Wheel angle increments (rad).
+    fwd : 3 x 3 nested sequence
+        :func:`ceilnav.kinematics.forward_matrix` of the robot (as floats).
+
+    References
+    ----------
+    Shih & Ku (2016), eq. (3).
+    """
+    d = delta_wheels_rad
+    return tuple(fwd[j][0] * d[0] + fwd[j][1] * d[1] + fwd[j][2] * d[2] for j in range(3))
+
+
+def motion_model(pose, xi) -> tuple[float, float, float]:
+    """The pose after a constant body twist ``xi``: ``pose (+) exp(xi)``, eq. (5); theta unwrapped.
+
+    References
+    ----------
+    Shih & Ku (2016), eq. (5).
+    """
+    return compose_unwrapped(pose, exp_twist(*xi))
+
+
+def motion_jacobians(pose, xi) -> tuple[np.ndarray, np.ndarray]:
+    """Jacobians of :func:`motion_model` with respect to the pose and to the twist.
+
+    Both are exact: ``F_x = d f / d pose`` and ``F_xi = R(theta) J(xi)``
+    with ``J`` the derivative of :func:`ceilnav.frames.exp_twist` (series
+    below ``|w| = 1e-4`` rad).
+
+    Returns
+    -------
+    F_x, F_xi : numpy.ndarray, shape (3, 3)
+
+    References
+    ----------
+    Shih & Ku (2016), eq. (5).
+    """
+    th = float(pose[2])
+    a, b, w = (float(v) for v in xi)
+    dx, dy, _ = exp_twist(a, b, w)
+    c, s = math.cos(th), math.sin(th)
+    f_x = np.array([[1.0, 0.0, -s * dx - c * dy], [0.0, 1.0, c * dx - s * dy], [0.0, 0.0, 1.0]])
+    if abs(w) < 1e-4:  # series of sin(w)/w, (1 - cos w)/w and their derivatives
+        sc, cc = 1.0 - w * w / 6.0, 0.5 * w - w ** 3 / 24.0
+        dsc, dcc = -w / 3.0, 0.5 - w * w / 8.0
+    else:
+        sw, cw = math.sin(w), math.cos(w)
+        sc, cc = sw / w, (1.0 - cw) / w
+        dsc, dcc = (w * cw - sw) / (w * w), (w * sw - (1.0 - cw)) / (w * w)
+    j = np.array([[sc, -cc, a * dsc - b * dcc], [cc, sc, a * dcc + b * dsc], [0.0, 0.0, 1.0]])
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return f_x, rot @ j
 
 
 @runtime_checkable
@@ -150,9 +216,7 @@ class DeadReckoning:
             raise ValueError(f"frame.commanded_steps must hold 3 counts, got {s!r}")
         if self._ref is not None and s != self._ref:
             dth = [(s[i] - self._ref[i]) / self._steps_per_rad for i in range(3)]
-            f = self._fwd
-            xi = [f[j][0] * dth[0] + f[j][1] * dth[1] + f[j][2] * dth[2] for j in range(3)]
-            self._pose = compose_unwrapped(self._pose, exp_twist(*xi))
+            self._pose = motion_model(self._pose, wheel_twist(dth, self._fwd))
         self._ref = s
         return self.pose
 
@@ -183,3 +247,415 @@ class DeadReckoning:
         where = "world" if self._localised else "start frame"
         return (f"DeadReckoning(pose=({x:.4f} m, {y:.4f} m, {math.degrees(th):.2f} deg), "
                 f"{where})")
+
+
+# -- the extended Kalman filter ---------------------------------------------------------
+def chi2_gate(prob: float, dof: int) -> float:
+    """The chi-square quantile ``x`` with ``P(chi2_dof <= x) = prob`` (dof 1, 2, 3 or 4).
+
+    Closed-form cdfs (``erf`` for odd, the Poisson sum for even dof) inverted
+    by bisection: the gate of a Mahalanobis distance without importing scipy.
+    """
+    if dof not in (1, 2, 3, 4) or not 0.0 < prob < 1.0:
+        raise ValueError(f"chi2_gate needs 0 < prob < 1 and dof in 1..4, got {prob!r}, {dof!r}")
+
+    def cdf(x: float) -> float:
+        if dof == 1:
+            return math.erf(math.sqrt(x / 2))
+        if dof == 3:
+            return math.erf(math.sqrt(x / 2)) - math.sqrt(2 * x / math.pi) * math.exp(-x / 2)
+        k = dof // 2
+        return 1.0 - math.exp(-x / 2) * sum((x / 2) ** i / math.factorial(i) for i in range(k))
+
+    lo, hi = 0.0, 200.0
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if cdf(mid) < prob else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+@dataclass(frozen=True)
+class EkfParams:
+    """Noise model and gates of :class:`EkfEstimator`.
+
+    Parameters
+    ----------
+    wheel_noise_frac : float
+        Standard deviation of each wheel's angle increment as a fraction of it
+        (3 %): process noise that grows with wheel travel (slip, lost steps).
+    wheel_noise_floor_rad : float
+        Added to the standard deviation of every increment of a wheel that
+        moved (2e-4 rad, about one motor step; stepping quantisation).
+    fb_noise_m : float
+        Standard deviation of each coordinate of the observed F and B (robot
+        frame). 0.1 mm: :func:`ceilnav.vision.observe` on rendered frames of
+        the paper's camera errs by about 0.015 mm (sd, measured by
+        ``tests/test_ekf.py``, which keeps it below this value); the margin
+        covers degraded cameras.
+    gate_prob : float
+        Probability of the chi-square gate on the innovation's Mahalanobis
+        distance (0.999: 18.5 for the 4 dof of F, B; 10.8 for a compass).
+    gyro_bias_sd_rad_s : float
+        Prior standard deviation of the gyro bias (0.2 deg/s).
+    """
+
+    wheel_noise_frac: float = 0.03
+    wheel_noise_floor_rad: float = 2e-4
+    fb_noise_m: float = 1e-4
+    gate_prob: float = 0.999
+    gyro_bias_sd_rad_s: float = math.radians(0.2)
+
+    def __post_init__(self) -> None:
+        for name in ("wheel_noise_frac", "wheel_noise_floor_rad", "fb_noise_m",
+                     "gyro_bias_sd_rad_s"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
+                    math.isfinite(v) and v >= 0):
+                raise ValueError(f"EkfParams.{name} must be a finite number >= 0, got {v!r}")
+        if self.fb_noise_m <= 0:
+            raise ValueError(f"EkfParams.fb_noise_m must be > 0, got {self.fb_noise_m!r}")
+        if not (isinstance(self.gate_prob, float) and 0.5 < self.gate_prob < 1.0):
+            raise ValueError(f"EkfParams.gate_prob must be in (0.5, 1), got {self.gate_prob!r}")
+
+
+@dataclass(frozen=True)
+class UpdateRecord:
+    """One measurement offered to the filter: its innovation and whether the gate let it in.
+
+    Attributes
+    ----------
+    t_s : float
+        Time of the frame it came with (NaN for ``correct`` without a frame).
+    kind : str
+        ``"landmark"`` (F and B of a card) or ``"compass"``.
+    symbol : str or None
+        The card (None for the compass).
+    nis : float
+        Normalised innovation squared ``y^T S^-1 y`` (the Mahalanobis distance squared).
+    dof : int
+        Its degrees of freedom (4 for a card, 1 for the compass).
+    accepted : bool
+        Whether the update was applied.
+    reason : str
+        ``"gated"``, ``"accepted"``, ``"localised"`` (the first card: a reset),
+        ``"ambiguous"`` or ``"already used"``.
+    """
+
+    t_s: float
+    kind: str
+    symbol: str | None
+    nis: float
+    dof: int
+    accepted: bool
+    reason: str
+
+
+class EkfEstimator:
+    """EKF over (x, y, theta) [+ gyro bias] on filterpy's ``ExtendedKalmanFilter``.
+
+    Predict (every frame): the commanded step increments through eqs. (3)
+    and (5) (:func:`motion_model`), process noise from the wheel travel
+    (:class:`EkfParams`). With a gyro the heading change is the gyro's
+    ``sum((w - b) dt)`` and the wheels give only the translation; the bias
+    ``b`` is a state. A compass reading in the frame is an update of theta
+    (angle-wrapped residual, chi-square gate of 1 dof).
+
+    Update (``correct``): the observed F and B of a named card against
+    :func:`ceilnav.measurement.fb_robot` at the card's map pose, with
+    :func:`ceilnav.measurement.fb_robot_jacobian`, gated by the Mahalanobis
+    distance of the innovation (chi-square, 4 dof): a misrecognised or
+    swapped card is rejected, not followed. The first card localises the
+    filter (:func:`ceilnav.measurement.pose_from_landmark`, covariance
+    ``(H^T R^-1 H)^-1``). :meth:`correct_in_view` updates from every complete
+    card in view, each associated with the map card whose predicted F, B are
+    nearest in Mahalanobis distance (uniquely inside the gate).
+
+    Parameters
+    ----------
+    params : RobotParams, optional
+    ekf : EkfParams, optional
+    gyro : ceilnav.sim.sensors.Gyro, optional
+        The gyro's noise model (the frames must carry ``readings["gyro_rad_s"]``);
+        None: heading from the wheels.
+    compass : ceilnav.sim.sensors.Compass, optional
+        The compass's noise (``readings["compass_rad"]``); None: no compass updates.
+    estimate_gyro_bias : bool
+        Carry the gyro bias as a fourth state (True).
+
+    Attributes
+    ----------
+    updates : list of UpdateRecord
+        Every measurement offered since :meth:`reset` (for NIS and gating checks).
+
+    References
+    ----------
+    Shih & Ku (2016), eqs. (1), (3), (5)-(7), section 4.1.
+    """
+
+    def __init__(self, params: RobotParams | None = None, ekf: EkfParams | None = None, *,
+                 gyro=None, compass=None, estimate_gyro_bias: bool = True) -> None:
+        from filterpy.kalman import ExtendedKalmanFilter
+
+        from .sim.sensors import Compass, Gyro
+
+        if params is not None and not isinstance(params, RobotParams):
+            raise ValueError(f"params must be a RobotParams, got {params!r}")
+        if ekf is not None and not isinstance(ekf, EkfParams):
+            raise ValueError(f"ekf must be an EkfParams, got {ekf!r}")
+        if gyro is not None and not isinstance(gyro, Gyro):
+            raise ValueError(f"gyro must be a ceilnav.sim.sensors.Gyro or None, got {gyro!r}")
+        if compass is not None and not isinstance(compass, Compass):
+            raise ValueError(f"compass must be a ceilnav.sim.sensors.Compass or None, "
+                             f"got {compass!r}")
+        self.params = params or RobotParams()
+        self.ekf = ekf or EkfParams()
+        self.gyro, self.compass = gyro, compass
+        self._fwd = tuple(tuple(float(v) for v in row) for row in forward_matrix(self.params))
+        self._m = np.array(self._fwd)
+        self._steps_per_rad = self.params.steps_per_wheel_rad
+        self._bias = gyro is not None and bool(estimate_gyro_bias)
+        self._n = 4 if self._bias else 3
+        self._r_fb = np.eye(4) * self.ekf.fb_noise_m ** 2
+        self._gate4 = chi2_gate(self.ekf.gate_prob, 4)
+        self._gate1 = chi2_gate(self.ekf.gate_prob, 1)
+        self._kf = ExtendedKalmanFilter(dim_x=self._n, dim_z=4)
+        self.reset()
+
+    # -- the protocol ----------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget everything: pose 0 in the start frame, zero covariance, bias prior."""
+        self._kf.x = np.zeros(self._n)
+        self._kf.P = np.zeros((self._n, self._n))
+        if self._bias:
+            self._kf.P[3, 3] = self.ekf.gyro_bias_sd_rad_s ** 2
+        self._ref: tuple[float, float, float] | None = None
+        self._localised = False
+        self._t = math.nan
+        self._used: set[str] = set()
+        self.updates: list[UpdateRecord] = []
+
+    @property
+    def pose(self) -> np.ndarray:
+        """Estimated pose (x_m, y_m, theta_rad), theta wrapped; start frame until localised."""
+        x = self._kf.x
+        return np.array([float(x[0]), float(x[1]), wrap_angle(float(x[2]))])
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """Covariance (3, 3) of :attr:`pose`."""
+        return np.array(self._kf.P[:3, :3], dtype=float)
+
+    @property
+    def state(self) -> np.ndarray:
+        """The whole state (x, y, theta[, gyro bias rad/s])."""
+        return np.array(self._kf.x, dtype=float)
+
+    @property
+    def state_covariance(self) -> np.ndarray:
+        """Covariance of :attr:`state`."""
+        return np.array(self._kf.P, dtype=float)
+
+    @property
+    def localised(self) -> bool:
+        """Whether a landmark has fixed the estimate in the world frame."""
+        return self._localised
+
+    def predict(self, frame) -> np.ndarray:
+        """Move the estimate to ``frame``: eqs. (3) and (5), gyro and compass where present.
+
+        References
+        ----------
+        Shih & Ku (2016), eqs. (3) and (5).
+        """
+        try:
+            s = tuple(float(v) for v in frame.commanded_steps)
+        except (AttributeError, TypeError) as exc:
+            raise ValueError(f"predict needs a frame with commanded_steps, got {frame!r}") from exc
+        if len(s) != 3:
+            raise ValueError(f"frame.commanded_steps must hold 3 counts, got {s!r}")
+        readings = getattr(frame, "readings", {}) or {}
+        self._t = float(getattr(frame, "time_s", math.nan))
+        self._used = set()
+        if self._ref is not None:
+            self._propagate([(s[i] - self._ref[i]) / self._steps_per_rad for i in range(3)],
+                            readings)
+        self._ref = s
+        if self.compass is not None and self._localised and "compass_rad" in readings:
+            self._compass_update(float(np.asarray(readings["compass_rad"]).reshape(-1)[0]))
+        return self.pose
+
+    def _propagate(self, dw: list[float], readings) -> None:
+        kf, n, ep = self._kf, self._n, self.ekf
+        x = kf.x
+        xi = list(wheel_twist(dw, self._fwd))
+        gyro_w = readings.get("gyro_rad_s") if self.gyro is not None else None
+        use_gyro = gyro_w is not None and len(gyro_w) > 0
+        if not use_gyro and not any(dw):
+            return
+        sd = np.array([ep.wheel_noise_frac * abs(d) + (ep.wheel_noise_floor_rad if d else 0.0)
+                       for d in dw])
+        T = 0.0
+        if use_gyro:
+            dt = np.asarray(readings["gyro_dt_s"], dtype=float)
+            T = float(np.sum(dt))
+            b = float(x[3]) if self._bias else 0.0
+            xi[2] = float(np.sum(np.asarray(gyro_w, dtype=float) * dt)) - b * T
+        pose = (float(x[0]), float(x[1]), float(x[2]))
+        f_x, f_xi = motion_jacobians(pose, xi)
+        new = motion_model(pose, xi)
+        rows = 2 if use_gyro else 3  # with a gyro the wheels give the translation only
+        g = f_xi[:, :rows] @ self._m[:rows, :]
+        q = np.zeros((n, n))
+        q[:3, :3] = g @ np.diag(sd ** 2) @ g.T
+        f = np.eye(n)
+        f[:3, :3] = f_x
+        if use_gyro:
+            col = f_xi[:, 2]
+            q[:3, :3] += np.outer(col, col) * self.gyro.noise_density_rad_s_rthz ** 2 * T
+            if self._bias:
+                f[:3, 3] = -T * col
+                q[3, 3] = self.gyro.bias_walk_rad_s_rts ** 2 * T
+        x_new = np.array(x, dtype=float)
+        x_new[:3] = new
+        kf.x = x_new
+        kf.P = f @ kf.P @ f.T + q
+
+    def correct(self, observation, landmark) -> np.ndarray:
+        """Update from a named card (F, B at its map pose), gated; the first card localises.
+
+        Parameters
+        ----------
+        observation : object with ``F`` and ``B`` (robot frame, metres)
+        landmark : ceilnav.landmarks.Landmark
+
+        Returns
+        -------
+        numpy.ndarray, shape (3,)
+            The pose (unchanged if the gate rejected the card).
+
+        References
+        ----------
+        Shih & Ku (2016), eqs. (1), (6), (7) and section 4.1.
+        """
+        z = _z_fb(observation)
+        sym = str(getattr(landmark, "symbol", "?"))
+        if not self._localised:
+            self._localise(observation, landmark)
+            self.updates.append(UpdateRecord(self._t, "landmark", sym, 0.0, 4, True, "localised"))
+            self._used.add(sym)
+        elif sym in self._used:
+            self.updates.append(UpdateRecord(self._t, "landmark", sym, math.nan, 4, False,
+                                             "already used"))
+        else:
+            self._landmark_update(z, landmark, sym)
+        return self.pose
+
+    def correct_in_view(self, observations, landmarks) -> list[UpdateRecord]:
+        """Update from every complete card in view, associated by its predicted F and B.
+
+        Each complete observation goes to the map card with the smallest
+        Mahalanobis distance of the innovation, if that is inside the gate and
+        no other card is (an ambiguous one is not used). Nothing happens
+        before the filter is localised.
+
+        Returns
+        -------
+        list of UpdateRecord
+            One per complete observation (accepted or why not).
+        """
+        out: list[UpdateRecord] = []
+        if not self._localised:
+            return out
+        lms = tuple(landmarks)
+        for obs in observations:
+            if not bool(getattr(obs, "complete", True)):
+                continue
+            z = _z_fb(obs)
+            scored = sorted((self._innovation(z, lm)[0], i) for i, lm in enumerate(lms))
+            inside = [(d2, i) for d2, i in scored if d2 <= self._gate4]
+            if not inside:
+                rec = UpdateRecord(self._t, "landmark", None, scored[0][0] if scored else math.nan,
+                                   4, False, "gated")
+            elif len(inside) > 1:
+                rec = UpdateRecord(self._t, "landmark", None, inside[0][0], 4, False, "ambiguous")
+            else:
+                lm = lms[inside[0][1]]
+                sym = str(lm.symbol)
+                if sym in self._used:
+                    rec = UpdateRecord(self._t, "landmark", sym, inside[0][0], 4, False,
+                                       "already used")
+                else:
+                    rec = self._landmark_update(z, lm, sym, log=False)
+            self.updates.append(rec)
+            out.append(rec)
+        return out
+
+    # -- the updates -------------------------------------------------------------------
+    def _h_fb(self, x, lm) -> np.ndarray:
+        return fb_robot(x[:3], lm)
+
+    def _H_fb(self, x, lm) -> np.ndarray:
+        h = np.zeros((4, self._n))
+        h[:, :3] = fb_robot_jacobian(x[:3], lm)
+        return h
+
+    def _innovation(self, z, lm) -> tuple[float, np.ndarray]:
+        x, P = self._kf.x, self._kf.P
+        h = self._H_fb(x, lm)
+        y = z - self._h_fb(x, lm)
+        s = h @ P @ h.T + self._r_fb
+        return float(y @ np.linalg.solve(s, y)), y
+
+    def _landmark_update(self, z, lm, sym: str, log: bool = True) -> UpdateRecord:
+        d2, _ = self._innovation(z, lm)
+        ok = d2 <= self._gate4
+        if ok:
+            self._kf.update(z, self._H_fb, self._h_fb, R=self._r_fb, args=(lm,), hx_args=(lm,))
+            self._used.add(sym)
+        rec = UpdateRecord(self._t, "landmark", sym, d2, 4, ok, "accepted" if ok else "gated")
+        if log:
+            self.updates.append(rec)
+        return rec
+
+    def _compass_update(self, z: float) -> None:
+        n = self._n
+        h = np.zeros((1, n))
+        h[0, 2] = 1.0
+        r = np.array([[self.compass.noise_rad ** 2]])
+        y = float(angle_residual(z, float(self._kf.x[2])))
+        s = float(self._kf.P[2, 2] + r[0, 0])
+        d2 = y * y / s
+        ok = d2 <= self._gate1
+        if ok:
+            self._kf.update(np.array([z]), lambda x: h, lambda x: np.array([x[2]]), R=r,
+                            residual=lambda a, b: np.atleast_1d(angle_residual(a[0], b[0])))
+        self.updates.append(UpdateRecord(self._t, "compass", None, d2, 1, ok,
+                                         "accepted" if ok else "gated"))
+
+    def _localise(self, observation, landmark) -> None:
+        pose = pose_from_landmark(observation, landmark)
+        h = fb_robot_jacobian(pose, landmark)
+        p0 = np.linalg.inv(h.T @ h) * self.ekf.fb_noise_m ** 2
+        x = np.array(self._kf.x, dtype=float)
+        x[:3] = pose
+        p = np.array(self._kf.P, dtype=float)
+        p[:3, :] = 0.0
+        p[:, :3] = 0.0
+        p[:3, :3] = p0
+        self._kf.x, self._kf.P = x, p
+        self._localised = True
+
+    def __repr__(self) -> str:
+        x, y, th = self.pose
+        sx, sy, st = np.sqrt(np.diag(self.covariance))
+        return (f"EkfEstimator(pose=({x:.4f} m, {y:.4f} m, {math.degrees(th):.2f} deg), "
+                f"std=({1e3 * sx:.1f} mm, {1e3 * sy:.1f} mm, {math.degrees(st):.2f} deg), "
+                f"gyro={self.gyro is not None}, compass={self.compass is not None})")
+
+
+def _z_fb(observation) -> np.ndarray:
+    try:
+        return np.array([*(float(v) for v in observation.F), *(float(v) for v in observation.B)])
+    except (AttributeError, TypeError, ValueError) as exc:
+        raise ValueError(f"an observation needs F and B (robot frame, m), got {observation!r}"
+                         ) from exc

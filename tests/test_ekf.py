@@ -1,0 +1,260 @@
+"""EkfEstimator: motion model, gating, consistency (NEES/NIS), vision noise."""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+from ceilnav.estimation import (
+    DeadReckoning,
+    EkfEstimator,
+    EkfParams,
+    PoseEstimator,
+    chi2_gate,
+    motion_jacobians,
+    motion_model,
+)
+from ceilnav.frames import wrap_angle
+from ceilnav.kinematics import heading_wheel_rates
+from ceilnav.landmarks import Landmark
+from ceilnav.measurement import fb_robot
+from ceilnav.sim import KinematicSimulator
+from ceilnav.sim.sensors import Compass, Gyro, MagneticDisturbance
+
+
+@dataclass
+class Fr:
+    time_s: float
+    commanded_steps: np.ndarray
+    readings: dict = field(default_factory=dict)
+
+
+@dataclass
+class Ob:
+    F: np.ndarray
+    B: np.ndarray
+    complete: bool = True
+
+
+def _obs(z):
+    return Ob(np.asarray(z[:2]), np.asarray(z[2:]))
+
+
+#: Cards 0.5 m apart along the x axis, each turned differently.
+LMS = [Landmark(str(i), 0.5 * i, 0.0, 0.3 * i) for i in range(6)]
+
+
+def test_ekf_implements_the_estimator_protocol():
+    ekf = EkfEstimator()
+    assert isinstance(ekf, PoseEstimator)
+    assert not ekf.localised and ekf.covariance.shape == (3, 3)
+    assert EkfEstimator(gyro=Gyro()).state.shape == (4,)
+    assert EkfEstimator(gyro=Gyro(), estimate_gyro_bias=False).state.shape == (3,)
+
+
+def test_motion_jacobians_match_finite_differences():
+    pose = (0.3, -0.2, 0.7)
+    xi = (0.012, -0.004, 0.03)
+    f_x, f_xi = motion_jacobians(pose, xi)
+    eps = 1e-7
+    for j in range(3):
+        d = np.zeros(3)
+        d[j] = eps
+        num_x = (np.array(motion_model(np.add(pose, d), xi)) -
+                 np.array(motion_model(np.subtract(pose, d), xi))) / (2 * eps)
+        num_xi = (np.array(motion_model(pose, np.add(xi, d))) -
+                  np.array(motion_model(pose, np.subtract(xi, d)))) / (2 * eps)
+        assert np.allclose(f_x[:, j], num_x, atol=1e-7)
+        assert np.allclose(f_xi[:, j], num_xi, atol=1e-7)
+
+
+def test_chi2_gate_matches_scipy():
+    for dof in (1, 2, 3, 4):
+        for prob in (0.95, 0.99, 0.999):
+            assert chi2_gate(prob, dof) == pytest.approx(chi2.ppf(prob, dof), rel=1e-6)
+
+
+def test_predict_agrees_with_dead_reckoning_and_grows_the_covariance():
+    sim = KinematicSimulator(None)
+    ekf, dr = EkfEstimator(sim.params), DeadReckoning(sim.params)
+    for rates in ([0, 0, 0], *[[1.2, -1.0, 0.3]] * 10):
+        fr = sim.step_frame(rates)
+        ekf.predict(fr)
+        dr.predict(fr)
+    assert np.allclose(ekf.pose, dr.pose, atol=1e-12)
+    assert np.allclose(ekf.pose, sim.pose_world, atol=1e-4)
+    assert np.all(np.linalg.eigvalsh(ekf.covariance) > 0)
+
+
+def _localised(lm=LMS[0], pose=(0.01, -0.02, 0.2), gyro=None):
+    sim = KinematicSimulator(None, None, pose, np.random.default_rng(0),
+                             sensors=(gyro,) if gyro else None)
+    ekf = EkfEstimator(sim.params, gyro=gyro)
+    ekf.predict(sim.step_frame([0, 0, 0]))
+    ekf.correct(_obs(fb_robot(sim.pose_world, lm)), lm)
+    return sim, ekf
+
+
+def test_noise_free_filter_localises_and_follows_the_truth():
+    sim, ekf = _localised()
+    assert ekf.localised and np.allclose(ekf.pose, sim.pose_world, atol=1e-9)
+    for _ in range(40):
+        ekf.predict(sim.step_frame(heading_wheel_rates(0.0, ekf.pose[2], sim.params, 0.1)))
+        p = sim.pose_world
+        seen = [_obs(fb_robot(p, lm)) for lm in LMS
+                if abs(fb_robot(p, lm)[0]) < 0.2 and abs(fb_robot(p, lm)[1]) < 0.12]
+        recs = ekf.correct_in_view(seen, LMS)
+        assert all(r.accepted for r in recs)
+    assert sim.pose_world[0] > 0.5
+    assert np.allclose(ekf.pose, sim.pose_world, atol=1e-6)
+    assert any(r.symbol == "1" and r.accepted for r in ekf.updates)
+
+
+def test_a_card_that_differs_from_the_map_is_gated_out():
+    """The ceiling has card 1 turned by 90 deg (or card 2 where the map says 1): rejected."""
+    sim, ekf = _localised()
+    sim.step_frame([0, 0, 0])
+    for _ in range(5):
+        ekf.predict(sim.step_frame([1.0, -1.0, 0.0]))
+    p = sim.pose_world
+    before, cov_before = ekf.pose.copy(), ekf.covariance.copy()
+    turned = Landmark("1", 0.5, 0.0, 0.3 + math.pi / 2)  # the card on the ceiling
+    z = fb_robot(p, turned)
+    ekf.correct(_obs(z), LMS[1])  # the map's card 1
+    rec = ekf.updates[-1]
+    assert not rec.accepted and rec.reason == "gated" and rec.nis > chi2_gate(0.999, 4)
+    assert np.array_equal(ekf.pose, before) and np.array_equal(ekf.covariance, cov_before)
+    # a misrecognised card: the observation of card 1 named as card 2 of the map
+    ekf.correct(_obs(fb_robot(p, LMS[1])), LMS[2])
+    assert not ekf.updates[-1].accepted and np.array_equal(ekf.pose, before)
+    # in-view association does not pick it up either
+    recs = ekf.correct_in_view([_obs(z)], LMS)
+    assert [r.accepted for r in recs] == [False]
+    e = ekf.pose - p
+    e[2] = wrap_angle(e[2])
+    assert float(e @ np.linalg.solve(ekf.covariance, e)) < chi2_gate(0.999, 3)
+    # the true card is accepted and pulls the estimate onto the truth
+    ekf.correct(_obs(fb_robot(p, LMS[1])), LMS[1])
+    assert ekf.updates[-1].accepted
+    assert np.linalg.norm(ekf.pose[:2] - p[:2]) < 1e-6
+
+
+def test_a_card_used_in_view_is_not_used_again_in_the_same_frame():
+    sim, ekf = _localised()
+    ekf.predict(sim.step_frame([0, 0, 0]))
+    z = _obs(fb_robot(sim.pose_world, LMS[0]))
+    assert [r.accepted for r in ekf.correct_in_view([z], LMS)] == [True]
+    ekf.correct(z, LMS[0])
+    assert ekf.updates[-1].reason == "already used" and not ekf.updates[-1].accepted
+
+
+def test_compass_updates_heading_and_gates_a_disturbed_reading():
+    comp = Compass(noise_rad=math.radians(1.0))
+    sim = KinematicSimulator(None, None, (0.0, 0.0, 0.2), np.random.default_rng(0))
+    ekf = EkfEstimator(sim.params, compass=comp)
+    ekf.predict(sim.step_frame([0, 0, 0]))
+    ekf.correct(_obs(fb_robot(sim.pose_world, LMS[0])), LMS[0])
+    for _ in range(30):
+        fr = sim.step_frame([1.9, -1.9, 0.5])
+        ekf.predict(Fr(fr.time_s, fr.commanded_steps))
+    var0 = ekf.covariance[2, 2]
+    fr = sim.step_frame([0, 0, 0])
+    ekf.predict(Fr(fr.time_s, fr.commanded_steps, {"compass_rad": np.array([sim.pose_world[2]])}))
+    assert ekf.updates[-1].kind == "compass" and ekf.updates[-1].accepted
+    assert ekf.covariance[2, 2] < var0
+    wrong = wrap_angle(sim.pose_world[2] + math.radians(40.0))  # inside a disturbed zone
+    fr = sim.step_frame([0, 0, 0])
+    before = ekf.pose.copy()
+    ekf.predict(Fr(fr.time_s, fr.commanded_steps, {"compass_rad": np.array([wrong])}))
+    assert not ekf.updates[-1].accepted and np.array_equal(ekf.pose, before)
+    assert MagneticDisturbance((0, 0), 1.0, 0.7).contains(0.5, 0.5)
+
+
+def _mc_run(seed, gyro, ep, n_frames=90):
+    """One run: the kinematic truth, odometry seen with the model's noise, cards h + noise."""
+    rng = np.random.default_rng(seed)
+    sim = KinematicSimulator(None, None, (0.0, 0.0, 0.1), rng,
+                             sensors=(gyro,) if gyro else None)
+    ekf = EkfEstimator(sim.params, ep, gyro=gyro)
+    fr = sim.step_frame([0, 0, 0])
+    prev = fr.commanded_steps.astype(float)
+    noisy = prev.copy()
+    ekf.predict(Fr(fr.time_s, noisy.copy(), dict(fr.readings)))
+    z = fb_robot(sim.pose_world, LMS[0]) + rng.normal(0, ep.fb_noise_m, 4)
+    ekf.correct(_obs(z), LMS[0])
+    nees, nis = [], []
+    for _ in range(n_frames):
+        rates = heading_wheel_rates(0.0, float(ekf.pose[2]), sim.params, 0.1)
+        fr = sim.step_frame(rates)
+        d = fr.commanded_steps.astype(float) - prev
+        prev = fr.commanded_steps.astype(float)
+        noisy += d + rng.standard_normal(3) * ep.wheel_noise_frac * np.abs(d)
+        ekf.predict(Fr(fr.time_s, noisy.copy(), dict(fr.readings)))
+        p = sim.pose_world
+        seen = []
+        for lm in LMS:
+            h = fb_robot(p, lm)
+            if abs(h[0]) < 0.2 and abs(h[1]) < 0.12:
+                seen.append(_obs(h + rng.normal(0, ep.fb_noise_m, 4)))
+        nis += [r.nis for r in ekf.correct_in_view(seen, LMS) if r.accepted]
+        e = ekf.pose - p
+        e[2] = wrap_angle(e[2])
+        nees.append(float(e @ np.linalg.solve(ekf.covariance, e)))
+    return np.array(nees), nis
+
+
+@pytest.mark.parametrize("gyro", [None, Gyro()], ids=["odometry", "odometry+gyro"])
+def test_nees_and_nis_stay_within_their_chi_square_bounds(gyro):
+    """Monte Carlo (20 seeded runs of 90 frames): ANEES in its 95 % interval, NIS mean ~ 4."""
+    ep = EkfParams(wheel_noise_frac=0.05, wheel_noise_floor_rad=0.0, fb_noise_m=5e-4)
+    runs = [_mc_run(seed, gyro, ep) for seed in range(20)]
+    nees = np.array([r[0] for r in runs])
+    nis = np.concatenate([r[1] for r in runs])
+    n = nees.shape[0]
+    anees = nees.mean(axis=0)
+    lo, hi = chi2.ppf([0.025, 0.975], n * 3) / n
+    inside = np.mean((anees > lo) & (anees < hi))
+    assert inside >= 0.9, (inside, anees.mean())
+    assert lo < anees.mean() < hi
+    assert len(nis) > 100
+    lo4, hi4 = chi2.ppf([0.025, 0.975], 4 * len(nis)) / len(nis)
+    assert lo4 * 0.9 < nis.mean() < hi4 * 1.1, nis.mean()
+
+
+def test_vision_errs_less_than_the_filter_assumes():
+    """F and B of vision.observe on rendered frames, against h at the true pose."""
+    from ceilnav.camera import CeilingCamera
+    from ceilnav.routemap import load_paper_map
+    from ceilnav.vision import observe
+
+    lms = load_paper_map().landmarks
+    cam = CeilingCamera(lms)
+    rng = np.random.default_rng(0)
+    errs = []
+    for k in range(40):
+        lm = lms[k % len(lms)]
+        pose = np.array([lm.x_m + rng.uniform(-0.12, 0.12), lm.y_m + rng.uniform(-0.08, 0.08),
+                         rng.uniform(-math.pi, math.pi)])
+        for o in observe(cam.capture(pose)):
+            if o.complete:
+                best = min(lms, key=lambda m: np.linalg.norm(fb_robot(pose, m)[:2] - o.F))
+                errs.append(np.r_[o.F, o.B] - fb_robot(pose, best))
+    e = np.array(errs)
+    assert len(e) >= 40
+    sd = float(np.sqrt(np.mean(e ** 2)))
+    assert sd < 0.05e-3 < EkfParams().fb_noise_m  # about 0.015 mm measured
+
+
+def test_bad_ekf_arguments_are_refused():
+    with pytest.raises(ValueError, match="gyro"):
+        EkfEstimator(gyro="yes")
+    with pytest.raises(ValueError, match="compass"):
+        EkfEstimator(compass=1.0)
+    with pytest.raises(ValueError, match="fb_noise_m"):
+        EkfParams(fb_noise_m=0.0)
+    with pytest.raises(ValueError, match="gate_prob"):
+        EkfParams(gate_prob=1.0)
+    with pytest.raises(ValueError, match="commanded_steps"):
+        EkfEstimator().predict(object())
