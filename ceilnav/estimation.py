@@ -286,6 +286,13 @@ class EkfParams:
     wheel_noise_floor_rad : float
         Added to the standard deviation of every increment of a wheel that
         moved (2e-4 rad, about one motor step; stepping quantisation).
+    start_stop_slip_rad : float
+        Standard deviation of a wheel's slip where it starts or stops (0.04
+        rad, 2 mm of rim): a stepper asked for the speed V at once slips until
+        the body follows, whatever the move's length (the physics sandbox's
+        rectangular profile slips about that much on tile). Applied in a
+        frame whose increment of a wheel differs from the previous frame's by
+        more than a quarter of the larger one (a start, a stop, a relative move).
     fb_noise_m : float
         Standard deviation of each coordinate of the observed F and B (robot
         frame). 0.1 mm: :func:`ceilnav.vision.observe` on rendered frames of
@@ -301,12 +308,14 @@ class EkfParams:
 
     wheel_noise_frac: float = 0.03
     wheel_noise_floor_rad: float = 2e-4
+    start_stop_slip_rad: float = 0.04
     fb_noise_m: float = 1e-4
     gate_prob: float = 0.999
     gyro_bias_sd_rad_s: float = math.radians(0.2)
 
     def __post_init__(self) -> None:
-        for name in ("wheel_noise_frac", "wheel_noise_floor_rad", "fb_noise_m",
+        for name in ("wheel_noise_frac", "wheel_noise_floor_rad", "start_stop_slip_rad",
+                     "fb_noise_m",
                      "gyro_bias_sd_rad_s"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
@@ -429,6 +438,7 @@ class EkfEstimator:
         if self._bias:
             self._kf.P[3, 3] = self.ekf.gyro_bias_sd_rad_s ** 2
         self._ref: tuple[float, float, float] | None = None
+        self._dw_prev = (0.0, 0.0, 0.0)
         self._localised = False
         self._t = math.nan
         self._used: set[str] = set()
@@ -490,10 +500,15 @@ class EkfEstimator:
         xi = list(wheel_twist(dw, self._fwd))
         gyro_w = readings.get("gyro_rad_s") if self.gyro is not None else None
         use_gyro = gyro_w is not None and len(gyro_w) > 0
+        prev, self._dw_prev = self._dw_prev, tuple(dw)
         if not use_gyro and not any(dw):
             return
         sd = np.array([ep.wheel_noise_frac * abs(d) + (ep.wheel_noise_floor_rad if d else 0.0)
                        for d in dw])
+        if ep.start_stop_slip_rad:
+            for i in range(3):
+                if abs(dw[i] - prev[i]) > 0.25 * max(abs(dw[i]), abs(prev[i])):
+                    sd[i] = math.hypot(sd[i], ep.start_stop_slip_rad)
         T = 0.0
         if use_gyro:
             dt = np.asarray(readings["gyro_dt_s"], dtype=float)

@@ -2,6 +2,7 @@
 errors (never a traceback), inputs and outputs checked before the work."""
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -387,3 +388,30 @@ def test_trapezoidal_profile_servos_out_low_friction():
 ])
 def test_physics_flags_are_checked_before_the_run(args, needle):
     one_error(run("mission", *args), 2, needle, command="mission")
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--gyro"], "--gyro needs --estimator ekf"),
+    (["--compass"], "--compass needs --estimator ekf"),
+    (["--estimator", "kalman"], "--estimator"),
+])
+def test_estimation_flags_are_checked_before_the_run(args, needle):
+    one_error(run("mission", *args), 2, needle, command="mission")
+
+
+def test_ekf_aided_mission_in_the_physics_sandbox_reaches_the_target():
+    res = run("mission", "--sim", "physics", "--estimator", "ekf", "--gyro", "--json")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["reached"] and out["visited"] == ["2", "1", "6", "7"]
+    assert out["final_position_error_m"] < 0.005  # the paper's 5 mm
+    assert out["estimator"] == "EkfEstimator"
+    std = out["final_estimate_std"]
+    assert len(std) == 3 and all(0 < s < 0.005 for s in std)
+    assert out["final_estimate_error_m"] < 3 * math.hypot(std[0], std[1])
+
+
+def test_ekf_mission_with_compass_on_the_kinematic_simulator_text_summary():
+    res = run("mission", "--estimator", "ekf", "--gyro", "--compass")
+    assert res.returncode == 0, res.stderr
+    assert "reached" in res.stdout and "estimator EkfEstimator: final estimate off by" in res.stdout

@@ -208,7 +208,8 @@ def _mc_run(seed, gyro, ep, n_frames=90):
 @pytest.mark.parametrize("gyro", [None, Gyro()], ids=["odometry", "odometry+gyro"])
 def test_nees_and_nis_stay_within_their_chi_square_bounds(gyro):
     """Monte Carlo (20 seeded runs of 90 frames): ANEES in its 95 % interval, NIS mean ~ 4."""
-    ep = EkfParams(wheel_noise_frac=0.05, wheel_noise_floor_rad=0.0, fb_noise_m=5e-4)
+    ep = EkfParams(wheel_noise_frac=0.05, wheel_noise_floor_rad=0.0, start_stop_slip_rad=0.0,
+                   fb_noise_m=5e-4)
     runs = [_mc_run(seed, gyro, ep) for seed in range(20)]
     nees = np.array([r[0] for r in runs])
     nis = np.concatenate([r[1] for r in runs])

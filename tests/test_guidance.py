@@ -367,3 +367,29 @@ def test_guidance_asks_the_estimator_and_logs_it(classify):
         assert np.allclose(log.wheel_rates_rad_s[i], expected, atol=1e-12)
     with pytest.raises(ValueError, match="PoseEstimator"):
         Guidance(rm, NoTruthRobot(sim), classify=classify, estimator=object())
+
+
+class SkewedMap(FakeMap):
+    """The route map's direction theta_g is 10 deg off; the card positions are right."""
+
+    def next_hop(self, current, target):
+        nxt, theta_g = super().next_hop(current, target)
+        return nxt, theta_g + math.radians(10.0)
+
+
+def test_steer_to_card_arrives_where_the_open_loop_heading_misses(classify):
+    from ceilnav.estimation import EkfEstimator
+
+    a, b = lm("2", 0.0, 0.0, 335.0), lm("1", 1.2, 0.2, 207.0)
+    rm = SkewedMap([a, b], {("2", "1"): "1"})
+    scene = [a, b]
+    paper, _ = run(rm, scene, a, "1", classify)
+    assert not paper.reached and paper.reason == "lost"
+    ekf = EkfEstimator(PARAMS)
+    aided, sim = run(rm, scene, a, "1", classify, gp=GuidanceParams(steer_to_card=True),
+                     estimator=ekf)
+    assert aided.reached and aided.visited == ("2", "1")
+    assert float(np.hypot(*(sim.pose_world[:2] - [b.x_m, b.y_m]))) < 0.005
+    assert any(u.symbol == "1" and u.accepted for u in ekf.updates)
+    with pytest.raises(ValueError, match="steer_to_card"):
+        GuidanceParams(steer_to_card=1)

@@ -62,6 +62,12 @@ def format_summary(result) -> str:
             f"final position error: {1e3 * result.final_position_error_m:.2f} mm, "
             f"heading error: {result.final_heading_error_deg:+.2f} deg{where}"
         )
+    std = result.final_estimate_std
+    if std is not None and math.isfinite(result.final_estimate_error_m):
+        lines.append(
+            f"estimator {result.estimator}: final estimate off by "
+            f"{1e3 * result.final_estimate_error_m:.2f} mm, std {1e3 * std[0]:.2f} mm, "
+            f"{1e3 * std[1]:.2f} mm, {math.degrees(std[2]):.3f} deg")
     if result.slip_m is not None:
         slip = ", ".join(f"{1e3 * v:.1f}" for v in result.slip_m)
         lost = ", ".join(str(int(v)) for v in result.lost_steps)
@@ -103,6 +109,15 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--profile", choices=("rectangular", "trapezoidal"), default="rectangular",
                    help="velocity profile of the relative moves (eq. 13): the paper's "
                         "rectangular one, or trapezoidal at 0.5 m/s^2 (rectangular)")
+    est = p.add_argument_group("estimation (issue 10)")
+    est.add_argument("--estimator", choices=("paper", "ekf"), default="paper",
+                     help="paper: dead reckoning reset at every landmark, open-loop heading "
+                          "between them (default); ekf: the extended Kalman filter, updated "
+                          "from every card in view, steering to the next card's map position")
+    est.add_argument("--gyro", action="store_true",
+                     help="with --estimator ekf: a MEMS yaw gyro on the robot, used for heading")
+    est.add_argument("--compass", action="store_true",
+                     help="with --estimator ekf: a compass on the robot, one heading per frame")
     phys = p.add_argument_group("physics sandbox (with --sim physics)")
     phys.add_argument("--sim", choices=("kinematic", "physics"), default="kinematic",
                       help="kinematic: exact, no slip (default); physics: the pymunk sandbox "
@@ -148,7 +163,30 @@ def _radius_arg(text: str) -> tuple[float, float, float]:
     return tuple(v / 100.0 for v in vals)
 
 
-def _simulator(args, rm):
+def _sensors(args) -> tuple:
+    """The sensor models the flags ask for (checked against --estimator)."""
+    for flag, on in (("--gyro", args.gyro), ("--compass", args.compass)):
+        if on and args.estimator != "ekf":
+            raise UserError(f"{flag} needs --estimator ekf")
+    from ..sim.sensors import Compass, Gyro
+
+    return tuple(m for m, on in ((Gyro(), args.gyro), (Compass(), args.compass)) if on)
+
+
+def _estimation(args, sensors):
+    """The estimator and guidance parameters of ``--estimator`` (None, {} for the paper's)."""
+    if args.estimator != "ekf":
+        return None, {}
+    from ..estimation import EkfEstimator
+    from ..robot import RobotParams
+    from ..sim.sensors import Compass, Gyro
+
+    gyro = next((m for m in sensors if isinstance(m, Gyro)), None)
+    compass = next((m for m in sensors if isinstance(m, Compass)), None)
+    return EkfEstimator(RobotParams(), gyro=gyro, compass=compass), {"steer_to_card": True}
+
+
+def _simulator(args, rm, sensors=()):
     """The simulator factory the flags ask for (None: the kinematic default)."""
     physics_flags = {"--floor": args.floor, "--mu": args.mu,
                      "--payload-offset": args.payload_offset,
@@ -157,7 +195,13 @@ def _simulator(args, rm):
         used = [flag for flag, value in physics_flags.items() if value is not None]
         if used:
             raise UserError(f"{used[0]} needs --sim physics")
-        return None
+        if not sensors:
+            return None
+        import functools
+
+        from ..sim import KinematicSimulator
+
+        return functools.partial(KinematicSimulator, sensors=sensors)
     import functools
 
     from ..sim.floor import Floor, floor_from_map
@@ -179,7 +223,7 @@ def _simulator(args, rm):
         PhysicsSimulator(None, body=body, floor=floor)  # refuse a tipping payload now
     except ValueError as exc:
         raise UserError(one_line(exc)) from None
-    return functools.partial(PhysicsSimulator, body=body, floor=floor)
+    return functools.partial(PhysicsSimulator, body=body, floor=floor, sensors=sensors or None)
 
 
 def _degradation(args):
@@ -208,13 +252,16 @@ def run(args: argparse.Namespace) -> int:
             else output_file("--animate", args.animate, ANIMATE_SUFFIXES, ".gif"))
     degradation = _degradation(args)
     rm = load_map("mission", args.map, force=args.force)
-    simulator = _simulator(args, rm)
+    sensors = _sensors(args)
+    simulator = _simulator(args, rm, sensors)
+    estimator, steer = _estimation(args, sensors)
     guidance = None
-    if args.profile == "trapezoidal":
+    if args.profile == "trapezoidal" or steer:
         from ..guidance import GuidanceParams
         from ..motors import MotionProfile
 
-        guidance = GuidanceParams(profile=MotionProfile(accel_m_s2=0.5))
+        prof = MotionProfile(accel_m_s2=0.5) if args.profile == "trapezoidal" else None
+        guidance = GuidanceParams(profile=prof, **steer)
     try:
         route = plan_route(rm, args.start, args.target)
     except (MapError, KeyError, ValueError) as exc:
@@ -230,7 +277,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = run_mission(rm, args.start, args.target, seed=args.seed,
                              progress=progress if bar is not None else None,
-                             degradation=degradation, simulator=simulator, guidance=guidance)
+                             degradation=degradation, simulator=simulator, guidance=guidance,
+                             estimator=estimator)
     except (MapError, KeyError, ValueError) as exc:
         raise UserError(one_line(exc)) from None
     finally:

@@ -118,6 +118,8 @@ class Guidance:
             raise ValueError("estimator must implement ceilnav.estimation.PoseEstimator "
                              f"(predict, correct, pose, covariance, localised, reset), "
                              f"got {estimator!r}")
+        lms = getattr(route_map, "landmarks", ())
+        self._map_landmarks = tuple(lms.values() if isinstance(lms, dict) else lms)
         self._reset()
 
     # -- bookkeeping ---------------------------------------------------------------
@@ -139,6 +141,7 @@ class Guidance:
         self.estimator.reset()
         self._est = self.estimator.pose  # the estimate at the current frame
         self._est_prev = self._est  # ... and at the previous one
+        self._est_pred = self._est  # ... the current one before in-view updates
         self._travelled = 0.0
         self._progress: Callable[[float], None] | None = None
 
@@ -149,17 +152,24 @@ class Guidance:
         self._image = frame.image
         self._obs = tuple(self.observe(frame.image)) if frame.image is not None else ()
         self._est_prev = self._est
-        self._est = np.asarray(self.estimator.predict(frame), dtype=float)
-        self._travelled += float(math.hypot(*(self._est[:2] - self._est_prev[:2])))
+        self._est_pred = np.asarray(self.estimator.predict(frame), dtype=float)
+        self._travelled += float(math.hypot(*(self._est_pred[:2] - self._est_prev[:2])))
+        self._est = self._est_pred
+        # an estimator that can (the EKF) updates from every complete card in view
+        in_view = getattr(self.estimator, "correct_in_view", None)
+        if callable(in_view) and self._obs and self.estimator.localised:
+            in_view(self._obs, self._map_landmarks)
+            self._est = np.asarray(self.estimator.pose, dtype=float)
 
     def _carried(self, centre_robot) -> np.ndarray:
         """Where a ceiling point seen at ``centre_robot`` in the previous frame is now.
 
         The point is fixed in the world; the robot moved by the estimate's
-        change ``e_prev^-1 (+) e_now`` (eq. 1 both ways).
+        predicted change ``e_prev^-1 (+) e_now`` (eq. 1 both ways; before any
+        in-view update of this frame, so a correction does not move the cards).
         """
         x0, y0, t0 = self._est_prev
-        x1, y1, t1 = self._est
+        x1, y1, t1 = self._est_pred
         c0, s0 = math.cos(t0), math.sin(t0)
         wx = x0 + c0 * centre_robot[0] - s0 * centre_robot[1] - x1
         wy = y0 + s0 * centre_robot[0] + c0 * centre_robot[1] - y1
@@ -365,12 +375,15 @@ class Guidance:
         attended = cur_obs
         travelled0 = self._travelled
         max_frames = int(math.ceil(budget_m / (self.v_m_s * self.params.frame_period_s))) + 2
+        theta_cmd = theta_g
         for _ in range(max_frames):
             theta_est = float(self._est[2])  # eq. (10) from the estimate, every frame
+            if self.gp.steer_to_card and self.estimator.localised:
+                theta_cmd = self._bearing_to(lm_n, theta_cmd)
             rates = tuple(float(r) for r in heading_wheel_rates(
-                theta_g, theta_est, self.params, self.v_m_s))
+                theta_cmd, theta_est, self.params, self.v_m_s))
             self._tick(attended, rates)
-            a = theta_g - float(self._est[2])
+            a = theta_cmd - float(self._est[2])
             u = np.array([math.cos(a), math.sin(a)])  # travel direction, robot frame, eq. (9)
             attended = None
             free = list(self._obs)
@@ -416,6 +429,13 @@ class Guidance:
             f"{budget_m:.2f} m ({self.gp.travel_budget_factor:g} x {leg_m:.2f} m + "
             f"{self.gp.travel_budget_margin_m:g} m)",
         )
+
+    def _bearing_to(self, lm, held: float) -> float:
+        """World direction from the estimated position to a card's map position (or ``held``)."""
+        dx, dy = lm.x_m - float(self._est[0]), lm.y_m - float(self._est[1])
+        if math.hypot(dx, dy) <= self.gp.steer_hold_m:
+            return held
+        return math.atan2(dy, dx)
 
     # -- the mission -------------------------------------------------------------------
     def run(self, target: str, progress: Callable[[float], None] | None = None) -> GuidanceResult:

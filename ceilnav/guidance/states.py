@@ -100,6 +100,17 @@ class GuidanceParams:
         card the classifier keeps rejecting stops the mission with reason
         ``"unrecognised_landmark"`` (the first accepted frame names it; one
         noisy frame is not the end).
+    steer_to_card : bool
+        False (the paper): between landmarks hold the route map's heading
+        ``theta_g`` (eq. 9-10). True (estimate-aided guidance, for an
+        estimator such as :class:`ceilnav.estimation.EkfEstimator` that keeps
+        an estimate between cards): every frame, steer toward the next card's
+        map position from the estimated position. Arrival, centring and
+        recognition are the paper's either way.
+    steer_hold_m : float
+        With ``steer_to_card``, closer than this to the next card's map
+        position the last direction is held (the bearing of a point one is
+        on is undefined); 0.03 m.
 
     Raises
     ------
@@ -120,8 +131,13 @@ class GuidanceParams:
     max_legs: int = 32
     startup_max_frames: int = 3
     recognise_max_frames: int = 5
+    steer_to_card: bool = False
+    steer_hold_m: float = 0.03
 
     def __post_init__(self) -> None:
+        if not isinstance(self.steer_to_card, bool):
+            raise ValueError(
+                f"GuidanceParams.steer_to_card must be True or False, got {self.steer_to_card!r}")
         if self.speed_m_s is not None:
             _positive("speed_m_s", self.speed_m_s)
         if self.profile is not None and not isinstance(self.profile, MotionProfile):
@@ -135,6 +151,7 @@ class GuidanceParams:
             "arrive_steady_tol_m",
             "track_gate_m",
             "relocalise_radius_m",
+            "steer_hold_m",
         ):
             _positive(name, getattr(self, name))
         for name in ("servo_max_iterations", "arrive_steady_frames", "max_legs",
