@@ -16,6 +16,7 @@ from ceilnav.estimation import (
     motion_jacobians,
     motion_model,
 )
+from ceilnav.experiments.ekf import LegConfig, consistency_run, method_setup
 from ceilnav.frames import wrap_angle
 from ceilnav.kinematics import heading_wheel_rates
 from ceilnav.landmarks import Landmark
@@ -172,47 +173,14 @@ def test_compass_updates_heading_and_gates_a_disturbed_reading():
     assert MagneticDisturbance((0, 0), 1.0, 0.7).contains(0.5, 0.5)
 
 
-def _mc_run(seed, gyro, ep, n_frames=90):
-    """One run: the kinematic truth, odometry seen with the model's noise, cards h + noise."""
-    rng = np.random.default_rng(seed)
-    sim = KinematicSimulator(None, None, (0.0, 0.0, 0.1), rng,
-                             sensors=(gyro,) if gyro else None)
-    ekf = EkfEstimator(sim.params, ep, gyro=gyro)
-    fr = sim.step_frame([0, 0, 0])
-    prev = fr.commanded_steps.astype(float)
-    noisy = prev.copy()
-    ekf.predict(Fr(fr.time_s, noisy.copy(), dict(fr.readings)))
-    z = fb_robot(sim.pose_world, LMS[0]) + rng.normal(0, ep.fb_noise_m, 4)
-    ekf.correct(_obs(z), LMS[0])
-    nees, nis = [], []
-    for _ in range(n_frames):
-        rates = heading_wheel_rates(0.0, float(ekf.pose[2]), sim.params, 0.1)
-        fr = sim.step_frame(rates)
-        d = fr.commanded_steps.astype(float) - prev
-        prev = fr.commanded_steps.astype(float)
-        noisy += d + rng.standard_normal(3) * ep.wheel_noise_frac * np.abs(d)
-        ekf.predict(Fr(fr.time_s, noisy.copy(), dict(fr.readings)))
-        p = sim.pose_world
-        seen = []
-        for lm in LMS:
-            h = fb_robot(p, lm)
-            if abs(h[0]) < 0.2 and abs(h[1]) < 0.12:
-                seen.append(_obs(h + rng.normal(0, ep.fb_noise_m, 4)))
-        nis += [r.nis for r in ekf.correct_in_view(seen, LMS) if r.accepted]
-        e = ekf.pose - p
-        e[2] = wrap_angle(e[2])
-        nees.append(float(e @ np.linalg.solve(ekf.covariance, e)))
-    return np.array(nees), nis
-
-
 @pytest.mark.parametrize("gyro", [None, Gyro()], ids=["odometry", "odometry+gyro"])
 def test_nees_and_nis_stay_within_their_chi_square_bounds(gyro):
     """Monte Carlo (20 seeded runs of 90 frames): ANEES in its 95 % interval, NIS mean ~ 4."""
     ep = EkfParams(wheel_noise_frac=0.05, wheel_noise_floor_rad=0.0, start_stop_slip_rad=0.0,
                    fb_noise_m=5e-4)
-    runs = [_mc_run(seed, gyro, ep) for seed in range(20)]
-    nees = np.array([r[0] for r in runs])
-    nis = np.concatenate([r[1] for r in runs])
+    runs = [consistency_run(seed, ep, gyro) for seed in range(20)]
+    nees = np.array([r.nees for r in runs])
+    nis = np.concatenate([r.nis for r in runs])
     n = nees.shape[0]
     anees = nees.mean(axis=0)
     lo, hi = chi2.ppf([0.025, 0.975], n * 3) / n
@@ -259,3 +227,14 @@ def test_bad_ekf_arguments_are_refused():
         EkfParams(gate_prob=1.0)
     with pytest.raises(ValueError, match="commanded_steps"):
         EkfEstimator().predict(object())
+
+
+def test_study_methods_and_leg_config():
+    assert method_setup("paper") == ((), None, None)
+    sensors, est, gp = method_setup("ekf+gyro+compass")
+    assert [type(m).__name__ for m in sensors] == ["Gyro", "Compass"]
+    assert est.gyro is not None and est.compass is not None and gp.steer_to_card
+    with pytest.raises(ValueError, match="method"):
+        LegConfig("kalman", 1.0)
+    with pytest.raises(ValueError, match="leg_m"):
+        LegConfig("ekf", 0.0)

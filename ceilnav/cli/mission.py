@@ -62,7 +62,7 @@ def format_summary(result) -> str:
             f"final position error: {1e3 * result.final_position_error_m:.2f} mm, "
             f"heading error: {result.final_heading_error_deg:+.2f} deg{where}"
         )
-    std = result.final_estimate_std
+    std = getattr(result, "final_estimate_std", None)  # None: no covariance (dead reckoning)
     if std is not None and math.isfinite(result.final_estimate_error_m):
         lines.append(
             f"estimator {result.estimator}: final estimate off by "

@@ -1,0 +1,208 @@
+"""The EKF study: pure landmark guidance against EKF-aided guidance, one leg at a time.
+
+Issue 10 asks what odometry, a gyro and a compass buy the paper's guidance.
+:func:`leg_trial` drives one leg of length ``leg_m`` in the physics sandbox
+(:class:`ceilnav.sim.physics.PhysicsSimulator`), camera and vision in the
+loop, from under a card to the next, with wheel-radius errors drawn from the
+trial's ``rng``, by one of :data:`METHODS`:
+
+``"paper"``
+    Dead reckoning reset at every card, the route map's heading held
+    between cards (the paper).
+``"ekf"``
+    :class:`ceilnav.estimation.EkfEstimator` on the commanded steps, updated
+    from every card in view, steering to the next card's map position
+    (``GuidanceParams(steer_to_card=True)``).
+``"ekf+gyro"``, ``"ekf+gyro+compass"``
+    The same with a :class:`ceilnav.sim.sensors.Gyro` (and a
+    :class:`ceilnav.sim.sensors.Compass`) on the robot and in the filter.
+
+:func:`consistency_run` is one run of the NEES/NIS Monte Carlo on the
+kinematic simulator with known noise (the odometry the filter sees carries
+exactly its assumed wheel noise; cards are observed as ``h + noise``).
+Functions return plain records and never plot (:mod:`ceilnav.figures.estimation`
+draws them); they run on :func:`ceilnav.studies.run_trials`.
+
+References
+----------
+.. [1] Shih & Ku (2016), section 4, section 6 (future work: odometer and compass).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..estimation import EkfEstimator, EkfParams
+from ..frames import wrap_angle
+from ..guidance import GuidanceParams
+from ..kinematics import heading_wheel_rates
+from ..landmarks import Landmark
+from ..measurement import fb_robot
+from ..sim import KinematicSimulator
+from ..sim.sensors import Compass, Gyro
+
+__all__ = ["METHODS", "LegConfig", "leg_trial", "method_setup", "consistency_run",
+           "ConsistencyRun", "CONSISTENCY_CARDS"]
+
+#: The guidance methods compared, in order.
+METHODS = ("paper", "ekf", "ekf+gyro", "ekf+gyro+compass")
+
+
+@dataclass(frozen=True)
+class LegConfig:
+    """One leg of the study.
+
+    Parameters
+    ----------
+    method : str
+        One of :data:`METHODS`.
+    leg_m : float
+        Distance between the two cards (m).
+    radius_error_sd : float
+        Standard deviation of each wheel's relative radius error (0.02 = 2 %),
+        drawn per trial: what the wheels' odometry cannot see.
+    """
+
+    method: str
+    leg_m: float
+    radius_error_sd: float = 0.02
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"LegConfig.method must be one of {METHODS}, got {self.method!r}")
+        if not (math.isfinite(self.leg_m) and 0.2 <= self.leg_m <= 10.0):
+            raise ValueError(f"LegConfig.leg_m must be in [0.2, 10] m, got {self.leg_m!r}")
+        if not (math.isfinite(self.radius_error_sd) and 0 <= self.radius_error_sd <= 0.05):
+            raise ValueError("LegConfig.radius_error_sd must be in [0, 0.05], got "
+                             f"{self.radius_error_sd!r}")
+
+
+def method_setup(method: str, params=None):
+    """``(sensors, estimator or None, GuidanceParams or None)`` of a method of :data:`METHODS`."""
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if method == "paper":
+        return (), None, None
+    sensors = tuple(m for m, on in ((Gyro(), "gyro" in method), (Compass(), "compass" in method))
+                    if on)
+    gyro = next((m for m in sensors if isinstance(m, Gyro)), None)
+    compass = next((m for m in sensors if isinstance(m, Compass)), None)
+    return (sensors, EkfEstimator(params, gyro=gyro, compass=compass),
+            GuidanceParams(steer_to_card=True))
+
+
+def leg_trial(config: LegConfig, rng: np.random.Generator) -> dict:
+    """Drive one leg in the physics sandbox with the camera in the loop; a plain record.
+
+    The leg's direction, both cards' orientations and the wheel-radius errors
+    are drawn from ``rng``; the method does not change the draws, so the same
+    seed gives every method the same robot and the same leg.
+
+    Returns
+    -------
+    dict
+        ``method``, ``leg_m``, ``reached``, ``reason``, ``time_s``,
+        ``final_position_error_m``, ``path_length_m``.
+    """
+    from ..mission import run_mission
+    from ..routemap import MapWarning, RouteMap
+    from ..sim.physics import BodyParams, PhysicsSimulator
+
+    direction = float(rng.uniform(-math.pi, math.pi))
+    phi_a, phi_b = (float(v) for v in rng.uniform(0.0, 2 * math.pi, 2))
+    err = tuple(float(v) for v in np.clip(rng.normal(0.0, config.radius_error_sd, 3), -0.2, 0.2))
+    seed = int(rng.integers(2 ** 62))
+    a = Landmark("2", 0.0, 0.0, phi_a)
+    b = Landmark("1", config.leg_m * math.cos(direction), config.leg_m * math.sin(direction),
+                 phi_b)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MapWarning)
+        rm = RouteMap.from_links([a, b], [("2", "1")])
+    sensors, estimator, gp = method_setup(config.method)
+    sim = functools.partial(PhysicsSimulator, body=BodyParams(wheel_radius_error=err),
+                            sensors=sensors or None)
+    res = run_mission(rm, "2", "1", seed=seed, simulator=sim, estimator=estimator, guidance=gp)
+    return {"method": config.method, "leg_m": config.leg_m, "reached": bool(res.reached),
+            "reason": res.reason, "time_s": float(res.time_s),
+            "final_position_error_m": float(res.final_position_error_m),
+            "path_length_m": float(res.path_length_m)}
+
+
+# -- consistency -----------------------------------------------------------------------
+#: Cards 0.5 m apart along the x axis, each turned differently (the consistency runs).
+CONSISTENCY_CARDS = tuple(Landmark(str(i), 0.5 * i, 0.0, 0.3 * i) for i in range(6))
+
+
+@dataclass
+class _Frame:
+    time_s: float
+    commanded_steps: np.ndarray
+    readings: dict = field(default_factory=dict)
+
+
+@dataclass
+class _Obs:
+    F: np.ndarray
+    B: np.ndarray
+    complete: bool = True
+
+
+@dataclass(frozen=True)
+class ConsistencyRun:
+    """One NEES/NIS run: per frame, the NEES of the pose; per accepted card update, its NIS."""
+
+    t_s: np.ndarray
+    nees: np.ndarray
+    nis: np.ndarray
+
+
+def consistency_run(seed: int, ekf: EkfParams, gyro: Gyro | None = None,
+                    n_frames: int = 90, view_m=(0.2, 0.12)) -> ConsistencyRun:
+    """One run of the consistency Monte Carlo on the kinematic simulator with known noise.
+
+    The truth is :class:`ceilnav.sim.KinematicSimulator` driven along +x
+    by eq. (10) from the estimate; the filter sees the commanded steps with
+    its own assumed wheel noise added (``wheel_noise_frac`` of every
+    increment) and every card of :data:`CONSISTENCY_CARDS` within ``view_m``
+    of the robot as ``h(true pose) + N(0, fb_noise_m^2)``.
+
+    References
+    ----------
+    Shih & Ku (2016), eqs. (1), (3), (5), (10).
+    """
+    rng = np.random.default_rng(seed)
+    sim = KinematicSimulator(None, None, (0.0, 0.0, 0.1), rng,
+                             sensors=(gyro,) if gyro else None)
+    est = EkfEstimator(sim.params, ekf, gyro=gyro)
+    fr = sim.step_frame([0, 0, 0])
+    prev = fr.commanded_steps.astype(float)
+    noisy = prev.copy()
+    est.predict(_Frame(fr.time_s, noisy.copy(), dict(fr.readings)))
+    z = fb_robot(sim.pose_world, CONSISTENCY_CARDS[0]) + rng.normal(0, ekf.fb_noise_m, 4)
+    est.correct(_Obs(z[:2], z[2:]), CONSISTENCY_CARDS[0])
+    ts, nees, nis = [], [], []
+    for _ in range(n_frames):
+        rates = heading_wheel_rates(0.0, float(est.pose[2]), sim.params, 0.1)
+        fr = sim.step_frame(rates)
+        d = fr.commanded_steps.astype(float) - prev
+        prev = fr.commanded_steps.astype(float)
+        noisy += d + rng.standard_normal(3) * ekf.wheel_noise_frac * np.abs(d)
+        est.predict(_Frame(fr.time_s, noisy.copy(), dict(fr.readings)))
+        p = sim.pose_world
+        seen = []
+        for lm in CONSISTENCY_CARDS:
+            h = fb_robot(p, lm)
+            if abs(h[0]) < view_m[0] and abs(h[1]) < view_m[1]:
+                zz = h + rng.normal(0, ekf.fb_noise_m, 4)
+                seen.append(_Obs(zz[:2], zz[2:]))
+        nis += [r.nis for r in est.correct_in_view(seen, CONSISTENCY_CARDS) if r.accepted]
+        e = est.pose - p
+        e[2] = wrap_angle(e[2])
+        ts.append(fr.time_s)
+        nees.append(float(e @ np.linalg.solve(est.covariance, e)))
+    return ConsistencyRun(np.array(ts), np.array(nees), np.array(nis))
