@@ -66,11 +66,16 @@ class LegConfig:
     radius_error_sd : float
         Standard deviation of each wheel's relative radius error (0.02 = 2 %),
         drawn per trial: what the wheels' odometry cannot see.
+    case_seed : int or None
+        With a number, the leg and the robot are drawn from
+        ``default_rng(case_seed)`` instead of the trial's ``rng``: configs
+        that differ only in ``method`` then drive the same case.
     """
 
     method: str
     leg_m: float
     radius_error_sd: float = 0.02
+    case_seed: int | None = None
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -99,9 +104,10 @@ def method_setup(method: str, params=None):
 def leg_trial(config: LegConfig, rng: np.random.Generator) -> dict:
     """Drive one leg in the physics sandbox with the camera in the loop; a plain record.
 
-    The leg's direction, both cards' orientations and the wheel-radius errors
-    are drawn from ``rng``; the method does not change the draws, so the same
-    seed gives every method the same robot and the same leg.
+    The leg's direction, both cards' orientations, the wheel-radius errors
+    and the mission seed are drawn from ``rng`` (or from ``config.case_seed``);
+    the method does not change the draws, so the same seed gives every method
+    the same robot and the same leg.
 
     Returns
     -------
@@ -113,6 +119,8 @@ def leg_trial(config: LegConfig, rng: np.random.Generator) -> dict:
     from ..routemap import MapWarning, RouteMap
     from ..sim.physics import BodyParams, PhysicsSimulator
 
+    if config.case_seed is not None:
+        rng = np.random.default_rng(config.case_seed)
     direction = float(rng.uniform(-math.pi, math.pi))
     phi_a, phi_b = (float(v) for v in rng.uniform(0.0, 2 * math.pi, 2))
     err = tuple(float(v) for v in np.clip(rng.normal(0.0, config.radius_error_sd, 3), -0.2, 0.2))
