@@ -35,7 +35,7 @@ import numpy as np
 
 from .frames import angle_residual, compose_unwrapped, exp_twist, wrap_angle
 from .kinematics import forward_matrix
-from .measurement import fb_robot, fb_robot_jacobian, pose_from_landmark
+from .measurement import fb_robot_jacobian, pose_from_landmark
 from .robot import RobotParams
 
 __all__ = ["PoseEstimator", "DeadReckoning", "wheel_twist", "motion_model", "motion_jacobians",
@@ -428,6 +428,7 @@ class EkfEstimator:
         self._gate4 = chi2_gate(self.ekf.gate_prob, 4)
         self._gate1 = chi2_gate(self.ekf.gate_prob, 1)
         self._kf = ExtendedKalmanFilter(dim_x=self._n, dim_z=4)
+        self._fb_cache: dict[int, tuple] = {}
         self.reset()
 
     # -- the protocol ----------------------------------------------------------------
@@ -581,7 +582,10 @@ class EkfEstimator:
         out: list[UpdateRecord] = []
         if not self._localised:
             return out
-        lms = tuple(landmarks)
+        x, y = float(self._kf.x[0]), float(self._kf.x[1])
+        # cards farther than this cannot be in view (the view's half-diagonal is ~0.2 m)
+        reach = 1.0 + 3.0 * math.sqrt(float(self._kf.P[0, 0] + self._kf.P[1, 1]))
+        lms = tuple(lm for lm in landmarks if math.hypot(lm.x_m - x, lm.y_m - y) <= reach)
         for obs in observations:
             if not bool(getattr(obs, "complete", True)):
                 continue
@@ -606,12 +610,33 @@ class EkfEstimator:
         return out
 
     # -- the updates -------------------------------------------------------------------
+    def _world_fb(self, lm) -> tuple[float, float, float, float]:
+        """F and B of a card in the world, cached per card (the card's design is fixed)."""
+        key = id(lm)
+        hit = self._fb_cache.get(key)
+        if hit is None or hit[0] is not lm:
+            f, b = np.asarray(lm.F_world, dtype=float), np.asarray(lm.B_world, dtype=float)
+            hit = (lm, (float(f[0]), float(f[1]), float(b[0]), float(b[1])))
+            self._fb_cache[key] = hit
+        return hit[1]
+
     def _h_fb(self, x, lm) -> np.ndarray:
-        return fb_robot(x[:3], lm)
+        """:func:`ceilnav.measurement.fb_robot` on the cached world points (eq. 1 inverted)."""
+        fx, fy, bx, by = self._world_fb(lm)
+        px, py, th = float(x[0]), float(x[1]), float(x[2])
+        c, s = math.cos(th), math.sin(th)
+        ax, ay, qx, qy = fx - px, fy - py, bx - px, by - py
+        return np.array([c * ax + s * ay, -s * ax + c * ay, c * qx + s * qy, -s * qx + c * qy])
 
     def _H_fb(self, x, lm) -> np.ndarray:
+        """:func:`ceilnav.measurement.fb_robot_jacobian`, padded for the bias state."""
+        z = self._h_fb(x, lm)
+        c, s = math.cos(float(x[2])), math.sin(float(x[2]))
         h = np.zeros((4, self._n))
-        h[:, :3] = fb_robot_jacobian(x[:3], lm)
+        h[0, :3] = (-c, -s, z[1])
+        h[1, :3] = (s, -c, -z[0])
+        h[2, :3] = (-c, -s, z[3])
+        h[3, :3] = (s, -c, -z[2])
         return h
 
     def _innovation(self, z, lm) -> tuple[float, np.ndarray]:

@@ -20,7 +20,7 @@ from ceilnav.experiments.ekf import LegConfig, consistency_run, method_setup
 from ceilnav.frames import wrap_angle
 from ceilnav.kinematics import heading_wheel_rates
 from ceilnav.landmarks import Landmark
-from ceilnav.measurement import fb_robot
+from ceilnav.measurement import fb_robot, fb_robot_jacobian
 from ceilnav.sim import KinematicSimulator
 from ceilnav.sim.sensors import Compass, Gyro, MagneticDisturbance
 
@@ -238,3 +238,12 @@ def test_study_methods_and_leg_config():
         LegConfig("kalman", 1.0)
     with pytest.raises(ValueError, match="leg_m"):
         LegConfig("ekf", 0.0)
+
+
+def test_cached_measurement_model_is_the_seams():
+    ekf = EkfEstimator(gyro=Gyro())
+    x = np.array([0.3, -0.1, 2.5, 0.001])
+    for lm in LMS:
+        assert np.allclose(ekf._h_fb(x, lm), fb_robot(x[:3], lm), atol=1e-15)
+        assert np.allclose(ekf._H_fb(x, lm)[:, :3], fb_robot_jacobian(x[:3], lm), atol=1e-15)
+        assert np.all(ekf._H_fb(x, lm)[:, 3] == 0)

@@ -1,4 +1,4 @@
-"""``ceilnav bench``: vision time per frame against cv2.aruco, and the mission real-time factor."""
+"""``ceilnav bench``: vision per frame vs cv2.aruco, the EKF per frame, the real-time factor."""
 
 from __future__ import annotations
 
@@ -47,6 +47,12 @@ def run(args: argparse.Namespace) -> int:
     result = bench_vision(n_frames=args.frames, rng=np.random.default_rng(args.seed),
                           repeats=args.repeats)
     print(format_bench(result), flush=True)
+    from ..experiments.ekf import bench_ekf
+
+    e = bench_ekf()
+    print(f"EKF (x, y, theta, gyro bias), per frame: predict with gyro samples "
+          f"{e['predict_us']:.0f} us, one card update with association over 6 cards "
+          f"{e['update_us']:.0f} us ({e['frames']} frames)", flush=True)
     if not args.no_mission:
         print()
         print(format_mission_bench(bench_mission(seed=args.seed)))

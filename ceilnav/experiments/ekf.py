@@ -47,7 +47,7 @@ from ..sim import KinematicSimulator
 from ..sim.sensors import Compass, Gyro
 
 __all__ = ["METHODS", "LegConfig", "leg_trial", "method_setup", "consistency_run",
-           "ConsistencyRun", "CONSISTENCY_CARDS"]
+           "ConsistencyRun", "CONSISTENCY_CARDS", "bench_ekf"]
 
 #: The guidance methods compared, in order.
 METHODS = ("paper", "ekf", "ekf+gyro", "ekf+gyro+compass")
@@ -214,3 +214,48 @@ def consistency_run(seed: int, ekf: EkfParams, gyro: Gyro | None = None,
         ts.append(fr.time_s)
         nees.append(float(e @ np.linalg.solve(est.covariance, e)))
     return ConsistencyRun(np.array(ts), np.array(nees), np.array(nis))
+
+
+def bench_ekf(n_frames: int = 400, gyro: bool = True) -> dict:
+    """Cost of the EKF per camera frame: predict (with gyro samples) and one card update.
+
+    Frames and observations are made beforehand on the kinematic simulator, so
+    only the filter is timed (wall clock, ``time.perf_counter``).
+
+    Returns
+    -------
+    dict
+        ``predict_us``, ``update_us`` (one card in view, association over the
+        cards of :data:`CONSISTENCY_CARDS`), ``frames``.
+    """
+    import time
+
+    g = Gyro() if gyro else None
+    sim = KinematicSimulator(None, None, (0.0, 0.0, 0.1), np.random.default_rng(0),
+                             sensors=(g,) if g else None)
+    frames = [sim.step_frame([0, 0, 0])]
+    poses = [sim.pose_world]
+    for _ in range(n_frames):
+        frames.append(sim.step_frame(heading_wheel_rates(0.0, 0.1, sim.params, 0.1)))
+        poses.append(sim.pose_world)
+    obs = []
+    for p in poses[1:]:
+        lm = min(CONSISTENCY_CARDS, key=lambda m: math.hypot(m.x_m - p[0], m.y_m - p[1]))
+        zz = fb_robot(p, lm)
+        obs.append([_Obs(zz[:2], zz[2:])])
+    z = fb_robot(poses[0], CONSISTENCY_CARDS[0])
+    for _ in range(2):  # the first pass warms up (lazy imports inside filterpy / scipy)
+        est = EkfEstimator(sim.params, gyro=g)
+        est.predict(frames[0])
+        est.correct(_Obs(z[:2], z[2:]), CONSISTENCY_CARDS[0])
+        t_pred = t_upd = 0.0
+        for fr, seen in zip(frames[1:], obs, strict=True):
+            t0 = time.perf_counter()
+            est.predict(fr)
+            t1 = time.perf_counter()
+            est.correct_in_view(seen, CONSISTENCY_CARDS)
+            t2 = time.perf_counter()
+            t_pred += t1 - t0
+            t_upd += t2 - t1
+    return {"predict_us": 1e6 * t_pred / n_frames, "update_us": 1e6 * t_upd / n_frames,
+            "frames": n_frames}
