@@ -53,7 +53,7 @@ def test_expensive_figure_is_drawn_at_reduced_size(name):
         axes = fig.get_axes()
         assert axes and all(ax.get_title() for ax in axes)
         assert sum(len(ax.lines) + len(ax.patches) for ax in axes) >= 4
-        if name != "recognition_rejection":
+        if name.startswith("recognition_") and name != "recognition_rejection":
             (ax,) = axes
             labels = ax.get_legend_handles_labels()[1]
             assert "ceilnav card: correct" in labels and any("ArUco" in t for t in labels)

@@ -36,7 +36,7 @@ HEAVY_ALLOWED = {
         "ceilnav/studies.py", "ceilnav/mission.py",
     ),
     "pymunk": ("ceilnav/sim/physics.py",),
-    "filterpy": ("ceilnav/estimation.py",),
+    "filterpy": ("ceilnav/estimation/ekf.py",),
     "matplotlib": (
         "ceilnav/figures/*.py", "ceilnav/plotting.py", "ceilnav/cli/*.py",
         # the printable cards' PDF writer (function level); the landmarks split may move it

@@ -5,21 +5,20 @@ Model (one top-down pymunk body, no gravity; everything else in plain floats)
 Each substep of fixed length ``dt`` (>= 500 Hz) does, in this order:
 
 1. **Motors.** Wheel i has angle q_i and rate w_i (wheel side of the 246:1 gear) and
-   a commanded angle c_i = commanded steps / steps per wheel radian. The motor is a
-   synchronous (stepper-like) drive: its torque pulls the rotor towards the
-   commanded position along a sinusoid of the lag e (in steps),
-   ``T = T_po(f) sin(pi e / 2)`` (one electrical period = 4 full steps, the
-   two-phase hybrid stepper model), at most the pull-out torque ``T_po`` that
-   falls with the commanded step rate f (:meth:`DriveParams.pull_out_torque_n_m`).
-   Past a lag of 2 steps the rotor falls into the next equilibrium, 4 steps
-   back: those are lost steps. Reflected inertia J = J_rotor G^2 + J_wheel; the
-   motor term is integrated implicitly (linearised backward Euler), so the stiff
-   drive is stable at any substep rate; gearbox friction (Coulomb + viscous) too.
+   a commanded angle c_i (the drive's smooth pulse progress / steps per wheel radian).
+   The motor is a synchronous (stepper-like) drive resolved at the substep: the
+   rotor follows the command as a spring of the two-phase stepper's stiffness at
+   zero lag (``T = T_po(f) sin(pi e / 2)`` for a lag of e steps, linearised),
+   its torque capped at the pull-out torque ``T_po`` that falls with the commanded
+   step rate f (:meth:`DriveParams.pull_out_torque_n_m`). A lag past 2 steps is a
+   pole slip: 4 steps lost. Reflected inertia J = J_rotor G^2 + J_wheel; the motor
+   and the gearbox friction (Coulomb + viscous) are integrated implicitly
+   (linearised backward Euler), so the stiff drive is stable at any substep rate.
 2. **Traction.** The rim speed R w_i minus the contact point's speed along the
    wheel's drive direction is the slip. The traction impulses that would make all
-   three slips zero at the end of the substep solve one constant 3 x 3 system
-   (body mass, inertia about the centre of mass, the wheels' effective inertia);
-   each is clamped to ``mu N_i dt`` (Coulomb), so a wheel asked for more slips.
+   three slips zero at the end of the substep solve one 3 x 3 system (body mass,
+   inertia about the centre of mass, the wheels' effective inertia); each is clamped
+   to ``mu N_i dt`` (Coulomb), so a wheel asked for more slips.
    This is the pymunk tank example's idea (a velocity constraint with a
    ``max_force``) written for three directional contacts.
 3. **Rollers.** Across the drive direction the rollers roll freely against a
@@ -67,7 +66,6 @@ __all__ = [
 HALF_PI = math.pi / 2
 
 _SET_FORCE, _SET_TORQUE = pymunk.Body.force.fset, pymunk.Body.torque.fset
-
 #: Smallest substep rate the sandbox accepts (the rotor/traction model needs it).
 MIN_SUBSTEP_HZ = 500.0
 
@@ -596,7 +594,7 @@ def _inverse3(a: list[list[float]]) -> list[list[float]]:
     """The inverse of a 3 x 3 matrix (lists of floats) by cofactors."""
     (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
     c00, c01, c02 = a11 * a22 - a12 * a21, a12 * a20 - a10 * a22, a10 * a21 - a11 * a20
-    det = a00 * c00 + a01 * c01 + a02 * c02
-    return [[c00 / det, (a02 * a21 - a01 * a22) / det, (a01 * a12 - a02 * a11) / det],
-            [c01 / det, (a00 * a22 - a02 * a20) / det, (a02 * a10 - a00 * a12) / det],
-            [c02 / det, (a01 * a20 - a00 * a21) / det, (a00 * a11 - a01 * a10) / det]]
+    d = a00 * c00 + a01 * c01 + a02 * c02
+    return [[c00 / d, (a02 * a21 - a01 * a22) / d, (a01 * a12 - a02 * a11) / d],
+            [c01 / d, (a00 * a22 - a02 * a20) / d, (a02 * a10 - a00 * a12) / d],
+            [c02 / d, (a01 * a20 - a00 * a21) / d, (a00 * a11 - a01 * a10) / d]]

@@ -1,252 +1,20 @@
-"""The estimation seam: where guidance asks where the robot is.
+"""The extended Kalman filter of the estimation seam (the only module that imports filterpy)."""
 
-Guidance never integrates its own commands. It feeds every camera frame it
-takes to a :class:`PoseEstimator` (``predict(frame)``), hands it every
-recognised landmark (``correct(observation, landmark)``) and reads ``pose``
-(and ``covariance``, where the estimator has one) to compute its wheel rates
-(eq. 10) and to predict where a card will be in the next frame.
-
-:class:`DeadReckoning` is the paper's estimator: odometry from the pulses the
-motor controller sent, through eqs. (3) and (5), reset to theta = phi_i -
-alpha and the observed position at every recognised landmark (section 4.1).
-It has no uncertainty model (``covariance`` is None).
-
-:class:`EkfEstimator` implements the same protocol as an extended Kalman
-filter (filterpy's, imported when the filter is built) over (x, y, theta) and
-optionally a gyro bias: the same motion model (:func:`motion_model`, with its
-Jacobians :func:`motion_jacobians`), the measurement model
-:func:`ceilnav.measurement.fb_robot` and its Jacobian, gated updates.
-
-Adding an estimator: implement the four members of :class:`PoseEstimator`
-and ``reset()``, and pass it as ``Guidance(..., estimator=...)``.
-
-References
-----------
-.. [1] Shih & Ku (2016), eqs. (3), (5), section 4.1.
-"""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .frames import angle_residual, compose_unwrapped, exp_twist, wrap_angle
-from .kinematics import forward_matrix
-from .measurement import fb_robot_jacobian, pose_from_landmark
-from .robot import RobotParams
+from ..frames import angle_residual, wrap_angle
+from ..kinematics import forward_matrix
+from ..measurement import fb_robot_jacobian, pose_from_landmark
+from ..robot import RobotParams
+from .base import motion_jacobians, motion_model, wheel_twist
 
-__all__ = ["PoseEstimator", "DeadReckoning", "wheel_twist", "motion_model", "motion_jacobians",
-           "EkfParams", "EkfEstimator", "UpdateRecord"]
-
-
-def wheel_twist(delta_wheels_rad, fwd) -> tuple[float, float, float]:
-    """Body twist (robot frame) of wheel increments, eq. (3): ``xi = M delta_wheels``.
-
-    Parameters
-    ----------
-    delta_wheels_rad : sequence of 3 floats
-        Wheel angle increments (rad).
-    fwd : 3 x 3 nested sequence
-        :func:`ceilnav.kinematics.forward_matrix` of the robot (as floats).
-
-    References
-    ----------
-    Shih & Ku (2016), eq. (3).
-    """
-    d = delta_wheels_rad
-    return tuple(fwd[j][0] * d[0] + fwd[j][1] * d[1] + fwd[j][2] * d[2] for j in range(3))
-
-
-def motion_model(pose, xi) -> tuple[float, float, float]:
-    """The pose after a constant body twist ``xi``: ``pose (+) exp(xi)``, eq. (5); theta unwrapped.
-
-    References
-    ----------
-    Shih & Ku (2016), eq. (5).
-    """
-    return compose_unwrapped(pose, exp_twist(*xi))
-
-
-def motion_jacobians(pose, xi) -> tuple[np.ndarray, np.ndarray]:
-    """Jacobians of :func:`motion_model` with respect to the pose and to the twist.
-
-    Both are exact: ``F_x = d f / d pose`` and ``F_xi = R(theta) J(xi)``
-    with ``J`` the derivative of :func:`ceilnav.frames.exp_twist` (series
-    below ``|w| = 1e-4`` rad).
-
-    Returns
-    -------
-    F_x, F_xi : numpy.ndarray, shape (3, 3)
-
-    References
-    ----------
-    Shih & Ku (2016), eq. (5).
-    """
-    th = float(pose[2])
-    a, b, w = (float(v) for v in xi)
-    dx, dy, _ = exp_twist(a, b, w)
-    c, s = math.cos(th), math.sin(th)
-    f_x = np.array([[1.0, 0.0, -s * dx - c * dy], [0.0, 1.0, c * dx - s * dy], [0.0, 0.0, 1.0]])
-    if abs(w) < 1e-4:  # series of sin(w)/w, (1 - cos w)/w and their derivatives
-        sc, cc = 1.0 - w * w / 6.0, 0.5 * w - w ** 3 / 24.0
-        dsc, dcc = -w / 3.0, 0.5 - w * w / 8.0
-    else:
-        sw, cw = math.sin(w), math.cos(w)
-        sc, cc = sw / w, (1.0 - cw) / w
-        dsc, dcc = (w * cw - sw) / (w * w), (w * sw - (1.0 - cw)) / (w * w)
-    j = np.array([[sc, -cc, a * dsc - b * dcc], [cc, sc, a * dcc + b * dsc], [0.0, 0.0, 1.0]])
-    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    return f_x, rot @ j
-
-
-@runtime_checkable
-class PoseEstimator(Protocol):
-    """What guidance asks of a pose estimator.
-
-    Before the first landmark is recognised the pose is expressed in an
-    arbitrary frame (where the robot was when the estimator was reset): only
-    its changes mean something, and ``localised`` is False.
-    """
-
-    @property
-    def pose(self) -> np.ndarray:
-        """Estimated world pose (x_m, y_m, theta_rad), theta wrapped to [-pi, pi)."""
-        ...
-
-    @property
-    def covariance(self) -> np.ndarray | None:
-        """Covariance (3, 3) of :attr:`pose`, or None for an estimator without one."""
-        ...
-
-    @property
-    def localised(self) -> bool:
-        """Whether a landmark has fixed the estimate in the world frame."""
-        ...
-
-    def reset(self) -> None:
-        """Forget everything (a new mission)."""
-        ...
-
-    def predict(self, frame) -> np.ndarray:
-        """Move the estimate to ``frame`` (a :class:`ceilnav.sim.Frame`); return the pose."""
-        ...
-
-    def correct(self, observation, landmark) -> np.ndarray:
-        """Use a recognised landmark (observation with F, B; its map Landmark); return the pose."""
-        ...
-
-
-class DeadReckoning:
-    """Odometry from the commanded steps, reset at every recognised landmark (section 4.1).
-
-    ``predict(frame)`` takes the difference of ``frame.commanded_steps`` from
-    the previous frame's, turns it into wheel angles (``steps /
-    steps_per_wheel_rad``), into a body twist by eq. (3) and into a pose
-    change by the exact constant-twist arc of eq. (5). The first frame after
-    :meth:`reset` only sets the reference count. ``correct`` replaces the pose
-    by :func:`ceilnav.measurement.pose_from_landmark`: theta = phi_i - alpha
-    and the position that puts the observed landmark origin at its map
-    position.
-
-    Parameters
-    ----------
-    params : RobotParams, optional
-        The wheel geometry and steps per radian; the paper's by default.
-
-    References
-    ----------
-    Shih & Ku (2016), eqs. (3), (5), section 4.1.
-    """
-
-    def __init__(self, params: RobotParams | None = None) -> None:
-        if params is not None and not isinstance(params, RobotParams):
-            raise ValueError(f"params must be a RobotParams, got {params!r}")
-        self.params = params or RobotParams()
-        self._fwd = tuple(tuple(float(v) for v in row) for row in forward_matrix(self.params))
-        self._steps_per_rad = self.params.steps_per_wheel_rad
-        self.reset()
-
-    def reset(self) -> None:
-        """Forget the pose and the step reference (the next frame sets it)."""
-        self._pose = (0.0, 0.0, 0.0)
-        self._ref: tuple[int, int, int] | None = None
-        self._localised = False
-
-    @property
-    def pose(self) -> np.ndarray:
-        """Estimated pose (x_m, y_m, theta_rad); in the start frame until localised."""
-        x, y, th = self._pose
-        return np.array([x, y, wrap_angle(th)])
-
-    @property
-    def covariance(self) -> None:
-        """None: dead reckoning carries no uncertainty model."""
-        return None
-
-    @property
-    def localised(self) -> bool:
-        """Whether a landmark has fixed the estimate in the world frame."""
-        return self._localised
-
-    def predict(self, frame) -> np.ndarray:
-        """Integrate the steps commanded since the previous frame, eqs. (3) and (5).
-
-        Parameters
-        ----------
-        frame : ceilnav.sim.Frame
-            Any object with ``commanded_steps`` (cumulative int counts, (3,)).
-
-        Returns
-        -------
-        numpy.ndarray, shape (3,)
-            The new estimate.
-
-        References
-        ----------
-        Shih & Ku (2016), eqs. (3) and (5).
-        """
-        try:
-            s = tuple(int(v) for v in frame.commanded_steps)
-        except (AttributeError, TypeError) as exc:
-            raise ValueError(f"predict needs a frame with commanded_steps, got {frame!r}") from exc
-        if len(s) != 3:
-            raise ValueError(f"frame.commanded_steps must hold 3 counts, got {s!r}")
-        if self._ref is not None and s != self._ref:
-            dth = [(s[i] - self._ref[i]) / self._steps_per_rad for i in range(3)]
-            self._pose = motion_model(self._pose, wheel_twist(dth, self._fwd))
-        self._ref = s
-        return self.pose
-
-    def correct(self, observation, landmark) -> np.ndarray:
-        """Reset to the pose the recognised landmark gives, theta = phi_i - alpha (section 4.1).
-
-        Parameters
-        ----------
-        observation : object with ``F`` and ``B`` (robot frame, metres)
-        landmark : ceilnav.landmarks.Landmark
-            The landmark's map pose.
-
-        Returns
-        -------
-        numpy.ndarray, shape (3,)
-
-        References
-        ----------
-        Shih & Ku (2016), section 4.1 and eqs. (1), (6), (7).
-        """
-        x, y, th = (float(v) for v in pose_from_landmark(observation, landmark))
-        self._pose = (x, y, th)
-        self._localised = True
-        return self.pose
-
-    def __repr__(self) -> str:
-        x, y, th = self._pose
-        where = "world" if self._localised else "start frame"
-        return (f"DeadReckoning(pose=({x:.4f} m, {y:.4f} m, {math.degrees(th):.2f} deg), "
-                f"{where})")
+__all__ = ["EkfParams", "EkfEstimator", "UpdateRecord", "chi2_gate"]
 
 
 # -- the extended Kalman filter ---------------------------------------------------------
@@ -405,7 +173,7 @@ class EkfEstimator:
                  gyro=None, compass=None, estimate_gyro_bias: bool = True) -> None:
         from filterpy.kalman import ExtendedKalmanFilter
 
-        from .sim.sensors import Compass, Gyro
+        from ..sim.sensors import Compass, Gyro
 
         if params is not None and not isinstance(params, RobotParams):
             raise ValueError(f"params must be a RobotParams, got {params!r}")
