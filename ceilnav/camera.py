@@ -378,11 +378,22 @@ class CeilingCamera:
         larger value (e.g. +10 %) than the one the vision uses.
     supersample : int
         Supersampling factor of the cached card rasters (antialiasing).
+    ceiling_image : str, path or numpy.ndarray, optional
+        A ceiling texture under everything: an image file (read with
+        ``cv2.imread``) or a uint8 BGR array, e.g. from :mod:`ceilnav.ceilings`.
+        It is fixed to the world (pixel (0, 0) at the world origin, columns
+        along +x, rows along -y) and repeats in both directions. It is
+        resampled once to the camera's true scale; each frame is one
+        ``cv2.warpAffine`` of it (about 2 ms), and the cards are then
+        composited over it.
+    ceiling_metres_per_pixel : float, optional
+        Size on the ceiling of one pixel of ``ceiling_image`` (required with it).
 
     Raises
     ------
     ValueError
-        For a landmark or shape of the wrong type or a bad number.
+        For a landmark or shape of the wrong type, a bad number, or a ceiling
+        image that cannot be read.
     """
 
     def __init__(
@@ -394,6 +405,8 @@ class CeilingCamera:
         occluders: Iterable = (),
         true_metres_per_pixel: float | None = None,
         supersample: int = 4,
+        ceiling_image=None,
+        ceiling_metres_per_pixel: float | None = None,
     ) -> None:
         self.params = params if params is not None else RobotParams()
         if not isinstance(self.params, RobotParams):
@@ -435,6 +448,7 @@ class CeilingCamera:
         self._base = np.empty((rows, cols, 3), np.uint8)
         self._base[:] = np.round(self.colours.ceiling_bgr).astype(np.uint8)
         self._textures: dict = {}
+        self._ceiling = _ceiling_texture(ceiling_image, ceiling_metres_per_pixel, s)
         self._card_poses = [lm.card_pose_world for lm in self.landmarks]
         self._card_centres = np.array([cp[:2] for cp in self._card_poses]).reshape(-1, 2)
         # a card can touch the image only if its centre is within this of the robot
@@ -506,7 +520,7 @@ class CeilingCamera:
     def render(self, pose_world) -> np.ndarray:
         """Clean frame: ceiling, distractors, cards, occluders (uint8 BGR, (rows, cols, 3))."""
         m = self.world_to_pixel_affine(pose_world)
-        frame = self._base.copy()
+        frame = self._base.copy() if self._ceiling is None else self._warp_ceiling(m)
         rows, cols = self.params.image_shape
         k = 1.0 / self.true_metres_per_pixel
         for shape in self.distractors:
@@ -540,7 +554,7 @@ class CeilingCamera:
             full[:, 2] -= (x0, y0)
             size = (x1 - x0, y1 - y0)
             roi = frame[y0:y1, x0:x1]
-            if not any(_boxes_meet(box, other) for other in drawn):
+            if self._ceiling is None and not any(_boxes_meet(box, other) for other in drawn):
                 cv2.warpAffine(
                     over, full, size, dst=roi, flags=cv2.INTER_LINEAR,
                     borderMode=cv2.BORDER_CONSTANT, borderValue=ceiling,
@@ -559,6 +573,22 @@ class CeilingCamera:
         for shape in self.occluders:
             shape.draw(frame, m, k)
         return frame
+
+    def _warp_ceiling(self, world_to_px: np.ndarray) -> np.ndarray:
+        """The ceiling texture seen through ``world_to_px`` (repeating, linear interpolation)."""
+        tex = self._ceiling
+        th, tw = tex.shape[:2]
+        s = self.true_metres_per_pixel
+        # texture pixel (j, i) sits at world (j s, -i s)
+        tex_to_px = _compose(world_to_px, np.array([[s, 0.0, 0.0], [0.0, -s, 0.0]]))
+        px_to_tex = cv2.invertAffineTransform(tex_to_px)
+        # the texture repeats: bring the image origin's source point into the first period
+        px_to_tex[0, 2] %= tw
+        px_to_tex[1, 2] %= th
+        rows, cols = self.params.image_shape
+        return cv2.warpAffine(tex, px_to_tex, (cols, rows),
+                              flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                              borderMode=cv2.BORDER_WRAP)
 
     def capture(self, pose_world, degradation: Degradation | None = None, rng=None) -> np.ndarray:
         """The camera frame seen from ``pose_world``: uint8 BGR of shape (480, 800, 3).
@@ -632,6 +662,36 @@ class DegradedCamera:
     def capture(self, pose_world) -> np.ndarray:
         """The degraded frame seen from ``pose_world`` (see :meth:`CeilingCamera.capture`)."""
         return self.camera.capture(pose_world, self.degradation, rng=self.rng)
+
+
+def _ceiling_texture(image, metres_per_pixel, camera_metres_per_pixel: float):
+    """The ceiling image resampled to the camera's scale (uint8 BGR), or None without one."""
+    if image is None:
+        if metres_per_pixel is not None:
+            raise ValueError("ceiling_metres_per_pixel needs a ceiling_image")
+        return None
+    if metres_per_pixel is None:
+        raise ValueError("ceiling_image needs ceiling_metres_per_pixel (metres on the ceiling "
+                         "per pixel of the image)")
+    mpp = positive("ceiling_metres_per_pixel", metres_per_pixel, 1.0)
+    if isinstance(image, np.ndarray):
+        img = image
+    else:
+        img = cv2.imread(str(image), cv2.IMREAD_COLOR)
+        if img is None:
+            raise ValueError(f"ceiling_image {str(image)!r} cannot be read as an image "
+                             "(expected a PNG, JPEG or other file OpenCV reads)")
+    if not (img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3 and min(img.shape[:2])
+            >= 8):
+        raise ValueError(f"ceiling_image must be a uint8 BGR image of at least 8 x 8 pixels, "
+                         f"got dtype {img.dtype} and shape {img.shape}")
+    k = mpp / camera_metres_per_pixel
+    size = (max(int(round(img.shape[1] * k)), 8), max(int(round(img.shape[0] * k)), 8))
+    if size[0] * size[1] > 64e6:
+        raise ValueError(f"ceiling_image would be {size[0]} x {size[1]} pixels at the camera's "
+                         "scale; expected at most 64 megapixels (check ceiling_metres_per_pixel)")
+    interp = cv2.INTER_AREA if k < 1 else cv2.INTER_LINEAR
+    return np.ascontiguousarray(cv2.resize(img, size, interpolation=interp))
 
 
 def _pose_affine(pose) -> np.ndarray:
