@@ -107,6 +107,14 @@ class VisionParams:
     min_solidity, min_rect_fill : float
         Outline checks for ``complete``, at full resolution: area / convex-hull
         area and area / minimum-area-rectangle area (whole cards: >= 0.97).
+    min_edge_share, edge_tolerance_px : float
+        The other way to be whole, by the card's straight edges: at least
+        ``min_edge_share`` of the outline's points within ``edge_tolerance_px``
+        of the sides of its minimum-area rectangle, with a solidity of at least
+        ``min_solidity - 0.03``. Whatever touches a card (a T-bar, a seam,
+        texture) nibbles its rim by a pixel or two, which lowers the area
+        ratios but leaves the edges straight; a notch or a cut corner moves a
+        run of outline points off the rectangle.
     box_margin_px : int
         Margin (full-resolution pixels) of the measurement box around a blob.
     track_margin_px : int
@@ -142,6 +150,8 @@ class VisionParams:
     max_blue_on_rim: float = 0.25
     min_solidity: float = 0.95
     min_rect_fill: float = 0.94
+    min_edge_share: float = 0.93
+    edge_tolerance_px: float = 3.5
     box_margin_px: int = 6
     track_margin_px: int = 40
     ramp: float = 0.12
@@ -206,6 +216,9 @@ class Observation:
         Card area (blue + yellow), pixels.
     solidity, rect_fill : float
         Outline measures behind ``complete`` (see :class:`VisionParams`).
+    edge_share : float
+        Share of the outline's points within ``edge_tolerance_px`` of the
+        minimum-area rectangle's sides (see :class:`VisionParams`).
     """
 
     F: np.ndarray
@@ -221,6 +234,7 @@ class Observation:
     area_px: int = 0
     solidity: float = 1.0
     rect_fill: float = 1.0
+    edge_share: float = 1.0
 
     @property
     def origin_robot(self) -> np.ndarray:
@@ -299,6 +313,8 @@ class _Candidate:
     gate_needed: bool  # another blob lies near: restrict the weights to this blob
     noisy: bool  # sensor noise high enough to need the edge band
     plausible_shape: bool
+    saturation_lo: int  # the saturation bound of the colour masks (0-255)
+    card_noise: float  # largest channel standard deviation of the card's yellow (coarse)
 
 
 def _fit_gain_plane(grey, ring, origin_px, f: int, min_change: float = 0.02):
@@ -340,15 +356,21 @@ def _hue_bounds(deg: tuple[float, float]) -> tuple[int, int]:
     return int(math.floor(deg[0] / 2.0)), min(int(math.ceil(deg[1] / 2.0)), 180)
 
 
-def _colour_masks(hsv: np.ndarray, vp: VisionParams) -> tuple[np.ndarray, np.ndarray]:
+def _saturation_bound(hsv: np.ndarray, vp: VisionParams) -> int:
+    """The adaptive saturation bound of :func:`_colour_masks`, 0-255."""
+    return max(int(round(vp.min_saturation * 255)), min(int(cv2.mean(hsv)[1]) + 38, 153))
+
+
+def _colour_masks(hsv: np.ndarray, vp: VisionParams, s_lo: int | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """Blue and yellow masks by hue and saturation.
 
     The saturation bound adapts to the scene: at least ``vp.min_saturation``
     and at least 0.15 above the mean saturation of the image (mostly the
     ceiling's, which a colour cast raises), but never above 0.6.
     """
-    mean_s = cv2.mean(hsv)[1]
-    s_lo = max(int(round(vp.min_saturation * 255)), min(int(mean_s) + 38, 153))
+    if s_lo is None:
+        s_lo = _saturation_bound(hsv, vp)
     v_lo = int(round(vp.min_value * 255))
     b0, b1 = _hue_bounds(vp.blue_hue_deg)
     y0, y1 = _hue_bounds(vp.yellow_hue_deg)
@@ -359,6 +381,7 @@ def _colour_masks(hsv: np.ndarray, vp: VisionParams) -> tuple[np.ndarray, np.nda
 
 _K3 = np.ones((3, 3), np.uint8)
 _K5 = np.ones((5, 5), np.uint8)
+_K9 = np.ones((9, 9), np.uint8)
 
 
 def _coarse(frame: np.ndarray, region, vp: VisionParams):
@@ -368,8 +391,9 @@ def _coarse(frame: np.ndarray, region, vp: VisionParams):
     wc, hc = (x1 - x0) // f, (y1 - y0) // f
     small = cv2.resize(frame[y0:y1, x0:x1], (wc, hc), interpolation=cv2.INTER_NEAREST)
     hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
-    blue, yellow = _colour_masks(hsv, vp)
-    return small, hsv, blue, yellow, cv2.bitwise_or(blue, yellow)
+    s_lo = _saturation_bound(hsv, vp)
+    blue, yellow = _colour_masks(hsv, vp, s_lo)
+    return small, hsv, blue, yellow, cv2.bitwise_or(blue, yellow), s_lo
 
 
 def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejected=False):
@@ -379,7 +403,7 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
     separated from its background by mixed, grey-looking edge pixels stays
     inside its card).
     """
-    small, hsv, blue, yellow, card = _coarse(frame, region, vp)
+    small, hsv, blue, yellow, card, s_lo = _coarse(frame, region, vp)
     f = vp.coarse_factor
     hc, wc = card.shape
     contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
@@ -432,9 +456,15 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
         # the ceiling ring: the box's 3-pixel frame around the blob, minus the blob's
         # immediate neighbours (mixed edge colours) and anything coloured
         ring = cv2.bitwise_not(cv2.bitwise_or(cv2.dilate(lab, _K3), card[ya:yb, xa:xb]))
+        ring = _ceiling_ring(ssub, ring)
         n_ring = cv2.countNonZero(ring)
         ref_b = cv2.mean(ssub, bl)[:3]
-        ref_y = cv2.mean(ssub, yl)[:3]
+        ref_y, sd_y = cv2.meanStdDev(ssub, mask=yl)
+        ref_y = ref_y.ravel().tolist()
+        inner_y = cv2.erode(yl, _K3)
+        if cv2.countNonZero(inner_y) >= 8:
+            sd_y = cv2.meanStdDev(ssub, mask=inner_y)[1]
+        card_noise = float(sd_y.max())
         spread = math.inf
         if n_ring >= 3:
             mean_c, sd_c = cv2.meanStdDev(ssub, mask=ring)
@@ -470,11 +500,32 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
                 gate_needed=gate_needed,
                 noisy=noisy,
                 plausible_shape=plausible,
+                saturation_lo=s_lo,
+                card_noise=card_noise,
             )
         )
     if keep_rejected:
         return out, rejected, (small, hsv, blue, yellow, card)
     return out
+
+
+def _ceiling_ring(ssub: np.ndarray, ring: np.ndarray) -> np.ndarray:
+    """The ring pixels that show the ceiling itself, not a bar, seam, lamp or stain crossing it.
+
+    Pixels whose grey level is more than 20 % (+ 8 levels) from the ring's
+    median are dropped, so a T-bar, a seam or a light panel touching the card
+    neither sets the ceiling's reference colour nor tilts the gain plane; an
+    illumination gradient (a few per cent across a card) stays in.
+    """
+    grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
+    vals = grey[ring > 0]
+    if vals.size < 8:
+        return ring
+    med = float(np.median(vals))
+    tol = 0.2 * med + 8.0
+    near = cv2.inRange(grey, max(med - tol, 0.0), min(med + tol, 255.0))
+    kept = cv2.bitwise_and(ring, near)
+    return kept if cv2.countNonZero(kept) >= max(8, vals.size // 4) else ring
 
 
 # ---------------------------------------------------------------------------------------------
@@ -587,6 +638,47 @@ def _index_rows(lo: int, hi: int) -> np.ndarray:
     return np.stack([np.ones(hi - lo), np.arange(lo, hi, dtype=float)])
 
 
+def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams) -> np.ndarray:
+    """0/255 mask of the pixels of ``roi`` that may carry card weight.
+
+    The card's region is its blue and yellow pixels grown by 2 px, holes
+    filled. Within 2 px of that region's outline a pixel must also be a
+    mixture of the card's blue, yellow and the ceiling: its distance from the
+    plane through those three colours under ``10 + 3 x`` the noise of the
+    card's own yellow (grey levels; the ceiling's texture does not count),
+    and its blue + yellow fraction at most 1.12. A bar, seam, lamp or dark
+    fixture touching the card fails one or the other, so it adds no weight to
+    the card and does not bend its outline.
+    """
+    blue, yellow = _colour_masks(cv2.cvtColor(roi, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo)
+    colour = cv2.bitwise_or(blue, yellow)
+    near = cv2.dilate(colour, _K5)
+    contours, _ = cv2.findContours(near, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    gate = np.zeros_like(near)
+    cv2.drawContours(gate, contours, -1, 255, -1)
+    refs = cand.ref_bgr
+    u, v = refs[:, 0] - refs[:, 2], refs[:, 1] - refs[:, 2]
+    normal = np.cross(u, v)
+    norm = float(np.linalg.norm(normal))
+    if norm < 1e-9:
+        return gate
+    k = 4.0  # residual grey levels -> mask units
+    normal *= k / norm
+    # the blue + yellow fraction a + b of the least-squares mixture (pseudo-inverse rows)
+    pinv = np.linalg.pinv(np.stack([u, v], axis=1))
+    total = 100.0 * (pinv[0] + pinv[1])
+    rows = np.array([[*normal, 128.0 - float(normal @ refs[:, 2])],
+                     [*total, 28.0 - float(total @ refs[:, 2])]], np.float32)
+    check = cv2.transform(roi, rows)
+    tol = k * (10.0 + 3.0 * cand.card_noise)
+    # on the plane of the three colours, and no more card than a whole card (a + b <= 1.12)
+    ok = cv2.inRange(check, (max(128.0 - tol, 0.0), 0.0),
+                     (min(128.0 + tol, 255.0), 140.0))
+    # the card's interior (more than 2 px inside its colours) is kept as it is: uneven light
+    # moves its colours off the plane, but only its rim can meet something else
+    return cv2.bitwise_and(gate, cv2.bitwise_or(ok, cv2.erode(gate, _K9)))
+
+
 def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, weights_out=None):
     """Sub-pixel F, B and the half-plane moments of one candidate, at full resolution.
 
@@ -619,6 +711,9 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         # a linear, symmetric filter moves no centroid but divides the noise
         roi = cv2.blur(roi, (smooth, smooth))
     weights = cv2.transform(roi, unmix)
+    # the card's own evidence: only pixels within 2 px of blue or yellow ones (holes filled)
+    # carry weight, so a seam, bar or dark fixture touching the card adds nothing to it
+    weights = cv2.bitwise_and(weights, weights, mask=_colour_gate(roi, cand, vp))
     if cand.gate_needed:
         # gate: the blob (dilated by one coarse pixel), at full resolution
         gate_full = cv2.resize(
@@ -706,18 +801,23 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     clean_outline = cand.noisy and k > 1
     card = cv2.threshold(cv2.blur(wc, (k, k)) if clean_outline else wc, 127, 255,
                          cv2.THRESH_BINARY)[1]
-    contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    solidity = rect_fill = 0.0
+    contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    solidity = rect_fill = edge_share = 0.0
     if contours:
         cnt = contours[0] if len(contours) == 1 else max(contours, key=cv2.contourArea)
         half_perimeter = 0.5 * cv2.arcLength(cnt, True)
         hull_pts = cv2.convexHull(cnt)
         hull = cv2.contourArea(hull_pts) + half_perimeter
-        (_, (rw, rh), _) = cv2.minAreaRect(hull_pts)  # the rectangle of the hull is the same
+        rect = cv2.minAreaRect(hull_pts)  # the rectangle of the hull is the same
+        (_, (rw, rh), _) = rect
         area = float(cv2.countNonZero(card)) if clean_outline else bm + ym
         solidity = min(area / max(hull, 1.0), 1.0)
         rect_fill = min(area / max((rw + 1.0) * (rh + 1.0), 1.0), 1.0)
-    whole = solidity >= vp.min_solidity and rect_fill >= vp.min_rect_fill
+        edge_share = _straight_edge_share(cnt, rect, vp.edge_tolerance_px)
+    # whole: a convex, rectangular outline, or one whose points lie on four straight edges
+    # (what touches the card may nibble its rim by a pixel or two; a notch cannot hide)
+    whole = (solidity >= vp.min_solidity and rect_fill >= vp.min_rect_fill) or (
+        edge_share >= vp.min_edge_share and solidity >= vp.min_solidity - 0.03)
     return Observation(
         F=sums.blue_first / bm,
         B=sums.yellow_first / ym,
@@ -732,7 +832,20 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         area_px=int(round(bm + ym)),
         solidity=solidity,
         rect_fill=rect_fill,
+        edge_share=edge_share,
     )
+
+
+def _straight_edge_share(contour: np.ndarray, rect, tol_px: float) -> float:
+    """Share of the contour's points within ``tol_px`` of the sides of ``rect`` (minAreaRect)."""
+    (cx, cy), (rw, rh), angle_deg = rect
+    pts = contour.reshape(-1, 2).astype(float) - (cx, cy)
+    a = math.radians(angle_deg)
+    ca, sa = math.cos(a), math.sin(a)
+    x = np.abs(pts[:, 0] * ca + pts[:, 1] * sa)
+    y = np.abs(-pts[:, 0] * sa + pts[:, 1] * ca)
+    d = np.minimum(np.abs(x - 0.5 * rw), np.abs(y - 0.5 * rh))
+    return float(np.count_nonzero(d <= tol_px)) / max(len(pts), 1)
 
 
 def _merge_regions(regions):
