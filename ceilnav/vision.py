@@ -638,15 +638,20 @@ def _index_rows(lo: int, hi: int) -> np.ndarray:
     return np.stack([np.ones(hi - lo), np.arange(lo, hi, dtype=float)])
 
 
-def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams) -> np.ndarray:
+def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: int = 1
+                 ) -> np.ndarray:
     """0/255 mask of the pixels of ``roi`` that may carry card weight.
 
     The card's region is its blue and yellow pixels grown by 2 px, holes
     filled. Within 2 px of that region's outline a pixel must also be a
     mixture of the card's blue, yellow and the ceiling: its distance from the
     plane through those three colours under ``10 + 3 x`` the noise of the
-    card's own yellow (grey levels; the ceiling's texture does not count),
-    and its blue + yellow fraction at most 1.12. A bar, seam, lamp or dark
+    card's own yellow (grey levels, divided by the side ``smooth`` of the box
+    filter the box went through; the ceiling's texture does not count),
+    its blue fraction a within +-0.15 (a card's rim is yellow: the designs
+    keep 7 mm of yellow around the ink; a dark pit or bar looks like ink, a
+    bright bar or lamp like "negative ink"), its yellow fraction b at least
+    -0.15 and a + b at most 1.12. A bar, seam, lamp or dark
     fixture touching the card fails one or the other, so it adds no weight to
     the card and does not bend its outline.
     """
@@ -666,14 +671,16 @@ def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams) -> np.ndar
     normal *= k / norm
     # the blue + yellow fraction a + b of the least-squares mixture (pseudo-inverse rows)
     pinv = np.linalg.pinv(np.stack([u, v], axis=1))
-    total = 100.0 * (pinv[0] + pinv[1])
-    rows = np.array([[*normal, 128.0 - float(normal @ refs[:, 2])],
-                     [*total, 28.0 - float(total @ refs[:, 2])]], np.float32)
+    c = refs[:, 2]
+    rows = np.array([[*normal, 128.0 - float(normal @ c)]]
+                    + [[*(100.0 * p), 128.0 - 100.0 * float(p @ c)]
+                       for p in (pinv[0], pinv[1], pinv[0] + pinv[1])], np.float32)
     check = cv2.transform(roi, rows)
-    tol = k * (10.0 + 3.0 * cand.card_noise)
-    # on the plane of the three colours, and no more card than a whole card (a + b <= 1.12)
-    ok = cv2.inRange(check, (max(128.0 - tol, 0.0), 0.0),
-                     (min(128.0 + tol, 255.0), 140.0))
+    tol = k * (10.0 + 3.0 * cand.card_noise / smooth)  # the box filter divides the noise
+    # on the plane of the three colours, with fractions |a| <= 0.15 (no ink at the rim),
+    # b >= -0.15 and a + b <= 1.12
+    ok = cv2.inRange(check, (max(128.0 - tol, 0.0), 113.0, 113.0, 0.0),
+                     (min(128.0 + tol, 255.0), 143.0, 255.0, 240.0))
     # the card's interior (more than 2 px inside its colours) is kept as it is: uneven light
     # moves its colours off the plane, but only its rim can meet something else
     return cv2.bitwise_and(gate, cv2.bitwise_or(ok, cv2.erode(gate, _K9)))
@@ -713,7 +720,7 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     weights = cv2.transform(roi, unmix)
     # the card's own evidence: only pixels within 2 px of blue or yellow ones (holes filled)
     # carry weight, so a seam, bar or dark fixture touching the card adds nothing to it
-    weights = cv2.bitwise_and(weights, weights, mask=_colour_gate(roi, cand, vp))
+    weights = cv2.bitwise_and(weights, weights, mask=_colour_gate(roi, cand, vp, smooth))
     if cand.gate_needed:
         # gate: the blob (dilated by one coarse pixel), at full resolution
         gate_full = cv2.resize(
@@ -801,6 +808,10 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     clean_outline = cand.noisy and k > 1
     card = cv2.threshold(cv2.blur(wc, (k, k)) if clean_outline else wc, 127, 255,
                          cv2.THRESH_BINARY)[1]
+    if clean_outline:
+        # a rim nibbled by what touches the card (specks, a bar's edge) is closed again; a
+        # notch wider than 4 px, as an occluder leaves, still shows
+        card = cv2.morphologyEx(card, cv2.MORPH_CLOSE, _K5)
     contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     solidity = rect_fill = edge_share = 0.0
     if contours:
