@@ -481,7 +481,13 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
         # measured near the blob centre)
         ox, oy = region[0] + xa * f, region[1] + ya * f  # full-res pixel of ssub[0, 0]
         gain_plane = None
-        if n_ring >= 12 and spread > 1.0:
+        n_inner = cv2.countNonZero(inner_y)
+        if n_inner >= 12 and card_noise > 1.0:
+            # the card's own yellow field is one colour: its brightness is the illumination,
+            # whatever the ceiling around it (a vent, a lamp, a bar) looks like
+            grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
+            gain_plane = _fit_gain_plane(grey, inner_y, (ox, oy), f)
+        elif n_ring >= 12 and spread > 1.0:
             grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
             gain_plane = _fit_gain_plane(grey, ring, (ox, oy), f)
         if gain_plane is not None:
