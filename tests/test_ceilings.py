@@ -1,0 +1,97 @@
+"""Ceiling generators and the vision on them (issue 11): cards named on every ceiling."""
+
+import dataclasses
+
+import cv2
+import numpy as np
+import pytest
+
+from ceilnav import ceilings, vision
+from ceilnav.camera import CeilingCamera, SceneColours, Stripe
+from ceilnav.experiments.invariance import DEMO_DEGRADATION
+from ceilnav.landmarks import SYMBOLS, Landmark
+from ceilnav.recognition import TemplateTable
+
+#: notebook 03's demonstration degradation (dim, uneven light, cast, blur, Bayer, noise)
+MODERATE = dataclasses.replace(DEMO_DEGRADATION, noise_bank=True)
+
+
+@pytest.fixture(scope="module")
+def table():
+    return TemplateTable.default()
+
+
+@pytest.mark.parametrize("name", sorted(ceilings.GENERATORS))
+def test_generators_are_seeded_textures_at_the_camera_scale(name):
+    gen = ceilings.GENERATORS[name]
+    a, b = gen(np.random.default_rng(3)), gen(np.random.default_rng(3))
+    c = gen(np.random.default_rng(4))
+    assert a.image_bgr.dtype == np.uint8 and a.image_bgr.shape == (980, 980, 3)
+    assert a.metres_per_pixel == pytest.approx(0.001225)
+    assert np.array_equal(a.image_bgr, b.image_bgr)
+    assert not np.array_equal(a.image_bgr, c.image_bgr)
+    assert a.coloured.shape == a.image_bgr.shape[:2]
+    assert bool(a.coloured.any()) == (name == "signs")
+
+
+def test_generators_need_a_generator():
+    with pytest.raises(ValueError, match="numpy.random.Generator"):
+        ceilings.tile_grid(0)
+
+
+def test_camera_tiles_the_ceiling_image_fixed_to_the_world(tmp_path):
+    tex = ceilings.plaster(np.random.default_rng(1)).image_bgr
+    path = tmp_path / "ceiling.png"
+    cv2.imwrite(str(path), tex)
+    s = 0.001225
+    cam = CeilingCamera([], ceiling_image=path, ceiling_metres_per_pixel=s)
+    # texture pixel (j, i) is at world (j s, -i s): this pose puts it at image pixel (j, i)
+    frame = cam.capture((400 * s, -240 * s, 0.0))
+    assert np.abs(frame.astype(int) - tex[:480, :800]).max() <= 1
+    # one period further the same view (the texture repeats)
+    again = cam.capture((400 * s + 980 * s, -240 * s - 2 * 980 * s, 0.0))
+    assert np.abs(again.astype(int) - frame).max() <= 1
+
+
+def test_ceiling_image_errors_say_what_was_wrong(tmp_path):
+    bad = tmp_path / "not-an-image.png"
+    bad.write_text("hello")
+    with pytest.raises(ValueError, match="cannot be read"):
+        CeilingCamera([], ceiling_image=bad, ceiling_metres_per_pixel=0.001)
+    with pytest.raises(ValueError, match="needs ceiling_metres_per_pixel"):
+        CeilingCamera([], ceiling_image=np.zeros((20, 20, 3), np.uint8))
+    with pytest.raises(ValueError, match="needs a ceiling_image"):
+        CeilingCamera([], ceiling_metres_per_pixel=0.001)
+    with pytest.raises(ValueError, match="at least 8 x 8"):
+        CeilingCamera([], ceiling_image=np.zeros((4, 4, 3), np.uint8),
+                      ceiling_metres_per_pixel=0.001)
+
+
+@pytest.mark.parametrize("ceiling_grey, seam_grey", [(95.0, 200.0), (200.0, 60.0)])
+def test_cards_touching_seams_are_named(table, ceiling_grey, seam_grey):
+    # the issue's reproduction: seams of 12 mm through every card gave 0/36
+    g = (seam_grey,) * 3
+    seams = [Stripe(0.03, -0.5, 0.03, 0.5, 0.012, g), Stripe(-0.6, -0.02, 0.6, -0.02, 0.012, g)]
+    named = 0
+    for s in SYMBOLS:
+        cam = CeilingCamera([Landmark(s, 0, 0, 0.3)], distractors=seams,
+                            colours=SceneColours(ceiling_bgr=(ceiling_grey,) * 3))
+        obs = vision.observe(cam.capture(np.zeros(3)))
+        m = table.classify(obs[0]) if obs else None
+        named += m is not None and m.symbol == s
+    assert named == 36
+
+
+#: whole cards named per seeded sample of 12 views (clean, moderate) on each ceiling
+SAMPLE = 12
+
+
+@pytest.mark.parametrize("name", sorted(ceilings.GENERATORS))
+def test_cards_are_named_on_every_ceiling_and_nothing_else(table, name):
+    ceiling = ceilings.GENERATORS[name](np.random.default_rng(5))
+    for deg, seed in ((None, 7), (MODERATE, 8)):
+        s = ceilings.survey(ceiling, np.random.default_rng(seed), SAMPLE, degradation=deg,
+                            n_half=3, n_bare=3, table=table)
+        assert s.misnamed == 0 and s.half_named == 0 and s.bare_named == 0
+        assert s.named >= SAMPLE - (0 if deg is None else 1), (name, deg, s)
+        assert s.min_margin_m > 0.0
