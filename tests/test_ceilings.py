@@ -95,3 +95,56 @@ def test_cards_are_named_on_every_ceiling_and_nothing_else(table, name):
         assert s.misnamed == 0 and s.half_named == 0 and s.bare_named == 0
         assert s.named >= SAMPLE - (0 if deg is None else 1), (name, deg, s)
         assert s.min_margin_m > 0.0
+
+
+def _photo(tmp_path, ceiling, name="ceiling.png", half=True):
+    img = ceiling.image_bgr
+    if half:  # a photo at half the camera's resolution: 2.45 mm/px
+        img = cv2.resize(img, (img.shape[1] // 2, img.shape[0] // 2), interpolation=cv2.INTER_AREA)
+    path = tmp_path / name
+    cv2.imwrite(str(path), img)
+    return path
+
+
+def test_check_ceiling_reads_cards_on_a_photo(tmp_path, capsys):
+    from ceilnav.cli import main
+
+    path = _photo(tmp_path, ceilings.tile_grid(np.random.default_rng(0), dark_bars=True))
+    plot = tmp_path / "check.png"
+    rc = main(["check-ceiling", str(path), "--metres-per-pixel", "0.00245", "--views", "8",
+               "--symbols", "A5X", "--plot", str(plot)])
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "whole cards named 8/8 (100.0 %), misnamed 0" in out
+    assert "bare views with a detection 0/2" in out
+    assert "card-coloured share of the photo 0.00 %" in out
+    shown = cv2.imread(str(plot))
+    assert shown is not None and shown.shape[:2] == (490, 490)
+
+
+def test_check_ceiling_outlines_card_coloured_signs(tmp_path, capsys):
+    from ceilnav.cli import main
+
+    path = _photo(tmp_path, ceilings.signs(np.random.default_rng(1)))
+    plot = tmp_path / "signs.png"
+    rc = main(["check-ceiling", str(path), "--ceiling-height-m", "0.9", "--views", "4",
+               "--plot", str(plot)])
+    out = capsys.readouterr().out
+    share = float(out.split("card-coloured share of the photo ")[1].split(" %")[0])
+    assert share > 1.0 and rc in (0, 1)
+    shown = cv2.imread(str(plot)).astype(int)
+    # the outlines are drawn in red on the photo
+    assert np.count_nonzero((shown[..., 2] > 200) & (shown[..., 1] < 60) & (shown[..., 0] < 60))
+
+
+@pytest.mark.parametrize("content", [None, b"not an image"])
+def test_check_ceiling_bad_photo_is_one_line_and_status_2(tmp_path, capsys, content):
+    from ceilnav.cli import main
+
+    path = tmp_path / "photo.png"
+    if content is not None:
+        path.write_bytes(content)
+    rc = main(["check-ceiling", str(path)])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1
+    assert err.startswith("ceilnav check-ceiling: error: photo ")

@@ -1,0 +1,97 @@
+"""``ceilnav check-ceiling PHOTO``: will the cards be read on this ceiling?
+
+Before printing anything, photograph the ceiling (phone pointing straight up).
+The command lays every card at many poses on the photo (tiled under the
+package's camera, :class:`ceilnav.camera.CeilingCamera`), runs the vision and
+the recognition (:func:`ceilnav.ceilings.survey`), and reports the share named,
+any misnamed, false detections on the bare photo and the share of the photo
+that looks like a card's yellow or blue (outlined on ``--plot``).
+
+The photo's scale is ``--metres-per-pixel``, or follows from
+``--ceiling-height-m`` (the phone's distance below the ceiling) with a phone's
+usual main camera, a horizontal field of view of 66 deg.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from ._common import EXIT_OK, EXIT_SHORT, UserError, count_arg, float_arg, output_file, seed_arg
+
+__all__ = ["add_parser", "run", "PHONE_HFOV_DEG"]
+
+#: Horizontal field of view of a phone's main camera (a 26 mm equivalent lens), degrees.
+PHONE_HFOV_DEG = 66.0
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    """Register ``check-ceiling`` on the subparsers ``sub``."""
+    p = sub.add_parser("check-ceiling", help="will the cards be read on the ceiling in this photo?")
+    p.add_argument("photo", type=Path, help="a photo of the ceiling (PNG, JPEG, ...)")
+    scale = p.add_mutually_exclusive_group()
+    scale.add_argument("--metres-per-pixel", type=float_arg(0.0, 0.1, low_open=True),
+                       metavar="M", help="ceiling size of one photo pixel, metres")
+    scale.add_argument("--ceiling-height-m", type=float_arg(0.0, 50.0, low_open=True),
+                       metavar="H", help="distance of the phone below the ceiling, metres "
+                       f"(horizontal field of view {PHONE_HFOV_DEG:g} deg; 1.5 by default)")
+    p.add_argument("--symbols", default=None,
+                   help="the cards to try, e.g. 0123AB (all 36 by default)")
+    p.add_argument("--views", type=count_arg(1, 100000), default=72,
+                   help="views with a whole card (72)")
+    p.add_argument("--seed", type=seed_arg(), default=0, help="seed of the poses (0)")
+    p.add_argument("--plot", type=Path, default=None, metavar="OUT.png",
+                   help="write the photo with its card-coloured regions outlined")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """0 when every whole card is named and nothing is misnamed or named on the bare photo."""
+    import cv2
+    import numpy as np
+
+    from .. import ceilings
+    from ..landmarks import SYMBOLS
+
+    symbols = None
+    if args.symbols is not None:
+        bad = sorted(set(args.symbols) - set(SYMBOLS))
+        if bad or not args.symbols:
+            raise UserError(f"--symbols must be characters of {''.join(SYMBOLS)}, got "
+                            f"{args.symbols!r}")
+        symbols = args.symbols
+    plot = None if args.plot is None else output_file("--plot", args.plot, (".png",), ".png")
+    if not args.photo.is_file():
+        raise UserError(f"photo {str(args.photo)!r} is not a file")
+    photo = cv2.imread(str(args.photo), cv2.IMREAD_COLOR)
+    if photo is None:
+        raise UserError(f"photo {str(args.photo)!r} cannot be read as an image "
+                        "(expected a PNG, JPEG or other file OpenCV reads)")
+    if args.metres_per_pixel is not None:
+        mpp = args.metres_per_pixel
+    else:
+        height = 1.5 if args.ceiling_height_m is None else args.ceiling_height_m
+        mpp = 2.0 * height * math.tan(math.radians(PHONE_HFOV_DEG / 2)) / photo.shape[1]
+    try:
+        ceiling = ceilings.from_photo(photo, mpp, name=args.photo.name)
+        s = ceilings.survey(ceiling, np.random.default_rng(args.seed), args.views,
+                            symbols=symbols)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    coloured = float(np.count_nonzero(ceilings.card_coloured(photo))) / photo[..., 0].size
+    print(f"photo {args.photo.name}: {photo.shape[1]} x {photo.shape[0]} px at {mpp * 1e3:.3g} "
+          f"mm/px ({photo.shape[1] * mpp:.2f} x {photo.shape[0] * mpp:.2f} m)")
+    print(f"whole cards named {s.named}/{s.whole} ({100 * s.named_share:.1f} %), "
+          f"misnamed {s.misnamed}")
+    print(f"half-seen cards named {s.half_named}/{s.half}, "
+          f"bare views with a detection {s.bare_named}/{s.bare}")
+    print(f"card-coloured share of the photo {100 * coloured:.2f} %, "
+          f"smallest recognition margin {s.min_margin_m * 1e3:.1f} mm")
+    if plot is not None:
+        ceilings.write_check_plot(plot, photo, f"named {s.named}/{s.whole}, misnamed "
+                                  f"{s.misnamed}, false {s.bare_named}/{s.bare}")
+        print(f"plot written to {plot}")
+    ok = s.named == s.whole and s.misnamed == 0 and s.bare_named == 0 and s.half_named == 0
+    return EXIT_OK if ok else EXIT_SHORT
