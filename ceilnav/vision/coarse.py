@@ -1,0 +1,245 @@
+"""Coarse stage (Figure 8): colour detection, filtering and blob analysis on a 1/4-scale image."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..robot import RobotParams
+from .params import VisionParams
+
+
+@dataclass(frozen=True, eq=False)
+class _Candidate:
+    box_coarse: tuple[int, int, int, int]  # x, y, w, h in the coarse image of the region
+    blob_box: tuple[int, int, int, int]  # tight x, y, w, h of the blob, coarse
+    label_mask: np.ndarray  # uint8 0/255 of the blob inside box_coarse
+    ref_bgr: np.ndarray  # (3, 3): columns blue, yellow, ceiling
+    gain_plane: np.ndarray | None  # relative gain k0 + k1 c + k2 r (full-res pixels) or None
+    region_origin: tuple[int, int]  # full-res (col, row) of the coarse image's (0, 0)
+    touches_region: bool
+    gate_needed: bool  # another blob lies near: restrict the weights to this blob
+    noisy: bool  # sensor noise high enough to need the edge band
+    plausible_shape: bool
+    saturation_lo: int  # the saturation bound of the colour masks (0-255)
+    card_noise: float  # largest channel standard deviation of the card's yellow (coarse)
+
+
+def _fit_gain_plane(grey, ring, origin_px, f: int, min_change: float = 0.02):
+    """Relative illumination gain ``k0 + k1 c + k2 r`` around a card, or None if flat.
+
+    A least-squares plane through the brightness of the ceiling pixels in
+    ``ring`` (coarse image, pixel pitch ``f`` full-resolution pixels, pixel
+    (0, 0) at full-resolution ``origin_px``), normalised to mean 1 there; the
+    sums come from two image-moment calls. None when there are too few ring
+    pixels, they are saturated or dark, or the gain changes by less than
+    ``min_change`` across the box.
+    """
+    mr = cv2.moments(ring, True)
+    n = mr["m00"]
+    if n < 12:
+        return None
+    ml = cv2.moments(cv2.bitwise_and(grey, ring))
+    mean = ml["m00"] / n
+    if mean < 15.0 or mean > 245.0:
+        return None  # dark or saturated ceiling: its brightness says nothing about the gain
+    xm, ym = mr["m10"] / n, mr["m01"] / n
+    scc, srr, scr = mr["mu20"], mr["mu02"], mr["mu11"]
+    det = scc * srr - scr * scr
+    if det <= 1e-6 * max(scc * srr, 1.0):
+        return None  # the ring pixels are collinear: no plane
+    bc = (ml["m10"] - xm * ml["m00"]) / mean
+    br = (ml["m01"] - ym * ml["m00"]) / mean
+    k1 = (srr * bc - scr * br) / det / f  # per full-resolution pixel
+    k2 = (scc * br - scr * bc) / det / f
+    h, w = grey.shape
+    if (abs(k1) * w + abs(k2) * h) * f < min_change:
+        return None
+    c_m = origin_px[0] + f * xm
+    r_m = origin_px[1] + f * ym
+    return np.array([1.0 - k1 * c_m - k2 * r_m, k1, k2])
+
+
+def _hue_bounds(deg: tuple[float, float]) -> tuple[int, int]:
+    return int(math.floor(deg[0] / 2.0)), min(int(math.ceil(deg[1] / 2.0)), 180)
+
+
+def _saturation_bound(hsv: np.ndarray, vp: VisionParams) -> int:
+    """The adaptive saturation bound of :func:`_colour_masks`, 0-255."""
+    return max(int(round(vp.min_saturation * 255)), min(int(cv2.mean(hsv)[1]) + 38, 153))
+
+
+def _colour_masks(hsv: np.ndarray, vp: VisionParams, s_lo: int | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Blue and yellow masks by hue and saturation.
+
+    The saturation bound adapts to the scene: at least ``vp.min_saturation``
+    and at least 0.15 above the mean saturation of the image (mostly the
+    ceiling's, which a colour cast raises), but never above 0.6.
+    """
+    if s_lo is None:
+        s_lo = _saturation_bound(hsv, vp)
+    v_lo = int(round(vp.min_value * 255))
+    b0, b1 = _hue_bounds(vp.blue_hue_deg)
+    y0, y1 = _hue_bounds(vp.yellow_hue_deg)
+    blue = cv2.inRange(hsv, (b0, s_lo, v_lo), (b1, 255, 255))
+    yellow = cv2.inRange(hsv, (y0, s_lo, v_lo), (y1, 255, 255))
+    return blue, yellow
+
+
+_K3 = np.ones((3, 3), np.uint8)
+_K5 = np.ones((5, 5), np.uint8)
+_K9 = np.ones((9, 9), np.uint8)
+
+
+def _coarse(frame: np.ndarray, region, vp: VisionParams):
+    """Coarse image of a region, its colour masks and the card mask (blue | yellow)."""
+    x0, y0, x1, y1 = region
+    f = vp.coarse_factor
+    wc, hc = (x1 - x0) // f, (y1 - y0) // f
+    small = cv2.resize(frame[y0:y1, x0:x1], (wc, hc), interpolation=cv2.INTER_NEAREST)
+    hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
+    s_lo = _saturation_bound(hsv, vp)
+    blue, yellow = _colour_masks(hsv, vp, s_lo)
+    return small, hsv, blue, yellow, cv2.bitwise_or(blue, yellow), s_lo
+
+
+def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejected=False):
+    """Blob analysis on the coarse image of ``region``: landmark-like blobs.
+
+    The blobs are the external contours of blue | yellow, filled (so a glyph
+    separated from its background by mixed, grey-looking edge pixels stays
+    inside its card).
+    """
+    small, hsv, blue, yellow, card, s_lo = _coarse(frame, region, vp)
+    f = vp.coarse_factor
+    hc, wc = card.shape
+    contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    s_c = params.metres_per_pixel * f
+    min_full = (vp.card_side_m[0] / s_c) ** 2
+    max_full = (vp.card_side_m[1] / s_c) ** 2 * 2.0  # the largest card at any angle
+    min_partial = 0.08 * min_full
+    out, rejected = [], []
+    boxes = [cv2.boundingRect(cnt) for cnt in contours]
+    for i, cnt in enumerate(contours):
+        x, y, w, h = boxes[i]
+        if w * h < min_partial:
+            continue
+        # the blob's pixels, in its box with a 3-pixel frame for the rim and the ring
+        xa, ya = max(x - 3, 0), max(y - 3, 0)
+        xb, yb = min(x + w + 3, wc), min(y + h + 3, hc)
+        lab = np.zeros((yb - ya, xb - xa), np.uint8)
+        cv2.drawContours(lab, [cnt], 0, 255, -1, offset=(-xa, -ya))
+        area = cv2.countNonZero(lab)
+        reason = None
+        if area < min_partial or area > max_full:
+            reason = "area"
+        else:
+            bl = cv2.bitwise_and(blue[ya:yb, xa:xb], lab)
+            yl = cv2.bitwise_and(yellow[ya:yb, xa:xb], lab)
+            nb, ny = cv2.countNonZero(bl), cv2.countNonZero(yl)
+            if nb == 0 or ny == 0:
+                reason = "one colour"
+            elif not vp.blue_fraction[0] <= nb / (nb + ny) <= vp.blue_fraction[1]:
+                reason = "blue fraction"
+            else:
+                # the rim: the blob's outline pixels (the contour, all points)
+                rim = cnt[:, 0, :]
+                n_blue_rim = int(np.count_nonzero(blue[rim[:, 1], rim[:, 0]]))
+                if n_blue_rim > vp.max_blue_on_rim * len(rim):
+                    reason = "blue on rim"
+        if reason is not None:
+            if keep_rejected:
+                rejected.append(((x, y, w, h), reason))
+            continue
+        touches = x == 0 or y == 0 or x + w == wc or y + h == hc
+        gate_needed = any(
+            bx < xb + 1 and xa - 1 < bx + bw and by < yb + 1 and ya - 1 < by + bh
+            for j, (bx, by, bw, bh) in enumerate(boxes)
+            if j != i
+        )
+        plausible = min_full <= area <= max_full  # the outline is checked at full resolution
+        # reference colours: blue and yellow of the blob, the ceiling ring around it
+        ssub = small[ya:yb, xa:xb]
+        # the ceiling ring: the box's 3-pixel frame around the blob, minus the blob's
+        # immediate neighbours (mixed edge colours) and anything coloured
+        ring = cv2.bitwise_not(cv2.bitwise_or(cv2.dilate(lab, _K3), card[ya:yb, xa:xb]))
+        ring = _ceiling_ring(ssub, ring)
+        n_ring = cv2.countNonZero(ring)
+        ref_b = cv2.mean(ssub, bl)[:3]
+        ref_y, sd_y = cv2.meanStdDev(ssub, mask=yl)
+        ref_y = ref_y.ravel().tolist()
+        inner_y = cv2.erode(yl, _K3)
+        if cv2.countNonZero(inner_y) >= 8:
+            sd_y = cv2.meanStdDev(ssub, mask=inner_y)[1]
+        card_noise = float(sd_y.max())
+        spread = math.inf
+        if n_ring >= 3:
+            mean_c, sd_c = cv2.meanStdDev(ssub, mask=ring)
+            ref_c = mean_c.ravel().tolist()
+            spread = max(sd_c.ravel().tolist())
+        else:
+            ref_c = [max(ref_y)] * 3
+        # the ring's spread (noise, texture, illumination) against the ramp's noise floor
+        contrast = max(abs(a - b) for a, b in zip(ref_y, ref_c, strict=True))
+        noisy = spread > 0.08 * vp.ramp * contrast
+        refs = np.array([ref_b, ref_y, ref_c], dtype=float).T
+        # illumination: a gain plane fitted to the ceiling ring (when the ring is not
+        # flat); the references are brought to the ring's mean gain (blue and yellow
+        # measured near the blob centre)
+        ox, oy = region[0] + xa * f, region[1] + ya * f  # full-res pixel of ssub[0, 0]
+        gain_plane = None
+        n_inner = cv2.countNonZero(inner_y)
+        if n_inner >= 12 and card_noise > 1.0:
+            # the card's own yellow field is one colour: its brightness is the illumination,
+            # whatever the ceiling around it (a vent, a lamp, a bar) looks like
+            grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
+            gain_plane = _fit_gain_plane(grey, inner_y, (ox, oy), f)
+        elif n_ring >= 12 and spread > 1.0:
+            grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
+            gain_plane = _fit_gain_plane(grey, ring, (ox, oy), f)
+        if gain_plane is not None:
+            cx, cy = region[0] + f * (x + 0.5 * w), region[1] + f * (y + 0.5 * h)
+            g = gain_plane[0] + gain_plane[1] * cx + gain_plane[2] * cy
+            refs[:, :2] /= min(max(g, 0.2), 5.0)
+        out.append(
+            _Candidate(
+                box_coarse=(xa, ya, xb - xa, yb - ya),
+                blob_box=(x, y, w, h),
+                label_mask=lab,
+                ref_bgr=refs,
+                gain_plane=gain_plane,
+                region_origin=(region[0], region[1]),
+                touches_region=touches,
+                gate_needed=gate_needed,
+                noisy=noisy,
+                plausible_shape=plausible,
+                saturation_lo=s_lo,
+                card_noise=card_noise,
+            )
+        )
+    if keep_rejected:
+        return out, rejected, (small, hsv, blue, yellow, card)
+    return out
+
+
+def _ceiling_ring(ssub: np.ndarray, ring: np.ndarray) -> np.ndarray:
+    """The ring pixels that show the ceiling itself, not a bar, seam, lamp or stain crossing it.
+
+    Pixels whose grey level is more than 20 % (+ 8 levels) from the ring's
+    median are dropped, so a T-bar, a seam or a light panel touching the card
+    neither sets the ceiling's reference colour nor tilts the gain plane; an
+    illumination gradient (a few per cent across a card) stays in.
+    """
+    grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
+    vals = grey[ring > 0]
+    if vals.size < 8:
+        return ring
+    med = float(np.median(vals))
+    tol = 0.2 * med + 8.0
+    near = cv2.inRange(grey, max(med - tol, 0.0), min(med + tol, 255.0))
+    kept = cv2.bitwise_and(ring, near)
+    return kept if cv2.countNonZero(kept) >= max(8, vals.size // 4) else ring

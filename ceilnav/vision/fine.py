@@ -1,0 +1,340 @@
+"""Fine stage: soft weights, sub-pixel centroids and half-plane moments at full resolution."""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from ..features import HalfPlaneSums
+from ..robot import RobotParams
+from .coarse import _K3, _K5, _K9, _Candidate, _colour_masks
+from .params import Observation, VisionParams
+
+
+def _unmix_matrix(ref_bgr: np.ndarray, ramp: float) -> np.ndarray | None:
+    """3x4 affine map from BGR to soft weights (0-255) of blue, yellow and the whole card.
+
+    Each pixel is modelled as the ceiling colour C plus fractions a, b of the
+    differences (blue - C) and (yellow - C), i.e. a mixture whose fractions sum
+    to one; (a, b) is the least-squares solution. (A free-gain model, fractions
+    not summing to one, is ill-conditioned: blue and yellow are complementary,
+    their mixture is grey like the ceiling; the gain is removed beforehand.)
+    The fractions are then mapped from ``[ramp, 1 - ramp]`` to 0-255. None if
+    the colours are too close to tell apart.
+    """
+    (b0, y0, c0), (b1, y1, c1), (b2, y2, c2) = ref_bgr.tolist()
+    u = (b0 - c0, b1 - c1, b2 - c2)  # blue - ceiling
+    v = (y0 - c0, y1 - c1, y2 - c2)  # yellow - ceiling
+    uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
+    vv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+    uv = u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+    det = uu * vv - uv * uv
+    # well conditioned: both colours differ from the ceiling and from each other
+    if min(uu, vv) < 100.0 or det < (0.05 * max(uu, vv)) ** 2:
+        return None
+    gain = 255.0 / (1.0 - 2.0 * ramp)
+    off = gain * ramp
+    # rows of the pseudo-inverse (written out: this runs once per card and frame)
+    pa0 = gain * (vv * u[0] - uv * v[0]) / det
+    pa1 = gain * (vv * u[1] - uv * v[1]) / det
+    pa2 = gain * (vv * u[2] - uv * v[2]) / det
+    pb0 = gain * (uu * v[0] - uv * u[0]) / det
+    pb1 = gain * (uu * v[1] - uv * u[1]) / det
+    pb2 = gain * (uu * v[2] - uv * u[2]) / det
+    oa = -sum((pa0 * c0, pa1 * c1, pa2 * c2)) - off
+    ob = -sum((pb0 * c0, pb1 * c1, pb2 * c2)) - off
+    # card = blue + yellow fractions
+    return np.array(
+        [
+            [pa0, pa1, pa2, oa],
+            [pb0, pb1, pb2, ob],
+            [pa0 + pb0, pa1 + pb1, pa2 + pb2, oa + ob + off],
+        ],
+        np.float32,
+    )
+
+
+def _flatten_gain(roi: np.ndarray, cand: _Candidate, c0: int, r0: int, f: int) -> np.ndarray:
+    """Divide a box of the frame by the fitted relative illumination gain (a plane).
+
+    The inverse gain is sampled on a coarse grid and bilinearly up-sampled, which
+    reproduces a plane exactly.
+    """
+    h, w = roi.shape[:2]
+    k = cand.gain_plane
+    hs, ws = -(-h // f) + 1, -(-w // f) + 1
+    cols = c0 - 0.5 + f * (np.arange(ws) + 0.5)
+    rows = r0 - 0.5 + f * (np.arange(hs) + 0.5)
+    g = k[0] + k[1] * cols[None, :] + k[2] * rows[:, None]
+    inv = np.clip(np.rint(128.0 / np.maximum(g, 0.2)), 0, 255).astype(np.uint8)
+    inv3 = cv2.merge([inv, inv, inv])
+    full = cv2.resize(inv3, (ws * f, hs * f), interpolation=cv2.INTER_LINEAR)[:h, :w]
+    return cv2.multiply(roi, full, scale=1.0 / 128.0)
+
+
+def _half_plane_mask(shape, origin_px, direction, lo=(0, 0)) -> np.ndarray:
+    """Anti-aliased 0-255 mask of the half-plane ``(p - origin) . direction > 0``.
+
+    ``shape`` is (h, w) or (h, w, channels); the mask has that shape.
+    """
+    h, w = shape[:2]
+    big = 2.0 * (h + w)
+    ox, oy = float(origin_px[0]) - lo[0], float(origin_px[1]) - lo[1]
+    dx, dy = float(direction[0]) * big, float(direction[1]) * big
+    nx, ny = -dy, dx
+    # corners in 1/16 pixel (fixed point with 4 fractional bits), truncated like astype(int32)
+    poly = np.array(
+        [
+            [int((ox + nx) * 16.0), int((oy + ny) * 16.0)],
+            [int((ox - nx) * 16.0), int((oy - ny) * 16.0)],
+            [int((ox - nx + dx) * 16.0), int((oy - ny + dy) * 16.0)],
+            [int((ox + nx + dx) * 16.0), int((oy + ny + dy) * 16.0)],
+        ],
+        np.int32,
+    )
+    mask = np.zeros(shape, np.uint8)
+    cv2.fillConvexPoly(mask, poly, (255, 255, 255), cv2.LINE_AA, 4)
+    return mask
+
+
+#: Pixel indices 0, 1, 2, ... as floats (read-only), sliced for the moments of a box.
+_INDEX = np.arange(4096, dtype=float)
+_INDEX.setflags(write=False)
+#: Rows 1 and c: one product with a box's column sums gives the zeroth and first moments.
+_ONES_INDEX = np.stack([np.ones_like(_INDEX), _INDEX])
+_ONES_INDEX.setflags(write=False)
+
+
+def _index(lo: int, hi: int) -> np.ndarray:
+    """``[lo, ..., hi - 1]`` as floats."""
+    return _INDEX[lo:hi] if hi <= _INDEX.size else np.arange(lo, hi, dtype=float)
+
+
+def _index_rows(lo: int, hi: int) -> np.ndarray:
+    """``[[1, ...], [lo, ..., hi - 1]]`` as a (2, hi - lo) float array."""
+    if hi <= _INDEX.size:
+        return _ONES_INDEX[:, lo:hi]
+    return np.stack([np.ones(hi - lo), np.arange(lo, hi, dtype=float)])
+
+
+def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: int = 1
+                 ) -> np.ndarray:
+    """0/255 mask of the pixels of ``roi`` that may carry card weight.
+
+    The card's region is its blue and yellow pixels grown by 2 px, holes
+    filled. Within 2 px of that region's outline a pixel must also be a
+    mixture of the card's blue, yellow and the ceiling: its distance from the
+    plane through those three colours under ``10 + 3 x`` the noise of the
+    card's own yellow (grey levels, divided by the side ``smooth`` of the box
+    filter the box went through; the ceiling's texture does not count),
+    its blue fraction a within +-0.15 (a card's rim is yellow: the designs
+    keep 7 mm of yellow around the ink; a dark pit or bar looks like ink, a
+    bright bar or lamp like "negative ink"), its yellow fraction b at least
+    -0.15 and a + b at most 1.12. A bar, seam, lamp or dark
+    fixture touching the card fails one or the other, so it adds no weight to
+    the card and does not bend its outline.
+    """
+    blue, yellow = _colour_masks(cv2.cvtColor(roi, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo)
+    colour = cv2.bitwise_or(blue, yellow)
+    near = cv2.dilate(colour, _K5)
+    contours, _ = cv2.findContours(near, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    gate = np.zeros_like(near)
+    cv2.drawContours(gate, contours, -1, 255, -1)
+    refs = cand.ref_bgr
+    u, v = refs[:, 0] - refs[:, 2], refs[:, 1] - refs[:, 2]
+    normal = np.cross(u, v)
+    norm = float(np.linalg.norm(normal))
+    if norm < 1e-9:
+        return gate
+    k = 4.0  # residual grey levels -> mask units
+    normal *= k / norm
+    # the blue + yellow fraction a + b of the least-squares mixture (pseudo-inverse rows)
+    pinv = np.linalg.pinv(np.stack([u, v], axis=1))
+    c = refs[:, 2]
+    rows = np.array([[*normal, 128.0 - float(normal @ c)]]
+                    + [[*(100.0 * p), 128.0 - 100.0 * float(p @ c)]
+                       for p in (pinv[0], pinv[1], pinv[0] + pinv[1])], np.float32)
+    check = cv2.transform(roi, rows)
+    tol = k * (10.0 + 3.0 * cand.card_noise / smooth)  # the box filter divides the noise
+    # on the plane of the three colours, with fractions |a| <= 0.15 (no ink at the rim),
+    # b >= -0.15 and a + b <= 1.12
+    ok = cv2.inRange(check, (max(128.0 - tol, 0.0), 113.0, 113.0, 0.0),
+                     (min(128.0 + tol, 255.0), 143.0, 255.0, 240.0))
+    # the card's interior (more than 2 px inside its colours) is kept as it is: uneven light
+    # moves its colours off the plane, but only its rim can meet something else
+    return cv2.bitwise_and(gate, cv2.bitwise_or(ok, cv2.erode(gate, _K9)))
+
+
+def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, weights_out=None):
+    """Sub-pixel F, B and the half-plane moments of one candidate, at full resolution.
+
+    The pixel moments are mapped to robot-frame metres with eq. (2) and split
+    by the bisector of F and B for the feature points of eqs. (6)-(8).
+    None if the card's colours cannot be unmixed, a colour has (almost) no weight,
+    or F and B coincide.
+    """
+    f = vp.coarse_factor
+    hf, wf = frame.shape[:2]
+    xa, ya, wa, ha = cand.box_coarse
+    ox, oy = cand.region_origin
+    m = vp.box_margin_px
+    # full-resolution box of the blob's coarse pixels plus a margin
+    bx, by, bw, bh = cand.blob_box
+    c0 = max(ox + bx * f - m, 0)
+    r0 = max(oy + by * f - m, 0)
+    c1 = min(ox + (bx + bw) * f + m, wf)
+    r1 = min(oy + (by + bh) * f + m, hf)
+    unmix = _unmix_matrix(cand.ref_bgr, vp.ramp)
+    if unmix is None:
+        return None
+    roi = frame[r0:r1, c0:c1]
+    if cand.gain_plane is not None:
+        roi = _flatten_gain(roi, cand, c0, r0, f)
+    else:
+        roi = roi.copy()  # contiguous: cv2.transform runs faster on it than on the frame's view
+    smooth = max(vp.smooth_px, vp.noisy_smooth_px) if cand.noisy else vp.smooth_px
+    if smooth > 1:
+        # a linear, symmetric filter moves no centroid but divides the noise
+        roi = cv2.blur(roi, (smooth, smooth))
+    weights = cv2.transform(roi, unmix)
+    # the card's own evidence: only pixels within 2 px of blue or yellow ones (holes filled)
+    # carry weight, so a seam, bar or dark fixture touching the card adds nothing to it
+    weights = cv2.bitwise_and(weights, weights, mask=_colour_gate(roi, cand, vp, smooth))
+    if cand.gate_needed:
+        # gate: the blob (dilated by one coarse pixel), at full resolution
+        gate_full = cv2.resize(
+            cv2.dilate(cand.label_mask, _K3), (wa * f, ha * f), interpolation=cv2.INTER_NEAREST
+        )
+        gate = np.zeros((r1 - r0, c1 - c0), np.uint8)
+        gx, gy = ox + xa * f - c0, oy + ya * f - r0
+        sx0, sy0 = max(-gx, 0), max(-gy, 0)
+        sx1 = min(wa * f, gate.shape[1] - gx)
+        sy1 = min(ha * f, gate.shape[0] - gy)
+        gate[gy + sy0 : gy + sy1, gx + sx0 : gx + sx1] = gate_full[sy0:sy1, sx0:sx1]
+        weights = cv2.bitwise_and(weights, weights, mask=gate)
+    if cand.noisy:
+        # soft weights only within 2 px of each colour's 50 % contour: no noise far from edges
+        band = cv2.dilate(cv2.threshold(weights, 127, 255, cv2.THRESH_BINARY)[1], _K5)
+        weights = cv2.bitwise_and(weights, band)
+    # blue, yellow, card (blue + yellow); splitting into given planes is faster than into new ones
+    planes = np.empty((3,) + weights.shape[:2], np.uint8)
+    wb, wy, wc = cv2.split(weights, [planes[0], planes[1], planes[2]])
+    cols = _index_rows(c0, c1)
+    rows = _index(r0, r1)
+    # zeroth and column moments of blue and yellow from one reduction of the 3 channels
+    (bm, ym, _), (bc, yc, _) = (
+        cols @ cv2.reduce(weights, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]
+    ).tolist()
+    bm, ym, bc, yc = bm / 255.0, ym / 255.0, bc / 255.0, yc / 255.0
+    # row moments of blue and yellow from one reduction of the two stacked planes
+    hh, ww = wb.shape
+    row_sums = cv2.reduce(planes[:2].reshape(2 * hh, ww), 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)
+    br, yr = (row_sums.reshape(2, hh) @ rows).tolist()
+    br, yr = br / 255.0, yr / 255.0
+    if bm < 4.0 or ym < 4.0:
+        return None
+    fc, fr, bc_px, br_px = bc / bm, br / bm, yc / ym, yr / ym
+    dc, dr = bc_px - fc, br_px - fr
+    norm = math.hypot(dc, dr)
+    if norm < 1e-6:
+        return None
+    half = _half_plane_mask(
+        wb.shape, (0.5 * (fc + bc_px), 0.5 * (fr + br_px)), (dc / norm, dr / norm), lo=(c0, r0)
+    )
+    # blue and yellow times the half-plane, stacked: one reduction gives both row moments
+    prod = np.empty((2 * hh, ww), np.uint8)
+    pb = cv2.multiply(wb, half, prod[:hh], 1.0 / 255.0)
+    py = cv2.multiply(wy, half, prod[hh:], 1.0 / 255.0)
+    row_sums = cv2.reduce(prod, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)
+    bpr, ypr = (row_sums.reshape(2, hh) @ rows).tolist()
+    bpm, bpc = (cols @ cv2.reduce(pb, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]).tolist()
+    ypm, ypc = (cols @ cv2.reduce(py, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]).tolist()
+    bpm, bpc, bpr = bpm / 255.0, bpc / 255.0, bpr / 255.0
+    ypm, ypc, ypr = ypm / 255.0, ypc / 255.0, ypr / 255.0
+    if weights_out is not None:
+        weights_out.append(((r0, r1, c0, c1), wb, wy))
+
+    s = params.metres_per_pixel
+    oc, orow = params.origin_col_px, params.origin_row_px
+
+    # first moments in the robot frame (eq. 2), one row each: blue, yellow, blue u > 0, yellow u > 0
+    firsts = np.array(
+        [
+            [s * (mc - oc * mass), s * (orow * mass - mr)]
+            for mass, mc, mr in ((bm, bc, br), (ym, yc, yr), (bpm, bpc, bpr), (ypm, ypc, ypr))
+        ]
+    )
+    sums = HalfPlaneSums(
+        blue_mass=bm,
+        yellow_mass=ym,
+        blue_first=firsts[0],
+        yellow_first=firsts[1],
+        blue_pos_mass=bpm,
+        yellow_pos_mass=ypm,
+        blue_pos_first=firsts[2],
+        yellow_pos_first=firsts[3],
+    )
+    # contact with the image border: card weight on the frame's outermost pixels
+    touches = bool(
+        (r0 == 0 and wc[0].max() > 64)
+        or (r1 == hf and wc[-1].max() > 64)
+        or (c0 == 0 and wc[:, 0].max() > 64)
+        or (c1 == wf and wc[:, -1].max() > 64)
+    )
+    # outline of the card at full resolution: convex and rectangular when seen whole; under
+    # noise, the 50 % contour of the smoothed card weight (no specks on the rim) and its area
+    k = vp.outline_smooth_px
+    clean_outline = cand.noisy and k > 1
+    card = cv2.threshold(cv2.blur(wc, (k, k)) if clean_outline else wc, 127, 255,
+                         cv2.THRESH_BINARY)[1]
+    if clean_outline:
+        # a rim nibbled by what touches the card (specks, a bar's edge) is closed again; a
+        # notch wider than 4 px, as an occluder leaves, still shows
+        card = cv2.morphologyEx(card, cv2.MORPH_CLOSE, _K5)
+    contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    solidity = rect_fill = edge_share = 0.0
+    if contours:
+        cnt = contours[0] if len(contours) == 1 else max(contours, key=cv2.contourArea)
+        half_perimeter = 0.5 * cv2.arcLength(cnt, True)
+        hull_pts = cv2.convexHull(cnt)
+        hull = cv2.contourArea(hull_pts) + half_perimeter
+        rect = cv2.minAreaRect(hull_pts)  # the rectangle of the hull is the same
+        (_, (rw, rh), _) = rect
+        area = float(cv2.countNonZero(card)) if clean_outline else bm + ym
+        solidity = min(area / max(hull, 1.0), 1.0)
+        rect_fill = min(area / max((rw + 1.0) * (rh + 1.0), 1.0), 1.0)
+        edge_share = _straight_edge_share(cnt, rect, vp.edge_tolerance_px)
+    # whole: a convex, rectangular outline, or one whose points lie on four straight edges
+    # (what touches the card may nibble its rim by a pixel or two; a notch cannot hide)
+    whole = (solidity >= vp.min_solidity and rect_fill >= vp.min_rect_fill) or (
+        edge_share >= vp.min_edge_share and solidity >= vp.min_solidity - 0.03)
+    return Observation(
+        F=sums.blue_first / bm,
+        B=sums.yellow_first / ym,
+        F_px=np.array([fc, fr]),
+        B_px=np.array([bc_px, br_px]),
+        n_blue=int(round(bm)),
+        n_yellow=int(round(ym)),
+        complete=bool(cand.plausible_shape and whole and not touches),
+        touches_border=touches,
+        box_px=(c0, r0, c1, r1),
+        sums=sums,
+        area_px=int(round(bm + ym)),
+        solidity=solidity,
+        rect_fill=rect_fill,
+        edge_share=edge_share,
+    )
+
+
+def _straight_edge_share(contour: np.ndarray, rect, tol_px: float) -> float:
+    """Share of the contour's points within ``tol_px`` of the sides of ``rect`` (minAreaRect)."""
+    (cx, cy), (rw, rh), angle_deg = rect
+    pts = contour.reshape(-1, 2).astype(float) - (cx, cy)
+    a = math.radians(angle_deg)
+    ca, sa = math.cos(a), math.sin(a)
+    x = np.abs(pts[:, 0] * ca + pts[:, 1] * sa)
+    y = np.abs(-pts[:, 0] * sa + pts[:, 1] * ca)
+    d = np.minimum(np.abs(x - 0.5 * rw), np.abs(y - 0.5 * rh))
+    return float(np.count_nonzero(d <= tol_px)) / max(len(pts), 1)

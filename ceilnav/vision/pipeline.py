@@ -1,0 +1,293 @@
+"""The pipeline: observe a frame, track boxes between frames, show the stages."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from ..features import feature_points, landmark_to_robot
+from ..frames import robot_to_pixel
+from ..robot import RobotParams
+from .coarse import _Candidate, _candidates
+from .fine import _measure
+from .params import _DEFAULT_ROBOT, _DEFAULT_VISION, Observation, VisionParams, validate_frame
+
+__all__ = ["observe", "Tracker", "stages"]
+
+
+def _merge_regions(regions):
+    regions = [list(r) for r in regions]
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(regions)):
+            for j in range(i + 1, len(regions)):
+                a, b = regions[i], regions[j]
+                if a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]:
+                    regions[i] = [
+                        min(a[0], b[0]),
+                        min(a[1], b[1]),
+                        max(a[2], b[2]),
+                        max(a[3], b[3]),
+                    ]
+                    del regions[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    return [tuple(r) for r in regions]
+
+
+def _track_regions(prior_boxes, shape, vp: VisionParams):
+    h, w = shape
+    f = vp.coarse_factor
+    m = vp.track_margin_px
+    regions = []
+    for box in prior_boxes:
+        try:
+            c0, r0, c1, r1 = (int(round(float(v))) for v in box)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"prior box must be (col0, row0, col1, row1), got {box!r}") from exc
+        if not (c0 < c1 and r0 < r1):
+            raise ValueError(f"prior box must have col0 < col1 and row0 < row1, got {box!r}")
+        c0, r0 = max(c0 - m, 0), max(r0 - m, 0)
+        c1, r1 = min(c1 + m, w), min(r1 + m, h)
+        # align to the coarse grid so that coarse pixels sample the same columns and rows
+        c0, r0 = c0 - c0 % f, r0 - r0 % f
+        c1, r1 = min(c1 + (-c1) % f, w), min(r1 + (-r1) % f, h)
+        if c1 - c0 >= 2 * f and r1 - r0 >= 2 * f:
+            regions.append((c0, r0, c1, r1))
+    return _merge_regions(regions)
+
+
+def observe(
+    frame,
+    params: RobotParams = _DEFAULT_ROBOT,
+    *,
+    vision: VisionParams | None = None,
+    prior_boxes=None,
+) -> list[Observation]:
+    """Detect and measure the landmark cards in one camera frame.
+
+    Parameters
+    ----------
+    frame : numpy.ndarray
+        uint8 BGR image of shape ``(params.image_height_px, params.image_width_px, 3)``.
+    params : RobotParams, optional
+        Camera geometry (eq. 2): image size, robot origin pixel, metres per pixel.
+    vision : VisionParams, optional
+        Pipeline thresholds; ``VisionParams()`` by default.
+    prior_boxes : sequence of (col0, row0, col1, row1), optional
+        Boxes of the cards in the previous frame (``Observation.box_px``). Only
+        these neighbourhoods (plus ``vision.track_margin_px``) are searched; if a
+        card reaches the edge of its search region the whole frame is searched.
+        An empty sequence searches the whole frame.
+
+    Returns
+    -------
+    list of Observation
+        One per landmark-like blob, sorted by distance of the landmark origin
+        from the robot origin; ``[]`` when there is none.
+
+    Raises
+    ------
+    ValueError
+        If the frame is not a uint8 BGR image of the camera's size, or a prior box
+        is malformed.
+
+    References
+    ----------
+    Shih & Ku (2016), Figure 8, eqs. (2), (6)-(8).
+    """
+    validate_frame(frame, params)
+    vp = vision if vision is not None else _DEFAULT_VISION
+    h, w = frame.shape[:2]
+    full = (0, 0, w - w % vp.coarse_factor, h - h % vp.coarse_factor)
+    cands = None
+    if prior_boxes is not None and len(prior_boxes) > 0:
+        cands = []
+        for region in _track_regions(prior_boxes, (h, w), vp):
+            found = _candidates(frame, region, params, vp)
+            at_edge = [
+                c
+                for c in found
+                if c.touches_region
+                and _touches_inner_edge(c, region, (h, w), vp)
+            ]
+            if at_edge or not found:
+                cands = None
+                break
+            cands.extend(found)
+    if cands is None:
+        cands = _candidates(frame, full, params, vp)
+    obs = [o for o in (_measure(frame, c, params, vp) for c in cands) if o is not None]
+    if len(obs) > 1:
+        obs.sort(key=lambda o: float(np.hypot(*o.origin_robot)))
+    return obs
+
+
+def _touches_inner_edge(c: _Candidate, region, shape, vp: VisionParams) -> bool:
+    """True if a candidate touches an edge of its search region that is not the frame edge."""
+    f = vp.coarse_factor
+    x0, y0, x1, y1 = region
+    h, w = shape
+    xa, ya, wa, ha = c.box_coarse
+    wc, hc = (x1 - x0) // f, (y1 - y0) // f
+    return bool(
+        (xa == 0 and x0 > 0)
+        or (ya == 0 and y0 > 0)
+        or (xa + wa >= wc and x1 < w - f)
+        or (ya + ha >= hc and y1 < h - f)
+    )
+
+
+class Tracker:
+    """Carry the cards' boxes from frame to frame (the paper's tracking stage).
+
+    Parameters
+    ----------
+    params : RobotParams, optional
+        Camera geometry.
+    vision : VisionParams, optional
+        Pipeline thresholds.
+    redetect_every : int, optional
+        Search the whole frame every this many frames (7: once a second at the
+        paper's 7 frames/s) so that cards entering the view are picked up.
+
+    Examples
+    --------
+    >>> tracker = Tracker()
+    >>> # for frame in frames: observations = tracker.update(frame)
+    """
+
+    def __init__(
+        self,
+        params: RobotParams = _DEFAULT_ROBOT,
+        vision: VisionParams | None = None,
+        redetect_every: int = 7,
+    ) -> None:
+        if not (isinstance(redetect_every, int) and redetect_every >= 1):
+            raise ValueError(f"redetect_every must be an int >= 1, got {redetect_every!r}")
+        self.params = params
+        self.vision = vision if vision is not None else _DEFAULT_VISION
+        self.redetect_every = redetect_every
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the tracked boxes."""
+        self.boxes: list[tuple[int, int, int, int]] = []
+        self.frame_index = 0
+
+    def update(self, frame) -> list[Observation]:
+        """Observe one frame, searching near the previous boxes when there are any.
+
+        Parameters
+        ----------
+        frame : numpy.ndarray
+            uint8 BGR camera frame.
+
+        Returns
+        -------
+        list of Observation
+            As :func:`observe`.
+        """
+        full = not self.boxes or self.frame_index % self.redetect_every == 0
+        obs = observe(
+            frame, self.params, vision=self.vision, prior_boxes=None if full else self.boxes
+        )
+        self.boxes = [o.box_px for o in obs]
+        self.frame_index += 1
+        return obs
+
+
+def stages(
+    frame, params: RobotParams = _DEFAULT_ROBOT, vision: VisionParams | None = None
+) -> dict[str, np.ndarray]:
+    """The intermediate images of the pipeline, for display (Figure 8).
+
+    Parameters
+    ----------
+    frame : numpy.ndarray
+        uint8 BGR camera frame.
+    params : RobotParams, optional
+        Camera geometry.
+    vision : VisionParams, optional
+        Pipeline thresholds.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        In pipeline order: ``"input"`` (BGR), ``"hsv"`` (the coarse HSV image
+        shown as BGR of its channels H, S, V), ``"equalised"`` (BGR with V
+        equalised inside each card box), ``"blue"`` and ``"yellow"`` (coarse
+        colour masks), ``"filtered"`` (coarse blobs: filled external contours),
+        ``"blobs"`` (BGR with accepted boxes in green and rejected blobs in red),
+        ``"weights_blue"`` and ``"weights_yellow"`` (full-resolution soft weights,
+        0-255) and ``"tracking"`` (BGR with F, B, the u-axis and the feature
+        points drawn).
+
+    Raises
+    ------
+    ValueError
+        As :func:`validate_frame`.
+    """
+    validate_frame(frame, params)
+    vp = vision if vision is not None else _DEFAULT_VISION
+    h, w = frame.shape[:2]
+    f = vp.coarse_factor
+    full = (0, 0, w - w % f, h - h % f)
+    cands, rejected, (_, hsv, blue, yellow, card) = _candidates(
+        frame, full, params, vp, keep_rejected=True
+    )
+    contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    filled = np.zeros_like(card)
+    cv2.drawContours(filled, contours, -1, 255, -1)
+    weights = []
+    obs = [o for o in (_measure(frame, c, params, vp, weights) for c in cands) if o is not None]
+    equalised = frame.copy()
+    wb_full = np.zeros((h, w), np.uint8)
+    wy_full = np.zeros((h, w), np.uint8)
+    for (r0, r1, c0, c1), wb, wy in weights:
+        box_hsv = cv2.cvtColor(frame[r0:r1, c0:c1], cv2.COLOR_BGR2HSV)
+        box_hsv[:, :, 2] = cv2.equalizeHist(np.ascontiguousarray(box_hsv[:, :, 2]))
+        equalised[r0:r1, c0:c1] = cv2.cvtColor(box_hsv, cv2.COLOR_HSV2BGR)
+        wb_full[r0:r1, c0:c1] = np.maximum(wb_full[r0:r1, c0:c1], wb)
+        wy_full[r0:r1, c0:c1] = np.maximum(wy_full[r0:r1, c0:c1], wy)
+    blobs = frame.copy()
+    for (x, y, bw, bh), reason in rejected:
+        p0, p1 = (x * f, y * f), ((x + bw) * f, (y + bh) * f)
+        cv2.rectangle(blobs, p0, p1, (0, 0, 255), 2)
+        cv2.putText(blobs, reason, (p0[0], max(p0[1] - 4, 12)), 0, 0.45, (0, 0, 255), 1)
+    tracking = frame.copy()
+    for o in obs:
+        c0, r0, c1, r1 = o.box_px
+        colour = (0, 200, 0) if o.complete else (0, 140, 255)
+        cv2.rectangle(blobs, (c0, r0), (c1, r1), colour, 2)
+        cv2.rectangle(tracking, (c0, r0), (c1, r1), colour, 1)
+        fpx, bpx = o.F_px, o.B_px
+        cv2.arrowedLine(tracking, _ipt(fpx), _ipt(bpx), (0, 0, 255), 2, cv2.LINE_AA, 0, 0.3)
+        cv2.circle(tracking, _ipt(fpx), 4, (255, 0, 0), -1, cv2.LINE_AA)
+        cv2.circle(tracking, _ipt(bpx), 4, (0, 255, 255), -1, cv2.LINE_AA)
+        fp = feature_points(o)
+        pts_px = robot_to_pixel(landmark_to_robot(fp.points, fp.origin, fp.alpha_rad), params)
+        for i, p in enumerate(pts_px):
+            col = (255, 0, 0) if i % 2 == 0 else (0, 160, 255)
+            cv2.circle(tracking, _ipt(p), 6 if i == 0 else 3, col, 2 if i == 0 else -1, cv2.LINE_AA)
+    hsv_show = hsv.copy()
+    hsv_show[:, :, 0] = (hsv[:, :, 0].astype(np.uint16) * 255 // 180).astype(np.uint8)
+    return {
+        "input": frame.copy(),
+        "hsv": hsv_show,
+        "equalised": equalised,
+        "blue": blue,
+        "yellow": yellow,
+        "filtered": filled,
+        "blobs": blobs,
+        "weights_blue": wb_full,
+        "weights_yellow": wy_full,
+        "tracking": tracking,
+    }
+
+
+def _ipt(p) -> tuple[int, int]:
+    return int(round(float(p[0]))), int(round(float(p[1])))
