@@ -519,7 +519,8 @@ def card_coloured(image_bgr: np.ndarray, vision=None) -> np.ndarray:
     The hue and saturation tests of :mod:`ceilnav.vision` (colour detection,
     Figure 8), opened by 3 x 3 so single noisy pixels do not count.
     """
-    from .vision import VisionParams, _colour_masks
+    from .vision import VisionParams
+    from .vision.coarse import _colour_masks
 
     vp = vision if vision is not None else VisionParams()
     hsv = cv2.cvtColor(image_bgr, cv2.COLOR_BGR2HSV)

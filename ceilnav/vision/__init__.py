@@ -21,7 +21,12 @@ a millisecond on one core, about twice as fast as ``cv2.aruco`` marker detection
    fraction and almost no blue on its rim (a landmark is a yellow card
    *containing* blue). To be ``complete`` it must also have a plausible card
    area, a convex (solidity) and rectangular (fill of the minimum-area
-   rectangle) outline at full resolution, and no contact with the image border.
+   rectangle) outline at full resolution -- or an outline lying on four
+   straight edges (``edge_share``) -- and no contact with the image border.
+   Wholeness is decided by the card's own evidence: only its blue and yellow
+   pixels, and at its rim only mixtures of its yellow and the ceiling, carry
+   weight (a T-bar, seam, speck or lamp touching the card adds none), and the
+   illumination plane is fitted to its own yellow field.
    Under sensor noise the raw 50 % contour of the card weight is ragged (noise
    specks join the rim and inflate the convex hull, and the ramp's clipping
    shrinks the soft area), so there the outline is the 50 % contour of the
@@ -60,8 +65,7 @@ References
 
 from __future__ import annotations
 
-from .coarse import _colour_masks
-from .params import _DEFAULT_VISION, Observation, VisionParams, validate_frame
+from .params import Observation, VisionParams, validate_frame
 from .pipeline import Tracker, observe, stages
 
 __all__ = [
@@ -72,6 +76,3 @@ __all__ = [
     "Tracker",
     "validate_frame",
 ]
-
-#: used by :mod:`ceilnav.ceilings` (the same colour masks as the vision)
-_PRIVATE = (_colour_masks, _DEFAULT_VISION)
