@@ -129,7 +129,8 @@ def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: in
     plane through those three colours under ``10 + 3 x`` the noise of the
     card's own yellow (grey levels, divided by the side ``smooth`` of the box
     filter the box went through; the ceiling's texture does not count),
-    its blue fraction a within +-0.15 (a card's rim is yellow: the designs
+    its blue fraction a within +-0.15 (widened by 3 sigma of the noise;
+    a card's rim is yellow: the designs
     keep 7 mm of yellow around the ink; a dark pit or bar looks like ink, a
     bright bar or lamp like "negative ink"), its yellow fraction b at least
     -0.15 and a + b at most 1.12. A bar, seam, lamp or dark
@@ -157,11 +158,14 @@ def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: in
                     + [[*(100.0 * p), 128.0 - 100.0 * float(p @ c)]
                        for p in (pinv[0], pinv[1], pinv[0] + pinv[1])], np.float32)
     check = cv2.transform(roi, rows)
-    tol = k * (10.0 + 3.0 * cand.card_noise / smooth)  # the box filter divides the noise
+    noise = cand.card_noise / smooth  # the box filter divides the noise
+    tol = k * (10.0 + 3.0 * noise)
+    # the fractions' bounds widen with the noise (3 sigma of a fraction: 3 noise / |Y - C|)
+    frac = 100.0 * (0.15 + 3.0 * noise / max(float(np.linalg.norm(v)), 1.0))
     # on the plane of the three colours, with fractions |a| <= 0.15 (no ink at the rim),
-    # b >= -0.15 and a + b <= 1.12
-    ok = cv2.inRange(check, (max(128.0 - tol, 0.0), 113.0, 113.0, 0.0),
-                     (min(128.0 + tol, 255.0), 143.0, 255.0, 240.0))
+    # b >= -0.15 and a + b <= 1.12 (on a quiet frame)
+    ok = cv2.inRange(check, (max(128.0 - tol, 0.0), 128.0 - frac, 128.0 - frac, 0.0),
+                     (min(128.0 + tol, 255.0), 128.0 + frac, 255.0, 228.0 + frac))
     # the card's interior (more than 2 px inside its colours) is kept as it is: uneven light
     # moves its colours off the plane, but only its rim can meet something else
     return cv2.bitwise_and(gate, cv2.bitwise_or(ok, cv2.erode(gate, _K9)))
