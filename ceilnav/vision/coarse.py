@@ -26,6 +26,7 @@ class _Candidate:
     plausible_shape: bool
     saturation_lo: int  # the saturation bound of the colour masks (0-255)
     card_noise: float  # largest channel standard deviation of the card's yellow (coarse)
+    touched: bool  # something other than quiet ceiling lies around the card: gate its weights
 
 
 def _fit_gain_plane(grey, ring, origin_px, f: int, min_change: float = 0.02):
@@ -167,6 +168,7 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
         # the ceiling ring: the box's 3-pixel frame around the blob, minus the blob's
         # immediate neighbours (mixed edge colours) and anything coloured
         ring = cv2.bitwise_not(cv2.bitwise_or(cv2.dilate(lab, _K3), card[ya:yb, xa:xb]))
+        n_all = cv2.countNonZero(ring)
         ring = _ceiling_ring(ssub, ring)
         n_ring = cv2.countNonZero(ring)
         ref_b = cv2.mean(ssub, bl)[:3]
@@ -219,6 +221,7 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
                 plausible_shape=plausible,
                 saturation_lo=s_lo,
                 card_noise=card_noise,
+                touched=noisy or n_ring < n_all or n_ring < 3,
             )
         )
     if keep_rejected:

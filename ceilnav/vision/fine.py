@@ -129,13 +129,11 @@ def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: in
     plane through those three colours under ``10 + 3 x`` the noise of the
     card's own yellow (grey levels, divided by the side ``smooth`` of the box
     filter the box went through; the ceiling's texture does not count),
-    its blue fraction a within +-0.15 (widened by 3 sigma of the noise;
-    a card's rim is yellow: the designs
-    keep 7 mm of yellow around the ink; a dark pit or bar looks like ink, a
-    bright bar or lamp like "negative ink"), its yellow fraction b at least
-    -0.15 and a + b at most 1.12. A bar, seam, lamp or dark
-    fixture touching the card fails one or the other, so it adds no weight to
-    the card and does not bend its outline.
+    and its blue fraction a within +-0.15, widened by 3 sigma of the noise (a
+    card's rim is yellow: the designs keep 7 mm of yellow around the ink; a
+    dark pit or bar looks like ink, a bright bar or lamp like "negative
+    ink"). A bar, seam, lamp or dark fixture touching the card fails one or
+    the other, so it adds no weight to the card and does not bend its outline.
     """
     blue, yellow = _colour_masks(cv2.cvtColor(roi, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo)
     colour = cv2.bitwise_or(blue, yellow)
@@ -151,21 +149,19 @@ def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: in
         return gate
     k = 4.0  # residual grey levels -> mask units
     normal *= k / norm
-    # the blue + yellow fraction a + b of the least-squares mixture (pseudo-inverse rows)
+    # the blue fraction a of the least-squares mixture (a row of the pseudo-inverse)
     pinv = np.linalg.pinv(np.stack([u, v], axis=1))
     c = refs[:, 2]
-    rows = np.array([[*normal, 128.0 - float(normal @ c)]]
-                    + [[*(100.0 * p), 128.0 - 100.0 * float(p @ c)]
-                       for p in (pinv[0], pinv[1], pinv[0] + pinv[1])], np.float32)
+    rows = np.array([[*normal, 128.0 - float(normal @ c)],
+                     [*(100.0 * pinv[0]), 128.0 - 100.0 * float(pinv[0] @ c)]], np.float32)
     check = cv2.transform(roi, rows)
     noise = cand.card_noise / smooth  # the box filter divides the noise
     tol = k * (10.0 + 3.0 * noise)
-    # the fractions' bounds widen with the noise (3 sigma of a fraction: 3 noise / |Y - C|)
+    # the fraction's bound widens with the noise (3 sigma of a fraction: 3 noise / |Y - C|)
     frac = 100.0 * (0.15 + 3.0 * noise / max(float(np.linalg.norm(v)), 1.0))
-    # on the plane of the three colours, with fractions |a| <= 0.15 (no ink at the rim),
-    # b >= -0.15 and a + b <= 1.12 (on a quiet frame)
-    ok = cv2.inRange(check, (max(128.0 - tol, 0.0), 128.0 - frac, 128.0 - frac, 0.0),
-                     (min(128.0 + tol, 255.0), 128.0 + frac, 255.0, 228.0 + frac))
+    # on the plane of the three colours, with blue fraction |a| <= 0.15 (no ink at the rim)
+    ok = cv2.inRange(check, (max(128.0 - tol, 0.0), 128.0 - frac),
+                     (min(128.0 + tol, 255.0), 128.0 + frac))
     # the card's interior (more than 2 px inside its colours) is kept as it is: uneven light
     # moves its colours off the plane, but only its rim can meet something else
     return cv2.bitwise_and(gate, cv2.bitwise_or(ok, cv2.erode(gate, _K9)))
@@ -205,7 +201,8 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     weights = cv2.transform(roi, unmix)
     # the card's own evidence: only pixels within 2 px of blue or yellow ones (holes filled)
     # carry weight, so a seam, bar or dark fixture touching the card adds nothing to it
-    weights = cv2.bitwise_and(weights, weights, mask=_colour_gate(roi, cand, vp, smooth))
+    if cand.touched:  # a quiet ring all round (the plain ceiling): nothing to gate out
+        weights = cv2.bitwise_and(weights, weights, mask=_colour_gate(roi, cand, vp, smooth))
     if cand.gate_needed:
         # gate: the blob (dilated by one coarse pixel), at full resolution
         gate_full = cv2.resize(
