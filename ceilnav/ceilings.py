@@ -45,7 +45,7 @@ __all__ = [
     "card_clear_of_colour",
 ]
 
-#: The camera's scale (1.225 mm/px, Table 1 of the paper): the textures are drawn at it.
+#: The camera's scale (1.225 mm/px, section 2 of the paper): the textures are drawn at it.
 METRES_PER_PIXEL = 0.001225
 #: Side of a suspended-ceiling tile, metres.
 TILE_M = 0.6
@@ -511,62 +511,3 @@ def survey(ceiling: Ceiling, rng, n_views: int = 36, *, degradation=None, symbol
                           for o in observe(frame([], robot_pose()), params))
     return Survey(n_views, named, misnamed, n_half, half_named, n_bare, bare_named,
                   float(margin))
-
-
-def card_coloured(image_bgr: np.ndarray, vision=None) -> np.ndarray:
-    """0/255 mask of the pixels a card's blue or yellow could be taken for (the vision's masks).
-
-    The hue and saturation tests of :mod:`ceilnav.vision` (colour detection,
-    Figure 8), opened by 3 x 3 so single noisy pixels do not count.
-    """
-    from .vision import VisionParams
-    from .vision.coarse import _colour_masks
-
-    vp = vision if vision is not None else VisionParams()
-    hsv = cv2.cvtColor(image_bgr, cv2.COLOR_BGR2HSV)
-    blue, yellow = _colour_masks(hsv, vp)
-    return cv2.morphologyEx(cv2.bitwise_or(blue, yellow), cv2.MORPH_OPEN,
-                            np.ones((3, 3), np.uint8))
-
-
-def from_photo(image_bgr: np.ndarray, metres_per_pixel: float, name: str = "photo") -> Ceiling:
-    """A user's ceiling photo as a :class:`Ceiling` at the camera's scale.
-
-    The photo is resampled to 1.225 mm/px and mirrored into a 2 x 2 block,
-    so that it repeats without a seam; ``coloured`` marks what looks like a
-    card's blue or yellow (:func:`card_coloured`), grown by 10 mm.
-    """
-    if not (isinstance(image_bgr, np.ndarray) and image_bgr.dtype == np.uint8
-            and image_bgr.ndim == 3 and image_bgr.shape[2] == 3 and min(image_bgr.shape[:2]) >= 8):
-        raise ValueError("the photo must be a uint8 BGR image of at least 8 x 8 pixels")
-    if not (np.isfinite(metres_per_pixel) and metres_per_pixel > 0):
-        raise ValueError(f"metres_per_pixel must be > 0, got {metres_per_pixel!r}")
-    k = metres_per_pixel / METRES_PER_PIXEL
-    w, h = int(round(image_bgr.shape[1] * k)), int(round(image_bgr.shape[0] * k))
-    if w * h > 16e6 or min(w, h) < 64:
-        raise ValueError(f"the photo covers {w * METRES_PER_PIXEL:.2f} x {h * METRES_PER_PIXEL:.2f}"
-                         f" m at {metres_per_pixel:g} m/px; expected between 0.08 m and about "
-                         "5 m a side (check --metres-per-pixel or --ceiling-height-m)")
-    img = cv2.resize(image_bgr, (w, h), interpolation=cv2.INTER_AREA if k < 1 else
-                     cv2.INTER_LINEAR)
-    top = np.hstack([img, img[:, ::-1]])
-    tex = np.ascontiguousarray(np.vstack([top, top[::-1]]))
-    grow = 2 * int(round(0.01 / METRES_PER_PIXEL)) + 1
-    coloured = cv2.dilate(card_coloured(tex), np.ones((grow, grow), np.uint8))
-    tex.setflags(write=False)
-    coloured.setflags(write=False)
-    return Ceiling(name, tex, METRES_PER_PIXEL, coloured)
-
-
-def write_check_plot(path, photo_bgr: np.ndarray, title: str) -> None:
-    """Write the photo with its card-coloured regions outlined in red and a title line (PNG)."""
-    out = photo_bgr.copy()
-    mask = card_coloured(photo_bgr)
-    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    big = [c for c in contours if cv2.contourArea(c) >= 4]
-    cv2.drawContours(out, big, -1, (0, 0, 255), max(1, out.shape[1] // 400), cv2.LINE_AA)
-    scale = max(out.shape[1] / 1000.0, 0.4)
-    cv2.putText(out, title, (8, int(24 * scale) + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.6 * scale,
-                (0, 0, 255), max(1, int(2 * scale)), cv2.LINE_AA)
-    if not cv2.imwrite(str(path), out):
-        raise ValueError(f"could not write the plot to {str(path)!r}")

@@ -16,12 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "ceilnav"
 
 MAX_LINES = 600
-# Modules other helpers are splitting right now. The integrator removes an entry when its
-# split lands; nothing else may be added here (split the module instead).
-OVERSIZE_ALLOWED = {
-    "ceilnav/camera.py",
-    "ceilnav/vision.py",
-}
+# Modules allowed over MAX_LINES while a split is under way (none today: split instead).
+OVERSIZE_ALLOWED: set[str] = set()
 
 # Where each heavy third-party package may be imported (module or function level), as glob
 # patterns on the path relative to the repository root.
@@ -31,6 +27,7 @@ HEAVY_ALLOWED = {
         "ceilnav/camera.py", "ceilnav/camera/*.py",
         "ceilnav/vision.py", "ceilnav/vision/*.py",
         "ceilnav/landmarks.py", "ceilnav/landmarks/*.py",
+        "ceilnav/ceilings.py", "ceilnav/ceiling_photos.py",
         "ceilnav/experiments/aruco.py", "ceilnav/experiments/bench.py",
         # one OpenCV thread per worker / per timed run (cv2.setNumThreads only)
         "ceilnav/studies.py", "ceilnav/mission.py",

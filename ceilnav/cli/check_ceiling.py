@@ -49,10 +49,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """0 when every whole card is named and nothing is misnamed or named on the bare photo."""
-    import cv2
     import numpy as np
 
-    from .. import ceilings
+    from .. import ceiling_photos, ceilings
     from ..landmarks import SYMBOLS
 
     symbols = None
@@ -63,24 +62,22 @@ def run(args: argparse.Namespace) -> int:
                             f"{args.symbols!r}")
         symbols = args.symbols
     plot = None if args.plot is None else output_file("--plot", args.plot, (".png",), ".png")
-    if not args.photo.is_file():
-        raise UserError(f"photo {str(args.photo)!r} is not a file")
-    photo = cv2.imread(str(args.photo), cv2.IMREAD_COLOR)
-    if photo is None:
-        raise UserError(f"photo {str(args.photo)!r} cannot be read as an image "
-                        "(expected a PNG, JPEG or other file OpenCV reads)")
+    try:
+        photo = ceiling_photos.read_photo(args.photo)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
     if args.metres_per_pixel is not None:
         mpp = args.metres_per_pixel
     else:
         height = 1.5 if args.ceiling_height_m is None else args.ceiling_height_m
         mpp = 2.0 * height * math.tan(math.radians(PHONE_HFOV_DEG / 2)) / photo.shape[1]
     try:
-        ceiling = ceilings.from_photo(photo, mpp, name=args.photo.name)
+        ceiling = ceiling_photos.from_photo(photo, mpp, name=args.photo.name)
         s = ceilings.survey(ceiling, np.random.default_rng(args.seed), args.views,
                             symbols=symbols)
     except ValueError as exc:
         raise UserError(str(exc)) from None
-    coloured = float(np.count_nonzero(ceilings.card_coloured(photo))) / photo[..., 0].size
+    coloured = float(np.count_nonzero(ceiling_photos.card_coloured(photo))) / photo[..., 0].size
     print(f"photo {args.photo.name}: {photo.shape[1]} x {photo.shape[0]} px at {mpp * 1e3:.3g} "
           f"mm/px ({photo.shape[1] * mpp:.2f} x {photo.shape[0] * mpp:.2f} m)")
     print(f"whole cards named {s.named}/{s.whole} ({100 * s.named_share:.1f} %), "
@@ -90,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"card-coloured share of the photo {100 * coloured:.2f} %, "
           f"smallest recognition margin {s.min_margin_m * 1e3:.1f} mm")
     if plot is not None:
-        ceilings.write_check_plot(plot, photo, f"named {s.named}/{s.whole}, misnamed "
+        ceiling_photos.write_check_plot(plot, photo, f"named {s.named}/{s.whole}, misnamed "
                                   f"{s.misnamed}, false {s.bare_named}/{s.bare}")
         print(f"plot written to {plot}")
     ok = s.named == s.whole and s.misnamed == 0 and s.bare_named == 0 and s.half_named == 0
