@@ -298,11 +298,18 @@ def _series(cells):
 
 def _series_label(key) -> str:
     floor, kind, level, profile = key
+    base = Floor.preset(floor).base
+    where = floor if base.drift == 0 else (
+        f"{floor} (pile drift {100 * base.drift:g} % along "
+        f"{math.degrees(base.drift_direction_rad):g} deg)")
     what = {"none": "ideal robot", "radius": f"radius error +-{100 * level:g} %",
             "mounting": f"mounting error +-{math.degrees(level):.2f} deg",
-            "payload": f"payload {level:g} kg off-centre", "drift": f"drift {100 * level:g} %",
+            "payload": f"payload {level:g} kg off-centre",
+            "drift": f"pile drift {100 * level:g} % in a random direction",
             "friction": f"mu = {level:g}"}[kind]
-    return f"{floor}, {what}" + ("" if profile == "rectangular" else f", {profile}")
+    if kind == "drift":
+        where = floor
+    return f"{where}, {what}" + ("" if profile == "rectangular" else f", {profile}")
 
 
 def plot_acquisition(cells, ax=None):
