@@ -260,7 +260,7 @@ def fig_mission_floors():
 #: The study behind the design chart: series (floor, imperfection, level) and, per size,
 #: the leg lengths, the legs per cell and the required lower confidence bound. n legs all
 #: acquired give a 95 % Wilson lower bound of n / (n + 3.84): 99 % needs 380 legs, 90 %
-#: needs 35. "full" is the committed figure (``python -m ceilnav figures``, about ten
+#: needs 35. "full" is the committed figure (``python -m ceilnav figures``, about five
 #: minutes on 2 cores), "ci" notebook 05 under CI, "smoke" the figure test (two series).
 SPACING_STUDY = {
     "series": (("tile", "none", 0.0), ("tile", "radius", 0.01), ("tile", "mounting", 0.01),
