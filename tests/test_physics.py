@@ -54,7 +54,7 @@ def test_floor_presets_zones_and_map_dict():
     ({"base": "lava"}, "unknown surface 'lava'"),
     ({"zones": [{"polygon_m": [[0, 0], [1, 0]], "surface": "wet"}]}, "at least 3"),
     ({"zones": [{"polygon_m": [[0, 0], [1, 1], [2, 2]]}]}, "enclose an area"),
-    ({"base": {"mu": 7}}, r"mu must be a finite number in \[0.0, 2.0\]"),
+    ({"base": {"mu": 7}}, r"Surface.mu must be in \[0, 2\], got 7"),
     ({"base": "tile", "tiles": []}, "unknown keys"),
     ([1, 2], "preset name or an object"),
 ])

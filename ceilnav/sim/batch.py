@@ -24,12 +24,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from fractions import Fraction
 
 import numpy as np
 
 from ..motors import input_clock_hz
 from ..robot import RobotParams
+from .drive import FrameClock
 from .floor import Surface
 from .physics_params import G_M_S2, BodyParams, DriveParams, contact_model
 
@@ -74,8 +74,7 @@ class BatchOmni:
             raise ValueError("substep_cycles must be an integer giving a substep rate >= 500 Hz, "
                              f"got {substep_cycles!r}")
         self._ticks = substep_cycles
-        ratio = Fraction(self.f_in_hz) / Fraction(params.frame_rate_hz)
-        self._frame_num, self._frame_den = ratio.numerator, ratio.denominator
+        self._clock = FrameClock(params.frame_rate_hz, self.f_in_hz)   # the seam's frame clock
         models = [contact_model(params, b) for b in bodies]
         st = np.stack
         self._d = st([m.directions for m in models])          # (N, 3, 2)
@@ -183,7 +182,7 @@ class BatchOmni:
         shortcut = steady
         quiet, prev = 0, None
         while self.cycle < end:
-            frame_cycle = self._next_frame * self._frame_num // self._frame_den
+            frame_cycle = self._clock.cycle_of(self._next_frame)
             stop = min((self.cycle // self._ticks + 1) * self._ticks, end, frame_cycle)
             cmd = self._cmd + steps_per_cycle * (stop - self.cycle)
             slip0 = self._slip.copy() if shortcut else None
@@ -231,7 +230,7 @@ class BatchOmni:
             c, s = np.cos(th0), np.sin(th0)
             return p0 + np.column_stack([c * dx - s * dy, s * dx + c * dy]), th0 + a
 
-        while (fc := self._next_frame * self._frame_num // self._frame_den) <= end:
+        while (fc := self._clock.cycle_of(self._next_frame)) <= end:
             self._p, self._th = com_at(fc / f_in - t0)
             self.frame_times_s.append(fc / f_in)
             self.frame_poses.append(self.pose_world)

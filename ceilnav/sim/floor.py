@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .physics_params import _num
+from ..validate import in_range
 
 __all__ = ["Surface", "FloorZone", "Floor", "SURFACES", "floor_from_map"]
 
@@ -51,11 +51,11 @@ class Surface:
         s = object.__setattr__
         if not isinstance(self.name, str):
             raise ValueError(f"Surface.name must be a string, got {self.name!r}")
-        s(self, "mu", _num("Surface.mu", self.mu, 0.0, 2.0))
-        s(self, "roller_mu", _num("Surface.roller_mu", self.roller_mu, 0.0, 0.5))
-        s(self, "drift", _num("Surface.drift", self.drift, 0.0, 0.5))
+        s(self, "mu", in_range("Surface.mu", self.mu, 0.0, 2.0))
+        s(self, "roller_mu", in_range("Surface.roller_mu", self.roller_mu, 0.0, 0.5))
+        s(self, "drift", in_range("Surface.drift", self.drift, 0.0, 0.5))
         s(self, "drift_direction_rad",
-          _num("Surface.drift_direction_rad", self.drift_direction_rad, -10.0, 10.0))
+          in_range("Surface.drift_direction_rad", self.drift_direction_rad, -10.0, 10.0))
 
     @property
     def coefficients(self) -> tuple[float, float, float, float]:
@@ -92,7 +92,7 @@ def _surface(value, where: str) -> Surface:
         kw = {k: value[k] for k in ("name", "mu", "roller_mu", "drift") if k in value}
         if "drift_direction_deg" in value:
             kw["drift_direction_rad"] = math.radians(
-                _num(f"{where}.drift_direction_deg", value["drift_direction_deg"], -360, 360))
+                in_range(f"{where}.drift_direction_deg", value["drift_direction_deg"], -360, 360))
         try:
             return Surface(**kw)
         except ValueError as exc:

@@ -10,25 +10,14 @@ the paper's hardware; see :class:`BodyParams` and :class:`DriveParams`.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..robot import RobotParams
+from ..validate import in_range
 
 __all__ = ["BodyParams", "DriveParams", "ContactModel", "contact_model", "clamped_impulses"]
-
-
-def _num(name, v, lo=-math.inf, hi=math.inf, lo_open=False):
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {v!r}") from None
-    if not math.isfinite(x) or x < lo or x > hi or (lo_open and x == lo):
-        rng = f"({lo}, {hi}]" if lo_open else f"[{lo}, {hi}]"
-        raise ValueError(f"{name} must be a finite number in {rng}, got {v!r}")
-    return x
 
 
 def _triple(name, v, lo, hi):
@@ -38,7 +27,7 @@ def _triple(name, v, lo, hi):
         raise ValueError(f"{name} must be three numbers (one per wheel), got {v!r}") from None
     if len(vals) != 3:
         raise ValueError(f"{name} must be three numbers (one per wheel), got {v!r}")
-    return tuple(_num(f"{name}[{i}]", x, lo, hi) for i, x in enumerate(vals))
+    return tuple(in_range(f"{name}[{i}]", x, lo, hi) for i, x in enumerate(vals))
 
 
 def _pair(name, v, lim):
@@ -48,7 +37,7 @@ def _pair(name, v, lim):
         raise ValueError(f"{name} must be a pair (x, y) in metres, got {v!r}") from None
     if len(vals) != 2:
         raise ValueError(f"{name} must be a pair (x, y) in metres, got {v!r}")
-    return tuple(_num(f"{name}[{i}]", x, -lim, lim) for i, x in enumerate(vals))
+    return tuple(in_range(f"{name}[{i}]", x, -lim, lim) for i, x in enumerate(vals))
 
 
 @dataclass(frozen=True)
@@ -92,15 +81,15 @@ class BodyParams:
 
     def __post_init__(self) -> None:
         s = object.__setattr__
-        s(self, "mass_kg", _num("BodyParams.mass_kg", self.mass_kg, 0.5, 200.0))
+        s(self, "mass_kg", in_range("BodyParams.mass_kg", self.mass_kg, 0.5, 200.0))
         if self.inertia_kg_m2 is not None:
             s(self, "inertia_kg_m2",
-              _num("BodyParams.inertia_kg_m2", self.inertia_kg_m2, 0.0, 100.0, lo_open=True))
+              in_range("BodyParams.inertia_kg_m2", self.inertia_kg_m2, 0.0, 100.0, low_open=True))
         s(self, "com_offset_m", _pair("BodyParams.com_offset_m", self.com_offset_m, 0.2))
-        s(self, "payload_kg", _num("BodyParams.payload_kg", self.payload_kg, 0.0, 20.0))
+        s(self, "payload_kg", in_range("BodyParams.payload_kg", self.payload_kg, 0.0, 20.0))
         s(self, "payload_offset_m",
           _pair("BodyParams.payload_offset_m", self.payload_offset_m, 0.3))
-        s(self, "com_height_m", _num("BodyParams.com_height_m", self.com_height_m, 0.0, 1.0))
+        s(self, "com_height_m", in_range("BodyParams.com_height_m", self.com_height_m, 0.0, 1.0))
         s(self, "wheel_radius_error",
           _triple("BodyParams.wheel_radius_error", self.wheel_radius_error, -0.2, 0.2))
         s(self, "mounting_angle_error_rad",
@@ -180,19 +169,21 @@ class DriveParams:
     def __post_init__(self) -> None:
         s = object.__setattr__
         s(self, "rotor_inertia_kg_m2",
-          _num("DriveParams.rotor_inertia_kg_m2", self.rotor_inertia_kg_m2, 0, 1e-3, True))
+          in_range("DriveParams.rotor_inertia_kg_m2", self.rotor_inertia_kg_m2, 0, 1e-3,
+                   low_open=True))
         s(self, "wheel_inertia_kg_m2",
-          _num("DriveParams.wheel_inertia_kg_m2", self.wheel_inertia_kg_m2, 0, 1.0, True))
+          in_range("DriveParams.wheel_inertia_kg_m2", self.wheel_inertia_kg_m2, 0, 1.0,
+                   low_open=True))
         s(self, "gear_efficiency",
-          _num("DriveParams.gear_efficiency", self.gear_efficiency, 0.05, 1.0))
+          in_range("DriveParams.gear_efficiency", self.gear_efficiency, 0.05, 1.0))
         s(self, "holding_torque_n_m",
-          _num("DriveParams.holding_torque_n_m", self.holding_torque_n_m, 0.0, 20.0))
+          in_range("DriveParams.holding_torque_n_m", self.holding_torque_n_m, 0.0, 20.0))
         s(self, "corner_rate_hz",
-          _num("DriveParams.corner_rate_hz", self.corner_rate_hz, 0, 1e6, True))
+          in_range("DriveParams.corner_rate_hz", self.corner_rate_hz, 0, 1e6, low_open=True))
         s(self, "gearbox_coulomb_n_m",
-          _num("DriveParams.gearbox_coulomb_n_m", self.gearbox_coulomb_n_m, 0.0, 10.0))
+          in_range("DriveParams.gearbox_coulomb_n_m", self.gearbox_coulomb_n_m, 0.0, 10.0))
         s(self, "gearbox_viscous_n_m_s",
-          _num("DriveParams.gearbox_viscous_n_m_s", self.gearbox_viscous_n_m_s, 0.0, 10.0))
+          in_range("DriveParams.gearbox_viscous_n_m_s", self.gearbox_viscous_n_m_s, 0.0, 10.0))
         if not isinstance(self.powered, (bool, np.bool_)):
             raise ValueError(f"DriveParams.powered must be True or False, got {self.powered!r}")
 
