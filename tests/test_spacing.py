@@ -113,7 +113,7 @@ def test_study_records_in_the_order_of_the_legs():
 def test_readme_quotes_the_design_chart_study():
     from pathlib import Path
 
-    from ceilnav.figures.physics import SPACING_STUDY
+    from ceilnav.experiments.physics import SPACING_STUDY
 
     text = " ".join((Path(__file__).resolve().parents[1] / "README.md").read_text().split())
     full = SPACING_STUDY["sizes"]["full"]

@@ -4,7 +4,6 @@ mission on real floors, and the landmark-spacing design chart.
 
 from __future__ import annotations
 
-import functools
 import math
 
 import matplotlib.pyplot as plt
@@ -12,54 +11,30 @@ import numpy as np
 
 from .. import kinematics as kin
 from .. import openloop
-from ..motors import MotionProfile
+from ..experiments.physics import (
+    SPACING_STUDY,
+    WET_PATCH,
+    mission_on_floors,
+    slip_profiles,
+    spacing_cells,
+)
 from ..plotting import get_ax
 from ..robot import RobotParams
 from ..routemap import load_paper_map
-from ..sim.floor import SURFACES, Floor, FloorZone
+from ..sim.floor import SURFACES, Floor
 from ..sim.physics import DriveParams, PhysicsSimulator
-from ..spacing import (
-    acquisition_table,
-    max_spacing_m,
-    spacing_configs,
-    spacing_study,
-)
+from ..spacing import max_spacing_m
 from . import register
 
 __all__ = [
-    "TRAPEZOIDAL",
-    "WET_PATCH",
-    "paper_floors",
     "plot_traction_law",
     "plot_pull_out_curve",
     "plot_lost_steps",
     "plot_slip_history",
-    "slip_profiles",
     "plot_paths",
-    "mission_on_floors",
-    "SPACING_STUDY",
-    "spacing_cells",
     "plot_acquisition",
     "plot_spacing_chart",
 ]
-
-#: The trapezoidal profile the sandbox's figures compare with the paper's rectangular one.
-TRAPEZOIDAL = MotionProfile(accel_m_s2=0.5)
-
-#: A 0.6 m wet square under the paper's card 1, where the mission stops, centres and starts
-#: again (world frame, metres): slip needs a change of speed, and a patch crossed at
-#: constant speed asks for no traction.
-WET_PATCH = ((-0.3, -0.3), (0.3, -0.3), (0.3, 0.3), (-0.3, 0.3))
-
-
-def paper_floors() -> dict[str, Floor]:
-    """The floors of the mission figure: tile, carpet, and tile with :data:`WET_PATCH`."""
-    return {
-        "tile": Floor.preset("tile"),
-        "carpet": Floor.preset("carpet"),
-        "tile + wet patch": Floor(zones=(FloorZone(WET_PATCH, SURFACES["wet"]),)),
-    }
-
 
 # -- the model -----------------------------------------------------------------------
 
@@ -152,21 +127,6 @@ def fig_model():
 
 # -- slip ----------------------------------------------------------------------------
 
-def slip_profiles(mu: float = 0.3, move_m=(0.6, 0.0)) -> dict[str, PhysicsSimulator]:
-    """One relative move (eqs. 12-13) on a floor of friction ``mu``, rectangular and trapezoidal.
-
-    Each simulator also drives 0.5 s with the wheels held, so the slide after the stop counts.
-    """
-    out = {}
-    for name, profile in (("rectangular (the paper's)", MotionProfile()),
-                          ("trapezoidal, 0.5 m/s^2", TRAPEZOIDAL)):
-        sim = PhysicsSimulator(None, floor=Floor.uniform(mu), profile=profile)
-        sim.move(kin.move_increments(np.asarray(move_m, dtype=float)))
-        sim.drive([0.0, 0.0, 0.0], 0.5)
-        out[name] = sim
-    return out
-
-
 def plot_slip_history(sim: PhysicsSimulator, ax=None, label: str = "", per_wheel: bool = True):
     """Cumulative slip (mm of rim that did not become motion) against time."""
     ax = get_ax(ax)
@@ -196,23 +156,6 @@ def fig_slip_profiles():
 
 
 # -- the paper's mission -------------------------------------------------------------------
-
-@functools.cache
-def mission_on_floors(seed: int = 0) -> dict:
-    """The paper's mission 2 -> 7 on the kinematic simulator and on each of :func:`paper_floors`."""
-    from ..mission import run_mission
-
-    out = {"kinematic (no slip)": (run_mission(None, "2", "7", seed=seed), None)}
-    for name, floor in paper_floors().items():
-        sims = []
-
-        def factory(camera, params, pose_world, rng, floor=floor, sims=sims):
-            sims.append(PhysicsSimulator(camera, params, pose_world, rng, floor=floor))
-            return sims[-1]
-
-        out[name] = (run_mission(None, "2", "7", seed=seed, simulator=factory), sims[0])
-    return out
-
 
 def plot_paths(runs: dict, ax=None, zoom: tuple | None = None):
     """True paths of missions (``{name: (MissionResult, simulator)}``) over the wet patch."""
@@ -256,38 +199,6 @@ def fig_mission_floors():
 
 
 # -- the design chart ----------------------------------------------------------------------
-
-#: The study behind the design chart: series (floor, imperfection, level) and, per size,
-#: the leg lengths, the legs per cell and the required lower confidence bound. n legs all
-#: acquired give a 95 % Wilson lower bound of n / (n + 3.84): 99 % needs 380 legs, 90 %
-#: needs 35. "full" is the committed figure (``python -m ceilnav figures``, about five
-#: minutes on 2 cores), "ci" notebook 05 under CI, "smoke" the figure test (two series).
-SPACING_STUDY = {
-    "series": (("tile", "none", 0.0), ("tile", "radius", 0.01), ("tile", "mounting", 0.01),
-               ("tile", "payload", 5.0), ("carpet", "none", 0.0), ("carpet", "drift", 0.02)),
-    "sizes": {
-        "full": {"legs_m": (2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0), "trials": 400, "required": 0.99},
-        "ci": {"legs_m": (2.0, 4.0, 6.0, 8.0), "trials": 40, "required": 0.90},
-        "smoke": {"legs_m": (2.0, 6.0), "trials": 6, "required": 0.5},
-    },
-    "seed": 2016,
-}
-
-
-def spacing_cells(size: str = "full", workers: int | None = None, progress: bool = False):
-    """Run the design-chart study (:data:`SPACING_STUDY`) at ``size``; its acquisition cells."""
-    st = SPACING_STUDY
-    if size not in st["sizes"]:
-        raise ValueError(f"size must be one of {sorted(st['sizes'])}, got {size!r}")
-    sz = st["sizes"][size]
-    series = st["series"][:2] if size == "smoke" else st["series"]
-    legs = []
-    for floor, kind, level in series:
-        legs += spacing_configs(sz["legs_m"], floors=(floor,), imperfections=((kind, level),),
-                                trials=sz["trials"])
-    records = spacing_study(legs, seed=st["seed"], workers=workers, progress=progress)
-    return acquisition_table(records)
-
 
 def _series(cells):
     out: dict[tuple, list] = {}
