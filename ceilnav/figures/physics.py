@@ -191,7 +191,7 @@ def fig_mission_floors():
     result, sim = runs["tile + wet patch"]
     plot_slip_history(sim, ax=axes[1], label="wet patch:")
     _, tile = runs["tile"]
-    plot_slip_history(tile, ax=axes[1], label="tile only:", per_wheel=False)
+    plot_slip_history(tile, ax=axes[1], label="tile only, all three wheels", per_wheel=False)
     axes[1].set_title("cumulative slip per wheel")
     axes[1].legend(fontsize=7)
     fig.tight_layout()
