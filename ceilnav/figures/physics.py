@@ -58,7 +58,9 @@ def plot_traction_law(normal_load_n: float = 19.6, ax=None):
     ax.set_xlabel("slip speed (mm/s): rim minus contact point")
     ax.set_ylabel("force on the floor contact (N)")
     ax.set_title("one wheel: no slip below the limit, Coulomb sliding above")
-    ax.legend(fontsize=7, loc="lower right")
+    top = max(SURFACES[n].mu for n in ("tile", "carpet", "wet")) * normal_load_n
+    ax.set_ylim(-1.15 * top, 1.9 * top)                 # headroom for the legend
+    ax.legend(fontsize=7, loc="upper left", framealpha=0.9)
     return ax
 
 
@@ -101,8 +103,9 @@ def plot_lost_steps(holding_torque_n_m: float = 0.02, ax=None):
     log, plog = sim.log, sim.physics_log
     s = sim.params.steps_per_wheel_rad
     lag = log.commanded_steps - plog.wheel_angle_rad * s
-    for i, colour in enumerate(("tab:blue", "tab:orange", "tab:green")):
-        ax.step(plog.time_s, lag[:, i], where="post", color=colour, lw=1.5,
+    styles = (("tab:blue", "-", 3.0), ("tab:orange", "-", 1.5), ("tab:green", "--", 1.5))
+    for i, (colour, ls, lw) in enumerate(styles):    # wheels 1 and 3 mirror each other here
+        ax.step(plog.time_s, lag[:, i], where="post", color=colour, ls=ls, lw=lw,
                 label=f"wheel {i + 1}: {int(sim.lost_steps[i])} steps lost")
     ax.axhline(0, color="0.5", lw=0.8)
     ax.set_xlabel("time (s)")
