@@ -393,3 +393,28 @@ def test_steer_to_card_arrives_where_the_open_loop_heading_misses(classify):
     assert any(u.symbol == "1" and u.accepted for u in ekf.updates)
     with pytest.raises(ValueError, match="steer_to_card"):
         GuidanceParams(steer_to_card=1)
+
+
+@pytest.mark.parametrize("name,bad", [("max_legs", 1001), ("servo_max_iterations", 101),
+                                      ("recognise_max_frames", 10 ** 9), ("max_snapshots", -1),
+                                      ("max_snapshots", 1001), ("max_snapshots", 2.0)])
+def test_counts_are_bounded(name, bad):
+    with pytest.raises(ValueError, match=name):
+        GuidanceParams(**{name: bad})
+
+
+def test_snapshots_are_bounded_by_max_snapshots():
+    from ceilnav.mission import run_mission
+    from ceilnav.routemap import RouteMap, paper_map_path
+
+    rm = RouteMap.load(paper_map_path())
+    full = run_mission(rm, "2", "7", seed=0)
+    n = len(full.snapshots)
+    assert n > 4
+    capped = run_mission(rm, "2", "7", seed=0, guidance=GuidanceParams(max_snapshots=4))
+    assert capped.reached and len(capped.snapshots) == 4
+    # the first events keep their frames; the later ones are still logged
+    assert [s.event for s in capped.snapshots] == [s.event for s in full.snapshots[:4]]
+    assert len(capped.guidance.events) == len(full.guidance.events)
+    none = run_mission(rm, "2", "7", seed=0, guidance=GuidanceParams(max_snapshots=0))
+    assert none.reached and none.snapshots == ()

@@ -20,7 +20,7 @@ from ..landmarks import (
 )
 from ..plotting import get_ax
 from ..robot import RobotParams
-from ..vision import observe, stages
+from ..vision import blob_verdicts, observe, stages
 from . import register
 
 __all__ = [
@@ -231,7 +231,19 @@ def _label_f_b(ax, observations) -> None:
                         bbox={"fc": "white", "ec": "none", "alpha": 0.8, "pad": 0.6})
 
 
-def plot_stages(stage_images: dict, fig=None, observations=None):
+def _caption_rejections(ax, verdicts) -> None:
+    """Write each rejected blob's reason above its box, at a size that can be read."""
+    for v in verdicts:
+        if not v.rejected:
+            continue
+        c0, r0, _, _ = v.box_px
+        ax.annotate(v.verdict, (c0, r0), xytext=(0, 3), textcoords="offset points",
+                    ha="left", va="bottom", fontsize=9, color="red", fontweight="bold",
+                    bbox={"fc": "white", "ec": "none", "alpha": 0.75, "pad": 0.5},
+                    annotation_clip=False)
+
+
+def plot_stages(stage_images: dict, fig=None, observations=None, verdicts=None):
     """The pipeline stages of :func:`ceilnav.vision.stages` (Figure 8).
 
     The early stages are small panels in rows of four; blob analysis and tracking
@@ -245,6 +257,10 @@ def plot_stages(stage_images: dict, fig=None, observations=None):
     observations : sequence of ceilnav.vision.Observation, optional
         The cards seen in the frame (:func:`ceilnav.vision.observe`); their F and B
         are then labelled on the tracking panel.
+    verdicts : sequence of ceilnav.vision.BlobVerdict, optional
+        Blob analysis's verdicts (:func:`ceilnav.vision.blob_verdicts`); the
+        rejection reasons are then written on the blob panel (pass
+        ``stages(frame, captions=False)`` so they are not drawn twice).
 
     Returns
     -------
@@ -277,6 +293,8 @@ def plot_stages(stage_images: dict, fig=None, observations=None):
             _stage_legend(ax, name)
     if observations is not None and "tracking" in axes:
         _label_f_b(axes["tracking"], observations)
+    if verdicts is not None and "blobs" in axes:
+        _caption_rejections(axes["blobs"], verdicts)
     fig.subplots_adjust(left=0.01, right=0.99, top=0.96, bottom=0.06, wspace=0.08, hspace=0.3)
     return fig
 
@@ -377,7 +395,8 @@ def fig_fb_separation():
 def fig_pipeline():
     """Every pipeline stage on the demo frame."""
     frame = demo_frame(seed=0)
-    return plot_stages(stages(frame), observations=observe(frame))
+    return plot_stages(stages(frame, captions=False), observations=observe(frame),
+                       verdicts=blob_verdicts(frame))
 
 
 @register("landmarks_invariance",

@@ -206,7 +206,8 @@ class Guidance:
                snapshot: bool = True) -> None:
         ev = Event(kind, name, self._k, self._t, symbol, detail)
         self._events.append(ev)
-        if snapshot and self._image is not None:
+        if (snapshot and self._image is not None
+                and len(self._snapshots) < self.gp.max_snapshots):
             self._snapshots.append(Snapshot(ev, self._image.copy()))
 
     def _landmark(self, symbol: str):

@@ -41,6 +41,19 @@ STOP_REASONS = {
 PAPER_STEP_EVENTS = ("start", "leaves", "moves", "arrives", "final")
 
 
+#: Upper bounds of the counts (every loop and every store of a run is bounded).
+_COUNT_LIMITS = {"servo_max_iterations": 100, "arrive_steady_frames": 50, "max_legs": 1000,
+                 "startup_max_frames": 100, "recognise_max_frames": 100, "max_snapshots": 1000}
+
+
+def _count(name: str, value, lo: int = 1) -> None:
+    hi = _COUNT_LIMITS[name]
+    if (isinstance(value, bool) or not isinstance(value, (int, np.integer))
+            or not lo <= value <= hi):
+        raise ValueError(f"GuidanceParams.{name} must be a whole number in [{lo}, {hi}], "
+                         f"got {value!r}")
+
+
 def _positive(name: str, value, integer: bool = False):
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ValueError(f"GuidanceParams.{name} must be a number > 0, got {value!r}")
@@ -92,7 +105,7 @@ class GuidanceParams:
         (the estimator's position); otherwise the mission stops with
         reason ``"unexpected_landmark"``.
     max_legs : int
-        Upper bound on the legs of one mission (every loop has a bound).
+        Upper bound on the legs of one mission (every loop has a bound), at most 1000.
     startup_max_frames : int
         Frames the start-up check may wait for a landmark observation.
     recognise_max_frames : int
@@ -111,6 +124,16 @@ class GuidanceParams:
         With ``steer_to_card``, closer than this to the next card's map
         position the last direction is held (the bearing of a point one is
         on is undefined); 0.03 m.
+    max_snapshots : int
+        Camera frames kept as :class:`Snapshot` (one per event, 1.15 MB each
+        at 800 x 480): the first ``max_snapshots`` events keep theirs, later
+        events are logged without a frame. 0 keeps none; at most 1000. The
+        default, 128, keeps every snapshot of a mission of up to about 40 legs
+        (the paper's mission takes 11).
+
+    Counts are whole numbers between 1 and a bound (100 for the per-state
+    frame and move limits, 50 for ``arrive_steady_frames``, 1000 for
+    ``max_legs``).
 
     Raises
     ------
@@ -133,6 +156,7 @@ class GuidanceParams:
     recognise_max_frames: int = 5
     steer_to_card: bool = False
     steer_hold_m: float = 0.03
+    max_snapshots: int = 128
 
     def __post_init__(self) -> None:
         if not isinstance(self.steer_to_card, bool):
@@ -157,6 +181,8 @@ class GuidanceParams:
         for name in ("servo_max_iterations", "arrive_steady_frames", "max_legs",
                      "startup_max_frames", "recognise_max_frames"):
             _positive(name, getattr(self, name), integer=True)
+            _count(name, getattr(self, name))
+        _count("max_snapshots", self.max_snapshots, lo=0)
 
     def speed_for(self, params: RobotParams) -> float:
         """The travel speed V for a robot (the paper's V when ``speed_m_s`` is None).

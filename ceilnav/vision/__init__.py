@@ -66,13 +66,15 @@ References
 from __future__ import annotations
 
 from .params import Observation, VisionParams, validate_frame
-from .pipeline import Tracker, observe, stages
+from .pipeline import BlobVerdict, Tracker, blob_verdicts, observe, stages
 
 __all__ = [
     "VisionParams",
     "Observation",
     "observe",
     "stages",
+    "BlobVerdict",
+    "blob_verdicts",
     "Tracker",
     "validate_frame",
 ]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import cv2
 import numpy as np
 
@@ -12,7 +14,7 @@ from .coarse import _Candidate, _candidates
 from .fine import _measure
 from .params import _DEFAULT_ROBOT, _DEFAULT_VISION, Observation, VisionParams, validate_frame
 
-__all__ = ["observe", "Tracker", "stages"]
+__all__ = ["observe", "Tracker", "stages", "BlobVerdict", "blob_verdicts"]
 
 
 def _merge_regions(regions):
@@ -200,8 +202,74 @@ class Tracker:
         return obs
 
 
-def stages(
+@dataclass(frozen=True)
+class BlobVerdict:
+    """What blob analysis decided about one coloured blob of a frame.
+
+    Attributes
+    ----------
+    box_px : tuple of int
+        ``(c0, r0, c1, r1)``: the blob's box in full-resolution pixels.
+    verdict : str
+        ``"card"`` (a whole card), ``"incomplete"`` (a card candidate that is
+        not seen whole) or the reason the blob was rejected: ``"area"``,
+        ``"one colour"``, ``"blue fraction"`` or ``"blue on rim"``.
+    """
+
+    box_px: tuple[int, int, int, int]
+    verdict: str
+
+    @property
+    def rejected(self) -> bool:
+        """True when the blob is not a card candidate at all."""
+        return self.verdict not in ("card", "incomplete")
+
+
+def blob_verdicts(
     frame, params: RobotParams = _DEFAULT_ROBOT, vision: VisionParams | None = None
+) -> tuple[BlobVerdict, ...]:
+    """Every blob of the frame with blob analysis's verdict (step 4 of Figure 8).
+
+    The same decisions as :func:`observe` on the whole frame, for display and
+    diagnosis: :func:`ceilnav.figures.landmarks.plot_stages` writes the reasons
+    beside the boxes.
+
+    Parameters
+    ----------
+    frame : numpy.ndarray
+        uint8 BGR camera frame.
+    params : RobotParams, optional
+    vision : VisionParams, optional
+
+    Returns
+    -------
+    tuple of BlobVerdict
+        Rejected blobs first (in contour order), then the card candidates.
+
+    Raises
+    ------
+    ValueError
+        As :func:`validate_frame`.
+    """
+    validate_frame(frame, params)
+    vp = vision if vision is not None else _DEFAULT_VISION
+    h, w = frame.shape[:2]
+    f = vp.coarse_factor
+    cands, rejected, _ = _candidates(frame, (0, 0, w - w % f, h - h % f), params, vp,
+                                     keep_rejected=True)
+    out = [BlobVerdict((x * f, y * f, (x + bw) * f, (y + bh) * f), reason)
+           for (x, y, bw, bh), reason in rejected]
+    for c in cands:
+        o = _measure(frame, c, params, vp)
+        if o is not None:
+            out.append(BlobVerdict(tuple(int(v) for v in o.box_px),
+                                   "card" if o.complete else "incomplete"))
+    return tuple(out)
+
+
+def stages(
+    frame, params: RobotParams = _DEFAULT_ROBOT, vision: VisionParams | None = None,
+    captions: bool = True,
 ) -> dict[str, np.ndarray]:
     """The intermediate images of the pipeline, for display (Figure 8).
 
@@ -213,6 +281,9 @@ def stages(
         Camera geometry.
     vision : VisionParams, optional
         Pipeline thresholds.
+    captions : bool
+        Write each rejected blob's reason above its box in ``"blobs"`` (small
+        OpenCV text; a figure may instead draw :func:`blob_verdicts` itself).
 
     Returns
     -------
@@ -257,7 +328,8 @@ def stages(
     for (x, y, bw, bh), reason in rejected:
         p0, p1 = (x * f, y * f), ((x + bw) * f, (y + bh) * f)
         cv2.rectangle(blobs, p0, p1, (0, 0, 255), 2)
-        cv2.putText(blobs, reason, (p0[0], max(p0[1] - 4, 12)), 0, 0.45, (0, 0, 255), 1)
+        if captions:
+            cv2.putText(blobs, reason, (p0[0], max(p0[1] - 4, 12)), 0, 0.45, (0, 0, 255), 1)
     tracking = frame.copy()
     for o in obs:
         c0, r0, c1, r1 = o.box_px
