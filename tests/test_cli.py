@@ -374,12 +374,21 @@ def test_mission_on_the_physics_sandbox(floor):
     assert data["lost_steps"] == [0, 0, 0]
 
 
-@pytest.mark.parametrize("floor", ["wet", "ice"])
-def test_slippery_floors_are_outcomes_not_crashes(floor):
-    res = run("mission", "--sim", "physics", "--floor", floor, "--no-progress")
+def test_ice_is_an_outcome_not_a_crash():
+    res = run("mission", "--sim", "physics", "--floor", "ice", "--no-progress")
     assert res.returncode == 1, res.stderr                # stopped short: a real outcome
     assert "NOT reached" in res.stdout and "wheel slip:" in res.stdout
     assert "Traceback" not in res.stderr
+
+
+def test_a_wet_floor_is_servoed_out_by_slower_retries():
+    # a whole wet floor (mu 0.1): the paper's full-speed relative moves slip by about
+    # 2 mm whatever their length; from the third move on the guidance halves the speed
+    res = run("mission", "--sim", "physics", "--floor", "wet", "--json", "--no-progress")
+    assert res.returncode == 0, res.stderr
+    data = json.loads(res.stdout)
+    assert data["visited"] == ["2", "1", "6", "7"] and data["final_position_error_m"] < 2e-3
+    assert min(data["slip_m"]) > 0
 
 
 def test_trapezoidal_profile_servos_out_low_friction():

@@ -418,3 +418,25 @@ def test_snapshots_are_bounded_by_max_snapshots():
     assert len(capped.guidance.events) == len(full.guidance.events)
     none = run_mission(rm, "2", "7", seed=0, guidance=GuidanceParams(max_snapshots=0))
     assert none.reached and none.snapshots == ()
+
+
+def test_servo_slows_down_where_full_speed_moves_keep_slipping():
+    import functools
+
+    from ceilnav.mission import run_mission
+    from ceilnav.routemap import RouteMap, paper_map_path
+    from ceilnav.sim.physics import Floor, PhysicsSimulator
+
+    rm = RouteMap.load(paper_map_path())
+    wet = functools.partial(PhysicsSimulator, floor=Floor.preset("wet"))
+    paper = run_mission(rm, "2", "1", seed=0, simulator=wet,
+                        guidance=GuidanceParams(servo_slowdown_max=0))
+    assert paper.reason == "servo_failed" and "mm away after 8 relative moves" in paper.detail
+    slowed = run_mission(rm, "2", "1", seed=0, simulator=wet)
+    assert slowed.reached and slowed.final_position_error_m < 2e-3
+    # on the exact simulator the first two moves land: the paper's mission is unchanged
+    a = run_mission(rm, "2", "7", seed=0)
+    b = run_mission(rm, "2", "7", seed=0, guidance=GuidanceParams(servo_slowdown_max=0))
+    assert a.time_s == b.time_s and np.array_equal(a.truth_pose_world, b.truth_pose_world)
+    with pytest.raises(ValueError, match="servo_slowdown_max"):
+        GuidanceParams(servo_slowdown_max=11)

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..estimation import DeadReckoning, PoseEstimator
 from ..kinematics import heading_wheel_rates, move_increments
-from ..motors import StepMove, plan_move
+from ..motors import MotionProfile, StepMove, plan_move
 from ..robot import RobotParams
 from ..sim.base import Robot
 from .records import Event, GuidanceLog, GuidanceResult, Snapshot
@@ -235,7 +235,7 @@ class Guidance:
         zero = (0.0, 0.0, 0.0)
         centre = np.zeros(2)
         n_whole = n_seen = 0  # complete cards among the observations servoed on
-        for _ in range(self.gp.servo_max_iterations + 1):
+        for k in range(self.gp.servo_max_iterations + 1):
             if target is None:
                 target = _nearest_to_centre(self._obs)
                 if target is None:
@@ -246,10 +246,11 @@ class Guidance:
             if _complete(target) and float(np.hypot(*centre)) <= tol:
                 return target
             inc = move_increments(centre, self.params)  # eq. (12)
-            rates = _move_rates(plan_move(inc, self.params, self.profile), self.params)  # log
+            profile = self._retry_profile(k)
+            rates = _move_rates(plan_move(inc, self.params, profile), self.params)  # log
             self._log(target, rates)
             tgt = _Track(centre)
-            frames = self.robot.move(inc, self.profile)  # eq. (13), whole steps
+            frames = self.robot.move(inc, profile)  # eq. (13), whole steps
             if not frames or frames[-1].time_s < self.robot.time_s:
                 frames = [*frames, None]  # None: the first frame after the move
             for fr in frames:
@@ -291,6 +292,24 @@ class Guidance:
             f"(tolerance {1e3 * tol:.1f} mm; the card was whole in {n_whole} of {n_seen} "
             "observations)",
         )
+
+    def _retry_profile(self, k: int):
+        """The eq. (13) profile of the ``k``-th relative move at one landmark.
+
+        The first two moves use the guidance's profile (the paper's). A third
+        or later move means the earlier ones did not land within tolerance --
+        on a slippery floor the wheels slip as the rectangular profile starts
+        and stops, by about the same amount whatever the move's length -- so
+        each further move halves the speed (and acceleration), down to
+        ``1 / 2**servo_slowdown_max`` of it.
+        """
+        n = min(max(k - 1, 0), self.gp.servo_slowdown_max)
+        if n == 0:
+            return self.profile
+        p = self.profile
+        speed = (p.speed_m_s if p.speed_m_s is not None else self.v_m_s) / 2 ** n
+        accel = None if p.accel_m_s2 is None else p.accel_m_s2 / 2 ** n
+        return MotionProfile(speed_m_s=speed, accel_m_s2=accel)
 
     def _leaves(self, track: _Track, symbol: str) -> None:
         grew = len(track.n1) >= 2 and track.n1[-1] > track.n1[0]

@@ -43,7 +43,8 @@ PAPER_STEP_EVENTS = ("start", "leaves", "moves", "arrives", "final")
 
 #: Upper bounds of the counts (every loop and every store of a run is bounded).
 _COUNT_LIMITS = {"servo_max_iterations": 100, "arrive_steady_frames": 50, "max_legs": 1000,
-                 "startup_max_frames": 100, "recognise_max_frames": 100, "max_snapshots": 1000}
+                 "startup_max_frames": 100, "recognise_max_frames": 100, "max_snapshots": 1000,
+                 "servo_slowdown_max": 10}
 
 
 def _count(name: str, value, lo: int = 1) -> None:
@@ -124,6 +125,13 @@ class GuidanceParams:
         With ``steer_to_card``, closer than this to the next card's map
         position the last direction is held (the bearing of a point one is
         on is undefined); 0.03 m.
+    servo_slowdown_max : int
+        Beyond the paper: from the third relative move at one landmark on
+        (the first two did not land within ``centre_tolerance_m``), each move
+        runs at half the speed of the one before, at most ``2**servo_slowdown_max``
+        times slower (default 3: V/8). Slip at the start and stop of a
+        rectangular profile does not shrink with the move, so on a wet floor
+        the paper's servo can circle the centre; 0 keeps the paper's speed.
     max_snapshots : int
         Camera frames kept as :class:`Snapshot` (one per event, 1.15 MB each
         at 800 x 480): the first ``max_snapshots`` events keep theirs, later
@@ -157,6 +165,7 @@ class GuidanceParams:
     steer_to_card: bool = False
     steer_hold_m: float = 0.03
     max_snapshots: int = 128
+    servo_slowdown_max: int = 3
 
     def __post_init__(self) -> None:
         if not isinstance(self.steer_to_card, bool):
@@ -183,6 +192,7 @@ class GuidanceParams:
             _positive(name, getattr(self, name), integer=True)
             _count(name, getattr(self, name))
         _count("max_snapshots", self.max_snapshots, lo=0)
+        _count("servo_slowdown_max", self.servo_slowdown_max, lo=0)
 
     def speed_for(self, params: RobotParams) -> float:
         """The travel speed V for a robot (the paper's V when ``speed_m_s`` is None).
