@@ -202,6 +202,17 @@ class Tracker:
         return obs
 
 
+def _analyse_whole_frame(frame, params: RobotParams, vision: VisionParams | None):
+    """Validate the frame and run blob analysis on all of it, keeping the rejected blobs."""
+    validate_frame(frame, params)
+    vp = vision if vision is not None else _DEFAULT_VISION
+    h, w = frame.shape[:2]
+    f = vp.coarse_factor
+    cands, rejected, coarse = _candidates(frame, (0, 0, w - w % f, h - h % f), params, vp,
+                                          keep_rejected=True)
+    return vp, cands, rejected, coarse
+
+
 @dataclass(frozen=True)
 class BlobVerdict:
     """What blob analysis decided about one coloured blob of a frame.
@@ -251,12 +262,8 @@ def blob_verdicts(
     ValueError
         As :func:`validate_frame`.
     """
-    validate_frame(frame, params)
-    vp = vision if vision is not None else _DEFAULT_VISION
-    h, w = frame.shape[:2]
+    vp, cands, rejected, _ = _analyse_whole_frame(frame, params, vision)
     f = vp.coarse_factor
-    cands, rejected, _ = _candidates(frame, (0, 0, w - w % f, h - h % f), params, vp,
-                                     keep_rejected=True)
     out = [BlobVerdict((x * f, y * f, (x + bw) * f, (y + bh) * f), reason)
            for (x, y, bw, bh), reason in rejected]
     for c in cands:
@@ -302,14 +309,10 @@ def stages(
     ValueError
         As :func:`validate_frame`.
     """
-    validate_frame(frame, params)
-    vp = vision if vision is not None else _DEFAULT_VISION
+    vp, cands, rejected, (_, hsv, blue, yellow, card) = _analyse_whole_frame(
+        frame, params, vision)
     h, w = frame.shape[:2]
     f = vp.coarse_factor
-    full = (0, 0, w - w % f, h - h % f)
-    cands, rejected, (_, hsv, blue, yellow, card) = _candidates(
-        frame, full, params, vp, keep_rejected=True
-    )
     contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     filled = np.zeros_like(card)
     cv2.drawContours(filled, contours, -1, 255, -1)
