@@ -238,11 +238,14 @@ def _ceiling_ring(ssub: np.ndarray, ring: np.ndarray) -> np.ndarray:
     illumination gradient (a few per cent across a card) stays in.
     """
     grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
-    vals = grey[ring > 0]
-    if vals.size < 8:
+    # the median of the ring's grey levels, exactly, from their histogram (no pixel gather)
+    cum = np.cumsum(cv2.calcHist([grey], [0], ring, [256], (0, 256)).ravel())
+    n = int(cum[-1])
+    if n < 8:
         return ring
-    med = float(np.median(vals))
+    med = 0.5 * float(np.searchsorted(cum, (n - 1) // 2, side="right")
+                      + np.searchsorted(cum, n // 2, side="right"))
     tol = 0.2 * med + 8.0
     near = cv2.inRange(grey, max(med - tol, 0.0), min(med + tol, 255.0))
     kept = cv2.bitwise_and(ring, near)
-    return kept if cv2.countNonZero(kept) >= max(8, vals.size // 4) else ring
+    return kept if cv2.countNonZero(kept) >= max(8, n // 4) else ring
