@@ -54,13 +54,8 @@ from .measurement import pose_from_landmark
 from .robot import RobotParams
 from .vision import Observation, VisionParams, observe
 
-__all__ = [
-    "Template",
-    "Match",
-    "TemplateTable",
-    "default_table",
-    "pose_from_landmark",
-]
+__all__ = ["Template", "Match", "TemplateTable", "default_table", "compute_default_table",
+           "pose_from_landmark"]
 
 _NORMS = ("l1", "l2")
 _MASS_SHARES = ("total", "per_colour")
@@ -541,15 +536,6 @@ class TemplateTable:
         )
 
 
-def _aligned_frames(design, symbols, params: RobotParams) -> dict[str, np.ndarray]:
-    """Template frames by the paper's procedure (section 3): robot under each card, aligned."""
-    from .camera import CeilingCamera
-    from .landmarks import Landmark
-
-    return {s: CeilingCamera([Landmark(s, 0.0, 0.0, 0.0, design=design)], params).capture(
-        np.zeros(3)) for s in symbols}
-
-
 def _per_colour(shares: np.ndarray) -> np.ndarray | None:
     """Shares of the total mass (F1, B1, F2, B2) as halved shares of each colour's own mass."""
     s = np.asarray(shares, dtype=float)
@@ -568,10 +554,23 @@ def _mass_fractions(fp: FeaturePoints) -> np.ndarray | None:
 
 @functools.lru_cache(maxsize=8)
 def _default_table_cached(params: RobotParams) -> TemplateTable:
-    from .landmarks import DEFAULT_DESIGN
+    from .template_store import load_templates
 
-    frames = _aligned_frames(DEFAULT_DESIGN, DEFAULT_DESIGN.symbols, params)
-    return TemplateTable.from_frames(frames, params)
+    stored = load_templates(params)  # the shipped table, if it was made for these inputs
+    if stored is not None:
+        return TemplateTable([Template(**t) for t in stored])
+    return compute_default_table(params)
+
+
+def compute_default_table(params: RobotParams | None = None) -> TemplateTable:
+    """The table of :func:`default_table` computed afresh (never the shipped file).
+
+    ``python -m ceilnav.cli.template_table`` ships it for the paper's camera.
+    """
+    from .template_store import aligned_frames
+
+    params = params if params is not None else RobotParams()
+    return TemplateTable.from_frames(aligned_frames(params), params)
 
 
 def default_table(params: RobotParams | None = None) -> TemplateTable:
@@ -579,8 +578,9 @@ def default_table(params: RobotParams | None = None) -> TemplateTable:
 
     Each card is rendered by :class:`ceilnav.camera.CeilingCamera` with the robot
     directly under it and aligned with the world x-axis (the paper's procedure),
-    and the table is built with :meth:`TemplateTable.from_frames`. The result is
-    cached per ``params`` (``functools.lru_cache``); treat it as read-only.
+    and the table is built with :meth:`TemplateTable.from_frames`; for the paper's
+    camera it is shipped (:mod:`ceilnav.template_store`). Cached per ``params``
+    (``functools.lru_cache``); treat it as read-only.
 
     Parameters
     ----------

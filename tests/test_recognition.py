@@ -10,10 +10,12 @@ from ceilnav.recognition import (
     Match,
     Template,
     TemplateTable,
+    compute_default_table,
     default_table,
     pose_from_landmark,
 )
 from ceilnav.robot import RobotParams
+from ceilnav.template_store import dump_templates, load_templates, table_digest
 from ceilnav.vision import observe
 
 BLUE = (188, 92, 38)
@@ -230,3 +232,34 @@ def test_mass_tolerance_is_validated():
     t = default_table()
     with pytest.raises(ValueError, match="mass_tolerance"):
         TemplateTable(t.templates, mass_tolerance=-1.0)
+
+
+def test_the_shipped_default_table_equals_the_recomputed_one():
+    # ceilnav/data/default_table.json, made for the paper's camera; stale after a change to
+    # the cards, camera, colours or vision: `python -m ceilnav.cli.template_table` rewrites it
+    from ceilnav.cli.template_table import stale_reason
+
+    assert stale_reason() is None
+    shipped = load_templates(RobotParams())
+    assert shipped is not None and [t["symbol"] for t in shipped] == list(SYMBOLS)
+    fresh = compute_default_table()
+    t = default_table()  # the shipped numbers, not a recomputation
+    for a, b, c in zip(shipped, t.templates, fresh.templates, strict=True):
+        assert np.array_equal(a["points"], b.points) and a["fb_m"] == b.fb_m
+        assert np.array_equal(a["mass_fractions"], b.mass_fractions)
+        assert np.allclose(b.points, c.points, rtol=0, atol=1e-8)
+    assert t.threshold_m == pytest.approx(fresh.threshold_m, abs=1e-8)
+    assert t.nearest_neighbours().keys() == fresh.nearest_neighbours().keys()
+
+
+def test_a_table_is_loaded_only_for_the_inputs_it_was_made_for(tmp_path):
+    other = RobotParams(metres_per_pixel=0.0013)
+    assert table_digest(other) != table_digest(RobotParams())
+    assert load_templates(other) is None  # computed afresh by default_table(other)
+    path = dump_templates(default_table().templates, RobotParams(), tmp_path / "t.json")
+    back = load_templates(RobotParams(), path)
+    assert [t["symbol"] for t in back] == list(SYMBOLS)
+    for a, b in zip(back, default_table().templates, strict=True):
+        assert np.array_equal(a["points"], b.points)  # floats round-trip exactly
+    assert load_templates(other, path) is None
+    assert load_templates(RobotParams(), tmp_path / "missing.json") is None
