@@ -110,6 +110,25 @@ def test_feature_points_and_centres_consistent():
         assert beta == pytest.approx(math.atan2(b[1] - f[1], b[0] - f[0]))
 
 
+def test_the_shipped_card_centres_equal_the_rasters():
+    # ceilnav/data/card_centres.json spares a process rasterising all 36 cards for F and B;
+    # `python -m ceilnav.cli.template_table` rewrites it after a change to the cards or font
+    from ceilnav.landmarks import _raster
+
+    stored = _raster._shipped_centres(_raster.design_digest(DEFAULT_DESIGN))
+    assert stored is not None and list(stored) == list(SYMBOLS)
+    for sym in SYMBOLS:
+        f, b = DEFAULT_DESIGN.centres(sym)
+        assert f is stored[sym][0] and b is stored[sym][1]  # the shipped numbers are used
+        rf, rb = _raster._raster_centres(DEFAULT_DESIGN, sym)
+        np.testing.assert_allclose(f, rf, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(b, rb, rtol=0, atol=1e-12)
+    # another design is not covered by the file: its centres come from its raster
+    other = CardDesign(width_m=0.15)
+    assert _raster._shipped_centres(_raster.design_digest(other)) is None
+    np.testing.assert_array_equal(other.centres("7")[0], _raster._raster_centres(other, "7")[0])
+
+
 def test_card_fits_in_field_of_view_with_room():
     assert DEFAULT_DESIGN.diagonal_m < 0.588 * 0.6
     assert 0.15 <= max(DEFAULT_DESIGN.size_m) <= 0.30

@@ -5,9 +5,13 @@ Private to :mod:`ceilnav.landmarks`; the design's public API is on ``CardDesign`
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+import hashlib
+import json
 import math
 from collections.abc import Callable
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import cv2
@@ -219,8 +223,49 @@ def _moments(m: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> tuple[float, np.n
     return m.sum(), np.array([m.sum(axis=0) @ xs, m.sum(axis=1) @ ys])
 
 
+#: The default cards' F and B, computed once (``python -m ceilnav.cli.template_table``).
+CENTRES_PATH = Path(__file__).resolve().parents[1] / "data" / "card_centres.json"
+_FONT_PATH = Path(__file__).resolve().parents[1] / "data" / "stroke_font.json"
+
+
+@functools.lru_cache(maxsize=16)
+def design_digest(design: CardDesign) -> str | None:
+    """SHA-256 (hex) of what a design's fine raster is made from; None for a custom glyph_mask."""
+    if design.glyph_mask is not None:
+        return None
+    inputs = {"format": 1, "design": dataclasses.asdict(design), "px_per_m": _FINE_PX_PER_M,
+              "font_sha256": hashlib.sha256(_FONT_PATH.read_bytes()).hexdigest()}
+    return hashlib.sha256(json.dumps(inputs, sort_keys=True, default=repr).encode()).hexdigest()
+
+
+@functools.lru_cache(maxsize=16)
+def _shipped_centres(digest: str | None) -> dict | None:
+    """``{symbol: (F, B)}`` stored in :data:`CENTRES_PATH` for ``digest``, or None."""
+    if digest is None or not CENTRES_PATH.is_file():
+        return None
+    data = json.loads(CENTRES_PATH.read_text())
+    if data.get("digest") != digest:
+        return None
+    out = {}
+    for sym, (f, b) in data["centres"].items():
+        f, b = np.array(f, dtype=float), np.array(b, dtype=float)
+        f.setflags(write=False)
+        b.setflags(write=False)
+        out[sym] = (f, b)
+    return out
+
+
 @functools.lru_cache(maxsize=256)
 def _centres(design: CardDesign, symbol: str):
+    """F and B of a card: the shipped numbers for the default cards, else from the raster."""
+    stored = _shipped_centres(design_digest(design))
+    if stored is not None and symbol in stored:
+        return stored[symbol]
+    return _raster_centres(design, symbol)
+
+
+def _raster_centres(design: CardDesign, symbol: str):
+    """F and B from the design's fine raster (what :data:`CENTRES_PATH` stores)."""
     lab = _fine_labels(design, symbol)
     xs, ys = _grid_m(lab)
     out = []
