@@ -56,10 +56,14 @@ def run(args: argparse.Namespace) -> int:
     from ..experiments import bench_vision, format_bench
     from ..mission import bench_mission
 
-    print("vision: observe + classify against cv2.aruco on the same frames", flush=True)
-    result = bench_vision(n_frames=args.frames, rng=np.random.default_rng(args.seed),
-                          repeats=args.repeats)
-    print(format_bench(result), flush=True)
+    from ..ceilings import tile_grid
+
+    print("vision: observe + classify against cv2.aruco on the same frames, on the plain "
+          "ceiling and on a suspended tile grid", flush=True)
+    results = [bench_vision(n_frames=args.frames, rng=np.random.default_rng(args.seed),
+                            repeats=args.repeats, ceiling=ceiling)
+               for ceiling in (None, tile_grid(np.random.default_rng(args.seed)))]
+    print(format_bench(results), flush=True)
     from ..experiments.ekf import bench_ekf
 
     e = bench_ekf()

@@ -18,66 +18,28 @@ from ..vision import Tracker, observe
 from .aruco import ARUCO_COLOURS, _aruco_detector, aruco_design
 from .trials import _check_count
 
-__all__ = ["bench_vision", "format_bench"]
+__all__ = ["bench_vision", "format_bench", "BENCH_TARGETS"]
 
-def bench_vision(
-    n_frames: int = 40,
-    rng: np.random.Generator | None = None,
-    params: RobotParams | None = None,
-    repeats: int = 5,
-    degradation=None,
-) -> dict:
-    """Time observe + classify against ``cv2.aruco`` detectMarkers on the same frames.
+#: The targets of issue 11 (ms, and the ArUco / ours ratio on full frames).
+BENCH_TARGETS = {"full_ms": 0.35, "tracked_ms": 0.2, "ratio": 3.0}
 
-    Frames: one card of the default design under a robot at a random pose
-    near it (whole card in view), rendered by :class:`ceilnav.camera.CeilingCamera`;
-    the ArUco frames put a DICT_4X4_50 marker of the card's footprint
-    (:func:`aruco_design`, a square of the card's area) at the card's place on the
-    same ceiling, rendered by the same camera. The tracked sequence is the robot driving past a card
-    (0.1 m/s at 7 frames/s, turning slowly), observed through a
-    :class:`~ceilnav.vision.Tracker`. Every timing runs on one OpenCV thread,
-    the two methods interleaved frame by frame so that machine load hits both
-    alike. Each frame is timed ``repeats`` times and its fastest run kept (the
-    cost without preemption by other processes); each figure is the median of
-    these over the frames.
 
-    Parameters
-    ----------
-    n_frames : int
-        Frames of each kind.
-    rng : numpy.random.Generator, optional
-        Draws symbols and poses; seed 0 if None.
-    params : RobotParams, optional
-        Camera geometry.
-    repeats : int
-        Timing passes over the frames.
-    degradation : ceilnav.camera.Degradation, optional
-        Applied to every frame (both kinds); clean frames if None.
-
-    Returns
-    -------
-    dict
-        ``observe_classify_ms``, ``tracked_ms``, ``aruco_ms``, ``ratio``
-        (aruco / ours, full frames), ``tracked_ratio`` (aruco / tracked),
-        ``recognised`` and ``aruco_detected`` (fractions of frames),
-        ``n_frames``, ``repeats``.
-    """
-    params = params if params is not None else RobotParams()
-    rng = rng if rng is not None else np.random.default_rng(0)
-    _check_count("n_frames", n_frames)
-    _check_count("repeats", repeats)
-    table = default_table(params)
-    detector = _aruco_detector()
+def _frames(n_frames, rng, params, degradation, ceiling):
+    """Matching card / ArUco frames at random poses, and a drive-past sequence."""
+    scene = ({} if ceiling is None else
+             {"ceiling_image": ceiling.image_bgr,
+              "ceiling_metres_per_pixel": ceiling.metres_per_pixel})
     marker = aruco_design()
     ours, theirs, truth = [], [], []
     for _ in range(n_frames):
         sym = SYMBOLS[int(rng.integers(len(SYMBOLS)))]
         phi = float(rng.uniform(-np.pi, np.pi))
         lm = Landmark(sym, 0.0, 0.0, phi)
-        cam = CeilingCamera([lm], params)
+        cam = CeilingCamera([lm], params, **scene)
         # the same footprint at the same place: a square marker of the card's area
         aruco_cam = CeilingCamera(
-            [Landmark(sym, *lm.card_pose_world[:2], phi, design=marker)], params, ARUCO_COLOURS
+            [Landmark(sym, *lm.card_pose_world[:2], phi, design=marker)], params,
+            ARUCO_COLOURS, **scene
         )
         for _attempt in range(50):
             pose = np.array(
@@ -98,72 +60,151 @@ def bench_vision(
         theirs.append(aruco_cam.capture(pose, degradation, rng=rng))
         truth.append(sym)
     # tracked sequence: drive past one card
-    lm = Landmark("7", 0.0, 0.0, 0.3)
-    cam = CeilingCamera([lm], params)
+    cam = CeilingCamera([Landmark("7", 0.0, 0.0, 0.3)], params, **scene)
     speed = params.max_linear_speed_m_s / params.frame_rate_hz
     seq = [
-        cam.capture(
-            np.array([-0.15 + speed * k * 0.5, 0.02, 0.01 * k]), degradation, rng=rng
-        )
+        cam.capture(np.array([-0.15 + speed * k * 0.5, 0.02, 0.01 * k]), degradation, rng=rng)
         for k in range(n_frames)
     ]
+    return ours, theirs, truth, seq
+
+
+def _median_ms(t: np.ndarray) -> float:
+    return 1e3 * float(np.median(t.min(axis=0)))
+
+
+def bench_vision(
+    n_frames: int = 40,
+    rng: np.random.Generator | None = None,
+    params: RobotParams | None = None,
+    repeats: int = 5,
+    degradation=None,
+    ceiling=None,
+) -> dict:
+    """Time observe + classify against ``cv2.aruco`` detectMarkers on the same frames.
+
+    Frames: one card of the default design under a robot at a random pose
+    near it (whole card in view), rendered by :class:`ceilnav.camera.CeilingCamera`;
+    the ArUco frames put a DICT_4X4_50 marker of the card's footprint
+    (:func:`aruco_design`, a square of the card's area) at the card's place on the
+    same ceiling, rendered by the same camera. The tracked sequence is the robot driving past a card
+    (0.1 m/s at 7 frames/s, turning slowly), observed through a
+    :class:`~ceilnav.vision.Tracker`. Every timing runs on one OpenCV thread.
+    Each pass runs one method over all its frames in turn, as a camera loop
+    does (each frame new, the method's code warm), and the passes of the two
+    methods alternate so that machine load hits both alike; each frame's
+    fastest of ``repeats`` passes is kept (the cost without preemption by other
+    processes) and each figure is the median of these over the frames. The
+    ``cold_`` figures time the methods interleaved frame by frame instead, so
+    that each call finds its code and data evicted by the other method's.
+
+    Parameters
+    ----------
+    n_frames : int
+        Frames of each kind.
+    rng : numpy.random.Generator, optional
+        Draws symbols and poses; seed 0 if None.
+    params : RobotParams, optional
+        Camera geometry.
+    repeats : int
+        Timing passes over the frames.
+    degradation : ceilnav.camera.Degradation, optional
+        Applied to every frame (both kinds); clean frames if None.
+    ceiling : ceilnav.ceilings.Ceiling, optional
+        The ceiling under the cards and markers (its texture tiles the world);
+        the plain ceiling of :class:`~ceilnav.camera.SceneColours` if None.
+
+    Returns
+    -------
+    dict
+        ``observe_classify_ms``, ``tracked_ms``, ``aruco_ms``, ``ratio``
+        (aruco / ours, full frames), ``tracked_ratio`` (aruco / tracked),
+        ``cold_observe_classify_ms``, ``cold_aruco_ms``, ``cold_ratio``,
+        ``recognised`` and ``aruco_detected`` (fractions of frames), ``ceiling``
+        (its name), ``n_frames``, ``repeats``.
+    """
+    params = params if params is not None else RobotParams()
+    rng = rng if rng is not None else np.random.default_rng(0)
+    _check_count("n_frames", n_frames)
+    _check_count("repeats", repeats)
+    table = default_table(params)
+    detector = _aruco_detector()
+    ours, theirs, truth, seq = _frames(n_frames, rng, params, degradation, ceiling)
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
+    clock = time.perf_counter
+    t = {k: np.full((repeats, n_frames), np.inf)
+         for k in ("ours", "aruco", "track", "cold_ours", "cold_aruco")}
+    recognised = detected = 0
     try:
-        t_ours = np.full((repeats, n_frames), np.inf)
-        t_aruco = np.full((repeats, n_frames), np.inf)
-        t_track = np.full((repeats, n_frames), np.inf)
-        recognised = detected = 0
         for rep in range(repeats):
-            for k, (frame, aruco_frame, sym) in enumerate(zip(ours, theirs, truth, strict=True)):
-                t0 = time.perf_counter()
-                obs = observe(frame, params)
-                matches = [table.classify(o) for o in obs]
-                t1 = time.perf_counter()
-                corners, ids, _ = detector.detectMarkers(aruco_frame)
-                t2 = time.perf_counter()
-                t_ours[rep, k] = t1 - t0
-                t_aruco[rep, k] = t2 - t1
+            for k, frame in enumerate(ours):
+                t0 = clock()
+                matches = [table.classify(o) for o in observe(frame, params)]
+                t["ours"][rep, k] = clock() - t0
                 if rep == 0:
-                    recognised += any(m is not None and m.symbol == sym for m in matches)
-                    detected += ids is not None and SYMBOLS.index(sym) in ids.ravel().tolist()
+                    recognised += any(m is not None and m.symbol == truth[k] for m in matches)
+            for k, frame in enumerate(theirs):
+                t0 = clock()
+                _, ids, _ = detector.detectMarkers(frame)
+                t["aruco"][rep, k] = clock() - t0
+                if rep == 0:
+                    detected += ids is not None and SYMBOLS.index(truth[k]) in ids.ravel().tolist()
             tracker = Tracker(params)
             for k, frame in enumerate(seq):
-                t0 = time.perf_counter()
-                obs = tracker.update(frame)
-                for o in obs:
+                t0 = clock()
+                for o in tracker.update(frame):
                     table.classify(o)
-                t_track[rep, k] = time.perf_counter() - t0
+                t["track"][rep, k] = clock() - t0
+            for k, (frame, aruco_frame) in enumerate(zip(ours, theirs, strict=True)):
+                t0 = clock()
+                for o in observe(frame, params):
+                    table.classify(o)
+                t1 = clock()
+                detector.detectMarkers(aruco_frame)
+                t["cold_ours"][rep, k] = t1 - t0
+                t["cold_aruco"][rep, k] = clock() - t1
     finally:
         cv2.setNumThreads(threads)
-    ours_ms = 1e3 * float(np.median(t_ours.min(axis=0)))
-    aruco_ms = 1e3 * float(np.median(t_aruco.min(axis=0)))
-    track_ms = 1e3 * float(np.median(t_track.min(axis=0)))
+    ms = {k: _median_ms(v) for k, v in t.items()}
     return {
-        "observe_classify_ms": ours_ms,
-        "tracked_ms": track_ms,
-        "aruco_ms": aruco_ms,
-        "ratio": aruco_ms / ours_ms,
-        "tracked_ratio": aruco_ms / track_ms,
+        "observe_classify_ms": ms["ours"],
+        "tracked_ms": ms["track"],
+        "aruco_ms": ms["aruco"],
+        "ratio": ms["aruco"] / ms["ours"],
+        "tracked_ratio": ms["aruco"] / ms["track"],
+        "cold_observe_classify_ms": ms["cold_ours"],
+        "cold_aruco_ms": ms["cold_aruco"],
+        "cold_ratio": ms["cold_aruco"] / ms["cold_ours"],
         "recognised": recognised / n_frames,
         "aruco_detected": detected / n_frames,
+        "ceiling": "plain" if ceiling is None else ceiling.name,
         "n_frames": n_frames,
         "repeats": repeats,
     }
 
 
-def format_bench(result: dict) -> str:
-    """Text report of :func:`bench_vision`."""
-    return "\n".join(
-        [
-            f"{result['n_frames']} frames x {result['repeats']} repeats, 800 x 480, "
-            "one OpenCV thread",
-            f"observe + classify, full frame : {result['observe_classify_ms']:.3f} ms/frame "
-            f"(recognised {100 * result['recognised']:.0f} %)",
-            f"observe + classify, tracked    : {result['tracked_ms']:.3f} ms/frame",
-            f"cv2.aruco detectMarkers        : {result['aruco_ms']:.3f} ms/frame "
-            f"(detected {100 * result['aruco_detected']:.0f} %)",
-            f"ratio aruco / ours             : {result['ratio']:.2f} (full), "
-            f"{result['tracked_ratio']:.2f} (tracked)",
-        ]
-    )
+def format_bench(results) -> str:
+    """Text report of :func:`bench_vision`: one result or a list of them (one per ceiling)."""
+    results = [results] if isinstance(results, dict) else list(results)
+    r0 = results[0]
+    tg = BENCH_TARGETS
+    lines = [
+        f"{r0['n_frames']} frames x {r0['repeats']} passes, 800 x 480, one OpenCV thread; "
+        "ms per frame, median over the frames of each frame's fastest pass",
+        f"{'ceiling':24s} {'full':>6s} {'tracked':>8s} {'aruco':>7s}  "
+        f"{'ratio aruco / ours':>18s}  {'named':>5s} {'aruco':>5s}",
+    ]
+    for r in results:
+        lines.append(
+            f"{r['ceiling']:24s} {r['observe_classify_ms']:6.3f} {r['tracked_ms']:8.3f} "
+            f"{r['aruco_ms']:7.3f}  {r['ratio']:8.2f} full {r['tracked_ratio']:4.1f} tr  "
+            f"{100 * r['recognised']:4.0f}% {100 * r['aruco_detected']:4.0f}%"
+        )
+    lines.append(f"targets: full <= {tg['full_ms']} ms and >= {tg['ratio']:g}x aruco, "
+                 f"tracked <= {tg['tracked_ms']} ms")
+    lines.append("interleaved frame by frame with aruco (each call's code and data evicted by "
+                 "the other's): " + "; ".join(
+                     f"{r['ceiling']} {r['cold_observe_classify_ms']:.3f} vs "
+                     f"{r['cold_aruco_ms']:.3f} ms ({r['cold_ratio']:.2f}x)" for r in results))
+    return "\n".join(lines)
