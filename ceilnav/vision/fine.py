@@ -69,9 +69,9 @@ def _flatten_gain(roi: np.ndarray, cand: _Candidate, c0: int, r0: int, f: int) -
     rows = r0 - 0.5 + f * (np.arange(hs) + 0.5)
     g = k[0] + k[1] * cols[None, :] + k[2] * rows[:, None]
     inv = np.clip(np.rint(128.0 / np.maximum(g, 0.2)), 0, 255).astype(np.uint8)
-    inv3 = cv2.merge([inv, inv, inv])
-    full = cv2.resize(inv3, (ws * f, hs * f), interpolation=cv2.INTER_LINEAR)[:h, :w]
-    return cv2.multiply(roi, full, scale=1.0 / 128.0)
+    # up-sample one plane, then copy it to three (the same numbers as up-sampling three)
+    one = cv2.resize(inv, (ws * f, hs * f), interpolation=cv2.INTER_LINEAR)[:h, :w]
+    return cv2.multiply(roi, cv2.merge([one, one, one]), scale=1.0 / 128.0)
 
 
 def _half_plane_mask(shape, origin_px, direction, lo=(0, 0)) -> np.ndarray:
@@ -141,27 +141,34 @@ def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: in
     contours, _ = cv2.findContours(near, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     gate = np.zeros_like(near)
     cv2.drawContours(gate, contours, -1, 255, -1)
-    refs = cand.ref_bgr
-    u, v = refs[:, 0] - refs[:, 2], refs[:, 1] - refs[:, 2]
-    normal = np.cross(u, v)
-    norm = float(np.linalg.norm(normal))
+    (b0, y0, c0), (b1, y1, c1), (b2, y2, c2) = cand.ref_bgr.tolist()
+    u = (b0 - c0, b1 - c1, b2 - c2)  # blue - ceiling
+    v = (y0 - c0, y1 - c1, y2 - c2)  # yellow - ceiling
+    normal = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+    norm = math.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)
     if norm < 1e-9:
         return gate
     k = 4.0  # residual grey levels -> mask units
-    normal *= k / norm
-    # the blue fraction a of the least-squares mixture (a row of the pseudo-inverse)
-    pinv = np.linalg.pinv(np.stack([u, v], axis=1))
-    c = refs[:, 2]
-    rows = np.array([[*normal, 128.0 - float(normal @ c)],
-                     [*(100.0 * pinv[0]), 128.0 - 100.0 * float(pinv[0] @ c)]], np.float32)
+    normal = [n * (k / norm) for n in normal]
+    # the blue fraction a of the least-squares mixture (a row of the pseudo-inverse,
+    # written out: (vv u - uv v) / det)
+    uu, vv = u[0] ** 2 + u[1] ** 2 + u[2] ** 2, v[0] ** 2 + v[1] ** 2 + v[2] ** 2
+    uv = u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+    det = uu * vv - uv * uv
+    pa = [100.0 * (vv * u[i] - uv * v[i]) / det for i in range(3)]
+    c = (c0, c1, c2)
+    # a third, constant row: a 3-channel transform takes OpenCV's fast path
+    rows = np.array([[*normal, 128.0 - sum(n * ci for n, ci in zip(normal, c, strict=True))],
+                     [*pa, 128.0 - sum(a * ci for a, ci in zip(pa, c, strict=True))],
+                     [0.0, 0.0, 0.0, 0.0]], np.float32)
     check = cv2.transform(roi, rows)
     noise = cand.card_noise / smooth  # the box filter divides the noise
     tol = k * (10.0 + 3.0 * noise)
     # the fraction's bound widens with the noise (3 sigma of a fraction: 3 noise / |Y - C|)
-    frac = 100.0 * (0.15 + 3.0 * noise / max(float(np.linalg.norm(v)), 1.0))
+    frac = 100.0 * (0.15 + 3.0 * noise / max(math.sqrt(vv), 1.0))
     # on the plane of the three colours, with blue fraction |a| <= 0.15 (no ink at the rim)
-    ok = cv2.inRange(check, (max(128.0 - tol, 0.0), 128.0 - frac),
-                     (min(128.0 + tol, 255.0), 128.0 + frac))
+    ok = cv2.inRange(check, (max(128.0 - tol, 0.0), 128.0 - frac, 0.0),
+                     (min(128.0 + tol, 255.0), 128.0 + frac, 255.0))
     # the card's interior (more than 2 px inside its colours) is kept as it is: uneven light
     # moves its colours off the plane, but only its rim can meet something else
     return cv2.bitwise_and(gate, cv2.bitwise_or(ok, cv2.erode(gate, _K9)))
@@ -335,7 +342,7 @@ def _straight_edge_share(contour: np.ndarray, rect, tol_px: float) -> float:
     pts = contour.reshape(-1, 2).astype(float) - (cx, cy)
     a = math.radians(angle_deg)
     ca, sa = math.cos(a), math.sin(a)
-    x = np.abs(pts[:, 0] * ca + pts[:, 1] * sa)
-    y = np.abs(-pts[:, 0] * sa + pts[:, 1] * ca)
-    d = np.minimum(np.abs(x - 0.5 * rw), np.abs(y - 0.5 * rh))
-    return float(np.count_nonzero(d <= tol_px)) / max(len(pts), 1)
+    # |x| and |y| of the points in the rectangle's frame, minus its half sides
+    xy = np.abs(pts @ np.array([[ca, -sa], [sa, ca]]))
+    xy -= (0.5 * rw, 0.5 * rh)
+    return float(np.count_nonzero(np.abs(xy).min(axis=1) <= tol_px)) / max(len(pts), 1)
