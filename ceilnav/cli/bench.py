@@ -53,10 +53,9 @@ def run(args: argparse.Namespace) -> int:
     """Time vision, then (unless ``--no-mission``) the paper's mission."""
     import numpy as np
 
+    from ..ceilings import tile_grid
     from ..experiments import bench_vision, format_bench
     from ..mission import bench_mission
-
-    from ..ceilings import tile_grid
 
     print("vision: observe + classify against cv2.aruco on the same frames, on the plain "
           "ceiling and on a suspended tile grid", flush=True)

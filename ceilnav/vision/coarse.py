@@ -169,13 +169,15 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
         # immediate neighbours (mixed edge colours) and anything coloured
         ring = cv2.bitwise_not(cv2.bitwise_or(cv2.dilate(lab, _K3), card[ya:yb, xa:xb]))
         n_all = cv2.countNonZero(ring)
-        ring = _ceiling_ring(ssub, ring)
+        grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
+        ring = _ceiling_ring(ssub, ring, grey)
         n_ring = cv2.countNonZero(ring)
         ref_b = cv2.mean(ssub, bl)[:3]
         ref_y, sd_y = cv2.meanStdDev(ssub, mask=yl)
         ref_y = ref_y.ravel().tolist()
         inner_y = cv2.erode(yl, _K3)
-        if cv2.countNonZero(inner_y) >= 8:
+        n_inner = cv2.countNonZero(inner_y)
+        if n_inner >= 8:
             sd_y = cv2.meanStdDev(ssub, mask=inner_y)[1]
         card_noise = float(sd_y.max())
         spread = math.inf
@@ -194,14 +196,11 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
         # measured near the blob centre)
         ox, oy = region[0] + xa * f, region[1] + ya * f  # full-res pixel of ssub[0, 0]
         gain_plane = None
-        n_inner = cv2.countNonZero(inner_y)
         if n_inner >= 12 and card_noise > 1.0:
             # the card's own yellow field is one colour: its brightness is the illumination,
             # whatever the ceiling around it (a vent, a lamp, a bar) looks like
-            grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
             gain_plane = _fit_gain_plane(grey, inner_y, (ox, oy), f)
         elif n_ring >= 12 and spread > 1.0:
-            grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
             gain_plane = _fit_gain_plane(grey, ring, (ox, oy), f)
         if gain_plane is not None:
             cx, cy = region[0] + f * (x + 0.5 * w), region[1] + f * (y + 0.5 * h)
@@ -229,7 +228,8 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
     return out
 
 
-def _ceiling_ring(ssub: np.ndarray, ring: np.ndarray) -> np.ndarray:
+def _ceiling_ring(ssub: np.ndarray, ring: np.ndarray, grey: np.ndarray | None = None
+                  ) -> np.ndarray:
     """The ring pixels that show the ceiling itself, not a bar, seam, lamp or stain crossing it.
 
     Pixels whose grey level is more than 20 % (+ 8 levels) from the ring's
@@ -237,7 +237,8 @@ def _ceiling_ring(ssub: np.ndarray, ring: np.ndarray) -> np.ndarray:
     neither sets the ceiling's reference colour nor tilts the gain plane; an
     illumination gradient (a few per cent across a card) stays in.
     """
-    grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
+    if grey is None:
+        grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
     # the median of the ring's grey levels, exactly, from their histogram (no pixel gather)
     cum = np.cumsum(cv2.calcHist([grey], [0], ring, [256], (0, 256)).ravel())
     n = int(cum[-1])

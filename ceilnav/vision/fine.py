@@ -251,10 +251,10 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     half = _half_plane_mask(
         wb.shape, (0.5 * (fc + bc_px), 0.5 * (fr + br_px)), (dc / norm, dr / norm), lo=(c0, r0)
     )
-    # blue and yellow times the half-plane, stacked: one reduction gives both row moments
-    prod = np.empty((2 * hh, ww), np.uint8)
-    pb = cv2.multiply(wb, half, prod[:hh], 1.0 / 255.0)
-    py = cv2.multiply(wy, half, prod[hh:], 1.0 / 255.0)
+    # blue and yellow times the half-plane, stacked: one product, one reduction gives both
+    # row moments
+    prod = cv2.multiply(planes[:2].reshape(2 * hh, ww), np.vstack((half, half)), scale=1.0 / 255.0)
+    pb, py = prod[:hh], prod[hh:]
     row_sums = cv2.reduce(prod, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)
     bpr, ypr = (row_sums.reshape(2, hh) @ rows).tolist()
     bpm, bpc = (cols @ cv2.reduce(pb, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]).tolist()
