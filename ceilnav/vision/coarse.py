@@ -164,7 +164,7 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
         )
         plausible = min_full <= area <= max_full  # the outline is checked at full resolution
         # reference colours: blue and yellow of the blob, the ceiling ring around it
-        ssub = small[ya:yb, xa:xb]
+        ssub = np.ascontiguousarray(small[ya:yb, xa:xb])  # OpenCV is faster on it
         # the ceiling ring: the box's 3-pixel frame around the blob, minus the blob's
         # immediate neighbours (mixed edge colours) and anything coloured
         ring = cv2.bitwise_not(cv2.bitwise_or(cv2.dilate(lab, _K3), card[ya:yb, xa:xb]))
