@@ -33,7 +33,6 @@ __all__ = ["DEFAULT_TABLE_PATH", "aligned_frames", "table_digest", "load_templat
 
 #: Where the shipped table lives.
 DEFAULT_TABLE_PATH = Path(__file__).resolve().parent / "data" / "default_table.json"
-_FONT_PATH = Path(__file__).resolve().parent / "data" / "stroke_font.json"
 _FORMAT = 1
 
 
@@ -53,24 +52,26 @@ def aligned_frames(params: RobotParams) -> dict[str, np.ndarray]:
 def table_digest(params: RobotParams) -> str | None:
     """SHA-256 (hex) of the inputs of the default table for camera ``params``.
 
-    The inputs are the default card design, ``params``, the default scene
-    colours and vision thresholds, the stroke font file and the format version.
-    None if the default design draws its glyphs with a custom function (then
-    nothing can be shipped for it).
+    The inputs are the default card design and stroke font (their digest,
+    :func:`ceilnav.landmarks._raster.design_digest`), ``params``, the default
+    scene colours and vision thresholds and the format version. None if the
+    default design draws its glyphs with a custom function (then nothing can
+    be shipped for it).
     """
     from .camera import SceneColours
     from .landmarks import DEFAULT_DESIGN
+    from .landmarks._raster import design_digest
     from .vision import VisionParams
 
-    if DEFAULT_DESIGN.glyph_mask is not None:
+    cards = design_digest(DEFAULT_DESIGN)
+    if cards is None:
         return None
     inputs = {
         "format": _FORMAT,
-        "design": dataclasses.asdict(DEFAULT_DESIGN),
+        "cards": cards,
         "robot": dataclasses.asdict(params),
         "colours": dataclasses.asdict(SceneColours()),
         "vision": dataclasses.asdict(VisionParams()),
-        "font_sha256": hashlib.sha256(_FONT_PATH.read_bytes()).hexdigest(),
     }
     text = json.dumps(inputs, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()

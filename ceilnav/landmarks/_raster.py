@@ -233,8 +233,9 @@ def design_digest(design: CardDesign) -> str | None:
     """SHA-256 (hex) of what a design's fine raster is made from; None for a custom glyph_mask."""
     if design.glyph_mask is not None:
         return None
+    font = json.dumps(json.loads(_FONT_PATH.read_text()), sort_keys=True)  # not its line ends
     inputs = {"format": 1, "design": dataclasses.asdict(design), "px_per_m": _FINE_PX_PER_M,
-              "font_sha256": hashlib.sha256(_FONT_PATH.read_bytes()).hexdigest()}
+              "font_sha256": hashlib.sha256(font.encode()).hexdigest()}
     return hashlib.sha256(json.dumps(inputs, sort_keys=True, default=repr).encode()).hexdigest()
 
 
