@@ -167,6 +167,49 @@ def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: in
     return cv2.bitwise_and(gate, cv2.bitwise_or(ok, cv2.erode(gate, _K9)))
 
 
+def _rim_weights(roi: np.ndarray, gate: np.ndarray, cand: _Candidate, vp: VisionParams,
+                 smooth: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Yellow weight of the card's rim, whatever neutral surface the rim meets.
+
+    The rim (within 2 px of the card's colour outline, where the designs carry
+    no ink) is modelled as yellow plus *any* brightness of the ceiling's colour:
+    ``p = b Y + g C`` with C the ceiling reference (under the scene's light and
+    cast, a grey T-bar, a seam, a lamp or a shade of the ceiling is the
+    ceiling's colour scaled), solved for the yellow fraction b by least squares
+    (two unknowns, three channels: Y is far from grey). A rim mixed with the
+    ceiling itself (g = 1 - b) gets the fraction of the affine unmixing; a rim
+    on a dark bar or a bright lamp gets its true fraction, where the affine
+    model (fractions summing to one) would give it none and bend the card's
+    outline. Pixels off that model (residual over the tolerance of
+    :func:`_colour_gate`: a red cable, a coloured sign) get no weight.
+
+    Returns
+    -------
+    rim : numpy.ndarray of uint8
+        255 on the rim pixels of ``gate``'s region that fit the model.
+    yellow : numpy.ndarray of uint8
+        Their yellow weight (0-255, the ramp of :func:`_unmix_matrix` applied).
+    """
+    y_ref, c_ref = cand.ref_bgr[:, 1], cand.ref_bgr[:, 2]
+    c_hat = c_ref / max(float(np.linalg.norm(c_ref)), 1e-9)
+    y_perp = y_ref - float(y_ref @ c_hat) * c_hat
+    yy = float(y_perp @ y_perp)
+    rim = cv2.subtract(gate, cv2.erode(gate, _K9))
+    if yy < 100.0:
+        return np.zeros_like(rim), np.zeros_like(rim)
+    normal = np.cross(y_ref, c_hat)
+    normal /= max(float(np.linalg.norm(normal)), 1e-9)
+    k = 4.0  # residual grey levels -> mask units, as in _colour_gate
+    gain = 255.0 / (1.0 - 2.0 * vp.ramp)
+    rows = np.array([[*(gain * y_perp / yy), -gain * vp.ramp],
+                     [*(k * normal), 128.0]], np.float32)
+    yellow, resid = cv2.split(cv2.transform(roi, rows))
+    tol = k * (10.0 + 3.0 * cand.card_noise / smooth)
+    fits = cv2.inRange(resid, max(128.0 - tol, 0.0), min(128.0 + tol, 255.0))
+    rim = cv2.bitwise_and(rim, fits)
+    return rim, cv2.bitwise_and(yellow, rim)
+
+
 def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, weights_out=None):
     """Sub-pixel F, B and the half-plane moments of one candidate, at full resolution.
 
@@ -202,7 +245,15 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     # the card's own evidence: only pixels within 2 px of blue or yellow ones (holes filled)
     # carry weight, so a seam, bar or dark fixture touching the card adds nothing to it
     if cand.touched:  # a quiet ring all round (the plain ceiling): nothing to gate out
-        weights = cv2.bitwise_and(weights, weights, mask=_colour_gate(roi, cand, vp, smooth))
+        gate = _colour_gate(roi, cand, vp, smooth)
+        weights = cv2.bitwise_and(weights, weights, mask=gate)
+        # the rim by its own model (yellow + any shade of the ceiling): a bar, seam or lamp
+        # along the card's edge neither takes weight from the card nor gives it any
+        rim, rim_yellow = _rim_weights(roi, gate, cand, vp, smooth)
+        on_rim = rim > 0
+        weights[on_rim] = 0
+        weights[..., 1][on_rim] = rim_yellow[on_rim]
+        weights[..., 2][on_rim] = rim_yellow[on_rim]
     if cand.gate_needed:
         # gate: the blob (dilated by one coarse pixel), at full resolution
         gate_full = cv2.resize(
