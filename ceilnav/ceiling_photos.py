@@ -10,7 +10,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .ceilings import METRES_PER_PIXEL, Ceiling
+from .ceilings.textures import METRES_PER_PIXEL, Ceiling
 
 __all__ = ["MAX_PHOTO_PIXELS", "card_coloured", "read_photo", "from_photo", "write_check_plot"]
 

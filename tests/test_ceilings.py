@@ -1,19 +1,18 @@
 """Ceiling generators and the vision on them (issue 11): cards named on every ceiling."""
 
-import dataclasses
-
 import cv2
 import numpy as np
 import pytest
 
 from ceilnav import ceilings, vision
 from ceilnav.camera import CeilingCamera, SceneColours, Stripe
-from ceilnav.experiments.invariance import DEMO_DEGRADATION
+from ceilnav.experiments import CEILING_DEGRADATION, ceiling_rates
 from ceilnav.landmarks import SYMBOLS, Landmark
 from ceilnav.recognition import TemplateTable
 
-#: notebook 03's demonstration degradation (dim, uneven light, cast, blur, Bayer, noise)
-MODERATE = dataclasses.replace(DEMO_DEGRADATION, noise_bank=True)
+#: notebook 03's degradations at their moderate levels (dim, uneven light, cast, blur, Bayer,
+#: noise)
+MODERATE = CEILING_DEGRADATION
 
 
 @pytest.fixture(scope="module")
@@ -82,20 +81,83 @@ def test_cards_touching_seams_are_named(table, ceiling_grey, seam_grey):
     assert named == 36
 
 
-#: whole cards named per seeded sample of 12 views (clean, moderate) on each ceiling
-SAMPLE = 12
+#: whole cards per ceiling in the seeded samples (moderate: 99 % of 18 rounds up to all 18)
+SAMPLE = 18
 
 
 @pytest.mark.parametrize("name", sorted(ceilings.GENERATORS))
 def test_cards_are_named_on_every_ceiling_and_nothing_else(table, name):
-    ceiling = ceilings.GENERATORS[name](np.random.default_rng(5))
-    for deg, seed in ((None, 7), (MODERATE, 8)):
-        s = ceilings.survey(ceiling, np.random.default_rng(seed), SAMPLE, degradation=deg,
-                            n_half=3, n_bare=3, table=table)
-        assert s.misnamed == 0 and s.half_named == 0 and s.bare_named == 0
-        assert s.named >= SAMPLE - (0 if deg is None else 1), (name, deg, s)
-        assert s.min_margin_m > 0.0
+    # issue 11: on every ceiling, under the moderate degradations, >= 99 % of whole cards
+    # named, none misnamed, no half-seen card and no bare ceiling named
+    k = sorted(ceilings.GENERATORS).index(name)
+    r = ceiling_rates(seed=3, n_views=SAMPLE, generators=[name], n_half=3, n_bare=3,
+                      aruco=False, table=table)
+    (s,) = r.ours
+    assert (s.whole, s.half, s.bare) == (SAMPLE, 3, 3)
+    assert s.named >= 0.99 * s.whole, (name, s)
+    assert s.misnamed == 0 and s.half_named == 0 and s.bare_named == 0, (name, s)
+    # the true template is the nearest by a wide margin (before the rim model: 0.75 mm on
+    # dark T-bars; the table's acceptance radii are 5-10 mm)
+    assert s.min_margin_m > 0.004, (name, s)
+    # clean views of the same ceiling: all named
+    c = ceilings.GENERATORS[name](np.random.default_rng([3, k]))
+    clean = ceilings.survey(c, np.random.default_rng(7), 6, n_half=1, n_bare=1, table=table)
+    assert clean.named == 6 and clean.misnamed == clean.half_named == clean.bare_named == 0
 
+
+def test_rates_compare_cards_and_aruco_on_the_same_scenes(table):
+    r = ceiling_rates(seed=1, n_views=2, generators=["plaster", "tile grid, dark bars"],
+                      n_half=1, n_bare=1, table=table)
+    assert r.generators == ("plaster", "tile grid, dark bars")
+    assert len(r.ours) == len(r.aruco) == 2
+    for o, a in zip(r.ours, r.aruco, strict=True):
+        assert (o.whole, o.half, o.bare) == (a.whole, a.half, a.bare) == (2, 1, 1)
+        assert np.isnan(a.min_margin_m) and o.min_margin_m > 0
+    tot = r.total("aruco")
+    assert tot.whole == 4 and tot.named == sum(a.named for a in r.aruco)
+    text = r.format()
+    assert text.splitlines()[-1].startswith("all") and "ArUco" in text.splitlines()[0]
+    with pytest.raises(ValueError, match="unknown ceiling generators"):
+        ceiling_rates(generators=["marble"])
+
+
+def test_same_views_hold_for_every_design():
+    from ceilnav.camera import card_whole_in_view
+    from ceilnav.experiments import aruco_design
+    from ceilnav.landmarks import DEFAULT_DESIGN
+    from ceilnav.robot import RobotParams
+
+    c = ceilings.tile_grid(np.random.default_rng(0))
+    vs = ceilings.views(c, np.random.default_rng(2), 4, n_half=2, n_bare=1,
+                        designs=(DEFAULT_DESIGN, aruco_design()))
+    assert [v.kind for v in vs] == ["whole"] * 4 + ["half"] * 2 + ["bare"]
+    for v in vs[:6]:
+        card, marker = v.landmarks
+        assert card.design is DEFAULT_DESIGN and (card.x_m, card.phi_rad) == \
+            (marker.x_m, marker.phi_rad)
+        for lm in v.landmarks:
+            assert card_whole_in_view(lm, v.robot_pose_world, RobotParams(), 4.0) == \
+                (v.kind == "whole")
+    assert vs[-1].landmarks == ()
+
+
+@pytest.mark.parametrize("bar_grey", [40.0, 250.0])
+def test_a_bar_along_the_card_edge_does_not_move_its_feature_points(table, bar_grey):
+    # the issue's misses: a dark T-bar lying along the card's edge, under the Bayer mosaic,
+    # took the mixed rim pixels' weight (up to 12 mm from the true template, unnamed); the
+    # rim is now unmixed as yellow plus any shade of the ceiling
+    worst = 0.0
+    for s in SYMBOLS[::3]:
+        lm = Landmark(s, 0.0, 0.0, 0.3)
+        (x0, y0), (x1, y1) = lm.corners_world()[:2]  # one edge, the bar centred on it
+        bar = [Stripe(2 * x0 - x1, 2 * y0 - y1, 2 * x1 - x0, 2 * y1 - y0, 0.024,
+                      (bar_grey,) * 3)]
+        cam = CeilingCamera([lm], distractors=bar, colours=SceneColours(ceiling_bgr=(205.0,) * 3))
+        obs = vision.observe(cam.capture(np.zeros(3), MODERATE, np.random.default_rng(1)))
+        m = table.classify(obs[0]) if obs else None
+        assert m is not None and m.symbol == s, (s, obs and obs[0])
+        worst = max(worst, m.distance_m)
+    assert worst < 0.003
 
 def _photo(tmp_path, ceiling, name="ceiling.png", half=True):
     img = ceiling.image_bgr

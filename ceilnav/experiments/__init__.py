@@ -28,7 +28,8 @@ return plain arrays in frozen dataclasses and never plot; the figures of
 Modules, by concern: :mod:`.trials` (the per-trial log), :mod:`.table1`,
 :mod:`.aruco` (the comparison markers), :mod:`.scenes` (a trial's config and
 the trial itself), :mod:`.paper`, :mod:`.sweeps`, :mod:`.rejection`,
-:mod:`.invariance`, :mod:`.settings` (the seeds and sizes of the figures and
+:mod:`.invariance`, :mod:`.ceiling_rates` (cards and ArUco on the
+ceilings of :mod:`ceilnav.ceilings`), :mod:`.settings` (the seeds and sizes of the figures and
 notebooks), :mod:`.report` (the ``recognize`` subcommand's text) and
 :mod:`.bench` (the ``bench`` subcommand's vision timings). Every public name
 is importable from ``ceilnav.experiments``.
@@ -42,6 +43,14 @@ References
 from ..recognition import default_table
 from .aruco import ARUCO_COLOURS, ARUCO_DICTIONARY, aruco_design, aruco_glyph_mask, detect_aruco
 from .bench import bench_vision, format_bench
+from .ceiling_rates import (
+    CEILING_DEGRADATION,
+    CEILING_SEED,
+    CEILING_VIEWS,
+    CeilingRates,
+    aruco_recogniser,
+    ceiling_rates,
+)
 from .invariance import (
     DEMO_DEGRADATION,
     InvarianceResult,
@@ -129,4 +138,10 @@ __all__ = [
     "PAPER_SEED",
     "REJECTION_SEED",
     "REJECTION_PER_KIND",
+    "CeilingRates",
+    "ceiling_rates",
+    "aruco_recogniser",
+    "CEILING_DEGRADATION",
+    "CEILING_SEED",
+    "CEILING_VIEWS",
 ]

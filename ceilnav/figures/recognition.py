@@ -6,6 +6,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .. import experiments as ex
+from ..ceilings import GENERATORS, recogniser, views
+from ..experiments.ceiling_rates import CEILING_DEGRADATION, CEILING_SEED
 from ..experiments.settings import (
     PAPER_SEED,
     REJECTION_PER_KIND,
@@ -28,6 +30,7 @@ __all__ = [
     "confusion_figure",
     "rejection_figure",
     "plot_views",
+    "plot_ceilings",
     "VIEW_CONDITIONS",
 ]
 
@@ -295,6 +298,48 @@ def plot_views(conditions=VIEW_CONDITIONS, symbol: str = "7", seed: int = 0,
     return fig
 
 
+def plot_ceilings(seed: int = CEILING_SEED, degradation=CEILING_DEGRADATION, fig=None):
+    """A card on every ceiling of :data:`ceilnav.ceilings.GENERATORS`, as the camera sees it.
+
+    Panel ``k`` is whole-card view ``3 k + 2`` of ceiling ``k`` in
+    :func:`ceilnav.experiments.ceiling_rates` (same seed: ceiling ``k`` from
+    ``default_rng([seed, k])``, its views from ``default_rng([seed, k, 1])``),
+    degraded by ``degradation``; its title says what the vision and the
+    default template table named.
+
+    Returns
+    -------
+    matplotlib Figure
+    """
+    from ..camera import CeilingCamera
+
+    names = sorted(GENERATORS)
+    ncols = (len(names) + 1) // 2
+    if fig is None:
+        fig = plt.figure(figsize=(3.0 * ncols, 4.3))
+    axes = fig.subplots(2, ncols, squeeze=False).ravel()
+    recognise = recogniser()
+    for k, (name, ax) in enumerate(zip(names, axes, strict=False)):
+        ceiling = GENERATORS[name](np.random.default_rng([seed, k]))
+        i = 3 * k + 2  # a different card on each ceiling
+        v = views(ceiling, np.random.default_rng([seed, k, 1]), i + 1, n_half=0, n_bare=0)[i]
+        cam = CeilingCamera(list(v.landmarks), ceiling_image=ceiling.image_bgr,
+                            ceiling_metres_per_pixel=ceiling.metres_per_pixel)
+        frame = cam.capture(v.robot_pose_world, degradation, np.random.default_rng(v.seed))
+        named = recognise(frame, v.symbol)[0]
+        ok = named == [v.symbol]
+        ax.imshow(frame[..., ::-1])
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax.grid(False)
+        verdict = f"'{v.symbol}' named" if ok else f"'{v.symbol}': named {named or 'nothing'}"
+        ax.set_title(f"{name}\n{verdict}", fontsize=9, color="black" if ok else "tab:red")
+    for ax in axes[len(names):]:
+        ax.set_visible(False)
+    fig.subplots_adjust(left=0.01, right=0.99, top=0.9, bottom=0.01, wspace=0.04, hspace=0.25)
+    return fig
+
+
 # -- registered figures ------------------------------------------------------------------------
 @register("recognition_table1",
           caption="The paper's Table 1 for the ceilnav templates: each landmark's nearest "
@@ -386,3 +431,11 @@ def fig_rejection(quick: bool = False):
 def fig_views():
     """Example frames of the sweeps, ceilnav card above ArUco."""
     return plot_views()
+
+
+@register("recognition_ceilings",
+          caption="A card on every ceiling generator, as the camera sees it under notebook "
+                  "03's moderate degradations, and what was named.")
+def fig_ceilings():
+    """The ceiling gallery (:func:`plot_ceilings`)."""
+    return plot_ceilings()

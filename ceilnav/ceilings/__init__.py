@@ -1,0 +1,46 @@
+"""Ceilings people have, cards placed on them, and how often the cards are read.
+
+:mod:`.textures` draws the ceilings as seeded, repeating textures at the
+camera's scale (:data:`GENERATORS`); :mod:`.survey` places cards on them at
+random poses and scores a recogniser (:func:`survey`, :func:`views`,
+:func:`score`). Every public name is importable from ``ceilnav.ceilings``.
+"""
+
+from .survey import Survey, View, recogniser, score, survey, views
+from .textures import (
+    GENERATORS,
+    METRES_PER_PIXEL,
+    TILE_M,
+    Ceiling,
+    acoustic_tiles,
+    cable_trays,
+    card_clear_of_colour,
+    light_panels,
+    panels,
+    plaster,
+    signs,
+    tile_grid,
+    vents_and_sprinklers,
+)
+
+__all__ = [
+    "Ceiling",
+    "METRES_PER_PIXEL",
+    "TILE_M",
+    "tile_grid",
+    "acoustic_tiles",
+    "plaster",
+    "panels",
+    "light_panels",
+    "vents_and_sprinklers",
+    "cable_trays",
+    "signs",
+    "GENERATORS",
+    "card_clear_of_colour",
+    "Survey",
+    "View",
+    "views",
+    "score",
+    "recogniser",
+    "survey",
+]
