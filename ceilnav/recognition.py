@@ -27,9 +27,10 @@ is False: a card not seen whole is never named.
 
 Two checks go beyond the paper. A match within its radius is still rejected
 when the observation's half-plane pixel shares (blue / yellow behind F1, B1,
-F2, B2, :attr:`Template.mass_fractions`) differ from the template's by more
-than ``mass_tolerance`` (default 0.02) in the 1-norm: this rejects damaged
-cards whose feature points happen to land near another template. With
+F2, B2, :attr:`Template.mass_fractions`; by default each colour's split, which
+blur leaves alone) differ from the template's by more than ``mass_tolerance``
+(default 0.02) in the 1-norm: this rejects damaged cards whose feature points
+happen to land near another template. With
 ``scale_invariant=True`` the observed points are first scaled by
 ``fb_k / |F - B|`` for each template k, so that a ceiling-height error (a change
 of image scale) does not move an intact card out of its acceptance ball.
@@ -161,18 +162,20 @@ class TemplateTable:
         the largest difference of intact cards under noise, blur, gain, colour
         cast and Bayer demosaicing; a cover over part of a glyph changes them
         more). None, or a template without mass fractions, skips the check.
-    mass_shares : {"total", "per_colour"}
-        What the check compares. ``"total"`` (default): the four masses behind
-        F1, B1, F2, B2 as shares of the card's whole mass. ``"per_colour"``: the
-        blue masses as shares of the blue, the yellow as shares of the yellow
-        (halved, so that the four still sum to 1). Defocus blur moves weight from
-        the blue strokes to the yellow around them, which changes the blue/yellow
-        ratio but hardly how each colour splits between the half-planes; damage
-        to part of a glyph changes that split. Measured with ``mass_tolerance =
-        0.02`` (notebook 03's sweeps and rejection experiment, seeds of
-        :mod:`ceilnav.experiments`): blurred cards named at sigma 4 / 5 px 99.1 %
-        / 68.5 % (``"total"``: 4.6 % / 0 %), damaged cards 48 of 180 named
-        correctly (``"total"``: 53) and none misnamed with either.
+    mass_shares : {"per_colour", "total"}
+        What the check compares. ``"per_colour"`` (default): the blue masses
+        behind F1 and F2 as shares of the blue, the yellow behind B1 and B2 as
+        shares of the yellow (halved, so that the four sum to 1). ``"total"``:
+        the four masses as shares of the card's whole mass. Defocus blur moves
+        weight from the blue strokes to the yellow around them, which changes
+        the blue/yellow ratio but hardly how each colour splits between the
+        half-planes; damage to part of a glyph changes that split. Measured with
+        ``mass_tolerance = 0.02`` (notebook 03's sweeps and rejection
+        experiment, seeds of :mod:`ceilnav.experiments`), ``"per_colour"`` /
+        ``"total"``: blurred cards named at sigma 4 px 99.1 % / 4.6 %, at 5 px
+        49.1 % / 0 %; noisy frames at sigma 64 grey levels 90.7 % / 4.6 %;
+        damaged cards 51 / 55 of 180 named, none misnamed; the same with either
+        on the paper's 360 trials (all named), 96 non-landmarks, 108 unknown cards (none).
 
     Raises
     ------
@@ -193,7 +196,7 @@ class TemplateTable:
         threshold_m: float | None = None,
         scale_invariant: bool = False,
         mass_tolerance: float | None = 0.02,
-        mass_shares: str = "total",
+        mass_shares: str = "per_colour",
     ) -> None:
         temps = list(templates)
         if not temps:

@@ -1,4 +1,4 @@
-"""TemplateTable(mass_shares="per_colour"): the half-plane share check that blur leaves alone."""
+"""TemplateTable(mass_shares="per_colour"), the default: the share check that blur leaves alone."""
 
 import numpy as np
 import pytest
@@ -11,9 +11,13 @@ SYMBOLS = "08AGKOQW"
 
 @pytest.fixture(scope="module")
 def tables():
-    base = default_table()
-    return {kind: TemplateTable(base.templates, mass_shares=kind)
-            for kind in ("total", "per_colour")}
+    base = default_table()  # per_colour is the default
+    return {"total": TemplateTable(base.templates, mass_shares="total"), "per_colour": base}
+
+
+def test_the_default_table_compares_each_colours_split():
+    assert default_table().mass_shares == "per_colour"
+    assert TemplateTable(default_table().templates).mass_shares == "per_colour"
 
 
 def test_blurred_cards_pass_the_per_colour_check(tables):

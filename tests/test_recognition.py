@@ -206,21 +206,24 @@ def test_scale_invariant_option_handles_a_higher_ceiling(table):
         scaled.classify(np.zeros((4, 2)))
 
 
-def test_mass_shares_reject_damaged_cards_that_land_near_another_template(table):
+@pytest.mark.parametrize("seed, shares", [(2, "per_colour"), (1, "total")])
+def test_mass_shares_reject_damaged_cards_that_land_near_another_template(table, seed, shares):
     """Beyond the paper: a cover over part of a glyph can move its feature points next
     to another template's; the half-plane pixel shares catch what the distance cannot."""
     from ceilnav.experiments import rejection_experiment
 
     plain = TemplateTable(table.templates, mass_tolerance=None)
+    checked = TemplateTable(table.templates, mass_shares=shares)
 
     def misnamed(tab):
-        # seed 1: a damaged 8 lands within 6's radius (plain misnames it, shares reject it).
-        # (With seed 2 the sample holds a P whose bowl is painted over: an F to both checks.)
-        d = rejection_experiment(np.random.default_rng(1), table=tab, n_per_kind=1).damaged
+        # seed 2: a P whose bowl is painted over lands within F's radius (plain misnames it,
+        # each colour's split, the default, rejects it); seed 1: a damaged 8 lands within
+        # 6's radius (the shares of the whole mass reject it)
+        d = rejection_experiment(np.random.default_rng(seed), table=tab, n_per_kind=1).damaged
         return int(np.sum((d.predicted != "") & (d.predicted != d.truth))), d
 
     n_plain, _ = misnamed(plain)
-    n_checked, d = misnamed(table)
+    n_checked, d = misnamed(checked)
     assert n_plain >= 1
     assert n_checked == 0
     assert np.sum(d.predicted == d.truth) > 0  # lightly damaged cards are still named

@@ -231,7 +231,7 @@ def rejection_experiment(
 
 
 #: TemplateTable options carried over to the leave-one-out tables.
-_TABLE_OPTIONS = ("norm", "reject_fraction", "scale_invariant", "mass_tolerance")
+_TABLE_OPTIONS = ("norm", "reject_fraction", "scale_invariant", "mass_tolerance", "mass_shares")
 
 
 def unknown_landmark_experiment(
