@@ -171,17 +171,21 @@ def _rim_weights(roi: np.ndarray, gate: np.ndarray, cand: _Candidate, vp: Vision
                  smooth: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """Yellow weight of the card's rim, whatever neutral surface the rim meets.
 
-    The rim (within 2 px of the card's colour outline, where the designs carry
-    no ink) is modelled as yellow plus *any* brightness of the ceiling's colour:
-    ``p = b Y + g C`` with C the ceiling reference (under the scene's light and
-    cast, a grey T-bar, a seam, a lamp or a shade of the ceiling is the
-    ceiling's colour scaled), solved for the yellow fraction b by least squares
-    (two unknowns, three channels: Y is far from grey). A rim mixed with the
-    ceiling itself (g = 1 - b) gets the fraction of the affine unmixing; a rim
-    on a dark bar or a bright lamp gets its true fraction, where the affine
-    model (fractions summing to one) would give it none and bend the card's
-    outline. Pixels off that model (residual over the tolerance of
-    :func:`_colour_gate`: a red cable, a coloured sign) get no weight.
+    The rim (the pixels of ``gate`` within 4 px of its outline, where the
+    designs carry no ink) is modelled as yellow plus *any* brightness of the
+    ceiling's colour: ``p = b Y + g C`` with C the ceiling reference (under the
+    scene's light and cast, a grey T-bar, a seam, a lamp or a shade of the
+    ceiling is the ceiling's colour scaled), solved for the yellow fraction b by
+    least squares (two unknowns, three channels: Y is far from grey), with no
+    blue. A rim mixed with the ceiling itself (g = 1 - b) gets the fraction of
+    the affine unmixing. The affine model (fractions of blue, yellow and C
+    summing to one) reads a mixture of yellow and a dark bar partly as ink,
+    since blue and yellow mix to grey: blue weight where the card has none,
+    which put the issue-11 misses (dark T-bars and vent slots along a card's
+    edge, under the Bayer mosaic) 6-12 mm from their templates; with this
+    model they are 0.4-1.6 mm from them. Pixels off the model (residual
+    over the tolerance of :func:`_colour_gate`: a red cable, a coloured sign)
+    get no weight.
 
     Returns
     -------
@@ -247,8 +251,8 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     if cand.touched:  # a quiet ring all round (the plain ceiling): nothing to gate out
         gate = _colour_gate(roi, cand, vp, smooth)
         weights = cv2.bitwise_and(weights, weights, mask=gate)
-        # the rim by its own model (yellow + any shade of the ceiling): a bar, seam or lamp
-        # along the card's edge neither takes weight from the card nor gives it any
+        # the rim by its own model (yellow + any shade of the ceiling, no ink): a dark bar or
+        # vent along the card's edge does not read as blue ink at the card's rim
         rim, rim_yellow = _rim_weights(roi, gate, cand, vp, smooth)
         on_rim = rim > 0
         weights[on_rim] = 0
