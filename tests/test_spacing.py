@@ -121,3 +121,46 @@ def test_readme_quotes_the_design_chart_study():
     assert f"at least {100 * full['required']:g} % of legs acquire" in text
     assert "N(0, 0.5°)" in text and math.isclose(LegTrialConfig(1.0).heading_sigma_rad,
                                                    math.radians(0.5))
+
+
+def test_the_study_has_friction_and_profile_series_in_their_own_panel():
+    from ceilnav.experiments.physics import SPACING_STUDY, panel_cells, spacing_series
+
+    panel = SPACING_STUDY["panels"]["friction and profile"]
+    mus = sorted({lv for _, kind, lv, _ in panel if kind == "friction"})
+    assert mus == [0.1, 0.2, 0.3, 0.5]
+    assert ("tile", "none", 0.0, "trapezoidal") in panel      # tile's own mu, both starts
+    for floor, kind, level, _ in panel:                        # every level has both profiles
+        assert {p for f, k, lv, p in panel if (f, k, lv) == (floor, kind, level)} == {
+            "rectangular", "trapezoidal"}
+    series = SPACING_STUDY["series"]
+    assert len(series) == len(set(series)) and set(panel) <= set(series)
+    assert spacing_series("smoke") == tuple(p[0] for p in SPACING_STUDY["panels"].values())
+    with pytest.raises(ValueError, match="size must be one of"):
+        spacing_series("huge")
+    recs = [LegRecord(LegTrialConfig(L, "tile", kind, lv, profile=prof), True, 2, 0.0, 0.0, 0.0)
+            for L in (2.0, 3.0) for _, kind, lv, prof in panel[:3]]
+    mine = panel_cells(acquisition_table(recs), "friction and profile")
+    assert [(c.level, c.profile, c.leg_m) for c in mine] == [
+        (0.1, "rectangular", 2.0), (0.1, "rectangular", 3.0), (0.1, "trapezoidal", 2.0),
+        (0.1, "trapezoidal", 3.0), (0.2, "rectangular", 2.0), (0.2, "rectangular", 3.0)]
+    assert panel_cells(acquisition_table(recs), "imperfections") == []
+    with pytest.raises(ValueError, match="panel must be one of"):
+        panel_cells([], "colour")
+
+
+def test_profile_pairs_share_the_draws_and_differ_at_the_start():
+    from ceilnav.experiments.physics import profile_pairs
+
+    pairs = profile_pairs(0.1, leg_m=3.0, n=24, seed=1)
+    rect, trap = pairs.unexplained_m["rectangular"], pairs.unexplained_m["trapezoidal"]
+    assert rect.shape == trap.shape == (24,)
+    # the abrupt start on mu 0.1 slips centimetres and turns the robot; the ramp far less
+    assert pairs.slip_m["trapezoidal"].mean() < 0.15 * pairs.slip_m["rectangular"].mean()
+    assert np.sqrt(np.mean(trap ** 2)) < 0.25 * np.sqrt(np.mean(rect ** 2))
+    assert np.sqrt(np.mean(rect ** 2)) > 0.02
+    # on tile the ramped legs drive straight along the drawn heading: the draws are shared
+    tile = profile_pairs(0.6, leg_m=3.0, n=8, seed=1)
+    assert np.abs(tile.unexplained_m["trapezoidal"]).max() < 1e-3
+    with pytest.raises(ValueError, match="n must be"):
+        profile_pairs(0.3, n=0)

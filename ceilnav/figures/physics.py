@@ -15,6 +15,7 @@ from ..experiments.physics import (
     SPACING_STUDY,
     WET_PATCH,
     mission_on_floors,
+    panel_cells,
     slip_profiles,
     spacing_cells,
 )
@@ -213,29 +214,46 @@ def _series(cells):
 def _series_label(key) -> str:
     floor, kind, level, profile = key
     base = Floor.preset(floor).base
-    where = floor if base.drift == 0 else (
+    where = f"{floor} (mu {base.mu:g})" if base.drift == 0 else (
         f"{floor} (pile drift {100 * base.drift:g} % along "
         f"{math.degrees(base.drift_direction_rad):g} deg)")
     what = {"none": "ideal robot", "radius": f"radius error +-{100 * level:g} %",
             "mounting": f"mounting error +-{math.degrees(level):.2f} deg",
             "payload": f"payload {level:g} kg off-centre",
             "drift": f"pile drift {100 * level:g} % in a random direction",
-            "friction": f"mu = {level:g}"}[kind]
+            "friction": "ideal robot"}[kind]
     if kind == "drift":
         where = floor
-    return f"{where}, {what}" + ("" if profile == "rectangular" else f", {profile}")
+    elif kind == "friction":
+        where = f"{floor} at mu {level:g}"
+    start = "abrupt start" if profile == "rectangular" else "trapezoidal start"
+    return f"{where}, {what}, {start}"
+
+
+def _styles(keys):
+    """One colour per (floor, imperfection, level); the trapezoidal start dashed and hollow."""
+    groups = list(dict.fromkeys(k[:3] for k in keys))
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    return {k: (cycle[groups.index(k[:3]) % len(cycle)],
+                "-" if k[3] == "rectangular" else "--") for k in keys}
 
 
 def plot_acquisition(cells, ax=None):
-    """Share of legs that acquire the next card against leg length, with Wilson 95 % intervals."""
+    """Share of legs that acquire the next card against leg length, with Wilson 95 % intervals.
+
+    Series are drawn in the order of ``cells``; a trapezoidal start is dashed.
+    """
     ax = get_ax(ax)
-    for k, (key, series) in enumerate(sorted(_series(cells).items())):
-        series = sorted(series, key=lambda c: c.leg_m)
-        x = np.array([c.leg_m for c in series]) + 0.04 * (k - 2.5)
-        rate = np.array([c.rate for c in series])
-        err = np.array([[c.rate - c.low for c in series], [c.high - c.rate for c in series]])
-        ax.errorbar(x, rate, yerr=err, marker="o", ms=4, capsize=2, lw=1.2,
-                    label=_series_label(key))
+    series = list(_series(cells).items())
+    styles = _styles([k for k, _ in series])
+    for k, (key, cs) in enumerate(series):
+        cs = sorted(cs, key=lambda c: c.leg_m)
+        x = np.array([c.leg_m for c in cs]) + 0.04 * (k - (len(series) - 1) / 2)
+        rate = np.array([c.rate for c in cs])
+        err = np.array([[c.rate - c.low for c in cs], [c.high - c.rate for c in cs]])
+        colour, ls = styles[key]
+        ax.errorbar(x, rate, yerr=err, marker="o", ms=4, capsize=2, lw=1.2, color=colour,
+                    ls=ls, mfc="white" if ls == "--" else colour, label=_series_label(key))
     ax.set_xlabel("distance between cards (m)")
     ax.set_ylabel("legs that acquire the next card")
     ax.set_ylim(-0.03, 1.03)
@@ -248,17 +266,22 @@ def plot_spacing_chart(cells, required: float, ax=None, heading_sigma_rad=None):
 
     The analytic open-loop model of notebook 04 (``openloop.max_leg_length_m``) is drawn
     for the heading errors that 2.33 and 3 standard deviations of the trials' heading
-    error reach (one leg in 100 and in 370 is worse).
+    error reach (one leg in 100 and in 370 is worse). Bars in the order of ``cells``;
+    a trapezoidal start is hatched.
     """
     from ..spacing import LegTrialConfig
 
     ax = get_ax(ax)
-    series = sorted(_series(cells).items())
+    series = list(_series(cells).items())
+    styles = _styles([k for k, _ in series])
     labels = [_series_label(k) for k, _ in series]
     values = [max_spacing_m(s, required) for _, s in series]
     longest = [max(c.leg_m for c in s) for _, s in series]
     y = np.arange(len(series))
-    ax.barh(y, values, color="tab:blue", alpha=0.7)
+    for yi, (key, _), v in zip(y, series, values, strict=True):
+        colour, ls = styles[key]
+        ax.barh(yi, v, color=colour, alpha=0.7, hatch="//" if ls == "--" else None,
+                edgecolor="white")
     for yi, v, top in zip(y, values, longest, strict=True):
         text = f">= {v:g} m (longest tested)" if v >= top else f"{v:g} m"
         ax.text(v + 0.05, yi, text, va="center", fontsize=8)
@@ -269,28 +292,43 @@ def plot_spacing_chart(cells, required: float, ax=None, heading_sigma_rad=None):
                    label=f"open-loop model, heading error {math.degrees(z * sigma):.2f} deg: "
                          f"{L:.2f} m")
     ax.set_yticks(y, labels, fontsize=8)
+    ax.set_xlim(0, 1.35 * max(longest))
     ax.set_xlabel(f"longest spacing with >= {100 * required:g} % of legs acquiring the next card "
                   "(95 % lower bound, m)")
+    ax.set_ylim(len(series) + 0.4, -0.6)           # top down, a free row for the legend
     ax.legend(fontsize=7, loc="lower right")
-    ax.invert_yaxis()
     return ax
+
+
+#: Titles of the design chart's rows, per panel of the study.
+PANEL_TITLES = {
+    "imperfections": "the robot and the floor",
+    "friction and profile": "friction: the paper's abrupt leg start against a trapezoidal one "
+                            "(0.5 m/s^2)",
+}
 
 
 @register("physics_spacing_chart",
           caption="How far apart may the cards be? Left: share of open-loop legs that acquire "
                   "the next card (Wilson 95 % intervals); right: the longest spacing whose lower "
-                  "bound meets the requirement, per floor and imperfection, with the analytic "
-                  "open-loop model.")
+                  "bound meets the requirement, with the analytic open-loop model. Top: per "
+                  "floor and imperfection; bottom: per friction coefficient, with the paper's "
+                  "abrupt leg start and a trapezoidal one.")
 def fig_spacing_chart(quick: bool = False):
-    """The landmark-spacing design chart."""
+    """The landmark-spacing design chart, one row per panel of the study."""
     size = "smoke" if quick else "full"
     cells = spacing_cells(size)
     required = SPACING_STUDY["sizes"][size]["required"]
-    fig, axes = plt.subplots(1, 2, figsize=(15, 5.5))
-    plot_acquisition(cells, ax=axes[0])
+    panels = list(SPACING_STUDY["panels"])
+    fig, axes = plt.subplots(len(panels), 2, figsize=(16, 5.5 * len(panels)),
+                             gridspec_kw={"width_ratios": (1, 1.1)})
     n = cells[0].n
-    axes[0].set_title(f"{n} legs per point, pure landmark guidance, the paper's camera and V")
-    plot_spacing_chart(cells, required, ax=axes[1])
-    axes[1].set_title("design chart")
+    for row, panel in zip(axes, panels, strict=True):
+        mine = panel_cells(cells, panel)
+        plot_acquisition(mine, ax=row[0])
+        row[0].set_title(f"{PANEL_TITLES[panel]}: {n} legs per point, pure landmark guidance, "
+                         "the paper's camera and V", fontsize=9)
+        plot_spacing_chart(mine, required, ax=row[1])
+        row[1].set_title(f"design chart: {PANEL_TITLES[panel].split(':')[0]}", fontsize=10)
     fig.tight_layout()
     return fig
