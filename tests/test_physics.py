@@ -242,3 +242,43 @@ def test_mission_json_reports_slip_and_lost_steps():
     assert data["lost_steps"] == [0, 0, 0]
     kinematic = run_mission(None, "2", "1", seed=1).to_json_dict()
     assert kinematic["slip_m"] is None and kinematic["lost_steps"] is None
+
+
+# -- the substep's implementations agree bit for bit ----------------------------------------
+
+def _drive_a_while(sim):
+    sim.move(kin.move_increments(np.array([0.3, -0.2])))
+    for k in range(12):
+        sim.step_frame(kin.heading_wheel_rates(0.2 * k, 0.0, sim.params) * (0.4 + 0.05 * k))
+    sim.drive([0.0, 0.0, 0.0], 0.3, capture=False)
+    return (sim.pose_world.tolist(), sim.slip_m.tolist(), sim.lost_steps.tolist(),
+            sim.body.wheel_angle_rad.tolist(), sim.body.wheel_rate_rad_s.tolist())
+
+
+@pytest.mark.parametrize("kw", [
+    {}, {"floor": Floor.uniform(0.15)}, {"drive": DriveParams(holding_torque_n_m=0.02)},
+    {"profile": TRAP, "floor": Floor.uniform(0.3)},
+])
+def test_the_unrolled_substep_is_the_general_one_and_both_accessor_paths_agree(kw):
+    fast = PhysicsSimulator(None, pose_world=(0.2, -0.1, 0.7), **kw)
+    assert fast.body.forces == fast.body._forces_plain            # the common case is unrolled
+    general = PhysicsSimulator(None, pose_world=(0.2, -0.1, 0.7), **kw)
+    general.body.forces = general.body._forces_general
+    public = PhysicsSimulator(None, pose_world=(0.2, -0.1, 0.7), **kw)
+    public.body._cb = public.body._cs = None                      # pymunk's public properties
+    runs = [_drive_a_while(s) for s in (fast, general, public)]
+    assert runs[0] == runs[1] == runs[2]                          # identical floats
+    assert fast.slip_m.sum() > 0
+
+
+@pytest.mark.parametrize("kw", [
+    {"floor": Floor.preset("carpet")}, {"drive": DriveParams(powered=False)},
+    {"body": BodyParams(com_height_m=0.1)},
+    {"floor": Floor(zones=(FloorZone(((-1, -1), (1, -1), (1, 1), (-1, 1)), SURFACES["wet"]),))},
+])
+def test_the_cases_the_unrolled_substep_leaves_to_the_general_one(kw):
+    sim = PhysicsSimulator(None, **kw)
+    assert sim.body.forces == sim.body._forces_general
+    public = PhysicsSimulator(None, **kw)
+    public.body._cb = public.body._cs = None
+    assert _drive_a_while(sim) == _drive_a_while(public)

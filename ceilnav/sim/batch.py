@@ -1,13 +1,14 @@
 """Many robots of the physics sandbox at once: the same substep, vectorised in numpy.
 
 :class:`ceilnav.sim.physics.PhysicsSimulator` integrates one robot in plain
-floats around a pymunk body (about 10 us a substep). A Monte Carlo of
+floats around a pymunk body (about 5 us a substep). A Monte Carlo of
 thousands of legs needs the same physics for many independent robots:
 :class:`BatchOmni` runs N of them in lockstep, each substep a few dozen numpy
 operations on (N, 3) arrays, and integrates the bodies exactly as pymunk does
 (Chipmunk's step about the centre of mass: positions from the velocities,
 then velocities from the forces). The substep equations are
-those of :meth:`ceilnav.sim.physics.OmniBody.step`, term by term; the
+those of :meth:`ceilnav.sim.physics.OmniBody.step`
+(:class:`ceilnav.sim.substep.OmniSubstep`), term by term; the
 contacts come from the same :func:`ceilnav.sim.physics_params.contact_model`,
 and ``tests/test_batch.py`` pins the two engines together on the same commands.
 

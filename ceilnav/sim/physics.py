@@ -34,6 +34,12 @@ Each substep of fixed length ``dt`` (>= 500 Hz) does, in this order:
 Normal loads: the static distribution over the three contacts that puts the
 centre of mass (chassis + payload) where it is; with ``com_height_m > 0`` the
 previous substep's acceleration shifts load (load transfer).
+
+Steps 1-3 are :class:`ceilnav.sim.substep.OmniSubstep`'s (plain floats, no
+pymunk); :class:`OmniBody` adds step 4. Per substep the body's state is read
+and its force and torque are set once, through the Chipmunk functions that
+pymunk's own properties call (without building a ``Vec2d`` for each), which
+with the unrolled common case halves the cost of a substep (about 5 us).
 """
 
 from __future__ import annotations
@@ -48,7 +54,8 @@ from ..motors import MotionProfile
 from ..robot import RobotParams
 from .drive import DriveSegment, SteppedSimulator
 from .floor import SURFACES, Floor, FloorZone, Surface
-from .physics_params import G_M_S2, BodyParams, DriveParams, clamped_impulses, contact_model
+from .physics_params import G_M_S2, BodyParams, DriveParams
+from .substep import OmniSubstep
 
 __all__ = [
     "PhysicsSimulator",
@@ -63,15 +70,26 @@ __all__ = [
     "G_M_S2",
 ]
 
-HALF_PI = math.pi / 2
-
 _SET_FORCE, _SET_TORQUE = pymunk.Body.force.fset, pymunk.Body.torque.fset
+try:  # Chipmunk's accessors, as pymunk's own properties call them (without their Vec2d wrapping)
+    from pymunk._chipmunk_cffi import lib as _CP
+
+    _GET_ANGLE, _GET_VEL, _GET_ANGVEL, _GET_POS = (
+        _CP.cpBodyGetAngle, _CP.cpBodyGetVelocity, _CP.cpBodyGetAngularVelocity,
+        _CP.cpBodyGetPosition)
+    _SET_FORCE_CP, _SET_TORQUE_CP, _SPACE_STEP = (
+        _CP.cpBodySetForce, _CP.cpBodySetTorque, _CP.cpSpaceStep)
+except (ImportError, AttributeError):  # pragma: no cover - another pymunk layout
+    _CP = None
 #: Smallest substep rate the sandbox accepts (the rotor/traction model needs it).
 MIN_SUBSTEP_HZ = 500.0
 
 
-class OmniBody:
+class OmniBody(OmniSubstep):
     """The robot's body, wheels and motors, integrated at a fixed substep.
+
+    The wheels, motors and contacts (:class:`ceilnav.sim.substep.OmniSubstep`)
+    in plain floats, the body a pymunk rigid body.
 
     Parameters
     ----------
@@ -93,53 +111,21 @@ class OmniBody:
     def __init__(self, params: RobotParams, pose_world, *, body: BodyParams | None = None,
                  drive: DriveParams | None = None, floor: Floor | None = None,
                  initial_steps=(0, 0, 0)) -> None:
-        self.params = params
-        self.body_params = body = body or BodyParams()
-        self.drive = drive = drive or DriveParams()
-        self.floor = floor = floor or Floor()
-        pose = np.asarray(pose_world, dtype=float)
-        if pose.shape != (3,) or not np.all(np.isfinite(pose)):
-            raise ValueError("pose_world must be three finite numbers (x_m, y_m, theta_rad), "
-                             f"got {pose_world!r}")
-        model = self.model = contact_model(params, body)
-        pos, dirs, com = model.positions, model.directions, model.com_robot
-        m, inertia = model.mass_kg, model.inertia_kg_m2
-        loads = model.static_loads_n
-        self._load_matrix_inv = model.load_matrix_inv
-        self._radius = model.radius_m
-        self._com = com
-        self._pos = pos
-        self._dirs = dirs
-        self._normals = model.normals
-        self._k = model.k
-        self._kn = model.kn
-        self._mass, self._inertia = m, inertia
-        self._j = drive.wheel_inertia_total_kg_m2(params)
-        self._s = params.steps_per_wheel_rad
-        self._cmd_list = [int(x) for x in np.asarray(initial_steps, dtype=np.int64)]
-        self._pos_cmd = [float(x) for x in self._cmd_list]
-        self._q_list = [x / self._s for x in self._cmd_list]               # wheel angles
-        self._w_list = [0.0, 0.0, 0.0]
-        self._lost_list = [0, 0, 0]
-        self._slip_list = [0.0, 0.0, 0.0]
-        self._acc_robot = (0.0, 0.0)
-        self._static_list = [float(x) for x in loads]
-        self._loads = list(self._static_list)
-        self._pos_list = [tuple(map(float, r)) for r in pos]
-        self._load_matrix_inv = self._load_matrix_inv.tolist()
-        self._a_inv = {}
-        self._b_list = None
-        self._radius_list = [float(r) for r in self._radius]
-        self._setup_fast()
+        super().__init__(params, pose_world, body=body, drive=drive, floor=floor,
+                         initial_steps=initial_steps)
+        pose, com = self._start_pose, self._com
         self.time_s = 0.0
         self.space = pymunk.Space()
-        self.body = pymunk.Body(m, inertia)
+        self.body = pymunk.Body(self._mass, self._inertia)
         self.body.center_of_gravity = (float(com[0]), float(com[1]))
         self.body.angle = float(pose[2])         # before the position: pymunk turns about the COM
         self.body.position = (float(pose[0]), float(pose[1]))
         self.space.add(self.body)
+        self.space.step(0.0)                     # pymunk's own checks of the body, once
+        # the raw Chipmunk handles of body and space (None: pymunk's public properties)
+        self._cb = None if _CP is None else self.body._body
+        self._cs = None if _CP is None else self.space._space
 
-    # -- state --------------------------------------------------------------------
     @property
     def pose_world(self) -> np.ndarray:
         """(x_m, y_m, theta_rad) of the robot frame origin."""
@@ -156,59 +142,6 @@ class OmniBody:
         vx, vy = c * v.x + s * v.y, -s * v.x + c * v.y               # COM velocity, robot frame
         # origin = COM - c:  v_o = v_com + omega x (-c)
         return np.array([vx + om * self._com[1], vy - om * self._com[0], om])
-
-    @property
-    def wheel_angle_rad(self) -> np.ndarray:
-        """What each wheel has turned (the encoders' truth), radians."""
-        return np.array(self._q_list)
-
-    @property
-    def wheel_rate_rad_s(self) -> np.ndarray:
-        """Wheel rates, rad/s."""
-        return np.array(self._w_list)
-
-    @property
-    def commanded_steps(self) -> np.ndarray:
-        """Every pulse sent so far, per motor."""
-        return np.array(self._cmd_list, dtype=np.int64)
-
-    @property
-    def lag_steps(self) -> np.ndarray:
-        """Commanded minus actual wheel angle, in motor steps (lost steps included)."""
-        return np.array(self._cmd_list) - np.array(self._q_list) * self._s
-
-    @property
-    def lost_steps(self) -> np.ndarray:
-        """Steps lost so far per wheel (pole slips, 4 steps each; signed like the command)."""
-        return np.array(self._lost_list, dtype=np.int64)
-
-    @property
-    def slip_m(self) -> np.ndarray:
-        """Rim travel that did not become motion of the contact point, per wheel, metres."""
-        return np.array(self._slip_list)
-
-    @property
-    def normal_loads_n(self) -> np.ndarray:
-        """Normal load on each wheel, newtons."""
-        return np.array(self._loads)
-
-    # -- integration ----------------------------------------------------------------
-    def _setup_fast(self) -> None:
-        """Plain-float copies of the constants the substep uses (numpy is slow on 3-vectors)."""
-        r = self._pos - self._com
-        self._wheel_consts = [
-            (float(self._dirs[i, 0]), float(self._dirs[i, 1]), float(self._normals[i, 0]),
-             float(self._normals[i, 1]), float(self._k[i]), float(self._kn[i]),
-             float(r[i, 0]), float(r[i, 1]), float(self._radius[i])) for i in range(3)]
-        d = self.drive
-        self._powered = bool(d.powered)
-        self._visc = d.gearbox_viscous_n_m_s
-        self._coulomb = d.gearbox_coulomb_n_m
-        self._t_hold_wheel = d.gear_efficiency * self.params.gear_ratio * d.holding_torque_n_m
-        self._inv_corner_hz = 1.0 / d.corner_rate_hz
-        self._com_height = self.body_params.com_height_m
-        self._has_zones = bool(self.floor.zones)
-        self._base3 = (self.floor.base.coefficients,) * 3
 
     def step(self, commanded_steps, dt_s: float, command_steps=None) -> None:
         """Advance one substep of ``dt_s`` seconds.
@@ -235,153 +168,37 @@ class OmniBody:
         The rotor is resolved at the substep, not at each step: within a substep
         it follows the command as a stiff spring (the sinusoid's stiffness at zero
         lag) whose torque saturates at the pull-out torque; a lag beyond 2 steps
-        is a pole slip (4 steps lost).
+        is a pole slip (4 steps lost). The body's state is read and its force
+        and torque set once per substep, through Chipmunk's own accessors (the
+        functions pymunk's properties call) where pymunk exposes them.
         """
-        body = self.body
-        th = body.angle
-        c, s = math.cos(th), math.sin(th)
-        vwx, vwy = body.velocity
-        om = body.angular_velocity
-        vx, vy = c * vwx + s * vwy, -s * vwx + c * vwy
-        m, inertia, j, steps = self._mass, self._inertia, self._j, self._s
-        if self._com_height > 0.0:
-            h = self._com_height
-            ax, ay = self._acc_robot
-            li = self._load_matrix_inv
-            b0 = m * G_M_S2
-            b1 = m * (G_M_S2 * self._com[0] - h * ax)
-            b2 = m * (G_M_S2 * self._com[1] - h * ay)
-            loads = [max(0.0, r[0] * b0 + r[1] * b1 + r[2] * b2) for r in li]
-        else:
-            loads = self._static_list
-        self._loads = loads
-        if self._has_zones:
-            px, py = body.position
-            surfs = [self.floor.surface_at(px + c * x - s * y, py + s * x + c * y).coefficients
-                     for x, y in self._pos_list]
-        else:
-            surfs = self._base3
-        cmd_new = (self._cmd_list if commanded_steps is None
-                   else [int(x) for x in commanded_steps])
-        pos_new = cmd_new if command_steps is None else [float(x) for x in command_steps]
-        pos_old = self._pos_cmd
-        lost = self._lost_list
-        q, wv = self._q_list, self._w_list
-        powered = self._powered
-        visc_j = dt_s * self._visc / j
-        coul = self._coulomb * dt_s
-        k_steps_dt2 = dt_s * dt_s * steps
-        t_hold, inv_fc = self._t_hold_wheel, self._inv_corner_hz
-        dt_j = dt_s / j
-        wc = self._wheel_consts
-        wstar = [0.0, 0.0, 0.0]
-        jeff = [j, j, j]
-        sigma = [0.0, 0.0, 0.0]
-        ground = [(0.0, 0.0)] * 3
-        fx = fy = tq = 0.0
-        for i in range(3):
-            w0 = wv[i]
-            if powered:
-                rate = (pos_new[i] - pos_old[i]) / dt_s * inv_fc
-                t_po = t_hold / math.sqrt(1.0 + rate * rate)
-                k1 = t_po * HALF_PI                       # N m per step of lag
-                lag = pos_new[i] - lost[i] - q[i] * steps
-                w1 = (w0 + dt_j * k1 * lag) / (1.0 + k_steps_dt2 * k1 / j + visc_j)
-                torque = k1 * (lag - steps * w1 * dt_s)
-                if torque > t_po:
-                    w1 = (w0 + dt_j * t_po) / (1.0 + visc_j)
-                elif torque < -t_po:
-                    w1 = (w0 - dt_j * t_po) / (1.0 + visc_j)
-                else:
-                    jeff[i] = j + k_steps_dt2 * k1
-            else:
-                w1 = w0 / (1.0 + visc_j)
-            dw = coul / jeff[i]
-            if w1 > dw:
-                w1 -= dw
-            elif w1 < -dw:
-                w1 += dw
-            else:
-                w1 = 0.0
-            wstar[i] = w1
-            mu, roller_mu, drift, drift_dir = surfs[i]
-            if drift > 0.0:
-                # the pile carries the contact along drift_dir: the ground moves under the wheel
-                g = drift * abs(wc[i][8] * w1)
-                gx, gy = g * math.cos(drift_dir - th), g * math.sin(drift_dir - th)
-                ground[i] = (gx, gy)
-            else:
-                gx = gy = 0.0
-            if roller_mu > 0.0:
-                dx, dy, nx, ny, k, kn, rx, ry, rad = wc[i]
-                lat = (nx * (vx - gx) + ny * (vy - gy) + om * kn) * 1e3
-                lat = 1.0 if lat > 1.0 else (-1.0 if lat < -1.0 else lat)
-                f_lat = -roller_mu * loads[i] * lat
-                fx += nx * f_lat
-                fy += ny * f_lat
-                tq += kn * f_lat
-        dt_m = dt_s / m
-        vxs, vys, oms = vx + fx * dt_m, vy + fy * dt_m, om + tq * dt_s / inertia
-        for i in range(3):
-            ci = wc[i]
-            gx, gy = ground[i]
-            sigma[i] = ci[8] * wstar[i] - (ci[0] * (vxs - gx) + ci[1] * (vys - gy) + ci[4] * oms)
-        s0, s1, s2 = sigma
-        a_inv, a = self._traction_inverse((jeff[0], jeff[1], jeff[2]))
-        l0 = a_inv[0][0] * s0 + a_inv[0][1] * s1 + a_inv[0][2] * s2
-        l1 = a_inv[1][0] * s0 + a_inv[1][1] * s1 + a_inv[1][2] * s2
-        l2 = a_inv[2][0] * s0 + a_inv[2][1] * s1 + a_inv[2][2] * s2
-        m0, m1, m2 = surfs[0][0] * loads[0] * dt_s, surfs[1][0] * loads[1] * dt_s, \
-            surfs[2][0] * loads[2] * dt_s
-        if abs(l0) > m0 or abs(l1) > m1 or abs(l2) > m2:
-            l0, l1, l2 = clamped_impulses(sigma, (m0, m1, m2), (l0, l1, l2), a)
-        lam = (l0, l1, l2)
-        slip = self._slip_list
-        for i in range(3):
-            dx, dy, nx, ny, k, kn, rx, ry, rad = wc[i]
-            li = lam[i]
-            fx += dx * li / dt_s
-            fy += dy * li / dt_s
-            tq += k * li / dt_s
-            w = wstar[i] - rad * li / jeff[i]
-            wv[i] = w
-            qi = q[i] + w * dt_s
-            q[i] = qi
-            ai = a[i]
-            ds = sigma[i] - (ai[0] * l0 + ai[1] * l1 + ai[2] * l2)
-            slip[i] += (ds if ds > 0.0 else -ds) * dt_s
-            if powered:
-                lag = pos_new[i] - lost[i] - qi * steps
-                if lag > 2.0:
-                    lost[i] += 4 * math.ceil((lag - 2.0) / 4.0)
-                elif lag < -2.0:
-                    lost[i] -= 4 * math.ceil((-lag - 2.0) / 4.0)
-        if not powered:
-            for i in range(3):                      # a free rotor holds no position
-                lost[i] = round(pos_new[i]) - round(q[i] * steps)
-        self._cmd_list = cmd_new
-        self._pos_cmd = pos_new
-        self._acc_robot = (fx / m, fy / m)
-        _SET_FORCE(body, (c * fx - s * fy, s * fx + c * fy))   # the property setters, without
-        _SET_TORQUE(body, tq)                                   # pymunk's attribute-name check
-        self.space.step(dt_s)
-        self.time_s += dt_s
+        cmd_new, pos_new = self.commands(commanded_steps, command_steps)
+        self._advance(cmd_new, pos_new, dt_s)
 
-    def _traction_inverse(self, j_eff: tuple[float, float, float]):
-        """A^-1 and A of the slip equations ``sigma_after = sigma - A lam`` for these inertias."""
-        hit = self._a_inv.get(j_eff)
-        if hit is None:
-            # A = B + diag(R^2 / J), B the body's part (constant); inverted by cofactors in
-            # plain floats: the wheel inertias change with the commanded rate every frame
-            if self._b_list is None:
-                self._b_list = self.model.traction_matrix((math.inf,) * 3).tolist()
-            a = [row[:] for row in self._b_list]
-            for i in range(3):
-                a[i][i] += self._radius_list[i] ** 2 / j_eff[i]
-            if len(self._a_inv) > 64:
-                self._a_inv.clear()
-            hit = self._a_inv[j_eff] = (_inverse3(a), a)
-        return hit
+    def _advance(self, cmd_new: list, pos_new: list, dt_s: float) -> None:
+        """:meth:`step` with the commands already lists (int pulses, float progress)."""
+        cb = self._cb
+        if cb is not None:
+            vel = _GET_VEL(cb)
+            if self._has_zones:
+                p = _GET_POS(cb)
+                px, py = p.x, p.y
+            else:
+                px = py = 0.0
+            fx, fy, tq = self.forces(_GET_ANGLE(cb), vel.x, vel.y, _GET_ANGVEL(cb), px, py,
+                                     cmd_new, pos_new, dt_s)
+            _SET_FORCE_CP(cb, (fx, fy))
+            _SET_TORQUE_CP(cb, tq)
+            _SPACE_STEP(self._cs, dt_s)
+        else:
+            b = self.body
+            (vx, vy), (px, py) = b.velocity, b.position
+            fx, fy, tq = self.forces(b.angle, vx, vy, b.angular_velocity, px, py,
+                                     cmd_new, pos_new, dt_s)
+            _SET_FORCE(b, (fx, fy))   # the property setters, without pymunk's
+            _SET_TORQUE(b, tq)        # attribute-name check
+            self.space.step(dt_s)
+        self.time_s += dt_s
 
     def push(self, impulse_world, point_robot=(0.0, 0.0)) -> None:
         """Give the body an impulse (N s, world frame) at a robot-frame point (tests, studies)."""
@@ -573,28 +390,20 @@ class PhysicsSimulator(SteppedSimulator):
         f_in = self._drive.f_in_hz
         ticks = self._ticks
         start = segment.start_cycle
-        s0 = segment.start_steps
-        tot = segment.total_steps
+        a0, a1, a2 = segment.start_steps
+        t0, t1, t2 = segment.total_steps
         n = segment.cycles
-        step = self._omni.step
-        while self._local < local_cycle:
-            g = start + self._local
-            end_local = min((g // ticks + 1) * ticks - start, local_cycle)
-            u = segment.progress(end_local) if end_local < n else 1.0
-            count = None  # the whole-pulse count is only read at a frame or a segment's end
-            if end_local == local_cycle:
-                done = tot if end_local == n else segment.steps_after(end_local)
-                count = (s0[0] + done[0], s0[1] + done[1], s0[2] + done[2])
-            step(count, (end_local - self._local) / f_in,
-                 (s0[0] + u * tot[0], s0[1] + u * tot[1], s0[2] + u * tot[2]))
-            self._local = end_local
+        progress = segment.progress
+        advance = self._omni._advance
+        cmd = self._omni._cmd_list
+        local = self._local
+        while local < local_cycle:
+            end_local = min(((start + local) // ticks + 1) * ticks - start, local_cycle)
+            u = progress(end_local) if end_local < n else 1.0
+            if end_local == local_cycle:  # the whole-pulse count is only read at a frame or
+                done = segment.total_steps if end_local == n else segment.steps_after(end_local)
+                cmd = [int(a0 + done[0]), int(a1 + done[1]), int(a2 + done[2])]   # an end
+            advance(cmd, [a0 + u * t0, a1 + u * t1, a2 + u * t2], (end_local - local) / f_in)
+            local = end_local
+        self._local = local
 
-
-def _inverse3(a: list[list[float]]) -> list[list[float]]:
-    """The inverse of a 3 x 3 matrix (lists of floats) by cofactors."""
-    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
-    c00, c01, c02 = a11 * a22 - a12 * a21, a12 * a20 - a10 * a22, a10 * a21 - a11 * a20
-    d = a00 * c00 + a01 * c01 + a02 * c02
-    return [[c00 / d, (a02 * a21 - a01 * a22) / d, (a01 * a12 - a02 * a11) / d],
-            [c01 / d, (a00 * a22 - a02 * a20) / d, (a02 * a10 - a00 * a12) / d],
-            [c02 / d, (a01 * a20 - a00 * a21) / d, (a00 * a11 - a01 * a10) / d]]
