@@ -142,3 +142,132 @@ def test_bad_sensor_configurations_are_refused():
         KinematicSimulator(None, rng=np.random.default_rng(0), sensors=(Gyro(), Gyro()))
     with pytest.raises(ValueError, match="Gyro or Compass"):
         KinematicSimulator(None, rng=np.random.default_rng(0), sensors=("gyro",))
+
+
+# -- magnetic disturbances placed by a map's "floor" key -------------------------------------
+
+_MAP = {"landmarks": [{"symbol": "A", "x_m": 0, "y_m": 0, "phi_deg": 0},
+                      {"symbol": "B", "x_m": 2, "y_m": 0, "phi_deg": 0}],
+        "links": [["A", "B"]]}
+_ZONE = {"centre_m": [1.0, 0.0], "radius_m": 0.4, "offset_deg": 30}
+
+
+def _map_text(floor=None):
+    import json
+
+    return json.dumps(_MAP if floor is None else {**_MAP, "floor": floor})
+
+
+def test_a_map_floor_places_magnetic_zones_that_the_compass_reads():
+    from ceilnav.routemap import RouteMap
+    from ceilnav.sim.floor import floor_from_map, magnetic_from_map
+
+    rm = RouteMap.loads(_map_text({"magnetic": [_ZONE]}))
+    (zone,) = magnetic_from_map(rm)
+    assert zone.centre_world == (1.0, 0.0) and zone.radius_m == 0.4
+    assert zone.offset_rad == pytest.approx(math.radians(30))
+    assert floor_from_map(rm).base.name == "tile"             # the surfaces keep their default
+    assert magnetic_from_map(RouteMap.loads(_map_text())) == ()        # older files: none
+    assert magnetic_from_map(RouteMap.loads(_map_text("carpet"))) == ()
+    both = RouteMap.loads(_map_text({"base": "carpet", "zones": [
+        {"polygon_m": [[0.5, -0.5], [1.5, -0.5], [1.5, 0.5]], "surface": "wet"}],
+        "magnetic": [_ZONE, {**_ZONE, "centre_m": [1.2, 0.0], "offset_deg": -10}]}))
+    assert [round(math.degrees(z.offset_rad)) for z in magnetic_from_map(both)] == [30, -10]
+    assert RouteMap.loads(both.to_json()).extras["floor"] == both.extras["floor"]   # kept
+    compass = Compass(noise_rad=0.0, disturbances=magnetic_from_map(rm))
+    for x, offset in ((1.0, 30.0), (1.3, 30.0), (0.5, 0.0), (1.5, 0.0)):
+        sim = _sim(KinematicSimulator, (compass,), pose=(x, 0.0, 0.3))
+        z = float(sim.step_frame([0, 0, 0]).readings["compass_rad"][0])
+        assert z == pytest.approx(wrap_angle(0.3 + math.radians(offset)), abs=1e-12), x
+
+
+def test_the_ekf_gates_the_compass_inside_a_map_placed_zone():
+    from ceilnav.estimation import EkfEstimator
+    from ceilnav.kinematics import heading_wheel_rates
+    from ceilnav.landmarks import Landmark
+    from ceilnav.measurement import fb_robot
+    from ceilnav.routemap import RouteMap
+    from ceilnav.sim.floor import magnetic_from_map
+
+    compass = Compass(disturbances=magnetic_from_map(RouteMap.loads(_map_text(
+        {"magnetic": [_ZONE]}))))
+    sim = KinematicSimulator(None, None, (0.0, 0.0, 0.0), np.random.default_rng(3),
+                             sensors=(compass,))
+    ekf = EkfEstimator(sim.params, compass=Compass())     # the filter knows the noise only
+    card = Landmark("A", 0.0, 0.0, 0.0)
+    fr = sim.step_frame([0, 0, 0])
+    ekf.predict(fr)
+
+    class _Card:
+        complete = True
+
+        def __init__(self, z):
+            self.F, self.B = np.asarray(z[:2]), np.asarray(z[2:])
+
+    ekf.correct(_Card(fb_robot(sim.pose_world, card)), card)
+    verdicts = []                                          # (inside the zone, accepted)
+    rates = heading_wheel_rates(0.0, 0.0, sim.params)
+    while sim.pose_world[0] < 1.8:
+        fr = sim.step_frame(rates)
+        ekf.predict(fr)
+        last = ekf.updates[-1]
+        assert last.kind == "compass"
+        verdicts.append((compass.offset_rad(*sim.pose_world[:2]) != 0.0, last.accepted))
+    inside = [ok for zone, ok in verdicts if zone]
+    outside = [ok for zone, ok in verdicts if not zone]
+    assert len(inside) >= 5 and not any(inside)            # 30 deg off: gated out every frame
+    assert len(outside) >= 20 and np.mean(outside) > 0.95   # elsewhere the compass is used
+    assert abs(math.degrees(wrap_angle(ekf.pose[2] - sim.pose_world[2]))) < 2.0
+
+
+@pytest.mark.parametrize("zone, message", [
+    ({"centre_m": [1, 0], "radius_m": 0.4}, r"magnetic\[0\]: missing \['offset_deg'\]"),
+    ({**_ZONE, "strength": 2}, r"magnetic\[0\]: unknown keys \['strength'\]; expected exactly"),
+    ({**_ZONE, "radius_m": 0}, r"magnetic\[0\]\.radius_m must be in \(0, 1000\]"),
+    ({**_ZONE, "offset_deg": 400}, r"magnetic\[0\]\.offset_deg must be in \[-180, 180\]"),
+    ({**_ZONE, "centre_m": [1, 2, 3]}, r"magnetic\[0\]\.centre_m must be \[x, y\] in metres"),
+    ({**_ZONE, "centre_m": ["a", 0]}, r"magnetic\[0\]\.centre_m\[0\] must be a finite number"),
+    ({**_ZONE, "offset_deg": True}, r"magnetic\[0\]\.offset_deg must be a finite number"),
+    ("here", r"magnetic\[0\] must be an object"),
+])
+def test_a_malformed_magnetic_zone_is_a_clear_map_error(zone, message):
+    from ceilnav.routemap import MapError, RouteMap
+
+    with pytest.raises(MapError, match=r"m\.json: floor\." + message):
+        RouteMap.loads(_map_text({"magnetic": [zone]}), source="m.json")
+    with pytest.raises(MapError, match=r"floor\.magnetic must be a list"):
+        RouteMap.loads(_map_text({"magnetic": _ZONE}), source="m.json")
+    with pytest.raises(MapError, match=r"unknown keys \['magnets'\]; expected 'base', 'zones', "
+                                       r"'magnetic'"):
+        RouteMap.loads(_map_text({"magnets": []}), source="m.json")
+
+
+def test_mission_builds_its_compass_from_the_map(tmp_path):
+    import json
+    import subprocess
+    import sys
+    from types import SimpleNamespace
+
+    from ceilnav.cli.mission import _sensors
+    from ceilnav.routemap import RouteMap, paper_map_path
+
+    data = json.loads(paper_map_path().read_text())
+    data["floor"] = {"magnetic": [{"centre_m": [0.0, 0.0], "radius_m": 0.3, "offset_deg": 25}]}
+    (compass,) = _sensors(SimpleNamespace(gyro=False, compass=True, estimator="ekf"),
+                          RouteMap.loads(json.dumps(data)))
+    assert compass.offset_rad(0.1, 0.1) == pytest.approx(math.radians(25))
+    good = tmp_path / "disturbed.json"
+    good.write_text(json.dumps(data))
+    cmd = [sys.executable, "-m", "ceilnav", "mission", "--map", str(good), "--estimator", "ekf",
+           "--compass", "--json", "--no-progress"]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["reached"]        # the gate keeps the bent headings out
+    data["floor"]["magnetic"][0]["radius_m"] = -1
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    cmd[cmd.index(str(good))] = str(bad)
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert res.stderr.strip().splitlines() == [
+        f"ceilnav mission: error: {bad}: floor.magnetic[0].radius_m must be in (0, 1000], got -1"]

@@ -163,14 +163,18 @@ def _radius_arg(text: str) -> tuple[float, float, float]:
     return tuple(v / 100.0 for v in vals)
 
 
-def _sensors(args) -> tuple:
-    """The sensor models the flags ask for (checked against --estimator)."""
+def _sensors(args, rm=None) -> tuple:
+    """The sensor models the flags ask for (checked against --estimator); the compass
+    reads the magnetic disturbances of the map's ``"floor"`` key.
+    """
     for flag, on in (("--gyro", args.gyro), ("--compass", args.compass)):
         if on and args.estimator != "ekf":
             raise UserError(f"{flag} needs --estimator ekf")
+    from ..sim.floor import magnetic_from_map
     from ..sim.sensors import Compass, Gyro
 
-    return tuple(m for m, on in ((Gyro(), args.gyro), (Compass(), args.compass)) if on)
+    compass = Compass(disturbances=magnetic_from_map(rm) if rm is not None else ())
+    return tuple(m for m, on in ((Gyro(), args.gyro), (compass, args.compass)) if on)
 
 
 def _estimation(args, sensors):
@@ -252,7 +256,7 @@ def run(args: argparse.Namespace) -> int:
             else output_file("--animate", args.animate, ANIMATE_SUFFIXES, ".gif"))
     degradation = _degradation(args)
     rm = load_map("mission", args.map, force=args.force)
-    sensors = _sensors(args)
+    sensors = _sensors(args, rm)
     simulator = _simulator(args, rm, sensors)
     estimator, steer = _estimation(args, sensors)
     guidance = None

@@ -31,6 +31,8 @@ File format (JSON)
   links are the (current, next) pairs of the rows.
 - ``accept_marginal_legs`` (optional, true/false): drive legs the open-loop
   model calls marginal without a :class:`MapWarning`.
+- ``floor`` (optional): the physics sandbox's floor surfaces and the magnetic
+  disturbances a compass reads (:mod:`ceilnav.sim.floor`); checked at load.
 - Any other top-level key (``notes``, ``floor_regions``, ...) is kept as it is
   and written back by :meth:`RouteMap.save`.
 

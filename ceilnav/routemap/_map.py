@@ -128,6 +128,13 @@ class RouteMap(_MapChecks):
         if not isinstance(accept, bool):
             raise MapError(f"{source}: 'accept_marginal_legs' must be true or false, "
                            f"got {_short(accept)}")
+        if "floor" in self._extras:   # the physics sandbox's floor and magnetic zones
+            from ..sim.floor import Floor
+
+            try:
+                Floor.from_dict(self._extras["floor"], where=f"{source}: floor")
+            except ValueError as exc:
+                raise MapError(str(exc)) from None
         if self._marginal and not accept:
             for msg in self._marginal:
                 warnings.warn(MapWarning(msg), stacklevel=3)

@@ -1,11 +1,20 @@
 """Floors for the physics sandbox: surfaces, zones, presets, and the map file's ``"floor"`` key.
 
 A :class:`Floor` is a base :class:`Surface` plus polygonal zones of other
-surfaces (the last zone containing a point wins). In a route-map file the
-optional top-level ``"floor"`` key holds a preset name or
-``{"base": "tile", "zones": [{"polygon_m": [[x, y], ...], "surface": "wet"}]}``
-(a surface is a preset name or ``{"mu": ..., "roller_mu": ..., "drift": ...,
-"drift_direction_deg": ...}``); older map files without the key stay valid.
+surfaces (the last zone containing a point wins), and the discs where the
+magnetic field is bent (:class:`ceilnav.sim.sensors.MagneticDisturbance`: steel
+and cables in or under the floor), which a compass built from the map reads
+(:func:`magnetic_from_map`). In a route-map file the optional top-level
+``"floor"`` key holds a preset name or ::
+
+    {"base": "tile",
+     "zones": [{"polygon_m": [[x, y], ...], "surface": "wet"}],
+     "magnetic": [{"centre_m": [x, y], "radius_m": 0.5, "offset_deg": 25}]}
+
+(every key optional; a surface is a preset name or ``{"mu": ..., "roller_mu":
+..., "drift": ..., "drift_direction_deg": ...}``; a magnetic disc adds
+``offset_deg`` to the compass's heading inside it). Older map files, without
+the key or without ``"magnetic"``, stay valid.
 """
 
 from __future__ import annotations
@@ -16,8 +25,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..validate import in_range
+from .sensors import MagneticDisturbance
 
-__all__ = ["Surface", "FloorZone", "Floor", "SURFACES", "floor_from_map"]
+__all__ = ["Surface", "FloorZone", "Floor", "SURFACES", "floor_from_map", "magnetic_from_map"]
 
 
 @dataclass(frozen=True)
@@ -146,10 +156,16 @@ class FloorZone:
 
 @dataclass(frozen=True)
 class Floor:
-    """A floor: a base surface and zones of other surfaces (the last zone holding a point wins)."""
+    """A floor: a base surface and zones of other surfaces (the last zone holding a point wins).
+
+    ``magnetic`` holds the floor's magnetic disturbances (discs where a compass
+    reads an offset heading); the wheels do not feel them, a compass built from
+    the floor does (:func:`magnetic_from_map`, ``Compass(disturbances=...)``).
+    """
 
     base: Surface = field(default_factory=lambda: SURFACES["tile"])
     zones: tuple[FloorZone, ...] = ()
+    magnetic: tuple[MagneticDisturbance, ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.base, Surface):
@@ -160,6 +176,13 @@ class Floor:
         for z in self.zones:
             if not isinstance(z, FloorZone):
                 raise ValueError(f"Floor.zones must hold FloorZone objects, got {z!r}")
+        object.__setattr__(self, "magnetic", tuple(self.magnetic))
+        if len(self.magnetic) > 1000:
+            raise ValueError("Floor.magnetic: at most 1000 disturbances")
+        for z in self.magnetic:
+            if not isinstance(z, MagneticDisturbance):
+                raise ValueError(
+                    f"Floor.magnetic must hold MagneticDisturbance objects, got {z!r}")
 
     def surface_at(self, x_m: float, y_m: float) -> Surface:
         """The surface under a world point."""
@@ -193,9 +216,10 @@ class Floor:
         if not isinstance(data, dict):
             raise ValueError(
                 f"{where} must be a preset name or an object, got {type(data).__name__}")
-        extra = set(data) - {"base", "zones"}
+        extra = set(data) - {"base", "zones", "magnetic"}
         if extra:
-            raise ValueError(f"{where}: unknown keys {sorted(extra)}; expected 'base', 'zones'")
+            raise ValueError(f"{where}: unknown keys {sorted(extra)}; expected 'base', 'zones', "
+                             "'magnetic'")
         base = _surface(data.get("base", "tile"), f"{where}.base")
         zones = data.get("zones", [])
         if not isinstance(zones, list):
@@ -210,9 +234,53 @@ class Floor:
                                      _surface(z.get("surface", "wet"), f"{w}.surface")))
             except (TypeError, ValueError) as exc:
                 raise ValueError(f"{w}: {exc}") from None
-        return cls(base=base, zones=tuple(out))
+        return cls(base=base, zones=tuple(out),
+                   magnetic=_magnetic(data.get("magnetic", []), f"{where}.magnetic"))
 
 
+
+
+_MAGNETIC_KEYS = ("centre_m", "radius_m", "offset_deg")
+
+
+def _magnetic(items, where: str) -> tuple[MagneticDisturbance, ...]:
+    """A map floor's ``"magnetic"`` list: discs ``centre_m``, ``radius_m``, ``offset_deg``."""
+    if not isinstance(items, list):
+        raise ValueError(f"{where} must be a list of objects {{\"centre_m\": [x, y], "
+                         f"\"radius_m\": r, \"offset_deg\": d}}, got {type(items).__name__}")
+    if len(items) > 1000:
+        raise ValueError(f"{where}: at most 1000 disturbances")
+    out = []
+    for i, z in enumerate(items):
+        w = f"{where}[{i}]"
+        if not isinstance(z, dict):
+            raise ValueError(f"{w} must be an object with {list(_MAGNETIC_KEYS)}, "
+                             f"got {type(z).__name__}")
+        missing = [k for k in _MAGNETIC_KEYS if k not in z]
+        unknown = sorted(set(z) - set(_MAGNETIC_KEYS))
+        if missing or unknown:
+            raise ValueError(f"{w}: " + "; ".join(
+                ([f"missing {missing}"] if missing else [])
+                + ([f"unknown keys {unknown}"] if unknown else []))
+                + f"; expected exactly {list(_MAGNETIC_KEYS)}")
+        centre = z["centre_m"]
+        if not isinstance(centre, list) or len(centre) != 2:
+            raise ValueError(f"{w}.centre_m must be [x, y] in metres, got {centre!r}")
+        cx, cy = (in_range(f"{w}.centre_m[{k}]", v, -1e4, 1e4) for k, v in enumerate(centre))
+        radius = in_range(f"{w}.radius_m", z["radius_m"], 0.0, 1000.0, low_open=True)
+        offset = in_range(f"{w}.offset_deg", z["offset_deg"], -180.0, 180.0)
+        out.append(MagneticDisturbance((cx, cy), radius, math.radians(offset)))
+    return tuple(out)
+
+
+def magnetic_from_map(route_map) -> tuple[MagneticDisturbance, ...]:
+    """The magnetic disturbances a route map's ``"floor"`` key places (none without one).
+
+    ``Compass(disturbances=magnetic_from_map(route_map))`` is the compass of a
+    robot in that building; ``mission --map FILE --compass`` builds it so.
+    """
+    floor = floor_from_map(route_map)
+    return () if floor is None else floor.magnetic
 
 
 def floor_from_map(route_map) -> Floor | None:
