@@ -261,6 +261,12 @@ def plot_acquisition(cells, ax=None):
     return ax
 
 
+def _heading_sigma_rad() -> float:
+    from ..spacing import LegTrialConfig
+
+    return LegTrialConfig(1.0).heading_sigma_rad
+
+
 def plot_spacing_chart(cells, required: float, ax=None, heading_sigma_rad=None):
     """The design chart: the longest spacing whose lower confidence bound is >= ``required``.
 
@@ -269,8 +275,6 @@ def plot_spacing_chart(cells, required: float, ax=None, heading_sigma_rad=None):
     error reach (one leg in 100 and in 370 is worse). Bars in the order of ``cells``;
     a trapezoidal start is hatched.
     """
-    from ..spacing import LegTrialConfig
-
     ax = get_ax(ax)
     series = list(_series(cells).items())
     styles = _styles([k for k, _ in series])
@@ -285,7 +289,7 @@ def plot_spacing_chart(cells, required: float, ax=None, heading_sigma_rad=None):
     for yi, v, top in zip(y, values, longest, strict=True):
         text = f">= {v:g} m (longest tested)" if v >= top else f"{v:g} m"
         ax.text(v + 0.05, yi, text, va="center", fontsize=8)
-    sigma = heading_sigma_rad or LegTrialConfig(1.0).heading_sigma_rad
+    sigma = heading_sigma_rad or _heading_sigma_rad()
     for z, ls in ((2.33, "--"), (3.0, ":")):
         L = float(openloop.max_leg_length_m(z * sigma))
         ax.axvline(L, color="tab:red", ls=ls, lw=1.2,
@@ -303,8 +307,7 @@ def plot_spacing_chart(cells, required: float, ax=None, heading_sigma_rad=None):
 #: Titles of the design chart's rows, per panel of the study.
 PANEL_TITLES = {
     "imperfections": "the robot and the floor",
-    "friction and profile": "friction: the paper's abrupt leg start against a trapezoidal one "
-                            "(0.5 m/s^2)",
+    "friction and profile": "friction and the leg's start (trapezoidal: 0.5 m/s^2)",
 }
 
 
@@ -322,13 +325,14 @@ def fig_spacing_chart(quick: bool = False):
     panels = list(SPACING_STUDY["panels"])
     fig, axes = plt.subplots(len(panels), 2, figsize=(16, 5.5 * len(panels)),
                              gridspec_kw={"width_ratios": (1, 1.1)})
-    n = cells[0].n
+    fig.suptitle(f"pure landmark guidance, the paper's camera and V, heading error N(0, "
+                 f"{math.degrees(_heading_sigma_rad()):.1f} deg) left by the "
+                 f"last card; {cells[0].n} legs per point", fontsize=11)
     for row, panel in zip(axes, panels, strict=True):
         mine = panel_cells(cells, panel)
         plot_acquisition(mine, ax=row[0])
-        row[0].set_title(f"{PANEL_TITLES[panel]}: {n} legs per point, pure landmark guidance, "
-                         "the paper's camera and V", fontsize=9)
+        row[0].set_title(f"acquisition: {PANEL_TITLES[panel]}", fontsize=9)
         plot_spacing_chart(mine, required, ax=row[1])
-        row[1].set_title(f"design chart: {PANEL_TITLES[panel].split(':')[0]}", fontsize=10)
+        row[1].set_title(f"design chart: {PANEL_TITLES[panel].split(' (')[0]}", fontsize=10)
     fig.tight_layout()
     return fig
