@@ -44,6 +44,7 @@ with the unrolled common case halves the cost of a substep (about 5 us).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -394,16 +395,24 @@ class PhysicsSimulator(SteppedSimulator):
         t0, t1, t2 = segment.total_steps
         n = segment.cycles
         progress = segment.progress
-        advance = self._omni._advance
-        cmd = self._omni._cmd_list
+        omni = self._omni
+        advance = omni._advance
+        cmd = omni._cmd_list          # the dynamics follow the progress, not the whole pulses
         local = self._local
         while local < local_cycle:
             end_local = min(((start + local) // ticks + 1) * ticks - start, local_cycle)
             u = progress(end_local) if end_local < n else 1.0
-            if end_local == local_cycle:  # the whole-pulse count is only read at a frame or
-                done = segment.total_steps if end_local == n else segment.steps_after(end_local)
-                cmd = [int(a0 + done[0]), int(a1 + done[1]), int(a2 + done[2])]   # an end
             advance(cmd, [a0 + u * t0, a1 + u * t1, a2 + u * t2], (end_local - local) / f_in)
             local = end_local
+        if local == n:
+            omni._cmd_list, omni._count_source = [a0 + t0, a1 + t1, a2 + t2], None
+        elif local == local_cycle:    # the whole-pulse count here, worked out if it is read
+            omni._count_source = functools.partial(_count_after, segment, local)
         self._local = local
 
+
+def _count_after(segment: DriveSegment, local_cycle: int) -> list[int]:
+    """Cumulative whole pulses ``local_cycle`` cycles into ``segment``."""
+    a0, a1, a2 = segment.start_steps
+    done = segment.steps_after(local_cycle)
+    return [int(a0 + done[0]), int(a1 + done[1]), int(a2 + done[2])]

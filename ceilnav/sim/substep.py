@@ -78,6 +78,9 @@ class OmniSubstep:
         self._load_matrix_inv = model.load_matrix_inv.tolist()
         self._a_inv: dict = {}
         self._motor_cache: dict = {}
+        #: None, or a callable giving the whole-pulse count that ``_cmd_list`` stands for
+        #: (worked out only when read: the substep itself never uses it)
+        self._count_source = None
         self._b_list = None
         self._radius_list = [float(r) for r in self._radius]
         self._setup_fast()
@@ -93,15 +96,22 @@ class OmniSubstep:
         """Wheel rates, rad/s."""
         return np.array(self._w_list)
 
+    def _counts(self) -> list:
+        """The whole-pulse count now (resolving a deferred one)."""
+        if self._count_source is not None:
+            self._cmd_list = self._count_source()
+            self._count_source = None
+        return self._cmd_list
+
     @property
     def commanded_steps(self) -> np.ndarray:
         """Every pulse sent so far, per motor."""
-        return np.array(self._cmd_list, dtype=np.int64)
+        return np.array(self._counts(), dtype=np.int64)
 
     @property
     def lag_steps(self) -> np.ndarray:
         """Commanded minus actual wheel angle, in motor steps (lost steps included)."""
-        return np.array(self._cmd_list) - np.array(self._q_list) * self._s
+        return np.array(self._counts()) - np.array(self._q_list) * self._s
 
     @property
     def lost_steps(self) -> np.ndarray:
@@ -151,8 +161,9 @@ class OmniSubstep:
 
     def commands(self, commanded_steps, command_steps) -> tuple[list, list]:
         """``(cmd_new, pos_new)`` of :attr:`forces` from the arguments of ``OmniBody.step``."""
-        cmd_new = (self._cmd_list if commanded_steps is None
+        cmd_new = (self._counts() if commanded_steps is None
                    else [int(x) for x in commanded_steps])
+        self._count_source = None
         pos_new = cmd_new if command_steps is None else [float(x) for x in command_steps]
         return cmd_new, pos_new
 
