@@ -411,6 +411,37 @@ class PhysicsSimulator(SteppedSimulator):
         self._local = local
 
 
+    def _sample_gyro(self, segment: DriveSegment, upto_cycle: int) -> None:
+        """Sample the gyro up to ``upto_cycle`` without cutting the substep grid.
+
+        The body advances on its fixed grid (to the grid point at or after each
+        sample instant, never past ``upto_cycle``, which is a cut anyway) and the
+        heading at the instant is interpolated linearly between the substep's
+        ends: within one ~2 ms substep of constant forces the heading is
+        quadratic in time and the interpolation's error (below 1e-9 rad at the
+        paper's accelerations) is far under the gyro's noise. Cutting the grid at
+        every 100 Hz sample instead would add a fifth more substeps and make the
+        integration step depend on the sensor.
+        """
+        g = self._gyro
+        if g is None:
+            return
+        start, ticks = segment.start_cycle, self._ticks
+        end_local = upto_cycle - start
+        c0 = th0 = None               # the body before its last advance, in this segment
+        while (c := g.next_cycle()) <= upto_cycle:
+            c_local = c - start
+            if c_local > self._local:
+                target = min(-(-c // ticks) * ticks - start, end_local)
+                c0, th0 = self._local, self._body_pose()[2]
+                self._advance_body(segment, target)
+            th1 = self._body_pose()[2]
+            if c_local == self._local or c0 is None:
+                g.sample(c, th1)
+            else:                     # c0 <= c_local < self._local: between the two
+                g.sample(c, th0 + (th1 - th0) * (c_local - c0) / (self._local - c0))
+
+
 def _count_after(segment: DriveSegment, local_cycle: int) -> list[int]:
     """Cumulative whole pulses ``local_cycle`` cycles into ``segment``."""
     a0, a1, a2 = segment.start_steps

@@ -185,8 +185,10 @@ class GyroSampler:
     """The running state of a :class:`Gyro`: its sample grid, the bias, the buffer of samples.
 
     Sample j ends at motor cycle ``floor(j f_in / rate_hz)``. The simulator
-    calls :meth:`next_cycle` to know where to stop the body, then
-    :meth:`sample` with the true heading there.
+    calls :meth:`next_cycle` to know the instant, then :meth:`sample` with the
+    true heading there (the kinematic simulator stops its body there; the
+    physics sandbox interpolates within its fixed substep, so a gyro does not
+    change how the body is integrated).
     """
 
     def __init__(self, gyro: Gyro, rng: np.random.Generator, f_in_hz: float) -> None:
