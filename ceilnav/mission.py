@@ -494,12 +494,16 @@ def _estimated_time_s(route_map, route: list[str], params: RobotParams) -> float
 
 
 def bench_mission(seed: int = 0, route_map=None, start: str = "2", target: str = "7",
-                  simulator: SimulatorFactory | None = None) -> dict:
+                  simulator: SimulatorFactory | None = None,
+                  estimator_setup: Callable[[], tuple] | None = None) -> dict:
     """Real-time factor of the paper's mission, camera rendering and vision included.
 
     Runs :func:`run_mission` (the paper's map, 2 -> 7 by default; on ``simulator``,
     the kinematic one by default) with one OpenCV thread and reports simulated
-    time per wall-clock (and per CPU) second.
+    time per wall-clock (and per CPU) second. ``estimator_setup``, called once per
+    run, returns ``(estimator, guidance)`` for an estimate-aided mission (e.g.
+    :class:`ceilnav.estimation.EkfEstimator` with ``GuidanceParams(steer_to_card=True)``);
+    None is the paper's dead reckoning.
 
     Returns
     -------
@@ -514,9 +518,15 @@ def bench_mission(seed: int = 0, route_map=None, start: str = "2", target: str =
     cv2.setNumThreads(1)
     try:
         rm = _load_map(route_map)
-        run_mission(rm, start, target, seed=seed, simulator=simulator)  # warm-up: textures
+
+        def once():
+            est, gp = estimator_setup() if estimator_setup is not None else (None, None)
+            return run_mission(rm, start, target, seed=seed, simulator=simulator,
+                               estimator=est, guidance=gp)
+
+        once()  # warm-up: textures
         c0, w0 = time.process_time(), time.perf_counter()
-        res = run_mission(rm, start, target, seed=seed, simulator=simulator)
+        res = once()
         cpu, wall = time.process_time() - c0, time.perf_counter() - w0
     finally:
         cv2.setNumThreads(threads)

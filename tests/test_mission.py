@@ -224,6 +224,24 @@ def test_bench_mission_reports_numbers(tmp_path):
     assert b["real_time_factor"] > 0 and b["wall_time_s"] > 0
 
 
+def test_bench_mission_runs_an_estimate_aided_mission(tmp_path):
+    from ceilnav.estimation import EkfEstimator
+    from ceilnav.guidance import GuidanceParams
+    from ceilnav.mission import bench_mission
+
+    made = []
+
+    def setup():
+        made.append(EkfEstimator())
+        return made[-1], GuidanceParams(steer_to_card=True)
+
+    b = bench_mission(route_map=RouteMap.load(two_card_file(tmp_path)), start="K", target="P",
+                      estimator_setup=setup)
+    # a fresh estimator for the warm-up and for the timed run, each used
+    assert b["reached"] and len(made) == 2 and made[0] is not made[1]
+    assert all(e.localised for e in made)
+
+
 def test_target_is_start(paper_map):
     r = run_mission(paper_map, "7", "7", seed=4)
     assert r.reached and r.visited == ("7",) and r.planned == ("7",)

@@ -73,14 +73,24 @@ def run(args: argparse.Namespace) -> int:
         print()
         print(format_mission_bench(bench_mission(seed=args.seed)), flush=True)
     if not args.no_mission and not args.no_physics:
+        import functools
         import os
 
+        from ..experiments.ekf import method_setup
         from ..sim.physics import PhysicsSimulator
         from ..spacing import bench_legs
 
         print()
         print(format_mission_bench(bench_mission(seed=args.seed, simulator=PhysicsSimulator),
                                    "physics mission (tile)", target=100.0), flush=True)
+        for method in ("ekf", "ekf+gyro"):
+            sensors = method_setup(method)[0]
+            print(format_mission_bench(
+                bench_mission(seed=args.seed,
+                              simulator=functools.partial(PhysicsSimulator,
+                                                          sensors=sensors or None),
+                              estimator_setup=lambda m=method: method_setup(m)[1:]),
+                f"physics mission (tile), EKF-aided ({method})", target=100.0), flush=True)
         print()
         print(format_legs_bench(bench_legs(workers=os.cpu_count() or 1, seed=args.seed)))
     return EXIT_OK
