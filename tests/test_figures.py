@@ -33,7 +33,8 @@ def test_every_registered_figure_is_committed_and_nothing_else():
     assert {p.stem for p in COMMITTED.glob("*.png")} == set(figures.names())
     assert set(EXPENSIVE) == {"recognition_noise", "recognition_blur", "recognition_gain",
                               "recognition_scale", "recognition_offset", "recognition_partial",
-                              "recognition_rejection", "physics_spacing_chart"}
+                              "recognition_rejection", "physics_spacing_chart",
+                              "estimation_method_chart"}
 
 
 @pytest.mark.parametrize("name", CHEAP)

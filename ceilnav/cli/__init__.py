@@ -1,7 +1,8 @@
 """Command-line interface: ``ceilnav <command> ...`` (or ``python -m ceilnav <command> ...``).
 
 One module per subcommand (:mod:`.mission`, :mod:`.figures`, :mod:`.route_table`,
-:mod:`.print_landmarks`, :mod:`.recognize`, :mod:`.bench`, :mod:`.check_ceiling`); :mod:`._common`
+:mod:`.print_landmarks`, :mod:`.recognize`, :mod:`.bench`, :mod:`.check_ceiling`,
+:mod:`.ekf_chart`); :mod:`._common`
 holds the error type, the one error printer, argument types and progress bars;
 :mod:`.readme` regenerates the command outputs quoted in the README.
 
@@ -16,12 +17,22 @@ from __future__ import annotations
 
 import sys
 
-from . import bench, check_ceiling, figures, mission, print_landmarks, recognize, route_table
+from . import (
+    bench,
+    check_ceiling,
+    ekf_chart,
+    figures,
+    mission,
+    print_landmarks,
+    recognize,
+    route_table,
+)
 from ._common import EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, Parser, UserError, one_line, say
 
 __all__ = ["main", "build_parser", "UserError"]
 
-_COMMANDS = (figures, mission, recognize, print_landmarks, bench, route_table, check_ceiling)
+_COMMANDS = (figures, mission, recognize, print_landmarks, bench, route_table, check_ceiling,
+             ekf_chart)
 
 
 def build_parser(prog: str = "ceilnav") -> Parser:

@@ -47,7 +47,8 @@ from ..sim import KinematicSimulator
 from ..sim.sensors import Compass, Gyro
 
 __all__ = ["METHODS", "LegConfig", "leg_trial", "method_setup", "consistency_run",
-           "ConsistencyRun", "CONSISTENCY_CARDS", "bench_ekf"]
+           "ConsistencyRun", "CONSISTENCY_CARDS", "bench_ekf", "camera_check",
+           "VISION_MEASURED_FB_SD_M"]
 
 #: The guidance methods compared, in order.
 METHODS = ("paper", "ekf", "ekf+gyro", "ekf+gyro+compass")
@@ -101,7 +102,7 @@ def method_setup(method: str, params=None):
             GuidanceParams(steer_to_card=True))
 
 
-def leg_trial(config: LegConfig, rng: np.random.Generator) -> dict:
+def leg_trial(config: LegConfig, rng: np.random.Generator, *, keep_result: bool = False) -> dict:
     """Drive one leg in the physics sandbox with the camera in the loop; a plain record.
 
     The leg's direction, both cards' orientations, the wheel-radius errors
@@ -113,7 +114,8 @@ def leg_trial(config: LegConfig, rng: np.random.Generator) -> dict:
     -------
     dict
         ``method``, ``leg_m``, ``reached``, ``reason``, ``time_s``,
-        ``final_position_error_m``, ``path_length_m``.
+        ``final_position_error_m``, ``path_length_m`` (and, with ``keep_result``,
+        ``"_result"``: the :class:`ceilnav.mission.MissionResult`).
     """
     from ..mission import run_mission
     from ..routemap import MapWarning, RouteMap
@@ -135,10 +137,13 @@ def leg_trial(config: LegConfig, rng: np.random.Generator) -> dict:
     sim = functools.partial(PhysicsSimulator, body=BodyParams(wheel_radius_error=err),
                             sensors=sensors or None)
     res = run_mission(rm, "2", "1", seed=seed, simulator=sim, estimator=estimator, guidance=gp)
-    return {"method": config.method, "leg_m": config.leg_m, "reached": bool(res.reached),
-            "reason": res.reason, "time_s": float(res.time_s),
-            "final_position_error_m": float(res.final_position_error_m),
-            "path_length_m": float(res.path_length_m)}
+    out = {"method": config.method, "leg_m": config.leg_m, "reached": bool(res.reached),
+           "reason": res.reason, "time_s": float(res.time_s),
+           "final_position_error_m": float(res.final_position_error_m),
+           "path_length_m": float(res.path_length_m)}
+    if keep_result:
+        out["_result"] = res
+    return out
 
 
 # -- consistency -----------------------------------------------------------------------
@@ -259,3 +264,65 @@ def bench_ekf(n_frames: int = 400, gyro: bool = True) -> dict:
             t_upd += t2 - t1
     return {"predict_us": 1e6 * t_pred / n_frames, "update_us": 1e6 * t_upd / n_frames,
             "frames": n_frames}
+
+
+# -- the fast path against the camera ------------------------------------------------------
+#: Noise of the vision's F and B (m, sd per coordinate) measured on rendered frames of the
+#: paper's camera (:class:`ceilnav.estimation.EkfParams`): the fast path's noise in
+#: :func:`camera_check`, which compares it with the camera in the loop.
+VISION_MEASURED_FB_SD_M = 1.5e-5
+
+
+def camera_check(config: LegConfig, rng: np.random.Generator) -> dict:
+    """One case of :func:`leg_trial` driven twice: camera and vision in the loop, and the fast
+    path (:func:`ceilnav.experiments.ekf_chart.method_legs` on the same case).
+
+    Both start under card A with the same true heading, the same wheel-radius errors and
+    the same cards (installed where the map says); the fast path judges the leg by the
+    geometric observer. For each: whether the next card was reached / acquired, the time
+    from the leg's start to the arrival, and the signed cross-track offset of the true
+    position when card B is first whole in view.
+
+    Returns
+    -------
+    dict
+        ``method``, ``leg_m``, ``camera_reached``, ``fast_acquired``, ``camera_time_s``,
+        ``fast_time_s``, ``camera_cross_track_m``, ``fast_cross_track_m``.
+    """
+    from ..camera import card_whole_in_view
+    from ..sim.floor import Floor
+    from ..sim.physics import BodyParams
+    from ..spacing import LegTrialConfig
+    from .ekf_chart import LegCases, _in_card_frame, method_legs
+
+    if config.case_seed is None:
+        raise ValueError("camera_check needs a LegConfig with case_seed (the case is redrawn)")
+    r = np.random.default_rng(config.case_seed)
+    direction = float(r.uniform(-math.pi, math.pi))
+    phi_a, phi_b = (float(v) for v in r.uniform(0.0, 2 * math.pi, 2))
+    err = tuple(float(v) for v in np.clip(r.normal(0.0, config.radius_error_sd, 3), -0.2, 0.2))
+    cam = leg_trial(config, rng, keep_result=True)
+    res = cam.pop("_result")
+    heading0 = float(res.start_pose_world[2])
+    cases = LegCases((LegTrialConfig(config.leg_m),), np.array([heading0]),
+                     np.array([direction]), np.array([phi_a]), np.zeros(1), np.array([phi_b]),
+                     rng.normal(0.0, VISION_MEASURED_FB_SD_M, (1, 4)),
+                     (BodyParams(wheel_radius_error=err),), (Floor().base,))
+    (fast,) = method_legs(config.method, cases, rng, fb_sd_m=VISION_MEASURED_FB_SD_M)
+    g = res.guidance
+    t_start = next(e.t_s for e in g.events if e.kind == "start")
+    t_arr = next((e.t_s for e in g.events if e.kind == "arrives"), math.nan)
+    b_xy = np.array([[config.leg_m * math.cos(direction), config.leg_m * math.sin(direction)]])
+    after = np.flatnonzero((g.log.t_s > t_start) & np.all(np.isfinite(res.truth_at_frames_world),
+                                                          axis=1))
+    poses = res.truth_at_frames_world[after]
+    rel = _in_card_frame(np.repeat(b_xy, len(poses), 0), np.full(len(poses), phi_b), poses)
+    whole = np.atleast_1d(card_whole_in_view(Landmark("1", 0.0, 0.0, 0.0), rel))
+    cross = math.nan
+    if whole.any():
+        x, y, _ = poses[int(np.flatnonzero(whole)[0])]
+        cross = -x * math.sin(direction) + y * math.cos(direction)
+    return {"method": config.method, "leg_m": config.leg_m, "camera_reached": cam["reached"],
+            "fast_acquired": fast.acquired, "camera_time_s": float(t_arr - t_start),
+            "fast_time_s": fast.time_s, "camera_cross_track_m": float(cross),
+            "fast_cross_track_m": fast.cross_track_m}

@@ -19,7 +19,8 @@ from ..plotting import get_ax
 from . import register
 
 __all__ = ["ELLIPSE_SCALE", "CONSISTENCY_RUNS", "ekf_mission_result", "consistency_runs",
-           "plot_covariance_ellipses", "plot_nees", "plot_nis", "plot_leg_success"]
+           "plot_covariance_ellipses", "plot_nees", "plot_nis", "plot_leg_success",
+           "method_results", "plot_method_acquisition", "plot_method_spacing", "plot_method_sweeps"]
 
 #: Ellipses are drawn this many times larger than their 3-sigma size (mm on a metre map).
 ELLIPSE_SCALE = 50.0
@@ -159,5 +160,113 @@ def fig_consistency():
     plot_nis(consistency_runs(CONSISTENCY_RUNS, False) + consistency_runs(CONSISTENCY_RUNS, True),
              ax=axes[2])
     axes[2].set_title("NIS of the accepted card updates")
+    fig.tight_layout()
+    return fig
+
+
+# -- the per-method design chart --------------------------------------------------------
+@lru_cache(maxsize=3)
+def method_results(size: str = "full"):
+    """:func:`ceilnav.experiments.ekf_chart.method_results` at ``size``, cached."""
+    from ..experiments.ekf_chart import method_results as run
+
+    return run(size)
+
+
+def _series_name(key: str) -> str:
+    floor, kind, level = key.split("/")
+    what = "ideal robot" if kind == "none" else f"{kind} +-{100 * float(level):g} %"
+    return f"{floor}, {what}"
+
+
+def plot_method_acquisition(results, ax=None):
+    """Share of legs that acquire the next card against spacing, per method and chart series."""
+    from ..experiments.ekf import METHODS
+
+    ax = get_ax(ax)
+    styles = ("--", "-")
+    for j, (key, per) in enumerate(results["chart"].items()):
+        for i, m in enumerate(METHODS):
+            cells = per[m]["cells"]
+            x = np.array([c["leg_m"] for c in cells]) + 0.04 * (i - 1.5)
+            rate = np.array([c["acquired"] / c["n"] for c in cells])
+            err = np.array([[r - c["low"] for r, c in zip(rate, cells, strict=True)],
+                            [c["high"] - r for r, c in zip(rate, cells, strict=True)]])
+            ax.errorbar(x, rate, yerr=err, color=f"C{i}", ls=styles[j % 2], marker="o", ms=3,
+                        capsize=2, lw=1.1, label=f"{m}, {_series_name(key)}")
+    ax.axhline(results["required"], color="0.5", lw=0.6)
+    ax.set_xlabel("distance between cards (m)")
+    ax.set_ylabel("legs that acquire the next card")
+    ax.set_ylim(-0.03, 1.03)
+    ax.legend(fontsize=6.5, loc="lower left")
+    return ax
+
+
+def plot_method_spacing(results, ax=None):
+    """The design chart per method: the longest spacing whose lower bound meets the requirement."""
+    from ..experiments.ekf import METHODS
+
+    ax = get_ax(ax)
+    keys = list(results["chart"])
+    width = 0.8 / len(METHODS)
+    for i, m in enumerate(METHODS):
+        vals = [results["chart"][k][m]["max_spacing_m"] for k in keys]
+        y = np.arange(len(keys)) + width * (i - (len(METHODS) - 1) / 2)
+        ax.barh(y, vals, height=width, color=f"C{i}", label=m)
+        for k, yi, v in zip(keys, y, vals, strict=True):
+            top = max(c["leg_m"] for c in results["chart"][k][m]["cells"])
+            ax.text(v + 0.05, yi, f">= {v:g} m" if v >= top else f"{v:g} m", va="center",
+                    fontsize=7)
+    ax.set_yticks(np.arange(len(keys)), [_series_name(k) for k in keys], fontsize=8)
+    ax.set_xlabel(f"longest spacing with >= {100 * results['required']:g} % acquiring "
+                  "(95 % lower bound, m)")
+    ax.invert_yaxis()
+    ax.legend(fontsize=7, loc="lower right")
+    return ax
+
+
+def plot_method_sweeps(results, ax=None):
+    """Rms cross-track error on arrival per sweep level and method, the share acquired on top."""
+    from ..experiments.ekf import METHODS
+    from ..experiments.ekf_chart import _SWEEP_UNIT
+
+    ax = get_ax(ax)
+    rows = [(kind, lv, row) for kind, levels in results["sweeps"].items()
+            for lv, row in levels.items()]
+    width = 0.8 / len(METHODS)
+    for i, m in enumerate(METHODS):
+        x = np.arange(len(rows)) + width * (i - (len(METHODS) - 1) / 2)
+        vals = [1e3 * row[m]["cross_track_rms_m"] for _, _, row in rows]
+        ax.bar(x, vals, width=width, color=f"C{i}", label=m)
+        for xi, v, (_, _, row) in zip(x, vals, rows, strict=True):
+            share = row[m]["acquired"] / row[m]["n"]
+            if share < 1.0:
+                ax.text(xi, v, f"{100 * share:.0f}%", ha="center", va="bottom", fontsize=6,
+                        rotation=90)
+    labels = []
+    for kind, lv, _ in rows:
+        fmt, scale = _SWEEP_UNIT[kind]
+        labels.append(fmt.format(f"{float(lv) * scale:.3g}"))
+    ax.set_xticks(np.arange(len(rows)), labels, rotation=30, ha="right", fontsize=7)
+    ax.set_ylabel("rms cross-track error on arrival (mm)")
+    ax.legend(fontsize=7, loc="upper left")
+    return ax
+
+
+@register("estimation_method_chart",
+          caption="The design chart per guidance method: pure landmark guidance (paper) against "
+                  "EKF-aided guidance with odometry, + gyro, + compass, on the same legs in the "
+                  "batched physics sandbox")
+def fig_method_chart(quick: bool = False):
+    """Acquisition against spacing, the longest 99 % spacing per method, and the sweeps."""
+    res = method_results("smoke" if quick else "full")
+    fig, axes = plt.subplots(1, 3, figsize=(18.0, 5.8), gridspec_kw={"width_ratios": [1.2, 1, 1.3]})
+    plot_method_acquisition(res, ax=axes[0])
+    axes[0].set_title(f"{res['trials']} legs per point (Wilson 95 % intervals)")
+    plot_method_spacing(res, ax=axes[1])
+    axes[1].set_title("design chart per method")
+    plot_method_sweeps(res, ax=axes[2])
+    axes[2].set_title(f"{res['sweep_leg_m']:g} m legs, {res['sweep_trials']} per level: "
+                      "cross-track on arrival (share acquired if < 100 %)")
     fig.tight_layout()
     return fig
