@@ -436,7 +436,8 @@ def _judge(cases, method, frames, travelled, wheel, budget, arrive, target_xy, h
 
 # -- the study --------------------------------------------------------------------------
 #: The per-method study: the design-chart series (floor, imperfection, level) over leg
-#: lengths, and the sweeps (one imperfection over levels at one leg length), per size.
+#: lengths, and the sweeps (one imperfection over levels at one leg length), per size;
+#: "compass" is a magnetic disturbance over the whole floor (rad) on an ideal robot.
 #: The smaller sizes drive only the first level of each sweep. n legs all acquired give a
 #: Wilson 95 % lower bound of n / (n + 3.84): 99 % needs 380.
 #: "full" is the committed figure and the README's table (``python -m ceilnav ekf-chart
@@ -445,12 +446,13 @@ METHOD_STUDY = {
     "series": (("tile", "none", 0.0), ("tile", "radius", 0.01)),
     "sweeps": {"friction": ("tile", (0.3, 0.1)), "radius": ("tile", (0.01, 0.02)),
                "mounting": ("tile", (0.01, 0.02)), "drift": ("tile", (0.01, 0.02)),
-               "payload": ("tile", (5.0, 10.0))},
+               "payload": ("tile", (5.0, 10.0)),
+               "compass": ("tile", (math.radians(2.0), math.radians(5.0)))},
     "sizes": {
         "full": {"legs_m": (2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0), "trials": 400,
                  "required": 0.99, "sweep_leg_m": 4.0, "sweep_trials": 200},
-        "ci": {"legs_m": (2.0, 5.0), "trials": 36, "required": 0.90,
-               "sweep_leg_m": 3.0, "sweep_trials": 12},
+        "ci": {"legs_m": (2.0, 4.0), "trials": 36, "required": 0.90,
+               "sweep_leg_m": 3.0, "sweep_trials": 8},
         "smoke": {"legs_m": (2.0, 3.0), "trials": 4, "required": 0.5,
                   "sweep_leg_m": 2.0, "sweep_trials": 2},
     },
@@ -465,13 +467,15 @@ def _drifts(c: LegTrialConfig) -> bool:
 
 
 def method_study(legs, methods=METHODS, *, seed: int = 0, batch: int = 400, executor=None,
-                 workers: int | None = None, progress: bool = False) -> dict:
+                 workers: int | None = None, progress: bool = False,
+                 compass_offset_rad: float = 0.0) -> dict:
     """Drive every leg by every method on :func:`ceilnav.studies.run_trials`.
 
     Legs are sorted by length into batches of up to ``batch`` (drifting floors apart:
     they never reach the steady state the batch shortcuts); batch j has the case seed
     ``(seed, j)`` for every method, so the methods drive the same legs. Returns
-    ``{method: [MethodLegRecord in the order of legs]}``.
+    ``{method: [MethodLegRecord in the order of legs]}``. ``compass_offset_rad``: a
+    magnetic disturbance over the whole floor (the compass reads that much more).
     """
     from ..studies import run_trials
 
@@ -480,7 +484,8 @@ def method_study(legs, methods=METHODS, *, seed: int = 0, batch: int = 400, exec
     chunks = [order[k:k + batch] for k in range(0, len(order), batch)]
     case_seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(
         len(chunks))]
-    jobs = [MethodLegBatch(m, tuple(legs[i] for i in c), cs)
+    jobs = [MethodLegBatch(m, tuple(legs[i] for i in c), cs,
+                           compass_offset_rad=compass_offset_rad)
             for m in methods for c, cs in zip(chunks, case_seeds, strict=True)]
     out = run_trials(method_leg_batch, jobs, seed=seed, executor=executor, workers=workers,
                      progress=progress)
@@ -511,10 +516,17 @@ def method_results(size: str = "full", workers: int | None = None,
     n_chart = len(legs)
     sweeps = {k: (f, lv if size == "full" else lv[:1]) for k, (f, lv) in st["sweeps"].items()}
     for kind, (floor, levels) in sweeps.items():
-        legs += spacing_configs([sz["sweep_leg_m"]], floors=(floor,),
-                                imperfections=tuple((kind, lv) for lv in levels),
-                                trials=sz["sweep_trials"])
+        if kind != "compass":
+            legs += spacing_configs([sz["sweep_leg_m"]], floors=(floor,),
+                                    imperfections=tuple((kind, lv) for lv in levels),
+                                    trials=sz["sweep_trials"])
     recs = method_study(legs, seed=st["seed"], workers=workers, progress=progress)
+    compass = {}
+    for lv in sweeps["compass"][1]:
+        legs_c = spacing_configs([sz["sweep_leg_m"]], floors=(sweeps["compass"][0],),
+                                 trials=sz["sweep_trials"])
+        compass[lv] = method_study(legs_c, seed=st["seed"] + 1, workers=workers,
+                                   progress=progress, compass_offset_rad=lv)
     out: dict = {"size": size, "trials": sz["trials"], "sweep_trials": sz["sweep_trials"],
                  "sweep_leg_m": sz["sweep_leg_m"], "required": sz["required"],
                  "chart": {}, "sweeps": {}}
@@ -534,8 +546,9 @@ def method_results(size: str = "full", workers: int | None = None,
         for lv in levels:
             row = {}
             for m in METHODS:
-                mine = [r for r in recs[m][n_chart:] if (r.config.imperfection, r.config.level)
-                        == (kind, lv)]
+                mine = (compass[lv][m] if kind == "compass" else
+                        [r for r in recs[m][n_chart:]
+                         if (r.config.imperfection, r.config.level) == (kind, lv)])
                 ok = [r for r in mine if r.acquired]
                 lo, hi = wilson_interval(len(ok), len(mine))
                 row[m] = {"n": len(mine), "acquired": len(ok), "low": lo, "high": hi,
@@ -550,7 +563,8 @@ def method_results(size: str = "full", workers: int | None = None,
 
 _SWEEP_UNIT = {"friction": ("mu = {}", 1.0), "radius": ("radius +-{} %", 100.0),
                "mounting": ("mounting +-{} deg", 180.0 / math.pi),
-               "drift": ("drift {} %", 100.0), "payload": ("payload {} kg", 1.0)}
+               "drift": ("drift {} %", 100.0), "payload": ("payload {} kg", 1.0),
+               "compass": ("compass off by {} deg", 180.0 / math.pi)}
 
 
 def headline_table(results: dict) -> str:

@@ -217,6 +217,8 @@ def plot_method_spacing(results, ax=None):
             top = max(c["leg_m"] for c in results["chart"][k][m]["cells"])
             ax.text(v + 0.05, yi, f">= {v:g} m" if v >= top else f"{v:g} m", va="center",
                     fontsize=7)
+    top = max(c["leg_m"] for per in results["chart"].values() for c in per[METHODS[0]]["cells"])
+    ax.set_xlim(0, 1.3 * top)
     ax.set_yticks(np.arange(len(keys)), [_series_name(k) for k in keys], fontsize=8)
     ax.set_xlabel(f"longest spacing with >= {100 * results['required']:g} % acquiring "
                   "(95 % lower bound, m)")
