@@ -218,12 +218,12 @@ def plot_method_spacing(results, ax=None):
             ax.text(v + 0.05, yi, f">= {v:g} m" if v >= top else f"{v:g} m", va="center",
                     fontsize=7)
     top = max(c["leg_m"] for per in results["chart"].values() for c in per[METHODS[0]]["cells"])
-    ax.set_xlim(0, 1.3 * top)
+    ax.set_xlim(0, 1.45 * top)
     ax.set_yticks(np.arange(len(keys)), [_series_name(k) for k in keys], fontsize=8)
     ax.set_xlabel(f"longest spacing with >= {100 * results['required']:g} % acquiring "
                   "(95 % lower bound, m)")
     ax.invert_yaxis()
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="center right")
     return ax
 
 
@@ -243,8 +243,8 @@ def plot_method_sweeps(results, ax=None):
         for xi, v, (_, _, row) in zip(x, vals, rows, strict=True):
             share = row[m]["acquired"] / row[m]["n"]
             if share < 1.0:
-                ax.text(xi, v, f"{100 * share:.0f}%", ha="center", va="bottom", fontsize=6,
-                        rotation=90)
+                ax.text(xi, v + 2, f"{100 * share:.1f} %", ha="center", va="bottom",
+                        fontsize=6, rotation=90)
     labels = []
     for kind, lv, _ in rows:
         fmt, scale = _SWEEP_UNIT[kind]
