@@ -17,6 +17,10 @@ trial's ``rng``, by one of :data:`METHODS`:
     The same with a :class:`ceilnav.sim.sensors.Gyro` (and a
     :class:`ceilnav.sim.sensors.Compass`) on the robot and in the filter.
 
+:func:`camera_check` drives one case of :func:`leg_trial` twice, camera in the
+loop and by the batched fast path of :mod:`ceilnav.experiments.ekf_chart`, for
+notebook 06's comparison.
+
 :func:`consistency_run` is one run of the NEES/NIS Monte Carlo on the
 kinematic simulator with known noise (the odometry the filter sees carries
 exactly its assumed wheel noise; cards are observed as ``h + noise``).
