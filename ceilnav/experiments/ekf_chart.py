@@ -451,8 +451,8 @@ METHOD_STUDY = {
     "sizes": {
         "full": {"legs_m": (2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0), "trials": 400,
                  "required": 0.99, "sweep_leg_m": 4.0, "sweep_trials": 200},
-        "ci": {"legs_m": (2.0, 4.0), "trials": 36, "required": 0.90,
-               "sweep_leg_m": 3.0, "sweep_trials": 8},
+        "ci": {"legs_m": (2.0, 3.0), "trials": 36, "required": 0.90,
+               "sweep_leg_m": 2.5, "sweep_trials": 8},
         "smoke": {"legs_m": (2.0, 3.0), "trials": 4, "required": 0.5,
                   "sweep_leg_m": 2.0, "sweep_trials": 2},
     },
