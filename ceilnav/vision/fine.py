@@ -203,19 +203,22 @@ def _rim_weights(roi: np.ndarray, gate: np.ndarray, cand: _Candidate, vp: Vision
         Their yellow weight (0-255, the ramp of :func:`_unmix_matrix` applied).
     """
     y_ref, c_ref = cand.ref_bgr[:, 1], cand.ref_bgr[:, 2]
-    c_hat = c_ref / max(float(np.linalg.norm(c_ref)), 1e-9)
+    c_hat = c_ref / max(math.sqrt(float(c_ref @ c_ref)), 1e-9)
     y_perp = y_ref - float(y_ref @ c_hat) * c_hat
     yy = float(y_perp @ y_perp)
     rim = cv2.subtract(gate, cv2.erode(gate, _K9))
     if yy < 100.0:
         return np.zeros_like(rim), np.zeros_like(rim)
-    normal = np.cross(y_ref, c_hat)
-    normal /= max(float(np.linalg.norm(normal)), 1e-9)
+    (y0, y1, y2), (h0, h1, h2) = y_ref.tolist(), c_hat.tolist()
+    normal = np.array([y1 * h2 - y2 * h1, y2 * h0 - y0 * h2, y0 * h1 - y1 * h0])  # Y x C
+    normal /= max(math.sqrt(float(normal @ normal)), 1e-9)
     k = 4.0  # residual grey levels -> mask units, as in _colour_gate
     gain = 255.0 / (1.0 - 2.0 * vp.ramp)
+    # a third, constant row: a 3-channel transform takes OpenCV's fast path (25x faster)
     rows = np.array([[*(gain * y_perp / yy), -gain * vp.ramp],
-                     [*(k * normal), 128.0]], np.float32)
-    yellow, resid = cv2.split(cv2.transform(roi, rows))
+                     [*(k * normal), 128.0], [0.0, 0.0, 0.0, 0.0]], np.float32)
+    planes = np.empty((3,) + roi.shape[:2], np.uint8)
+    yellow, resid, _ = cv2.split(cv2.transform(roi, rows), [planes[0], planes[1], planes[2]])
     tol = k * (10.0 + 3.0 * cand.card_noise / smooth)
     fits = cv2.inRange(resid, max(128.0 - tol, 0.0), min(128.0 + tol, 255.0))
     rim = cv2.bitwise_and(rim, fits)
@@ -258,14 +261,12 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     # carry weight, so a seam, bar or dark fixture touching the card adds nothing to it
     if cand.touched:  # a quiet ring all round (the plain ceiling): nothing to gate out
         gate = _colour_gate(roi, cand, vp, smooth)
-        weights = cv2.bitwise_and(weights, weights, mask=gate)
         # the rim by its own model (yellow + any shade of the ceiling, no ink): a dark bar or
         # vent along the card's edge does not read as blue ink at the card's rim
         rim, rim_yellow = _rim_weights(roi, gate, cand, vp, smooth)
-        on_rim = rim > 0
-        weights[on_rim] = 0
-        weights[..., 1][on_rim] = rim_yellow[on_rim]
-        weights[..., 2][on_rim] = rim_yellow[on_rim]
+        # the gate's pixels off the rim keep their weights; the rim's are (0, yellow, yellow)
+        weights = cv2.bitwise_and(weights, weights, mask=cv2.subtract(gate, rim))
+        weights = cv2.bitwise_or(weights, cv2.merge([np.zeros_like(rim), rim_yellow, rim_yellow]))
     if cand.gate_needed:
         # gate: the blob (dilated by one coarse pixel), at full resolution
         gate_full = cv2.resize(
