@@ -396,10 +396,13 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
 def _straight_edge_share(contour: np.ndarray, rect, tol_px: float) -> float:
     """Share of the contour's points within ``tol_px`` of the sides of ``rect`` (minAreaRect)."""
     (cx, cy), (rw, rh), angle_deg = rect
-    pts = contour.reshape(-1, 2).astype(float) - (cx, cy)
+    pts = contour.reshape(-1, 2).T.astype(float)
+    px, py = pts[0] - cx, pts[1] - cy
     a = math.radians(angle_deg)
     ca, sa = math.cos(a), math.sin(a)
-    # |x| and |y| of the points in the rectangle's frame, minus its half sides
-    xy = np.abs(pts @ np.array([[ca, -sa], [sa, ca]]))
-    xy -= (0.5 * rw, 0.5 * rh)
-    return float(np.count_nonzero(np.abs(xy).min(axis=1) <= tol_px)) / max(len(pts), 1)
+    # |x| and |y| of the points in the rectangle's frame, minus its half sides (written out
+    # on 1-D arrays: a (n, 2) product and a minimum along its short axis cost 5x more)
+    dx = np.abs(np.abs(px * ca + py * sa) - 0.5 * rw)
+    dy = np.abs(np.abs(py * ca - px * sa) - 0.5 * rh)
+    on_edge = np.count_nonzero(np.minimum(dx, dy) <= tol_px)
+    return float(on_edge) / max(px.size, 1)
