@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -103,6 +104,11 @@ def observe(
     """
     validate_frame(frame, params)
     vp = vision if vision is not None else _DEFAULT_VISION
+    return [o for o, _ in _observe(frame, params, vp, prior_boxes)]
+
+
+def _observe(frame, params: RobotParams, vp: VisionParams, prior_boxes):
+    """:func:`observe` on a validated frame: (observation, candidate) pairs, sorted."""
     h, w = frame.shape[:2]
     full = (0, 0, w - w % vp.coarse_factor, h - h % vp.coarse_factor)
     cands = None
@@ -122,9 +128,10 @@ def observe(
             cands.extend(found)
     if cands is None:
         cands = _candidates(frame, full, params, vp)
-    obs = [o for o in (_measure(frame, c, params, vp) for c in cands) if o is not None]
+    obs = [(o, c) for o, c in ((_measure(frame, c, params, vp), c) for c in cands)
+           if o is not None]
     if len(obs) > 1:
-        obs.sort(key=lambda o: float(np.hypot(*o.origin_robot)))
+        obs.sort(key=lambda oc: float(np.hypot(*oc[0].origin_robot)))
     return obs
 
 
@@ -145,6 +152,16 @@ def _touches_inner_edge(c: _Candidate, region, shape, vp: VisionParams) -> bool:
 
 class Tracker:
     """Carry the cards' boxes from frame to frame (the paper's tracking stage).
+
+    A card seen whole on a quiet ceiling (nothing touching it, no noise, no
+    other blob near) is carried with what the coarse stage measured: the next
+    frame measures it at full resolution straight away, in its box moved as it
+    moved last frame, with the same reference colours and illumination plane.
+    That measurement is kept only if the card comes out whole, inside the box
+    and with its blue and yellow masses within 3 % of the last frame's;
+    otherwise, and for every other card, the frame is searched around the
+    previous boxes as :func:`observe` does with ``prior_boxes`` (F and B agree
+    with a whole-frame search to a few thousandths of a pixel either way).
 
     Parameters
     ----------
@@ -179,6 +196,8 @@ class Tracker:
         """Forget the tracked boxes."""
         self.boxes: list[tuple[int, int, int, int]] = []
         self.frame_index = 0
+        # per card seen whole on a quiet ceiling: (candidate, observation, card extent, motion)
+        self._carried: list = []
 
     def update(self, frame) -> list[Observation]:
         """Observe one frame, searching near the previous boxes when there are any.
@@ -193,13 +212,87 @@ class Tracker:
         list of Observation
             As :func:`observe`.
         """
+        validate_frame(frame, self.params)
         full = not self.boxes or self.frame_index % self.redetect_every == 0
-        obs = observe(
-            frame, self.params, vision=self.vision, prior_boxes=None if full else self.boxes
-        )
+        pairs = None if full or not self._carried else self._carry(frame)
+        if pairs is None:
+            pairs = [(o, c, None) for o, c in _observe(
+                frame, self.params, self.vision, None if full else self.boxes)]
+        self._remember(pairs)
+        obs = [o for o, _, _ in pairs]
         self.boxes = [o.box_px for o in obs]
         self.frame_index += 1
         return obs
+
+    def _remember(self, pairs) -> None:
+        """Keep what the next frame may reuse: only cards seen whole on a quiet ceiling."""
+        previous = [o.F_px for _, o, _, _ in self._carried]
+        carried = []
+        for o, c, ext in pairs:
+            if (c.touched or c.noisy or c.gate_needed or not o.complete or o.touches_border):
+                self._carried = []
+                return
+            if ext is None:  # measured by the whole coarse stage: the card's extent is its box
+                ext = _card_extent(o, self.vision.box_margin_px)
+            # the card's motion since the last frame: from the nearest card it showed
+            steps = [o.F_px - p for p in previous]
+            step = min(steps, key=lambda d: float(d @ d), default=None)
+            motion = (0.0, 0.0) if step is None or float(step @ step) > 80.0 ** 2 else (
+                float(step[0]), float(step[1]))
+            carried.append((c, o, ext, motion))
+        self._carried = carried
+
+    def _carry(self, frame):
+        """Measure the carried cards in their predicted boxes, or None to search again.
+
+        The coarse stage (colour masks, blobs, the card's reference colours) is
+        skipped: the previous frame's candidate is measured at full resolution in
+        the box the card's motion predicts. None unless every card comes out
+        whole, inside its box (no weight on the box's rim) and with the same
+        blue and yellow masses within 3 %.
+        """
+        vp, params = self.vision, self.params
+        f, m, pad = vp.coarse_factor, vp.box_margin_px, _CARRY_PAD_PX
+        h, w = frame.shape[:2]
+        out = []
+        for c, prev, (e0, f0, e1, f1), (dc, dr) in self._carried:
+            # the card's extent moved as it moved last frame, plus a margin for turning
+            c0 = max(int(math.floor(e0 + dc)) - pad, 0)
+            r0 = max(int(math.floor(f0 + dr)) - pad, 0)
+            c1 = min(int(math.ceil(e1 + dc)) + pad, w)
+            r1 = min(int(math.ceil(f1 + dr)) + pad, h)
+            if c1 - c0 < 2 * m + f or r1 - r0 < 2 * m + f:
+                return None
+            # _measure's box is region origin + blob box (coarse pixels) +- the box margin
+            bw, bh = -(-(c1 - c0 - 2 * m) // f), -(-(r1 - r0 - 2 * m) // f)
+            cand = replace(c, blob_box=(0, 0, bw, bh), region_origin=(c0 + m, r0 + m))
+            weights = []
+            o = _measure(frame, cand, params, vp, weights)
+            if o is None or not o.complete or o.touches_border:
+                return None
+            if (abs(o.n_blue - prev.n_blue) > 0.03 * prev.n_blue
+                    or abs(o.n_yellow - prev.n_yellow) > 0.03 * prev.n_yellow):
+                return None
+            (br0, _, bc0, _), wb, wy = weights[0]
+            card = cv2.bitwise_or(wb, wy)
+            if max(card[:2].max(), card[-2:].max(), card[:, :2].max(), card[:, -2:].max()) > 0:
+                return None  # the card reaches the box's rim: it may be cut
+            x, y, bwx, bhx = cv2.boundingRect(card)
+            out.append((o, c, (bc0 + x, br0 + y, bc0 + x + bwx, br0 + y + bhx)))
+        if len(out) > 1:
+            out.sort(key=lambda oc: float(np.hypot(*oc[0].origin_robot)))
+        return out
+
+
+#: Margin (px) around a carried card's predicted extent: what a turn of the robot moves its
+#: corners between frames beyond the motion of its centre.
+_CARRY_PAD_PX = 12
+
+
+def _card_extent(o: Observation, m: int) -> tuple[int, int, int, int]:
+    """(c0, r0, c1, r1) around a card measured by the whole pipeline: its box minus the margin."""
+    c0, r0, c1, r1 = o.box_px
+    return (c0 + m, r0 + m, c1 - m, r1 - m)
 
 
 def _analyse_whole_frame(frame, params: RobotParams, vision: VisionParams | None):
