@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from ceilnav.camera import CeilingCamera, Degradation, Disc, Rectangle, Stripe
+from ceilnav.camera import CeilingCamera, Degradation, Disc, Rectangle, SceneColours, Stripe
 from ceilnav.features import feature_points
 from ceilnav.frames import pixel_to_robot, robot_to_pixel, world_to_robot
 from ceilnav.landmarks import SYMBOLS, Landmark
@@ -321,6 +321,38 @@ def test_tracker_follows_a_moving_card_like_full_search():
     assert len(tracker.update(frame)) == 1
     tracker.reset()
     assert tracker.boxes == []
+
+
+def test_tracker_carries_a_quiet_card_and_falls_back_when_it_changes():
+    # a card seen whole on the plain ceiling skips the coarse stage on the next frames (its
+    # reference colours carried), with F and B as a whole-frame search finds them
+    grey = SceneColours(ceiling_bgr=(95.0, 95.0, 95.0))
+    cam = CeilingCamera([Landmark("K", 0.0, 0.0, -0.4)], colours=grey)
+    tracker = Tracker(redetect_every=100)
+    carried = 0
+    for k in range(6):
+        frame = cam.capture((-0.08 + 0.01 * k, 0.02 - 0.005 * k, 0.03 * k))
+        tracked, full = tracker.update(frame), observe(frame)
+        carried += bool(tracker._carried)
+        assert len(tracked) == len(full) == 1 and tracked[0].complete
+        np.testing.assert_allclose(tracked[0].F_px, full[0].F_px, atol=0.02)
+        np.testing.assert_allclose(tracked[0].B_px, full[0].B_px, atol=0.02)
+    assert carried == 6
+    # a light or dark seam laid across the card: no longer quiet, so searched again (and not
+    # carried on)
+    for shade in (200.0, 30.0):
+        seam = [Stripe(-0.6, 0.0, 0.6, 0.0, 0.012, (shade, shade, shade))]
+        frame = CeilingCamera([Landmark("K", 0.0, 0.0, -0.4)], colours=grey,
+                              distractors=seam).capture((-0.03, -0.005, 0.15))
+        tracked, full = tracker.update(frame), observe(frame)
+        assert len(tracked) == len(full) == 1 and not tracker._carried
+        np.testing.assert_allclose(tracked[0].F_px, full[0].F_px, atol=0.02)
+        tracker.update(cam.capture((-0.03, -0.005, 0.15)))  # quiet again: carried
+        assert tracker._carried
+    # a card half out of view is never carried
+    frame = cam.capture((0.0, 0.2, 0.0))
+    assert all(not o.complete for o in tracker.update(frame))
+    assert not tracker._carried
 
 
 @pytest.mark.parametrize(

@@ -11,7 +11,7 @@ import numpy as np
 from ..features import feature_points, landmark_to_robot
 from ..frames import robot_to_pixel
 from ..robot import RobotParams
-from .coarse import _Candidate, _candidates
+from .coarse import _K3, _Candidate, _candidates
 from .fine import _measure
 from .params import _DEFAULT_ROBOT, _DEFAULT_VISION, Observation, VisionParams, validate_frame
 
@@ -277,11 +277,31 @@ class Tracker:
             card = cv2.bitwise_or(wb, wy)
             if max(card[:2].max(), card[-2:].max(), card[:, :2].max(), card[:, -2:].max()) > 0:
                 return None  # the card reaches the box's rim: it may be cut
+            if not _quiet_around(frame, (bc0, br0), card, c.ref_bgr[:, 2], f):
+                return None  # something other than the ceiling came near the card
             x, y, bwx, bhx = cv2.boundingRect(card)
             out.append((o, c, (bc0 + x, br0 + y, bc0 + x + bwx, br0 + y + bhx)))
         if len(out) > 1:
             out.sort(key=lambda oc: float(np.hypot(*oc[0].origin_robot)))
         return out
+
+
+def _quiet_around(frame, lo, card, ceiling_bgr, f: int) -> bool:
+    """True if the box around a carried card shows only its ceiling colour outside the card.
+
+    Sampled every ``f`` pixels like the coarse stage (a seam, bar or speck big
+    enough to matter covers several samples); the card's weight, grown by one
+    sample, is excluded, and the tolerance is the coarse stage's ceiling ring's
+    (20 % + 8 grey levels).
+    """
+    h, w = card.shape
+    c0, r0 = lo
+    sub = frame[r0:r0 + h:f, c0:c0 + w:f]
+    ref = ceiling_bgr.tolist()
+    ceiling = cv2.inRange(sub, tuple(max(0.8 * v - 8.0, 0.0) for v in ref),
+                          tuple(min(1.2 * v + 8.0, 255.0) for v in ref))
+    near_card = cv2.dilate(np.ascontiguousarray(card[::f, ::f]), _K3)
+    return cv2.countNonZero(cv2.bitwise_or(ceiling, near_card)) == ceiling.size
 
 
 #: Margin (px) around a carried card's predicted extent: what a turn of the robot moves its
