@@ -175,7 +175,8 @@ def test_bench_vision_runs_both_methods_on_matching_frames():
     # a smoke run: the numbers are timings (printed by `python -m ceilnav bench`), not asserted
     res = ex.bench_vision(n_frames=3, repeats=1, rng=np.random.default_rng(4))
     assert res["recognised"] == 1.0 and res["aruco_detected"] == 1.0
-    for key in ("observe_classify_ms", "tracked_ms", "aruco_ms", "ratio", "tracked_ratio"):
+    for key in ("observe_classify_ms", "tracked_ms", "aruco_ms", "ratio", "tracked_ratio",
+                "carried_ms", "carried_ratio"):
         assert np.isfinite(res[key]) and res[key] > 0
     assert "ratio aruco / ours" in ex.format_bench(res)
     with pytest.raises(ValueError, match="n_frames"):

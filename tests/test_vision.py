@@ -328,7 +328,7 @@ def test_tracker_carries_a_quiet_card_and_falls_back_when_it_changes():
     # reference colours carried), with F and B as a whole-frame search finds them
     grey = SceneColours(ceiling_bgr=(95.0, 95.0, 95.0))
     cam = CeilingCamera([Landmark("K", 0.0, 0.0, -0.4)], colours=grey)
-    tracker = Tracker(redetect_every=100)
+    tracker = Tracker(redetect_every=100, carry=True)
     carried = 0
     for k in range(6):
         frame = cam.capture((-0.08 + 0.01 * k, 0.02 - 0.005 * k, 0.03 * k))
@@ -353,6 +353,13 @@ def test_tracker_carries_a_quiet_card_and_falls_back_when_it_changes():
     frame = cam.capture((0.0, 0.2, 0.0))
     assert all(not o.complete for o in tracker.update(frame))
     assert not tracker._carried
+    # off by default: the region search on every tracked frame
+    default = Tracker(redetect_every=100)
+    for k in range(2):
+        default.update(cam.capture((-0.08 + 0.01 * k, 0.02, 0.0)))
+    assert not default._carried
+    with pytest.raises(ValueError, match="carry"):
+        Tracker(carry=1)
 
 
 @pytest.mark.parametrize(

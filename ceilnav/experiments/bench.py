@@ -119,6 +119,8 @@ def bench_vision(
     dict
         ``observe_classify_ms``, ``tracked_ms``, ``aruco_ms``, ``ratio``
         (aruco / ours, full frames), ``tracked_ratio`` (aruco / tracked),
+        ``carried_ms`` and ``carried_ratio`` (the same sequence through
+        ``Tracker(carry=True)``),
         ``cold_observe_classify_ms``, ``cold_aruco_ms``, ``cold_ratio``,
         ``recognised`` and ``aruco_detected`` (fractions of frames), ``ceiling``
         (its name), ``n_frames``, ``repeats``.
@@ -134,7 +136,7 @@ def bench_vision(
     cv2.setNumThreads(1)
     clock = time.perf_counter
     t = {k: np.full((repeats, n_frames), np.inf)
-         for k in ("ours", "aruco", "track", "cold_ours", "cold_aruco")}
+         for k in ("ours", "aruco", "track", "carry", "cold_ours", "cold_aruco")}
     recognised = detected = 0
     try:
         for rep in range(repeats):
@@ -150,12 +152,13 @@ def bench_vision(
                 t["aruco"][rep, k] = clock() - t0
                 if rep == 0:
                     detected += ids is not None and SYMBOLS.index(truth[k]) in ids.ravel().tolist()
-            tracker = Tracker(params)
-            for k, frame in enumerate(seq):
-                t0 = clock()
-                for o in tracker.update(frame):
-                    table.classify(o)
-                t["track"][rep, k] = clock() - t0
+            for key, carry in (("track", False), ("carry", True)):
+                tracker = Tracker(params, carry=carry)
+                for k, frame in enumerate(seq):
+                    t0 = clock()
+                    for o in tracker.update(frame):
+                        table.classify(o)
+                    t[key][rep, k] = clock() - t0
             for k, (frame, aruco_frame) in enumerate(zip(ours, theirs, strict=True)):
                 t0 = clock()
                 for o in observe(frame, params):
@@ -173,6 +176,8 @@ def bench_vision(
         "aruco_ms": ms["aruco"],
         "ratio": ms["aruco"] / ms["ours"],
         "tracked_ratio": ms["aruco"] / ms["track"],
+        "carried_ms": ms["carry"],
+        "carried_ratio": ms["aruco"] / ms["carry"],
         "cold_observe_classify_ms": ms["cold_ours"],
         "cold_aruco_ms": ms["cold_aruco"],
         "cold_ratio": ms["cold_aruco"] / ms["cold_ours"],
@@ -201,6 +206,9 @@ def format_bench(results) -> str:
             f"{r['aruco_ms']:7.3f}  {r['ratio']:8.2f} full {r['tracked_ratio']:4.1f} tr  "
             f"{100 * r['recognised']:4.0f}% {100 * r['aruco_detected']:4.0f}%"
         )
+    lines.append("tracked with Tracker(carry=True) (quiet cards skip the coarse stage): "
+                 + "; ".join(f"{r['ceiling']} {r['carried_ms']:.3f} ms ({r['carried_ratio']:.1f}x)"
+                             for r in results))
     lines.append(f"targets: full <= {tg['full_ms']} ms and >= {tg['ratio']:g}x aruco, "
                  f"tracked <= {tg['tracked_ms']} ms")
     lines.append("interleaved frame by frame with aruco (each call's code and data evicted by "

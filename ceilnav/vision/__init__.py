@@ -2,9 +2,12 @@
 
 The paper's FPGA pipeline is colour space transformation, histogram
 equalisation, colour detection (blue and yellow), filtering, blob analysis and
-tracking. Here it runs coarse to fine, which keeps a whole 800 x 480 frame under
-a millisecond on one core, about twice as fast as ``cv2.aruco`` marker detection
-(see :func:`ceilnav.experiments.bench_vision`):
+tracking. Here it runs coarse to fine, on one core: a whole 800 x 480 frame in
+about 0.65-0.7 ms on the plain ceiling (1.7-1.9x faster than ``cv2.aruco``
+marker detection on the same frames) and 1.5 ms on a tile grid (1.5x); a
+tracked frame in about 0.5 ms and 1.15 ms, 0.37 ms on the plain ceiling with
+``Tracker(carry=True)`` (see :func:`ceilnav.experiments.bench_vision`,
+``python -m ceilnav bench``):
 
 1. **Colour space transformation** -- a 1/4-scale copy of the frame
    (nearest-neighbour, so colours are not mixed) is converted to HSV.
@@ -53,7 +56,12 @@ a millisecond on one core, about twice as fast as ``cv2.aruco`` marker detection
    :func:`ceilnav.features.feature_points` turns into F1, B1, F2, B2 (eqs. 6-8).
 7. **Tracking** -- :class:`Tracker` (or ``observe(frame, prior_boxes=...)``)
    searches only around the boxes of the previous frame and re-detects on the
-   whole frame every ``redetect_every`` frames or when a track is lost.
+   whole frame every ``redetect_every`` frames or when a track is lost. With
+   ``Tracker(carry=True)`` a card seen whole on a quiet ceiling is carried: the
+   next frame skips the coarse
+   stage and measures it straight away in the box its motion predicts, with
+   its reference colours, while it stays whole, inside the box, of the same
+   masses and on its ceiling colour.
 
 Pixel coordinates follow OpenCV: integer (c, r) is the centre of pixel column c,
 row r (as :mod:`ceilnav.camera` renders).

@@ -153,8 +153,8 @@ def _touches_inner_edge(c: _Candidate, region, shape, vp: VisionParams) -> bool:
 class Tracker:
     """Carry the cards' boxes from frame to frame (the paper's tracking stage).
 
-    A card seen whole on a quiet ceiling (nothing touching it, no noise, no
-    other blob near) is carried with what the coarse stage measured: the next
+    With ``carry=True``, a card seen whole on a quiet ceiling (nothing touching
+    it, no noise, no other blob near) is carried with what the coarse stage measured: the next
     frame measures it at full resolution straight away, in its box moved as it
     moved last frame, with the same reference colours and illumination plane.
     That measurement is kept only if the card comes out whole, inside the box
@@ -172,6 +172,10 @@ class Tracker:
     redetect_every : int, optional
         Search the whole frame every this many frames (7: once a second at the
         paper's 7 frames/s) so that cards entering the view are picked up.
+    carry : bool, optional
+        Carry quiet cards as described above (False: every tracked frame runs
+        the region search; the default, which the committed figures and the
+        README's mission outputs were made with).
 
     Examples
     --------
@@ -184,9 +188,13 @@ class Tracker:
         params: RobotParams = _DEFAULT_ROBOT,
         vision: VisionParams | None = None,
         redetect_every: int = 7,
+        carry: bool = False,
     ) -> None:
         if not (isinstance(redetect_every, int) and redetect_every >= 1):
             raise ValueError(f"redetect_every must be an int >= 1, got {redetect_every!r}")
+        if not isinstance(carry, bool):
+            raise ValueError(f"carry must be True or False, got {carry!r}")
+        self.carry = carry
         self.params = params
         self.vision = vision if vision is not None else _DEFAULT_VISION
         self.redetect_every = redetect_every
@@ -218,7 +226,8 @@ class Tracker:
         if pairs is None:
             pairs = [(o, c, None) for o, c in _observe(
                 frame, self.params, self.vision, None if full else self.boxes)]
-        self._remember(pairs)
+        if self.carry:
+            self._remember(pairs)
         obs = [o for o, _, _ in pairs]
         self.boxes = [o.box_px for o in obs]
         self.frame_index += 1
