@@ -302,10 +302,11 @@ def test_stages_show_every_step():
     assert st["yellow"].any() and st["blue"].any()
 
 
-def test_tracker_follows_a_moving_card_like_full_search():
+@pytest.mark.parametrize("carry", [True, False])
+def test_tracker_follows_a_moving_card_like_full_search(carry):
     lm = Landmark("7", 0.0, 0.0, 0.3)
     cam = CeilingCamera([lm])
-    tracker = Tracker(redetect_every=100)
+    tracker = Tracker(redetect_every=100, carry=carry)
     for k in range(8):
         pose = (-0.1 + 0.012 * k, 0.01 * k, 0.05 * k)
         frame = cam.capture(pose)
@@ -353,11 +354,12 @@ def test_tracker_carries_a_quiet_card_and_falls_back_when_it_changes():
     frame = cam.capture((0.0, 0.2, 0.0))
     assert all(not o.complete for o in tracker.update(frame))
     assert not tracker._carried
-    # off by default: the region search on every tracked frame
-    default = Tracker(redetect_every=100)
+    # on by default; carry=False runs the region search on every tracked frame
+    assert Tracker().carry
+    off = Tracker(redetect_every=100, carry=False)
     for k in range(2):
-        default.update(cam.capture((-0.08 + 0.01 * k, 0.02, 0.0)))
-    assert not default._carried
+        off.update(cam.capture((-0.08 + 0.01 * k, 0.02, 0.0)))
+    assert not off._carried
     with pytest.raises(ValueError, match="carry"):
         Tracker(carry=1)
 

@@ -173,9 +173,9 @@ class Tracker:
         Search the whole frame every this many frames (7: once a second at the
         paper's 7 frames/s) so that cards entering the view are picked up.
     carry : bool, optional
-        Carry quiet cards as described above (False: every tracked frame runs
-        the region search; the default, which the committed figures and the
-        README's mission outputs were made with).
+        Carry quiet cards as described above (the default, and what the
+        guidance's tracker does); False runs the region search on every tracked
+        frame.
 
     Examples
     --------
@@ -188,7 +188,7 @@ class Tracker:
         params: RobotParams = _DEFAULT_ROBOT,
         vision: VisionParams | None = None,
         redetect_every: int = 7,
-        carry: bool = False,
+        carry: bool = True,
     ) -> None:
         if not (isinstance(redetect_every, int) and redetect_every >= 1):
             raise ValueError(f"redetect_every must be an int >= 1, got {redetect_every!r}")
