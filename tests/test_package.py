@@ -49,6 +49,9 @@ def test_notebooks_are_committed_without_outputs():
     assert books, "no notebooks found"
     for book in books:
         nb = json.loads(book.read_text())
+        ids = [cell.get("id") for cell in nb["cells"]]
+        # nbformat 4.5 wants a unique id on every cell (a missing one is a warning today)
+        assert None not in ids and len(set(ids)) == len(ids), f"{book.name} cell ids"
         for cell in nb["cells"]:
             if cell["cell_type"] == "code":
                 assert not cell.get("outputs"), f"{book.name} has outputs"
