@@ -5,8 +5,9 @@ equalisation, colour detection (blue and yellow), filtering, blob analysis and
 tracking. Here it runs coarse to fine, on one core: a whole 800 x 480 frame in
 about 0.65-0.7 ms on the plain ceiling (1.7-1.9x faster than ``cv2.aruco``
 marker detection on the same frames) and 1.5 ms on a tile grid (1.5x); a
-tracked frame in about 0.5 ms and 1.15 ms, 0.37 ms on the plain ceiling with
-``Tracker(carry=True)`` (see :func:`ceilnav.experiments.bench_vision`,
+tracked frame in about 0.5 ms and 1.15 ms with the region search
+(``Tracker(carry=False)``), 0.37 ms on the plain ceiling with the default
+``Tracker()``, which carries a quiet card (see :func:`ceilnav.experiments.bench_vision`,
 ``python -m ceilnav bench``):
 
 1. **Colour space transformation** -- a 1/4-scale copy of the frame
