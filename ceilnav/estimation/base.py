@@ -15,8 +15,20 @@ from ..kinematics import forward_matrix
 from ..measurement import pose_from_landmark
 from ..robot import RobotParams
 
-__all__ = ["PoseEstimator", "DeadReckoning", "wheel_twist", "motion_model", "motion_jacobians"]
+__all__ = ["PoseEstimator", "DeadReckoning", "wheel_twist", "motion_model", "motion_jacobians",
+           "check_sensors_given"]
 
+
+
+def check_sensors_given(gyro, compass) -> None:
+    """Raise ValueError unless ``gyro`` / ``compass`` are sensor models or None (filters' input)."""
+    from ..sim.sensors import Compass, Gyro
+
+    if gyro is not None and not isinstance(gyro, Gyro):
+        raise ValueError(f"gyro must be a ceilnav.sim.sensors.Gyro or None, got {gyro!r}")
+    if compass is not None and not isinstance(compass, Compass):
+        raise ValueError(f"compass must be a ceilnav.sim.sensors.Compass or None, "
+                         f"got {compass!r}")
 
 
 def wheel_twist(delta_wheels_rad, fwd) -> tuple[float, float, float]:

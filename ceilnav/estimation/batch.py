@@ -28,6 +28,7 @@ from ..frames import wrap_angle
 from ..kinematics import forward_matrix
 from ..measurement import fb_robot_jacobian, pose_from_landmark
 from ..robot import RobotParams
+from .base import check_sensors_given
 from .ekf import EkfParams, chi2_gate
 
 __all__ = ["BatchEkf"]
@@ -61,15 +62,9 @@ class BatchEkf:
 
     def __init__(self, n: int, params: RobotParams | None = None, ekf: EkfParams | None = None,
                  *, gyro=None, compass=None) -> None:
-        from ..sim.sensors import Compass, Gyro
-
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= 100_000:
             raise ValueError(f"n must be an integer in [1, 100000], got {n!r}")
-        if gyro is not None and not isinstance(gyro, Gyro):
-            raise ValueError(f"gyro must be a ceilnav.sim.sensors.Gyro or None, got {gyro!r}")
-        if compass is not None and not isinstance(compass, Compass):
-            raise ValueError(f"compass must be a ceilnav.sim.sensors.Compass or None, "
-                             f"got {compass!r}")
+        check_sensors_given(gyro, compass)
         self.params = params or RobotParams()
         self.ekf = ekf or EkfParams()
         self.gyro, self.compass = gyro, compass

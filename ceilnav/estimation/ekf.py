@@ -12,7 +12,7 @@ from ..frames import angle_residual, wrap_angle
 from ..kinematics import forward_matrix
 from ..measurement import fb_robot_jacobian, pose_from_landmark
 from ..robot import RobotParams
-from .base import motion_jacobians, motion_model, wheel_twist
+from .base import check_sensors_given, motion_jacobians, motion_model, wheel_twist
 
 __all__ = ["EkfParams", "EkfEstimator", "UpdateRecord", "chi2_gate"]
 
@@ -173,17 +173,11 @@ class EkfEstimator:
                  gyro=None, compass=None, estimate_gyro_bias: bool = True) -> None:
         from filterpy.kalman import ExtendedKalmanFilter
 
-        from ..sim.sensors import Compass, Gyro
-
         if params is not None and not isinstance(params, RobotParams):
             raise ValueError(f"params must be a RobotParams, got {params!r}")
         if ekf is not None and not isinstance(ekf, EkfParams):
             raise ValueError(f"ekf must be an EkfParams, got {ekf!r}")
-        if gyro is not None and not isinstance(gyro, Gyro):
-            raise ValueError(f"gyro must be a ceilnav.sim.sensors.Gyro or None, got {gyro!r}")
-        if compass is not None and not isinstance(compass, Compass):
-            raise ValueError(f"compass must be a ceilnav.sim.sensors.Compass or None, "
-                             f"got {compass!r}")
+        check_sensors_given(gyro, compass)
         self.params = params or RobotParams()
         self.ekf = ekf or EkfParams()
         self.gyro, self.compass = gyro, compass
