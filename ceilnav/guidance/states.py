@@ -42,26 +42,25 @@ PAPER_STEP_EVENTS = ("start", "leaves", "moves", "arrives", "final")
 
 
 #: Upper bounds of the counts (every loop and every store of a run is bounded).
-_COUNT_LIMITS = {"servo_max_iterations": 100, "arrive_steady_frames": 50, "max_legs": 1000,
-                 "startup_max_frames": 100, "recognise_max_frames": 100, "max_snapshots": 1000,
-                 "servo_slowdown_max": 10}
+_COUNT_LIMITS = {"servo_max_iterations": (1, 100), "arrive_steady_frames": (1, 50),
+                 "max_legs": (1, 1000), "startup_max_frames": (1, 100),
+                 "recognise_max_frames": (1, 100), "max_snapshots": (0, 1000),
+                 "servo_slowdown_max": (0, 10)}
 
 
-def _count(name: str, value, lo: int = 1) -> None:
-    hi = _COUNT_LIMITS[name]
+def _count(name: str, value) -> None:
+    lo, hi = _COUNT_LIMITS[name]
     if (isinstance(value, bool) or not isinstance(value, (int, np.integer))
             or not lo <= value <= hi):
         raise ValueError(f"GuidanceParams.{name} must be a whole number in [{lo}, {hi}], "
                          f"got {value!r}")
 
 
-def _positive(name: str, value, integer: bool = False):
+def _positive(name: str, value):
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ValueError(f"GuidanceParams.{name} must be a number > 0, got {value!r}")
     if not (math.isfinite(value) and value > 0):
         raise ValueError(f"GuidanceParams.{name} must be a finite number > 0, got {value!r}")
-    if integer and int(value) != value:
-        raise ValueError(f"GuidanceParams.{name} must be a whole number > 0, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -187,12 +186,8 @@ class GuidanceParams:
             "steer_hold_m",
         ):
             _positive(name, getattr(self, name))
-        for name in ("servo_max_iterations", "arrive_steady_frames", "max_legs",
-                     "startup_max_frames", "recognise_max_frames"):
-            _positive(name, getattr(self, name), integer=True)
+        for name in _COUNT_LIMITS:
             _count(name, getattr(self, name))
-        _count("max_snapshots", self.max_snapshots, lo=0)
-        _count("servo_slowdown_max", self.servo_slowdown_max, lo=0)
 
     def speed_for(self, params: RobotParams) -> float:
         """The travel speed V for a robot (the paper's V when ``speed_m_s`` is None).
