@@ -97,21 +97,44 @@ References
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from ..strokefont import STROKE_FONTS
 from ._raster import LABEL_BLUE, LABEL_NONE, LABEL_YELLOW, SYMBOLS
 from .design import DEFAULT_DESIGN, CardDesign, Landmark, design_separation, fb_distances_m
-from .printing import (
-    A4_M,
-    PAPER_M,
-    PHI_HOW_TO,
-    PRINT_BLUE_RGB,
-    PRINT_MARK_RGB,
-    PRINT_YELLOW_RGB,
-    cards_page_layout,
-    fb_arrow_card,
-    iter_card_pages,
-    write_cards_pdf,
-)
+
+if TYPE_CHECKING:
+    from .printing import (
+        A4_M,
+        PAPER_M,
+        PHI_HOW_TO,
+        PRINT_BLUE_RGB,
+        PRINT_MARK_RGB,
+        PRINT_YELLOW_RGB,
+        cards_page_layout,
+        fb_arrow_card,
+        iter_card_pages,
+        write_cards_pdf,
+    )
+
+#: Names of :mod:`.printing` (the printable cards), imported on first use: a mission
+#: never prints, and ``python -m ceilnav mission`` should not compile the PDF writer.
+_PRINTING = ("A4_M", "PAPER_M", "PHI_HOW_TO", "PRINT_BLUE_RGB", "PRINT_MARK_RGB",
+             "PRINT_YELLOW_RGB", "cards_page_layout", "fb_arrow_card", "iter_card_pages",
+             "write_cards_pdf")
+
+
+def __getattr__(name: str):
+    if name in _PRINTING:
+        from . import printing
+
+        value = globals()[name] = getattr(printing, name)
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_PRINTING))
 
 __all__ = [
     "SYMBOLS",

@@ -6,9 +6,10 @@ A mixin of :class:`ceilnav.routemap.RouteMap` (see its docstring for what is ref
 from __future__ import annotations
 
 import functools
+import heapq
+import itertools
 import math
 
-import networkx as nx
 import numpy as np
 
 from ._base import _MIN_SEPARATION_M, MapError, RouteRow, _deg, _fmt_deg, _symbol_order
@@ -32,8 +33,36 @@ def _leg_limits() -> dict:
     }
 
 
+def _shortest_path_tree(adj: dict[str, dict[str, float]], root: str) -> dict[str, str]:
+    """Dijkstra from ``root`` over ``adj`` (``{node: {neighbour: weight}}``): the
+    predecessor of every node reached, i.e. its next hop toward ``root``.
+
+    The same tree as ``networkx.single_source_dijkstra_path(graph, root)`` on the
+    graph with the same adjacency order (ties go to the first predecessor found,
+    the heap breaks equal distances by push order), without importing networkx
+    at start-up; ``tests/test_routemap.py`` compares the two on random maps with ties.
+    """
+    dist: dict[str, float] = {}
+    seen = {root: 0.0}
+    pred: dict[str, str] = {}
+    count = itertools.count()
+    fringe = [(0.0, next(count), root)]
+    while fringe:
+        d_v, _, v = heapq.heappop(fringe)
+        if v in dist:
+            continue
+        dist[v] = d_v
+        for u, cost in adj[v].items():
+            d_u = d_v + cost
+            if u not in dist and (u not in seen or d_u < seen[u]):
+                seen[u] = d_u
+                heapq.heappush(fringe, (d_u, next(count), u))
+                pred[u] = v
+    return pred
+
+
 class _MapChecks:
-    """The checks run by ``RouteMap.__init__`` (on ``_landmarks``, ``_links``, ``_graph``)."""
+    """The checks run by ``RouteMap.__init__`` (on ``_landmarks``, ``_links``, ``_adj``)."""
 
     # -- validation ----------------------------------------------------------------
     def _check_separation(self, lines) -> None:
@@ -90,10 +119,8 @@ class _MapChecks:
         rows = []
         nxt: dict[str, dict[str, str]] = {s: {} for s in self._landmarks}
         for target in self._landmarks:
-            paths = nx.single_source_dijkstra_path(self._graph, target, weight="weight")
-            for cur, path in paths.items():
-                if cur != target:
-                    nxt[cur][target] = path[-2]
+            for cur, hop in _shortest_path_tree(self._adj, target).items():
+                nxt[cur][target] = hop
         for cur in sorted(self._landmarks, key=_symbol_order):
             by_next: dict[str, list[str]] = {}
             for target, hop in nxt[cur].items():
@@ -121,11 +148,11 @@ class _MapChecks:
                     )
             if r.next == r.current:
                 raise MapError(f"{at}: next landmark is the current landmark {r.current!r}")
-            if not self._graph.has_edge(r.current, r.next):
+            if r.next not in self._adj[r.current]:
                 raise MapError(
                     f"{at}: next landmark {r.next!r} is not a neighbour of {r.current!r} "
                     f"(no link {r.current!r}-{r.next!r}); neighbours are "
-                    f"{sorted(self._graph.neighbors(r.current), key=_symbol_order)}"
+                    f"{sorted(self._adj[r.current], key=_symbol_order)}"
                 )
             for t in r.targets:
                 if t == r.current:

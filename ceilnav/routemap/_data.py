@@ -7,7 +7,6 @@ from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 
-import networkx as nx
 import numpy as np
 
 from ._base import MapError
@@ -54,6 +53,8 @@ def positions_from_directions(
     ----------
     Shih & Ku (2016), Table 2(a).
     """
+    import networkx as nx  # only here, not at start-up (~0.15 s to import)
+
     syms: list[str] = [anchor]
     for a, b in directions_deg:
         for s in (a, b):

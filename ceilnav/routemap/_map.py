@@ -9,8 +9,8 @@ import os
 import warnings
 from collections.abc import Iterable, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import networkx as nx
 import numpy as np
 
 from ..landmarks import Landmark
@@ -34,6 +34,9 @@ from ._base import (
 )
 from ._checks import _MapChecks
 from ._jsonlines import MAX_MAP_BYTES, _parse_json, _plain
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 
 class RouteMap(_MapChecks):
@@ -111,10 +114,11 @@ class RouteMap(_MapChecks):
         else:
             derived = False
         self._links = self._check_links(links, lines, derived)
-        self._graph = nx.Graph()
-        self._graph.add_nodes_from(self._landmarks)
+        # the links as an adjacency dict, {symbol: {neighbour: distance}}, in the order
+        # networkx's Graph would keep them (graph() builds that Graph on demand)
+        self._adj: dict[str, dict[str, float]] = {s: {} for s in self._landmarks}
         for a, b in self._links:
-            self._graph.add_edge(a, b, weight=self.distance_m(a, b))
+            self._adj[a][b] = self._adj[b][a] = self.distance_m(a, b)
         self._marginal = self._check_geometry(lines)
         if route_list is None:
             route_list = self._compute_routes()
@@ -391,7 +395,7 @@ class RouteMap(_MapChecks):
     def neighbours(self, symbol: str) -> tuple[str, ...]:
         """Landmarks linked to ``symbol``."""
         self.landmark(symbol)
-        return tuple(sorted(self._graph.neighbors(symbol), key=_symbol_order))
+        return tuple(sorted(self._adj[symbol], key=_symbol_order))
 
     def distance_m(self, a: str, b: str) -> float:
         """Straight distance between two landmark origins."""
@@ -399,8 +403,13 @@ class RouteMap(_MapChecks):
         return math.hypot(lb.x_m - la.x_m, lb.y_m - la.y_m)
 
     def graph(self) -> nx.Graph:
-        """The links as a networkx graph (a copy), edges weighted by distance."""
-        return self._graph.copy()
+        """The links as a networkx graph (a new one), edges weighted by distance."""
+        import networkx as nx  # only here: networkx costs ~0.15 s to import
+
+        g = nx.Graph()
+        g.add_nodes_from(self._landmarks)
+        g.add_edges_from((a, b, {"weight": self._adj[a][b]}) for a, b in self._links)
+        return g
 
     def next_hop(self, current: str, target: str) -> tuple[str, float]:
         """Next landmark and motion direction theta_g from ``current`` toward ``target``.
