@@ -4,7 +4,8 @@ One module per subcommand (:mod:`.mission`, :mod:`.figures`, :mod:`.route_table`
 :mod:`.print_landmarks`, :mod:`.recognize`, :mod:`.bench`, :mod:`.check_ceiling`,
 :mod:`.ekf_chart`); :mod:`._common`
 holds the error type, the one error printer, argument types and progress bars;
-:mod:`.readme` regenerates the command outputs quoted in the README.
+:mod:`.readme` regenerates the command outputs quoted in the README. A command line
+imports the module of its own subcommand only (start-up time, issue 11).
 
 Every message is one line on stderr, ``ceilnav <command>: error: ...``, never a
 traceback. Exit statuses: 0 success, 1 a negative outcome (the mission stopped
@@ -15,28 +16,32 @@ one line ``ceilnav <command>: internal error: ...``).
 
 from __future__ import annotations
 
+import importlib
 import sys
 
-from . import (
-    bench,
-    check_ceiling,
-    ekf_chart,
-    figures,
-    mission,
-    print_landmarks,
-    recognize,
-    route_table,
-)
 from ._common import EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, Parser, UserError, one_line, say
 
 __all__ = ["main", "build_parser", "UserError"]
 
-_COMMANDS = (figures, mission, recognize, print_landmarks, bench, route_table, check_ceiling,
-             ekf_chart)
+#: The subcommands, in the order ``--help`` lists them, and the module that defines each.
+#: A command line naming one imports that module only (``mission`` never loads the PDF
+#: writer or the figure registry); ``--help`` and a mistyped command build them all.
+_COMMANDS = {
+    "figures": "figures",
+    "mission": "mission",
+    "recognize": "recognize",
+    "print-landmarks": "print_landmarks",
+    "bench": "bench",
+    "route-table": "route_table",
+    "check-ceiling": "check_ceiling",
+    "ekf-chart": "ekf_chart",
+}
 
 
-def build_parser(prog: str = "ceilnav") -> Parser:
-    """The argument parser with every subcommand (``prog`` is what usage lines show)."""
+def build_parser(prog: str = "ceilnav", only: str | None = None) -> Parser:
+    """The argument parser with every subcommand (``prog`` is what usage lines show), or
+    with the one subcommand ``only`` (a key of :data:`_COMMANDS`).
+    """
     parser = Parser(
         prog=prog,
         description="Image-based robot guidance with artificial ceiling landmarks "
@@ -46,18 +51,25 @@ def build_parser(prog: str = "ceilnav") -> Parser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
     parser.commands = {}
-    for module in _COMMANDS:
+    for name, module_name in _COMMANDS.items():
+        if only is not None and name != only:
+            continue
+        module = importlib.import_module(f"{__name__}.{module_name}")
         p = module.add_parser(sub)
         p.command = p.prog.split()[-1]
+        if p.command != name:
+            raise RuntimeError(f"ceilnav.cli.{module_name} registers {p.command!r}, "
+                               f"not {name!r} (fix _COMMANDS)")
         parser.commands[p.command] = p
     return parser
 
 
 def main(argv: list[str] | None = None, prog: str = "ceilnav") -> int:
     """Run the command line; return the exit status (see the module docstring)."""
-    parser = build_parser(prog)
+    words = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(prog, only=words[0] if words and words[0] in _COMMANDS else None)
     try:
-        args, extra = parser.parse_known_args(argv)
+        args, extra = parser.parse_known_args(words)
         if extra:  # reported by the subcommand, so the message carries its name
             parser.commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:  # --help (0) or a usage error (2, already printed)

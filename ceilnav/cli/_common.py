@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 import warnings
 from pathlib import Path
 
@@ -104,17 +105,54 @@ def progress_bar(args, total: float | None, desc: str, unit: str):
 
     Shown after :data:`PROGRESS_DELAY_S` and redrawn every 0.1 s on a terminal;
     otherwise first drawn after 5 s and redrawn every 5 s (a log file gets a line
-    every 5 s, not a flood).
+    every 5 s, not a flood). The bar (and tqdm's import, ~25 ms) is made only once
+    the run has lasted the delay: a short run never pays for it.
     """
     if not getattr(args, "progress", False):
         return None
-    from tqdm import tqdm
 
-    tty = bool(getattr(sys.stderr, "isatty", lambda: False)())
-    return tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, delay=PROGRESS_DELAY_S,
-                mininterval=0.1 if tty else 5.0, leave=False, dynamic_ncols=tty,
-                bar_format="{desc}: {percentage:3.0f}%|{bar:20}| {n:.1f}/{total:.1f} {unit} "
-                           "[{elapsed}<{remaining}]" if total else None)
+    def make():
+        from tqdm import tqdm
+
+        tty = bool(getattr(sys.stderr, "isatty", lambda: False)())
+        return tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, delay=PROGRESS_DELAY_S,
+                    mininterval=0.1 if tty else 5.0, leave=False, dynamic_ncols=tty,
+                    bar_format="{desc}: {percentage:3.0f}%|{bar:20}| {n:.1f}/{total:.1f} {unit} "
+                               "[{elapsed}<{remaining}]" if total else None)
+
+    return _DeferredBar(make, PROGRESS_DELAY_S)
+
+
+class _DeferredBar:
+    """``update``/``close`` of a tqdm bar that is made only after ``delay_s``.
+
+    Until then the updates are summed; the bar is then made with its clock set back
+    to when this object was made (tqdm's ``start_t``, ``last_print_t``), so it shows
+    what a bar made at the start would show: the same delay, rate and elapsed time.
+    """
+
+    def __init__(self, make, delay_s: float) -> None:
+        self._make = make
+        self._delay_s = delay_s
+        self._t0 = time.time()  # tqdm's clock
+        self._pending = 0.0
+        self._bar = make() if delay_s <= 0 else None
+
+    def update(self, n: float = 1) -> None:
+        """Advance the bar by ``n``."""
+        if self._bar is None:
+            self._pending += n
+            if time.time() - self._t0 < self._delay_s:
+                return
+            self._bar = self._make()
+            self._bar.start_t = self._bar.last_print_t = self._t0
+            n, self._pending = self._pending, 0.0
+        self._bar.update(n)
+
+    def close(self) -> None:
+        """Close the bar (nothing to do if it was never shown)."""
+        if self._bar is not None:
+            self._bar.close()
 
 
 # -- outputs, checked before the work --------------------------------------------------------

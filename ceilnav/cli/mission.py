@@ -170,6 +170,8 @@ def _sensors(args, rm=None) -> tuple:
     for flag, on in (("--gyro", args.gyro), ("--compass", args.compass)):
         if on and args.estimator != "ekf":
             raise UserError(f"{flag} needs --estimator ekf")
+    if not (args.gyro or args.compass):
+        return ()
     from ..sim.floor import magnetic_from_map
     from ..sim.sensors import Compass, Gyro
 

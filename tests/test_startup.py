@@ -1,0 +1,175 @@
+"""``python -m ceilnav mission`` starts lean (issue 11): what the default mission imports,
+checked by module name in a fresh interpreter (never by the clock), and the deferred
+progress bar that keeps tqdm out of a short run.
+"""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: Imported by none of the default mission's steps (parser, map, camera, vision,
+#: guidance, scoring): each of these cost start-up time before issue 11.
+NOT_FOR_THE_MISSION = (
+    "networkx",                    # ~0.15 s: route tables are computed without it
+    "matplotlib", "scipy", "sympy", "pymunk", "filterpy",
+    "tqdm",                        # the progress bar is made only after 2 s
+    "importlib.metadata",          # (tqdm's version lookup)
+    "ceilnav.landmarks.printing",  # the PDF writer
+    "ceilnav.sim.physics", "ceilnav.sim.floor", "ceilnav.figures", "ceilnav.experiments",
+    "ceilnav.cli.bench", "ceilnav.cli.figures", "ceilnav.cli.print_landmarks",  # other commands
+)
+
+_RUN_MISSION = """
+import contextlib, io, json, sys
+from ceilnav.cli import main
+out = io.StringIO()
+with contextlib.redirect_stdout(out):
+    status = main(["mission"])
+print(json.dumps({"status": status, "out": out.getvalue(), "modules": sorted(sys.modules)}))
+"""
+
+
+@pytest.fixture(scope="module")
+def default_mission():
+    res = subprocess.run([sys.executable, "-c", _RUN_MISSION], capture_output=True, text=True,
+                         cwd=ROOT, check=True, timeout=600)
+    return json.loads(res.stdout.splitlines()[-1])
+
+
+def test_the_default_mission_runs_in_the_probe(default_mission):
+    assert default_mission["status"] == 0
+    assert default_mission["out"].startswith("mission 2 -> 7: reached")
+    # the probe sees the real run: the modules it needs are there
+    mods = set(default_mission["modules"])
+    assert {"cv2", "numpy", "ceilnav.vision.pipeline", "ceilnav.guidance.machine",
+            "ceilnav.routemap._map", "ceilnav.sim.kinematic"} <= mods
+
+
+@pytest.mark.parametrize("module", NOT_FOR_THE_MISSION)
+def test_the_default_mission_does_not_import(default_mission, module):
+    assert module not in default_mission["modules"]
+
+
+def test_a_map_without_routes_is_routed_without_networkx():
+    # the corridor map ships links only: its table is computed at load, still no networkx
+    code = ("import sys\nfrom ceilnav.routemap import RouteMap, shipped_map_path\n"
+            "m = RouteMap.load(shipped_map_path('corridor'))\n"
+            "assert not m.routes_given and m.path('B', 'G') == ['B', 'E', 'F', 'G']\n"
+            "assert 'networkx' not in sys.modules, 'networkx imported'\n"
+            "m.graph()\nassert 'networkx' in sys.modules\n")
+    subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True, timeout=600)
+
+
+def test_the_command_table_names_every_subcommand_in_help_order():
+    from ceilnav.cli import _COMMANDS, build_parser
+
+    full = build_parser()
+    assert list(full.commands) == list(_COMMANDS)
+    for name in _COMMANDS:
+        one = build_parser(only=name)
+        assert list(one.commands) == [name]
+        assert one.commands[name].format_help() == full.commands[name].format_help()
+
+
+def test_a_mistyped_command_still_lists_them_all(capsys):
+    from ceilnav.cli import _COMMANDS, main
+
+    assert main(["misson"]) == 2
+    err = capsys.readouterr().err
+    assert "invalid choice: 'misson'" in err and all(f"'{c}'" in err for c in _COMMANDS)
+
+
+# -- the deferred progress bar ----------------------------------------------------------
+class _Clock:
+    def __init__(self):
+        self.t = 1000.0
+
+    def time(self):
+        return self.t
+
+
+class _Bar:
+    made = []
+
+    def __init__(self):
+        self.start_t = self.last_print_t = None
+        self.n = 0.0
+        self.closed = False
+        _Bar.made.append(self)
+
+    def update(self, n):
+        self.n += n
+
+    def close(self):
+        self.closed = True
+
+
+def test_progress_bar_is_made_only_after_the_delay(monkeypatch):
+    import ceilnav.cli._common as common
+
+    clock = _Clock()
+    monkeypatch.setattr(common.time, "time", clock.time)
+    _Bar.made = []
+    bar = common._DeferredBar(_Bar, 2.0)
+    for _ in range(5):
+        clock.t += 0.3
+        bar.update(0.5)
+    assert _Bar.made == []                      # 1.5 s: nothing made, nothing imported
+    clock.t += 0.6
+    bar.update(0.5)                             # 2.1 s: made, with everything so far
+    (real,) = _Bar.made
+    assert real.n == pytest.approx(3.0)
+    assert real.start_t == real.last_print_t == 1000.0  # its clock runs from the start
+    bar.update(1.0)
+    assert real.n == pytest.approx(4.0) and len(_Bar.made) == 1
+    bar.close()
+    assert real.closed
+
+
+def test_progress_bar_never_made_is_closed_quietly(monkeypatch):
+    import ceilnav.cli._common as common
+
+    _Bar.made = []
+    bar = common._DeferredBar(_Bar, 2.0)
+    bar.update(1.0)
+    bar.close()
+    assert _Bar.made == []
+    assert len(common._DeferredBar(_Bar, 0.0)._bar.__class__.made) == 1  # no delay: at once
+
+
+def test_progress_bar_none_without_progress():
+    from types import SimpleNamespace
+
+    import ceilnav.cli._common as common
+
+    assert common.progress_bar(SimpleNamespace(progress=False), 10.0, "x", "s") is None
+    bar = common.progress_bar(SimpleNamespace(progress=True), 10.0, "x", "s")
+    assert isinstance(bar, common._DeferredBar)
+
+
+def test_progress_bar_sets_back_the_clock_of_a_real_tqdm(monkeypatch, capsys):
+    import time
+
+    from tqdm import tqdm
+
+    import ceilnav.cli._common as common
+
+    clock = _Clock()
+    clock.t = time.time()
+    start = clock.t
+    monkeypatch.setattr(common.time, "time", clock.time)
+    probe = tqdm(total=1, file=sys.stderr, delay=2.0)
+    assert {"start_t", "last_print_t"} <= set(vars(probe))  # the names the bar sets back
+    probe.close()
+    bar = common._DeferredBar(lambda: tqdm(total=10, file=sys.stderr, delay=2.0), 2.0)
+    bar.update(1.0)
+    clock.t += 2.5
+    bar.update(2.0)
+    assert bar._bar.start_t == bar._bar.last_print_t == start
+    assert bar._bar.n == pytest.approx(3.0)
+    bar.close()
