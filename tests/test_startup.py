@@ -173,3 +173,16 @@ def test_progress_bar_sets_back_the_clock_of_a_real_tqdm(monkeypatch, capsys):
     assert bar._bar.start_t == bar._bar.last_print_t == start
     assert bar._bar.n == pytest.approx(3.0)
     bar.close()
+
+
+# -- the bench's whole-process line -------------------------------------------------------
+def test_bench_times_the_whole_mission_process():
+    from ceilnav.cli.bench import bench_mission_process, format_process_bench
+
+    b = bench_mission_process(runs=2)
+    assert b["runs"] == 2 and len(b["wall_s"]) == 2 and b["reached"]
+    assert b["min_s"] == b["wall_s"][0] <= b["median_s"] <= b["max_s"] == b["wall_s"][1]
+    line = format_process_bench(b)
+    assert line.startswith("mission process: python -m ceilnav mission")
+    assert "target <= 1 s" in line and "NOT" not in line
+    assert "NOT reach" in format_process_bench({**b, "reached": False})

@@ -1,4 +1,6 @@
-"""``ceilnav bench``: vision per frame vs cv2.aruco, the EKF per frame, the real-time factor."""
+"""``ceilnav bench``: vision per frame vs cv2.aruco, the EKF per frame, the real-time factor,
+and the wall time of the whole ``python -m ceilnav mission`` process.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +8,11 @@ import argparse
 
 from ._common import EXIT_OK, count_arg, seed_arg
 
-__all__ = ["add_parser", "run", "format_mission_bench"]
+__all__ = ["add_parser", "run", "format_mission_bench", "bench_mission_process",
+           "format_process_bench"]
+
+#: Issue 11: the whole default mission process, imports included, in at most this (s wall).
+PROCESS_TARGET_S = 1.0
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -17,7 +23,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--frames", type=count_arg(1, 10_000), default=40,
                    help="frames of each kind, 1-10000 (40)")
     p.add_argument("--repeats", type=count_arg(1, 100), default=5,
-                   help="timing passes over the frames, 1-100 (5)")
+                   help="timing passes over the frames, and runs of the whole mission "
+                        "process, 1-100 (5)")
     p.add_argument("--seed", type=seed_arg(), default=0,
                    help="seed of the frames, 0 <= N < 2**63 (0)")
     p.add_argument("--no-mission", action="store_true", help="skip the mission benchmarks")
@@ -36,6 +43,44 @@ def format_mission_bench(m: dict, what: str = "mission", target: float = 50.0) -
         f"real-time factor: {m['real_time_factor']:.0f}x wall, "
         f"{m['cpu_real_time_factor']:.0f}x CPU (target >= {target:g}x)",
     ])
+
+
+def bench_mission_process(runs: int = 5) -> dict:
+    """Wall time of ``python -m ceilnav mission`` as a whole process, ``runs`` times.
+
+    The command a user types: the paper's 60 s mission 2 -> 7 with default settings, in
+    a fresh interpreter each time (this one's ``sys.executable`` and environment), so
+    Python's start-up, every import, the template table and the mission are all in it.
+
+    Returns
+    -------
+    dict
+        ``runs``, ``wall_s`` (the process times, sorted), ``min_s``, ``median_s``,
+        ``max_s`` and ``reached`` (every run exited 0: the target was reached).
+    """
+    import statistics
+    import subprocess
+    import sys
+    import time
+
+    walls, reached = [], True
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        res = subprocess.run([sys.executable, "-m", "ceilnav", "mission"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
+        walls.append(time.perf_counter() - t0)
+        reached = reached and res.returncode == 0
+    walls.sort()
+    return {"runs": runs, "wall_s": walls, "min_s": walls[0],
+            "median_s": statistics.median(walls), "max_s": walls[-1], "reached": reached}
+
+
+def format_process_bench(b: dict) -> str:
+    """The line of :func:`bench_mission_process`'s record."""
+    return (f"mission process: python -m ceilnav mission (start-up, template table, the 60 s "
+            f"mission), {b['runs']} runs: {b['min_s']:.2f} s min, {b['median_s']:.2f} s "
+            f"median, {b['max_s']:.2f} s max wall (target <= {PROCESS_TARGET_S:g} s)"
+            + ("" if b["reached"] else "; a run did NOT reach the target"))
 
 
 def format_legs_bench(b: dict) -> str:
@@ -72,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_mission:
         print()
         print(format_mission_bench(bench_mission(seed=args.seed)), flush=True)
+        print(format_process_bench(bench_mission_process(args.repeats)), flush=True)
     if not args.no_mission and not args.no_physics:
         import functools
         import os
