@@ -29,9 +29,10 @@ References
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -56,6 +57,7 @@ __all__ = [
     "plan_route",
     "STREAMS",
     "mission_streams",
+    "one_opencv_thread",
 ]
 
 #: Names of the per-run random streams of :func:`run_mission`, in spawn order after
@@ -493,6 +495,25 @@ def _estimated_time_s(route_map, route: list[str], params: RobotParams) -> float
     return legs / params.max_linear_speed_m_s + 1.0 * len(route)
 
 
+@contextlib.contextmanager
+def one_opencv_thread() -> Iterator[None]:
+    """OpenCV on one thread inside the ``with`` block (its thread count restored after).
+
+    A mission's frames are small: a second OpenCV thread saves little on them, and on
+    a shared machine every parallel call waits for its slowest thread, so a busy core
+    can double the mission's wall time. The frames are the same either way. Used by
+    :func:`bench_mission` and by ``ceilnav mission``.
+    """
+    import cv2
+
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        yield
+    finally:
+        cv2.setNumThreads(threads)
+
+
 def bench_mission(seed: int = 0, route_map=None, start: str = "2", target: str = "7",
                   simulator: SimulatorFactory | None = None,
                   estimator_setup: Callable[[], tuple] | None = None) -> dict:
@@ -512,11 +533,7 @@ def bench_mission(seed: int = 0, route_map=None, start: str = "2", target: str =
         ``wall_time_s``, ``cpu_time_s``, ``frames``, ``ms_per_frame``,
         ``reached``.
     """
-    import cv2
-
-    threads = cv2.getNumThreads()
-    cv2.setNumThreads(1)
-    try:
+    with one_opencv_thread():
         rm = _load_map(route_map)
 
         def once():
@@ -528,8 +545,6 @@ def bench_mission(seed: int = 0, route_map=None, start: str = "2", target: str =
         c0, w0 = time.process_time(), time.perf_counter()
         res = once()
         cpu, wall = time.process_time() - c0, time.perf_counter() - w0
-    finally:
-        cv2.setNumThreads(threads)
     return {
         "real_time_factor": res.time_s / wall,
         "cpu_real_time_factor": res.time_s / cpu if cpu > 0 else math.inf,

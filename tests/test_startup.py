@@ -186,3 +186,40 @@ def test_bench_times_the_whole_mission_process():
     assert line.startswith("mission process: python -m ceilnav mission")
     assert "target <= 1 s" in line and "NOT" not in line
     assert "NOT reach" in format_process_bench({**b, "reached": False})
+
+
+# -- one OpenCV thread for the command's mission ----------------------------------------
+def test_one_opencv_thread_gives_the_same_frames_and_restores_the_count():
+    import cv2
+    import numpy as np
+
+    from ceilnav.camera import CeilingCamera, Degradation, DegradedCamera
+    from ceilnav.mission import one_opencv_thread
+    from ceilnav.routemap import load_paper_map
+    from ceilnav.vision import observe
+
+    rm = load_paper_map()
+    poses = [np.array([lm.x_m + dx, lm.y_m + dy, th]) for lm in rm.landmarks
+             for dx, dy, th in ((0.0, 0.0, 0.3), (0.21, -0.13, -2.0))]
+    deg = Degradation(noise_sigma=6.0, defocus_sigma_px=1.5, motion_blur_px=4.0, bayer=True)
+
+    def frames():
+        cam = CeilingCamera(rm.landmarks)
+        degraded = DegradedCamera(cam, deg, np.random.default_rng(3))
+        return [(cam.capture(p), degraded.capture(p)) for p in poses]
+
+    before = cv2.getNumThreads()
+    cv2.setNumThreads(2)
+    try:
+        two = frames()
+        with one_opencv_thread():
+            assert cv2.getNumThreads() == 1
+            one = frames()
+        assert cv2.getNumThreads() == 2
+    finally:
+        cv2.setNumThreads(before)
+    for (a, b), (c, d) in zip(two, one, strict=True):
+        assert np.array_equal(a, c) and np.array_equal(b, d)
+        seen = [[(o.F_px.tolist(), o.B_px.tolist(), o.complete) for o in observe(f)]
+                for f in (b, d)]
+        assert seen[0] == seen[1]

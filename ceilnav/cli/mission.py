@@ -249,7 +249,7 @@ def _degradation(args):
 
 def run(args: argparse.Namespace) -> int:
     """Run ``mission``; every check on the inputs and outputs happens before the run."""
-    from ..mission import _estimated_time_s, plan_route, run_mission
+    from ..mission import _estimated_time_s, one_opencv_thread, plan_route, run_mission
     from ..robot import RobotParams
     from ..routemap import MapError
 
@@ -281,10 +281,11 @@ def run(args: argparse.Namespace) -> int:
         last[0] = t_s
 
     try:
-        result = run_mission(rm, args.start, args.target, seed=args.seed,
-                             progress=progress if bar is not None else None,
-                             degradation=degradation, simulator=simulator, guidance=guidance,
-                             estimator=estimator)
+        with one_opencv_thread():  # small frames: on a busy 2-core machine, 2x faster
+            result = run_mission(rm, args.start, args.target, seed=args.seed,
+                                 progress=progress if bar is not None else None,
+                                 degradation=degradation, simulator=simulator,
+                                 guidance=guidance, estimator=estimator)
     except (MapError, KeyError, ValueError) as exc:
         raise UserError(one_line(exc)) from None
     finally:
