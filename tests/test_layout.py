@@ -136,7 +136,7 @@ def test_the_walker_sees_the_package():
     g = _graph(top_level_only=True)
     assert len(MODULES) > 50
     # one relative import of each kind and one absolute one, known to be there
-    assert g.has_edge("ceilnav.openloop", "ceilnav.openloop.legs")      # from .legs import
+    assert g.has_edge("ceilnav.openloop", "ceilnav.openloop.model")     # from .model import
     assert g.has_edge("ceilnav.openloop.legs", "ceilnav.sim.base")      # from ..sim.base import
     assert g.has_edge("ceilnav.sim.physics", "ceilnav.sim.floor")
     assert any(imp.source == "ceilnav.sim.physics" and imp.target == "pymunk" and imp.top_level

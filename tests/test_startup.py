@@ -22,6 +22,7 @@ NOT_FOR_THE_MISSION = (
     "ceilnav.landmarks.printing",  # the PDF writer
     "ceilnav.sim.physics", "ceilnav.sim.floor", "ceilnav.figures", "ceilnav.experiments",
     "ceilnav.cli.bench", "ceilnav.cli.figures", "ceilnav.cli.print_landmarks",  # other commands
+    "ceilnav.openloop.legs", "ceilnav.openloop.maplegs", "ceilnav.studies",  # the leg studies
 )
 
 _RUN_MISSION = """
@@ -53,6 +54,28 @@ def test_the_default_mission_runs_in_the_probe(default_mission):
 @pytest.mark.parametrize("module", NOT_FOR_THE_MISSION)
 def test_the_default_mission_does_not_import(default_mission, module):
     assert module not in default_mission["modules"]
+
+
+def test_lazy_names_of_openloop_and_landmarks_are_the_modules_own():
+    import ceilnav.landmarks as landmarks
+    import ceilnav.openloop as openloop
+    from ceilnav import camera
+    from ceilnav.landmarks import printing
+    from ceilnav.openloop import legs, maplegs
+
+    for package in (openloop, landmarks):
+        for name in package.__all__:
+            assert name in dir(package)
+    for name in openloop.__all__:
+        value = getattr(openloop, name)
+        homes = [m for m in (openloop.model, legs, maplegs, camera) if hasattr(m, name)]
+        assert homes and value is getattr(homes[0], name)
+    for name in landmarks._PRINTING:
+        assert getattr(landmarks, name) is getattr(printing, name)
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        openloop.nope  # noqa: B018
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        landmarks.nope  # noqa: B018
 
 
 def test_a_map_without_routes_is_routed_without_networkx():

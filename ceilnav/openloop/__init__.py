@@ -50,22 +50,13 @@ References
 Modules: :mod:`ceilnav.openloop.model` (the analytic model),
 :mod:`ceilnav.openloop.legs` (legs driven through a simulator, the leg study)
 and :mod:`ceilnav.openloop.maplegs` (a route map's legs against the limits);
-every name is importable from ``ceilnav.openloop``. The studies run their legs
+every name is importable from ``ceilnav.openloop`` (those of ``legs`` and ``maplegs`` are
+imported on first use: a route map needs only the model at load). The studies run their legs
 on :func:`ceilnav.studies.run_trials` (``executor=``, ``workers=``).
 """
 
-from ..camera import card_whole_in_view
-from .legs import LegSimulation, LegStudy, leg_study, simulate_leg
-from .maplegs import (
-    MapLeg,
-    MapLegLimit,
-    format_leg_limits,
-    map_leg_limits,
-    map_legs,
-    simulate_map_leg,
-    simulated_max_heading_error_rad,
-    with_orientation_error,
-)
+from typing import TYPE_CHECKING
+
 from .model import (
     allowable_miss_m,
     card_radius_m,
@@ -78,6 +69,46 @@ from .model import (
     quantisation_bound_m,
     step_rim_m,
 )
+
+if TYPE_CHECKING:
+    from ..camera import card_whole_in_view
+    from .legs import LegSimulation, LegStudy, leg_study, simulate_leg
+    from .maplegs import (
+        MapLeg,
+        MapLegLimit,
+        format_leg_limits,
+        map_leg_limits,
+        map_legs,
+        simulate_map_leg,
+        simulated_max_heading_error_rad,
+        with_orientation_error,
+    )
+
+#: Names imported on first use, and their module: every route map checks its legs
+#: against the analytic model at load (``python -m ceilnav mission`` too), the
+#: simulated legs and studies are needed far less often.
+_LAZY = {
+    "card_whole_in_view": "ceilnav.camera",
+    **dict.fromkeys(("LegSimulation", "LegStudy", "leg_study", "simulate_leg"), ".legs"),
+    **dict.fromkeys(("MapLeg", "MapLegLimit", "format_leg_limits", "map_leg_limits", "map_legs",
+                     "simulate_map_leg", "simulated_max_heading_error_rad",
+                     "with_orientation_error"), ".maplegs"),
+}
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    value = globals()[name] = getattr(importlib.import_module(module, __name__), name)
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "step_rim_m",

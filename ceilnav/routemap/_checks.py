@@ -18,7 +18,7 @@ from ._base import _MIN_SEPARATION_M, MapError, RouteRow, _deg, _fmt_deg, _symbo
 @functools.cache
 def _leg_limits() -> dict:
     """The open-loop model's leg limits for the paper's camera and the default cards."""
-    from .. import openloop
+    from ..openloop import model as openloop  # the analytic model only, not the leg studies
     from ..robot import RobotParams
 
     r = openloop.card_radius_m()
