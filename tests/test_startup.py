@@ -246,3 +246,55 @@ def test_one_opencv_thread_gives_the_same_frames_and_restores_the_count():
         seen = [[(o.F_px.tolist(), o.B_px.tolist(), o.complete) for o in observe(f)]
                 for f in (b, d)]
         assert seen[0] == seen[1]
+
+
+# -- the C allocator keeps freed memory for a command run as a program -------------------
+_GLIBC = sys.platform.startswith("linux") and __import__("platform").libc_ver()[0] == "glibc"
+
+_FAULTS = """
+import resource, sys
+from ceilnav.cli._common import keep_freed_heap
+kept = keep_freed_heap() if sys.argv[1] == "keep" else False
+import ceilnav.mission as m
+from ceilnav.routemap import load_paper_map
+rm = load_paper_map()
+m.run_mission(rm, "2", "7")
+f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+m.run_mission(rm, "2", "7")
+print(kept, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
+"""
+
+
+def _faults(mode: str, **env) -> tuple[str, int]:
+    import os
+
+    res = subprocess.run([sys.executable, "-c", _FAULTS, mode], capture_output=True, text=True,
+                         cwd=ROOT, check=True, timeout=600, env={**os.environ, **env})
+    kept, faults = res.stdout.split()
+    return kept, int(faults)
+
+
+def test_keep_freed_heap_stops_the_page_churn_of_a_mission():
+    kept, with_it = _faults("keep")
+    assert kept == str(_GLIBC)
+    _, without = _faults("plain")
+    if _GLIBC:  # a second mission reuses the first one's pages instead of faulting them in
+        assert with_it < without / 2, (with_it, without)
+
+
+def test_keep_freed_heap_leaves_a_users_settings_alone():
+    kept, _ = _faults("keep", MALLOC_TRIM_THRESHOLD_=str(1 << 20))
+    assert kept == "False"
+
+
+def test_main_sets_the_allocator_only_when_run_as_a_program(monkeypatch, capsys):
+    import ceilnav.cli as cli
+
+    calls = []
+    monkeypatch.setattr(cli, "keep_freed_heap", lambda: calls.append(1))
+    assert cli.main(["route-table"]) == 0
+    assert calls == []                                  # a caller's process is left as it is
+    monkeypatch.setattr(sys, "argv", ["ceilnav", "route-table"])
+    assert cli.main() == 0
+    assert calls == [1]
+    assert "349" in capsys.readouterr().out

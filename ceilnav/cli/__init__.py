@@ -19,7 +19,16 @@ from __future__ import annotations
 import importlib
 import sys
 
-from ._common import EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, Parser, UserError, one_line, say
+from ._common import (
+    EXIT_INTERNAL,
+    EXIT_OK,
+    EXIT_USAGE,
+    Parser,
+    UserError,
+    keep_freed_heap,
+    one_line,
+    say,
+)
 
 __all__ = ["main", "build_parser", "UserError"]
 
@@ -65,7 +74,14 @@ def build_parser(prog: str = "ceilnav", only: str | None = None) -> Parser:
 
 
 def main(argv: list[str] | None = None, prog: str = "ceilnav") -> int:
-    """Run the command line; return the exit status (see the module docstring)."""
+    """Run the command line; return the exit status (see the module docstring).
+
+    Run as a program (``argv`` None: ``python -m ceilnav``, the ``ceilnav`` script), it
+    first lets the C allocator keep freed memory (:func:`._common.keep_freed_heap`); a
+    caller passing ``argv`` keeps its process as it is.
+    """
+    if argv is None:
+        keep_freed_heap()
     words = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(prog, only=words[0] if words and words[0] in _COMMANDS else None)
     try:

@@ -31,6 +31,38 @@ EXIT_INTERNAL = 3
 PROGRESS_DELAY_S = 2.0
 
 
+#: glibc's mallopt parameters and the values :func:`keep_freed_heap` sets: arrays below
+#: 16 MiB come from the heap, and the heap is trimmed only above 64 MiB free at its top.
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+_HEAP = {_M_MMAP_THRESHOLD: 16 << 20, _M_TRIM_THRESHOLD: 64 << 20}
+
+
+def keep_freed_heap() -> bool:
+    """Let glibc keep freed heap memory for reuse (a process-wide setting: for a command
+    run as a program only, see :func:`ceilnav.cli.main`). True if it was set.
+
+    A mission frees its frame-sized arrays in bursts; by default glibc then gives the top
+    of the heap back to the system, and the next frames fault the same pages in again:
+    about 20,000 page faults in the paper's 60 s mission, some 10 % of the process's CPU
+    time. With a fixed 16 MiB mmap threshold and a 64 MiB trim threshold (what
+    ``MALLOC_MMAP_THRESHOLD_`` and ``MALLOC_TRIM_THRESHOLD_`` would set) the pages stay.
+    Nothing is done on another C library or when either variable is set by the user.
+    """
+    if os.environ.get("MALLOC_MMAP_THRESHOLD_") or os.environ.get("MALLOC_TRIM_THRESHOLD_"):
+        return False
+    if not sys.platform.startswith("linux"):
+        return False
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None)
+        if not hasattr(libc, "gnu_get_libc_version"):  # glibc only (musl's mallopt is a stub)
+            return False
+        return all(libc.mallopt(param, value) == 1 for param, value in _HEAP.items())
+    except (OSError, AttributeError):
+        return False
+
+
 class UserError(Exception):
     """An error caused by the user's input; printed as one line, exit status 2."""
 
