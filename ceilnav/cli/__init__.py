@@ -3,7 +3,8 @@
 One module per subcommand (:mod:`.mission`, :mod:`.figures`, :mod:`.route_table`,
 :mod:`.print_landmarks`, :mod:`.recognize`, :mod:`.bench`, :mod:`.check_ceiling`,
 :mod:`.ekf_chart`); :mod:`._common`
-holds the error type, the one error printer, argument types and progress bars;
+holds the error type, the one error printer, argument types, progress bars and the
+allocator setting of a command run as a program;
 :mod:`.readme` regenerates the command outputs quoted in the README. A command line
 imports the module of its own subcommand only (start-up time, issue 11).
 
