@@ -190,36 +190,6 @@ def test_corridor_map_routes_are_shortest_paths():
     assert "notes" in m.extras and "ceiling_height_m" not in m.extras  # nothing read it
 
 
-def test_shortest_path_tree_is_networkx_dijkstra_ties_included():
-    # the table is computed without networkx (not imported at start-up); on random graphs
-    # whose weights tie often, every next hop is the one networkx's Dijkstra picks
-    from ceilnav.routemap._checks import _shortest_path_tree
-
-    rng = np.random.default_rng(11)
-    ties = 0
-    for _ in range(300):
-        n = int(rng.integers(2, 14))
-        nodes = [str(s) for s in rng.permutation(36)[:n]]
-        adj = {s: {} for s in nodes}
-        g = nx.Graph()
-        g.add_nodes_from(nodes)
-        for a, b in itertools.combinations(nodes, 2):
-            if rng.random() < 0.35:
-                w = float(rng.choice([1.0, 1.5, 2.0, 0.1 + 0.2, 0.5]))
-                adj[a][b] = adj[b][a] = w
-                g.add_edge(a, b, weight=w)
-        for root in nodes:
-            paths = nx.single_source_dijkstra_path(g, root, weight="weight")
-            expected = {cur: path[-2] for cur, path in paths.items() if cur != root}
-            assert _shortest_path_tree(adj, root) == expected
-            lengths = nx.single_source_dijkstra_path_length(g, root, weight="weight")
-            for cur in expected:
-                preds = [u for u in g[cur] if u in lengths
-                         and lengths[u] + g[cur][u]["weight"] == lengths[cur]]
-                ties += len(preds) > 1
-    assert ties > 100  # the sample really has equal-length alternatives
-
-
 def test_graph_is_the_links_weighted_by_distance():
     m = RouteMap.load(data_path("corridor_map.json"))
     g = m.graph()

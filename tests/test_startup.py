@@ -78,13 +78,15 @@ def test_lazy_names_of_openloop_and_landmarks_are_the_modules_own():
         landmarks.nope  # noqa: B018
 
 
-def test_a_map_without_routes_is_routed_without_networkx():
-    # the corridor map ships links only: its table is computed at load, still no networkx
+def test_only_a_map_without_routes_imports_networkx():
+    # the paper's map ships its table (Table 2): no networkx; the corridor map ships links
+    # only, so its table is computed at load by networkx's Dijkstra
     code = ("import sys\nfrom ceilnav.routemap import RouteMap, shipped_map_path\n"
+            "p = RouteMap.load(shipped_map_path('paper'))\n"
+            "assert p.routes_given and 'networkx' not in sys.modules, 'networkx imported'\n"
             "m = RouteMap.load(shipped_map_path('corridor'))\n"
             "assert not m.routes_given and m.path('B', 'G') == ['B', 'E', 'F', 'G']\n"
-            "assert 'networkx' not in sys.modules, 'networkx imported'\n"
-            "m.graph()\nassert 'networkx' in sys.modules\n")
+            "assert 'networkx' in sys.modules\n")
     subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True, timeout=600)
 
 

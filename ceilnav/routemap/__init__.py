@@ -25,7 +25,7 @@ File format (JSON)
   landmark origin, metres) and ``phi_deg`` (world angle of F -> B, Table 2(b)).
 - ``links`` (optional): pairs of neighbouring landmarks the robot may drive
   between in a straight line. With ``links`` and no ``routes``, the table is
-  computed: shortest paths by distance (Dijkstra), theta_g from the positions.
+  computed: shortest paths by distance (networkx), theta_g from the positions.
 - ``routes`` (optional): the rows of Table 2(a); ``theta_g_deg`` may be omitted
   (then computed from the positions). With ``routes`` and no ``links``, the
   links are the (current, next) pairs of the rows.

@@ -6,8 +6,6 @@ A mixin of :class:`ceilnav.routemap.RouteMap` (see its docstring for what is ref
 from __future__ import annotations
 
 import functools
-import heapq
-import itertools
 import math
 
 import numpy as np
@@ -31,34 +29,6 @@ def _leg_limits() -> dict:
         "pass_under_m": width_m / 2.0 - r,
         "heading": lambda leg_m: float(openloop.max_heading_error_rad(leg_m, card_radius=r)),
     }
-
-
-def _shortest_path_tree(adj: dict[str, dict[str, float]], root: str) -> dict[str, str]:
-    """Dijkstra from ``root`` over ``adj`` (``{node: {neighbour: weight}}``): the
-    predecessor of every node reached, i.e. its next hop toward ``root``.
-
-    The same tree as ``networkx.single_source_dijkstra_path(graph, root)`` on the
-    graph with the same adjacency order (ties go to the first predecessor found,
-    the heap breaks equal distances by push order), without importing networkx
-    at start-up; ``tests/test_routemap.py`` compares the two on random maps with ties.
-    """
-    dist: dict[str, float] = {}
-    seen = {root: 0.0}
-    pred: dict[str, str] = {}
-    count = itertools.count()
-    fringe = [(0.0, next(count), root)]
-    while fringe:
-        d_v, _, v = heapq.heappop(fringe)
-        if v in dist:
-            continue
-        dist[v] = d_v
-        for u, cost in adj[v].items():
-            d_u = d_v + cost
-            if u not in dist and (u not in seen or d_u < seen[u]):
-                seen[u] = d_u
-                heapq.heappush(fringe, (d_u, next(count), u))
-                pred[u] = v
-    return pred
 
 
 class _MapChecks:
@@ -117,10 +87,17 @@ class _MapChecks:
 
     def _compute_routes(self) -> list[RouteRow]:
         rows = []
+        # networkx only here: a map that ships its route table (the paper's, Table 2) loads
+        # without it, and its import is ~0.15 s of a mission's start-up
+        import networkx as nx
+
+        graph = self.graph()
         nxt: dict[str, dict[str, str]] = {s: {} for s in self._landmarks}
         for target in self._landmarks:
-            for cur, hop in _shortest_path_tree(self._adj, target).items():
-                nxt[cur][target] = hop
+            paths = nx.single_source_dijkstra_path(graph, target, weight="weight")
+            for cur, path in paths.items():
+                if cur != target:
+                    nxt[cur][target] = path[-2]
         for cur in sorted(self._landmarks, key=_symbol_order):
             by_next: dict[str, list[str]] = {}
             for target, hop in nxt[cur].items():
