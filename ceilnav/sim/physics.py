@@ -133,6 +133,21 @@ class OmniBody(OmniSubstep):
         p = self.body.position
         return np.array([p.x, p.y, self.body.angle])
 
+    def angle_rad(self) -> float:
+        """The body's (unwrapped) heading, read without building a pymunk ``Vec2d``."""
+        cb = self._cb
+        return float(self.body.angle) if cb is None else _GET_ANGLE(cb)
+
+    def pose_tuple(self) -> tuple[float, float, float]:
+        """:attr:`pose_world` as a tuple of floats, read through Chipmunk's accessors."""
+        cb = self._cb
+        if cb is None:
+            b = self.body
+            p = b.position
+            return (float(p.x), float(p.y), float(b.angle))
+        p = _GET_POS(cb)
+        return (p.x, p.y, _GET_ANGLE(cb))
+
     @property
     def velocity_robot(self) -> np.ndarray:
         """(xdot_r, ydot_r, thetadot) of the robot frame origin, in the robot frame (eq. 5)."""
@@ -365,9 +380,7 @@ class PhysicsSimulator(SteppedSimulator):
 
     # -- SteppedSimulator hooks ------------------------------------------------------------
     def _body_pose(self) -> tuple[float, float, float]:
-        b = self._omni.body
-        p = b.position
-        return (float(p.x), float(p.y), float(b.angle))
+        return self._omni.pose_tuple()
 
     def _record(self, frame_index: int) -> None:
         super()._record(frame_index)
@@ -388,6 +401,14 @@ class PhysicsSimulator(SteppedSimulator):
 
     def _advance_body(self, segment: DriveSegment, local_cycle: int) -> None:
         """Substeps on the fixed grid of the motor clock up to ``local_cycle`` cycles in."""
+        self._substeps(segment, local_cycle, ())
+
+    def _substeps(self, segment: DriveSegment, local_cycle: int, marks) -> list[float]:
+        """:meth:`_advance_body`, and the body's heading at each of ``marks`` on the way.
+
+        ``marks``: increasing local cycles after the body's, each a point of
+        the substep grid or ``local_cycle`` (where a substep ends anyway).
+        """
         f_in = self._drive.f_in_hz
         ticks = self._ticks
         start = segment.start_cycle
@@ -399,47 +420,70 @@ class PhysicsSimulator(SteppedSimulator):
         advance = omni._advance
         cmd = omni._cmd_list          # the dynamics follow the progress, not the whole pulses
         local = self._local
+        angles: list[float] = []
+        n_marks, k = len(marks), 0
+        mark = marks[0] if n_marks else -1
         while local < local_cycle:
             end_local = min(((start + local) // ticks + 1) * ticks - start, local_cycle)
             u = progress(end_local) if end_local < n else 1.0
             advance(cmd, [a0 + u * t0, a1 + u * t1, a2 + u * t2], (end_local - local) / f_in)
             local = end_local
+            if local == mark:
+                angles.append(omni.angle_rad())
+                k += 1
+                mark = marks[k] if k < n_marks else -1
         if local == n:
             omni._cmd_list, omni._count_source = [a0 + t0, a1 + t1, a2 + t2], None
         elif local == local_cycle:    # the whole-pulse count here, worked out if it is read
             omni._count_source = functools.partial(_count_after, segment, local)
         self._local = local
-
+        if k != n_marks:
+            raise RuntimeError(f"substep marks {marks!r} are not on the grid up to {local_cycle}")
+        return angles
 
     def _sample_gyro(self, segment: DriveSegment, upto_cycle: int) -> None:
         """Sample the gyro up to ``upto_cycle`` without cutting the substep grid.
 
-        The body advances on its fixed grid (to the grid point at or after each
-        sample instant, never past ``upto_cycle``, which is a cut anyway) and the
-        heading at the instant is interpolated linearly between the substep's
-        ends: within one ~2 ms substep of constant forces the heading is
-        quadratic in time and the interpolation's error (below 1e-9 rad at the
-        paper's accelerations) is far under the gyro's noise. Cutting the grid at
-        every 100 Hz sample instead would add a fifth more substeps and make the
-        integration step depend on the sensor.
+        The body advances on its fixed grid to the grid point at or after each
+        sample instant (never past ``upto_cycle``, which is a cut anyway), in
+        one pass, noting its heading there; the heading at a sample instant is
+        interpolated linearly between the body's headings where it stopped
+        before and after the instant. Within those ~10 ms the heading is
+        smooth and the interpolation's error is far under the gyro's noise;
+        at the frames, where every reading is summed, it is exact. Cutting the
+        grid at every 100 Hz sample instead would add a fifth more substeps and
+        make the integration step depend on the sensor.
         """
         g = self._gyro
         if g is None:
             return
+        cycles = g.cycles_until(upto_cycle)
+        if not cycles:
+            return
         start, ticks = segment.start_cycle, self._ticks
         end_local = upto_cycle - start
-        c0 = th0 = None               # the body before its last advance, in this segment
-        while (c := g.next_cycle()) <= upto_cycle:
+        here = self._local
+        stops = []                    # where the body stops: the grid point after a sample
+        for c in cycles:
+            if c - start > here:
+                here = min(-(-c // ticks) * ticks - start, end_local)
+                stops.append(here)
+        c1, th1 = self._local, self._omni.angle_rad()
+        angles = self._substeps(segment, stops[-1], stops) if stops else []
+        c0 = th0 = None               # the body's stop before c1, in this call
+        headings = []
+        k = 0
+        for c in cycles:
             c_local = c - start
-            if c_local > self._local:
-                target = min(-(-c // ticks) * ticks - start, end_local)
-                c0, th0 = self._local, self._body_pose()[2]
-                self._advance_body(segment, target)
-            th1 = self._body_pose()[2]
-            if c_local == self._local or c0 is None:
-                g.sample(c, th1)
-            else:                     # c0 <= c_local < self._local: between the two
-                g.sample(c, th0 + (th1 - th0) * (c_local - c0) / (self._local - c0))
+            if c_local > c1:
+                c0, th0 = c1, th1
+                c1, th1 = stops[k], angles[k]
+                k += 1
+            if c_local == c1 or c0 is None:
+                headings.append(th1)
+            else:                     # c0 <= c_local < c1: between the two
+                headings.append(th0 + (th1 - th0) * (c_local - c0) / (c1 - c0))
+        g.sample_many(cycles, headings)
 
 
 def _count_after(segment: DriveSegment, local_cycle: int) -> list[int]:

@@ -196,10 +196,14 @@ class GyroSampler:
         self._rng = rng
         self._f_in = float(f_in_hz)
         self._j = 1
+        self._next = self._cycle_of(1)
         self._prev_cycle = 0
         self._prev_heading: float | None = None
         self._bias = float(gyro.bias_rad_s)
-        self._buf: list[tuple[float, float, float]] = []
+        # the samples since the last flush: rate (rad/s), interval (s), end time (s)
+        self._meas: list[float] = []
+        self._dts: list[float] = []
+        self._ts: list[float] = []
 
     @property
     def bias_rad_s(self) -> float:
@@ -210,9 +214,22 @@ class GyroSampler:
         """Set the true heading at cycle 0 (the simulator's start pose)."""
         self._prev_heading = float(heading_rad)
 
+    def _cycle_of(self, j: int) -> int:
+        return int(math.floor(j * self._f_in / self.gyro.rate_hz))
+
     def next_cycle(self) -> int:
         """Motor cycle at which the next sample ends."""
-        return int(math.floor(self._j * self._f_in / self.gyro.rate_hz))
+        return self._next
+
+    def cycles_until(self, upto_cycle: int) -> list[int]:
+        """The motor cycles of the samples not yet taken that end at or before ``upto_cycle``."""
+        out = []
+        c, j = self._next, self._j
+        while c <= upto_cycle:
+            out.append(c)
+            j += 1
+            c = self._cycle_of(j)
+        return out
 
     def sample(self, cycle: int, heading_rad: float) -> None:
         """Take the sample ending at ``cycle`` given the true (unwrapped) heading there.
@@ -221,23 +238,43 @@ class GyroSampler:
         mean true rate over the interval; the bias then walks by
         ``bias_walk * sqrt(dt) * N(0, 1)``.
         """
+        self.sample_many((cycle,), (heading_rad,))
+
+    def sample_many(self, cycles, headings_rad) -> None:
+        """:meth:`sample` for each of ``cycles`` (the next ones, in order) and its true heading.
+
+        One draw from the stream for all of them (white noise and bias walk of
+        each sample in turn: the same numbers as one :meth:`sample` at a time).
+        """
+        n = len(cycles)
+        if n == 0:
+            return
         g = self.gyro
-        dt = (cycle - self._prev_cycle) / self._f_in
-        rate = (heading_rad - self._prev_heading) / dt
-        n_white, n_walk = self._rng.standard_normal(2)
-        meas = rate + self._bias + g.noise_density_rad_s_rthz / math.sqrt(dt) * n_white
-        self._buf.append((meas, dt, cycle / self._f_in))
-        self._bias += g.bias_walk_rad_s_rts * math.sqrt(dt) * n_walk
-        self._prev_cycle = cycle
-        self._prev_heading = float(heading_rad)
-        self._j += 1
+        f_in = self._f_in
+        density, walk = g.noise_density_rad_s_rthz, g.bias_walk_rad_s_rts
+        draws = self._rng.standard_normal(2 * n).tolist()
+        meas, dts, ts = self._meas, self._dts, self._ts
+        prev_c, prev_h, bias = self._prev_cycle, self._prev_heading, self._bias
+        for k in range(n):
+            cycle, heading = cycles[k], float(headings_rad[k])
+            dt = (cycle - prev_c) / f_in
+            root = math.sqrt(dt)
+            meas.append((heading - prev_h) / dt + bias + density / root * draws[2 * k])
+            dts.append(dt)
+            ts.append(cycle / f_in)
+            bias += walk * root * draws[2 * k + 1]
+            prev_c, prev_h = cycle, heading
+        self._prev_cycle, self._prev_heading, self._bias = prev_c, prev_h, bias
+        self._j += n
+        self._next = self._cycle_of(self._j)
 
     def flush(self) -> dict[str, np.ndarray]:
         """The samples since the last flush, as frame readings; empties the buffer."""
-        buf, self._buf = self._buf, []
-        arr = np.array(buf, dtype=float).reshape(-1, 3)
-        return {"gyro_rad_s": arr[:, 0].copy(), "gyro_dt_s": arr[:, 1].copy(),
-                "gyro_t_s": arr[:, 2].copy()}
+        out = {"gyro_rad_s": np.array(self._meas, dtype=float),
+               "gyro_dt_s": np.array(self._dts, dtype=float),
+               "gyro_t_s": np.array(self._ts, dtype=float)}
+        self._meas, self._dts, self._ts = [], [], []
+        return out
 
 
 class CompassSampler:
