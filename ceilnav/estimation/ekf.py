@@ -258,43 +258,54 @@ class EkfEstimator:
         return self.pose
 
     def _propagate(self, dw: list[float], readings) -> None:
+        """Eqs. (3) and (5) with their Jacobians; process noise from wheel travel (and gyro).
+
+        The covariance step is ``F P F^T + G diag(sd^2) G^T`` (+ the gyro's
+        terms), each product as numpy computes it (``G diag(v)`` as ``G * v``,
+        which is the same numbers); the rest in plain floats.
+        """
         kf, n, ep = self._kf, self._n, self.ekf
         x = kf.x
-        xi = list(wheel_twist(dw, self._fwd))
         gyro_w = readings.get("gyro_rad_s") if self.gyro is not None else None
         use_gyro = gyro_w is not None and len(gyro_w) > 0
         prev, self._dw_prev = self._dw_prev, tuple(dw)
         if not use_gyro and not any(dw):
             return
-        sd = np.array([ep.wheel_noise_frac * abs(d) + (ep.wheel_noise_floor_rad if d else 0.0)
-                       for d in dw])
-        if ep.start_stop_slip_rad:
-            for i in range(3):
-                if abs(dw[i] - prev[i]) > 0.25 * max(abs(dw[i]), abs(prev[i])):
-                    sd[i] = math.hypot(sd[i], ep.start_stop_slip_rad)
+        xi = list(wheel_twist(dw, self._fwd))
+        frac, floor, slip = ep.wheel_noise_frac, ep.wheel_noise_floor_rad, ep.start_stop_slip_rad
+        var = []
+        for d, p in zip(dw, prev, strict=True):
+            sd = frac * abs(d) + (floor if d else 0.0)
+            if slip and abs(d - p) > 0.25 * max(abs(d), abs(p)):
+                sd = math.hypot(sd, slip)
+            var.append(sd * sd)
         T = 0.0
         if use_gyro:
             dt = np.asarray(readings["gyro_dt_s"], dtype=float)
-            T = float(np.sum(dt))
+            T = float(dt.sum())
             b = float(x[3]) if self._bias else 0.0
-            xi[2] = float(np.sum(np.asarray(gyro_w, dtype=float) * dt)) - b * T
+            xi[2] = float((np.asarray(gyro_w, dtype=float) * dt).sum()) - b * T
         pose = (float(x[0]), float(x[1]), float(x[2]))
         f_x, f_xi = motion_jacobians(pose, xi)
         new = motion_model(pose, xi)
         rows = 2 if use_gyro else 3  # with a gyro the wheels give the translation only
         g = f_xi[:, :rows] @ self._m[:rows, :]
         q = np.zeros((n, n))
-        q[:3, :3] = g @ np.diag(sd ** 2) @ g.T
-        f = np.eye(n)
+        q[:3, :3] = (g * var) @ g.T
+        f = np.zeros((n, n))
         f[:3, :3] = f_x
+        if n == 4:
+            f[3, 3] = 1.0
         if use_gyro:
             col = f_xi[:, 2]
             q[:3, :3] += np.outer(col, col) * self.gyro.noise_density_rad_s_rthz ** 2 * T
             if self._bias:
                 f[:3, 3] = -T * col
                 q[3, 3] = self.gyro.bias_walk_rad_s_rts ** 2 * T
-        x_new = np.array(x, dtype=float)
+        x_new = np.empty(n)
         x_new[:3] = new
+        if n == 4:
+            x_new[3] = x[3]
         kf.x = x_new
         kf.P = f @ kf.P @ f.T + q
 
@@ -352,7 +363,8 @@ class EkfEstimator:
             if not bool(getattr(obs, "complete", True)):
                 continue
             z = _z_fb(obs)
-            scored = sorted((self._innovation(z, lm)[0], i) for i, lm in enumerate(lms))
+            tried = [self._innovation(z, lm) for lm in lms]
+            scored = sorted((t[0], i) for i, t in enumerate(tried))
             inside = [(d2, i) for d2, i in scored if d2 <= self._gate4]
             if not inside:
                 rec = UpdateRecord(self._t, "landmark", None, scored[0][0] if scored else math.nan,
@@ -366,7 +378,7 @@ class EkfEstimator:
                     rec = UpdateRecord(self._t, "landmark", sym, inside[0][0], 4, False,
                                        "already used")
                 else:
-                    rec = self._landmark_update(z, lm, sym, log=False)
+                    rec = self._landmark_update(z, lm, sym, log=False, tried=tried[inside[0][1]])
             self.updates.append(rec)
             out.append(rec)
         return out
@@ -392,7 +404,10 @@ class EkfEstimator:
 
     def _H_fb(self, x, lm) -> np.ndarray:
         """:func:`ceilnav.measurement.fb_robot_jacobian`, padded for the bias state."""
-        z = self._h_fb(x, lm)
+        return self._jacobian(x, self._h_fb(x, lm))
+
+    def _jacobian(self, x, z) -> np.ndarray:
+        """:meth:`_H_fb` given the predicted F, B ``z`` at ``x``."""
         c, s = math.cos(float(x[2])), math.sin(float(x[2]))
         h = np.zeros((4, self._n))
         h[0, :3] = (-c, -s, z[1])
@@ -401,18 +416,24 @@ class EkfEstimator:
         h[3, :3] = (s, -c, -z[2])
         return h
 
-    def _innovation(self, z, lm) -> tuple[float, np.ndarray]:
-        x, P = self._kf.x, self._kf.P
-        h = self._H_fb(x, lm)
-        y = z - self._h_fb(x, lm)
-        s = h @ P @ h.T + self._r_fb
-        return float(y @ np.linalg.solve(s, y)), y
+    def _innovation(self, z, lm) -> tuple[float, np.ndarray, np.ndarray]:
+        """``(d2, H, h)`` of card ``lm`` at the current state.
 
-    def _landmark_update(self, z, lm, sym: str, log: bool = True) -> UpdateRecord:
-        d2, _ = self._innovation(z, lm)
+        The innovation's Mahalanobis distance squared, the Jacobian and the predicted F, B.
+        """
+        x, P = self._kf.x, self._kf.P
+        zp = self._h_fb(x, lm)
+        h = self._jacobian(x, zp)
+        y = z - zp
+        s = h @ P @ h.T + self._r_fb
+        return float(y @ np.linalg.solve(s, y)), h, zp
+
+    def _landmark_update(self, z, lm, sym: str, log: bool = True, tried=None) -> UpdateRecord:
+        """The gated update from card ``lm``; ``tried``: its :meth:`_innovation`, if known."""
+        d2, h, zp = tried if tried is not None else self._innovation(z, lm)
         ok = d2 <= self._gate4
-        if ok:
-            self._kf.update(z, self._H_fb, self._h_fb, R=self._r_fb, args=(lm,), hx_args=(lm,))
+        if ok:   # H and h(x) at the state they were worked out at (filterpy asks for both)
+            self._kf.update(z, lambda _x: h, lambda _x: zp, R=self._r_fb)
             self._used.add(sym)
         rec = UpdateRecord(self._t, "landmark", sym, d2, 4, ok, "accepted" if ok else "gated")
         if log:
