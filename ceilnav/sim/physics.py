@@ -417,8 +417,10 @@ class PhysicsSimulator(SteppedSimulator):
         n = segment.cycles
         progress = segment.progress
         omni = self._omni
-        advance = omni._advance
         cmd = omni._cmd_list          # the dynamics follow the progress, not the whole pulses
+        # OmniBody._advance, inlined below for the common case (Chipmunk's accessors, no zones)
+        cb, cs, forces = omni._cb, omni._cs, omni.forces
+        inline = cb is not None and not omni._has_zones
         local = self._local
         angles: list[float] = []
         n_marks, k = len(marks), 0
@@ -426,7 +428,18 @@ class PhysicsSimulator(SteppedSimulator):
         while local < local_cycle:
             end_local = min(((start + local) // ticks + 1) * ticks - start, local_cycle)
             u = progress(end_local) if end_local < n else 1.0
-            advance(cmd, [a0 + u * t0, a1 + u * t1, a2 + u * t2], (end_local - local) / f_in)
+            pos = [a0 + u * t0, a1 + u * t1, a2 + u * t2]
+            dt_s = (end_local - local) / f_in
+            if inline:
+                vel = _GET_VEL(cb)
+                fx, fy, tq = forces(_GET_ANGLE(cb), vel.x, vel.y, _GET_ANGVEL(cb), 0.0, 0.0,
+                                    cmd, pos, dt_s)
+                _SET_FORCE_CP(cb, (fx, fy))
+                _SET_TORQUE_CP(cb, tq)
+                _SPACE_STEP(cs, dt_s)
+                omni.time_s += dt_s
+            else:
+                omni._advance(cmd, pos, dt_s)
             local = end_local
             if local == mark:
                 angles.append(omni.angle_rad())

@@ -177,9 +177,12 @@ class OmniSubstep:
         n0, n1, n2 = self._lost_list
         q = self._q_list
         w = self._w_list
+        key = (p0 - o0, p1 - o1, p2 - o2, dt_s)
+        motors = self._motor_cache.get(key)   # :meth:`_motor_constants`' cache, looked up here
+        if motors is None:
+            motors = self._motor_constants(*key)
         (tp0, ka0, dk0, de0, jl0, dt0, ov0), (tp1, ka1, dk1, de1, jl1, dt1, ov1), \
-            (tp2, ka2, dk2, de2, jl2, dt2, ov2) = self._motor_constants(
-                p0 - o0, p1 - o1, p2 - o2, dt_s)
+            (tp2, ka2, dk2, de2, jl2, dt2, ov2) = motors
         coul = self._coulomb * dt_s
         j = self._j
         # motors: the implicit spring step, saturated at the pull-out torque
@@ -239,7 +242,9 @@ class OmniSubstep:
         s0 = r0 * w0 - (d0x * vxs + d0y * vys + k0 * oms)
         s1 = r1 * w1 - (d1x * vxs + d1y * vys + k1 * oms)
         s2 = r2 * w2 - (d2x * vxs + d2y * vys + k2 * oms)
-        a_inv, a = self._traction_inverse((j0, j1, j2))
+        j_eff = (j0, j1, j2)
+        hit = self._a_inv.get(j_eff)           # :meth:`_traction_inverse`' cache, looked up here
+        a_inv, a = hit if hit is not None else self._traction_inverse(j_eff)
         (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = a_inv
         l0 = i00 * s0 + i01 * s1 + i02 * s2
         l1 = i10 * s0 + i11 * s1 + i12 * s2
@@ -267,12 +272,21 @@ class OmniSubstep:
         slip[2] += (ds if ds > 0.0 else -ds) * dt_s
         # pole slips
         lost = self._lost_list
-        for i, pi, qi in ((0, p0, q0), (1, p1, q1), (2, p2, q2)):
-            lag = pi - lost[i] - qi * steps
-            if lag > 2.0:
-                lost[i] += 4 * math.ceil((lag - 2.0) / 4.0)
-            elif lag < -2.0:
-                lost[i] -= 4 * math.ceil((-lag - 2.0) / 4.0)
+        lag = p0 - n0 - q0 * steps
+        if lag > 2.0:
+            lost[0] += 4 * math.ceil((lag - 2.0) / 4.0)
+        elif lag < -2.0:
+            lost[0] -= 4 * math.ceil((-lag - 2.0) / 4.0)
+        lag = p1 - n1 - q1 * steps
+        if lag > 2.0:
+            lost[1] += 4 * math.ceil((lag - 2.0) / 4.0)
+        elif lag < -2.0:
+            lost[1] -= 4 * math.ceil((-lag - 2.0) / 4.0)
+        lag = p2 - n2 - q2 * steps
+        if lag > 2.0:
+            lost[2] += 4 * math.ceil((lag - 2.0) / 4.0)
+        elif lag < -2.0:
+            lost[2] -= 4 * math.ceil((-lag - 2.0) / 4.0)
         self._cmd_list = cmd_new
         self._pos_cmd = pos_new
         self._acc_robot = (fx / m, fy / m)
