@@ -8,11 +8,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..frames import angle_residual, wrap_angle
+from ..frames import angle_residual, exp_twist, wrap_angle
 from ..kinematics import forward_matrix
 from ..measurement import fb_robot_jacobian, pose_from_landmark
 from ..robot import RobotParams
-from .base import check_sensors_given, motion_jacobians, motion_model, wheel_twist
+from .base import check_sensors_given, motion_model, wheel_twist
 
 __all__ = ["EkfParams", "EkfEstimator", "UpdateRecord", "chi2_gate"]
 
@@ -260,9 +260,11 @@ class EkfEstimator:
     def _propagate(self, dw: list[float], readings) -> None:
         """Eqs. (3) and (5) with their Jacobians; process noise from wheel travel (and gyro).
 
-        The covariance step is ``F P F^T + G diag(sd^2) G^T`` (+ the gyro's
-        terms), each product as numpy computes it (``G diag(v)`` as ``G * v``,
-        which is the same numbers); the rest in plain floats.
+        ``P <- F P F^T + G diag(sd^2) G^T`` (+ the gyro's white noise along the
+        heading column and its bias walk), with ``F`` and ``G`` those of
+        :func:`motion_jacobians`. Plain floats: ``F`` is the identity but for
+        its heading (and bias) column, so the product takes a few dozen
+        multiplications (numpy's 4 x 4 products cost more in calls than in arithmetic).
         """
         kf, n, ep = self._kf, self._n, self.ekf
         x = kf.x
@@ -271,7 +273,7 @@ class EkfEstimator:
         prev, self._dw_prev = self._dw_prev, tuple(dw)
         if not use_gyro and not any(dw):
             return
-        xi = list(wheel_twist(dw, self._fwd))
+        a, b, w = wheel_twist(dw, self._fwd)
         frac, floor, slip = ep.wheel_noise_frac, ep.wheel_noise_floor_rad, ep.start_stop_slip_rad
         var = []
         for d, p in zip(dw, prev, strict=True):
@@ -283,31 +285,85 @@ class EkfEstimator:
         if use_gyro:
             dt = np.asarray(readings["gyro_dt_s"], dtype=float)
             T = float(dt.sum())
-            b = float(x[3]) if self._bias else 0.0
-            xi[2] = float((np.asarray(gyro_w, dtype=float) * dt).sum()) - b * T
-        pose = (float(x[0]), float(x[1]), float(x[2]))
-        f_x, f_xi = motion_jacobians(pose, xi)
-        new = motion_model(pose, xi)
-        rows = 2 if use_gyro else 3  # with a gyro the wheels give the translation only
-        g = f_xi[:, :rows] @ self._m[:rows, :]
-        q = np.zeros((n, n))
-        q[:3, :3] = (g * var) @ g.T
-        f = np.zeros((n, n))
-        f[:3, :3] = f_x
-        if n == 4:
-            f[3, 3] = 1.0
+            bias = float(x[3]) if self._bias else 0.0
+            w = float((np.asarray(gyro_w, dtype=float) * dt).sum()) - bias * T
+        x0, y0, th = float(x[0]), float(x[1]), float(x[2])
+        new = motion_model((x0, y0, th), (a, b, w))
+        # motion_jacobians in floats: F_x's heading column (fa, fb) and F_xi = R(theta) J(xi)
+        dx, dy, _ = exp_twist(a, b, w)
+        c, s = math.cos(th), math.sin(th)
+        fa, fb = -s * dx - c * dy, c * dx - s * dy
+        if abs(w) < 1e-4:  # series of sin(w)/w, (1 - cos w)/w and their derivatives
+            sc, cc = 1.0 - w * w / 6.0, 0.5 * w - w ** 3 / 24.0
+            dsc, dcc = -w / 3.0, 0.5 - w * w / 8.0
+        else:
+            sw, cw = math.sin(w), math.cos(w)
+            sc, cc = sw / w, (1.0 - cw) / w
+            dsc, dcc = (w * cw - sw) / (w * w), (w * sw - (1.0 - cw)) / (w * w)
+        j02, j12 = a * dsc - b * dcc, a * dcc + b * dsc
+        xi_rows = ((c * sc - s * cc, -c * cc - s * sc, c * j02 - s * j12),
+                   (s * sc + c * cc, -s * cc + c * sc, s * j02 + c * j12),
+                   (0.0, 0.0, 1.0))
+        (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = self._fwd
+        v0, v1, v2 = var
+        # G = F_xi[:, :rows] M[:rows] (with a gyro the wheels give the translation only)
+        # and Q = G diag(var) G^T, rows 0 and 1 (row 2 of F_xi is (0, 0, 1))
+        (r00, r01, r02), (r10, r11, r12) = xi_rows[0], xi_rows[1]
+        g00, g01, g02 = r00 * m00 + r01 * m10, r00 * m01 + r01 * m11, r00 * m02 + r01 * m12
+        g10, g11, g12 = r10 * m00 + r11 * m10, r10 * m01 + r11 * m11, r10 * m02 + r11 * m12
         if use_gyro:
-            col = f_xi[:, 2]
-            q[:3, :3] += np.outer(col, col) * self.gyro.noise_density_rad_s_rthz ** 2 * T
+            g20 = g21 = g22 = 0.0
+        else:
+            g00, g01, g02 = g00 + r02 * m20, g01 + r02 * m21, g02 + r02 * m22
+            g10, g11, g12 = g10 + r12 * m20, g11 + r12 * m21, g12 + r12 * m22
+            g20, g21, g22 = m20, m21, m22
+        a0, a1, a2 = g00 * v0, g01 * v1, g02 * v2
+        b0, b1, b2 = g10 * v0, g11 * v1, g12 * v2
+        c0, c1, c2 = g20 * v0, g21 * v1, g22 * v2
+        q00, q01, q02 = a0 * g00 + a1 * g01 + a2 * g02, a0 * g10 + a1 * g11 + a2 * g12, \
+            a0 * g20 + a1 * g21 + a2 * g22
+        q11, q12 = b0 * g10 + b1 * g11 + b2 * g12, b0 * g20 + b1 * g21 + b2 * g22
+        q22 = c0 * g20 + c1 * g21 + c2 * g22
+        e0, e1 = r02, r12                            # F_xi's heading column (e0, e1, 1)
+        u0 = u1 = u2 = 0.0                           # F's bias column: -T (e0, e1, 1)
+        if use_gyro:
+            k = self.gyro.noise_density_rad_s_rthz ** 2 * T
+            q00, q01, q02 = q00 + e0 * e0 * k, q01 + e0 * e1 * k, q02 + e0 * k
+            q11, q12, q22 = q11 + e1 * e1 * k, q12 + e1 * k, q22 + k
             if self._bias:
-                f[:3, 3] = -T * col
-                q[3, 3] = self.gyro.bias_walk_rad_s_rts ** 2 * T
-        x_new = np.empty(n)
-        x_new[:3] = new
+                u0, u1, u2 = -T * e0, -T * e1, -T
+        p = kf.P.tolist()
         if n == 4:
-            x_new[3] = x[3]
+            (p00, p01, p02, p03), (_, p11, p12, p13), (p20, p21, p22, p23), \
+                (p30, p31, p32, p33) = p
+            # F P, then (F P) F^T; F = [[1, 0, fa, u0], [0, 1, fb, u1], [0, 0, 1, u2], [0, 0, 0, 1]]
+            f00, f01, f02, f03 = (p00 + fa * p20 + u0 * p30, p01 + fa * p21 + u0 * p31,
+                                  p02 + fa * p22 + u0 * p32, p03 + fa * p23 + u0 * p33)
+            f11, f12, f13 = (p11 + fb * p21 + u1 * p31, p12 + fb * p22 + u1 * p32,
+                             p13 + fb * p23 + u1 * p33)
+            f22, f23 = p22 + u2 * p32, p23 + u2 * p33           # (the lower triangle by symmetry)
+            s00 = f00 + fa * f02 + u0 * f03 + q00
+            s01 = f01 + fb * f02 + u1 * f03 + q01
+            s02 = f02 + u2 * f03 + q02
+            s11 = f11 + fb * f12 + u1 * f13 + q11
+            s12 = f12 + u2 * f13 + q12
+            s22 = f22 + u2 * f23 + q22
+            s03, s13, s23 = f03, f13, f23
+            s33 = p33 + (self.gyro.bias_walk_rad_s_rts ** 2 * T if use_gyro else 0.0)
+            out = [[s00, s01, s02, s03], [s01, s11, s12, s13], [s02, s12, s22, s23],
+                   [s03, s13, s23, s33]]
+            x_new = np.array([*new, float(x[3])])
+        else:
+            (p00, p01, p02), (_, p11, p12), (p20, p21, p22) = p
+            f00, f01, f02 = p00 + fa * p20, p01 + fa * p21, p02 + fa * p22
+            f11, f12 = p11 + fb * p21, p12 + fb * p22
+            s00 = f00 + fa * f02 + q00
+            s01 = f01 + fb * f02 + q01
+            s11 = f11 + fb * f12 + q11
+            out = [[s00, s01, f02 + q02], [s01, s11, f12 + q12], [f02 + q02, f12 + q12, p22 + q22]]
+            x_new = np.array(new)
         kf.x = x_new
-        kf.P = f @ kf.P @ f.T + q
+        kf.P = np.array(out)
 
     def correct(self, observation, landmark) -> np.ndarray:
         """Update from a named card (F, B at its map pose), gated; the first card localises.
