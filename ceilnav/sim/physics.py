@@ -425,8 +425,11 @@ class PhysicsSimulator(SteppedSimulator):
         angles: list[float] = []
         n_marks, k = len(marks), 0
         mark = marks[0] if n_marks else -1
+        t_s = omni.time_s
         while local < local_cycle:
-            end_local = min(((start + local) // ticks + 1) * ticks - start, local_cycle)
+            end_local = ((start + local) // ticks + 1) * ticks - start
+            if end_local > local_cycle:
+                end_local = local_cycle
             u = progress(end_local) if end_local < n else 1.0
             pos = [a0 + u * t0, a1 + u * t1, a2 + u * t2]
             dt_s = (end_local - local) / f_in
@@ -437,14 +440,16 @@ class PhysicsSimulator(SteppedSimulator):
                 _SET_FORCE_CP(cb, (fx, fy))
                 _SET_TORQUE_CP(cb, tq)
                 _SPACE_STEP(cs, dt_s)
-                omni.time_s += dt_s
+                t_s += dt_s
             else:
                 omni._advance(cmd, pos, dt_s)
+                t_s = omni.time_s
             local = end_local
             if local == mark:
-                angles.append(omni.angle_rad())
+                angles.append(_GET_ANGLE(cb) if inline else omni.angle_rad())
                 k += 1
                 mark = marks[k] if k < n_marks else -1
+        omni.time_s = t_s
         if local == n:
             omni._cmd_list, omni._count_source = [a0 + t0, a1 + t1, a2 + t2], None
         elif local == local_cycle:    # the whole-pulse count here, worked out if it is read
