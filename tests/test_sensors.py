@@ -271,3 +271,32 @@ def test_mission_builds_its_compass_from_the_map(tmp_path):
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert res.stderr.strip().splitlines() == [
         f"ceilnav mission: error: {bad}: floor.magnetic[0].radius_m must be in (0, 1000], got -1"]
+
+
+def test_a_batch_of_gyro_samples_is_the_samples_one_at_a_time():
+    """``sample_many`` draws the same stream as ``sample`` one by one: the same readings."""
+    gyro, f_in = Gyro(), 15744.0
+    one, many = (gyro.sampler(np.random.default_rng(9), f_in) for _ in range(2))
+    for s in (one, many):
+        s.start(0.2)
+    heading = lambda c: 0.2 + 0.3 * c / f_in + 0.05 * math.sin(c / 900.0)  # noqa: E731
+    for upto in (10, 157, 158, 3000, 3001, 9999):
+        cycles = many.cycles_until(upto)
+        while one.next_cycle() <= upto:
+            c = one.next_cycle()
+            one.sample(c, heading(c))
+        many.sample_many(cycles, [heading(c) for c in cycles])
+        assert many.next_cycle() == one.next_cycle() > upto
+        a, b = one.flush(), many.flush()
+        assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+        assert one.bias_rad_s == many.bias_rad_s
+    # the instants are the sample grid floor(j f_in / rate), none skipped or repeated
+    s = gyro.sampler(np.random.default_rng(0), f_in)
+    s.start(0.0)
+    got = []
+    for upto in range(0, 2000, 37):
+        c = s.cycles_until(upto)
+        s.sample_many(c, [0.0] * len(c))
+        got += c
+    assert got == [math.floor(j * f_in / gyro.rate_hz) for j in range(1, len(got) + 1)]
+    assert got[-1] <= 1999 < math.floor((len(got) + 1) * f_in / gyro.rate_hz)

@@ -524,9 +524,12 @@ class SteppedSimulator:
         g = self._gyro
         if g is None:
             return
-        while (c := g.next_cycle()) <= upto_cycle:
+        cycles = g.cycles_until(upto_cycle)
+        headings = []
+        for c in cycles:
             self._advance_body(segment, c - segment.start_cycle)
-            g.sample(c, self._body_pose()[2])
+            headings.append(self._body_pose()[2])
+        g.sample_many(cycles, headings)
 
     # -- internals -------------------------------------------------------------------
     def _prof(self, profile) -> MotionProfile:
