@@ -20,7 +20,7 @@ and fill :attr:`ceilnav.sim.Frame.readings`:
     wrapped to [-pi, pi).
 
 The simulator feeds the samplers the *true* heading at the sample instants
-(:meth:`GyroSampler.sample`) and the true pose at a frame
+(:meth:`GyroSampler.sample_many`) and the true pose at a frame
 (:meth:`CompassSampler.read`); guidance sees only the readings.
 
 Default values (typical of a consumer 6-axis MEMS IMU, not one part's guarantee)
@@ -185,10 +185,11 @@ class GyroSampler:
     """The running state of a :class:`Gyro`: its sample grid, the bias, the buffer of samples.
 
     Sample j ends at motor cycle ``floor(j f_in / rate_hz)``. The simulator
-    calls :meth:`next_cycle` to know the instant, then :meth:`sample` with the
-    true heading there (the kinematic simulator stops its body there; the
-    physics sandbox interpolates within its fixed substep, so a gyro does not
-    change how the body is integrated).
+    asks :meth:`cycles_until` a frame (or a segment's end) for the instants,
+    then gives :meth:`sample_many` the true heading at each (the kinematic
+    simulator stops its body there; the physics sandbox interpolates within
+    its fixed substep, so a gyro does not change how the body is integrated).
+    :meth:`next_cycle` and :meth:`sample` do the same one sample at a time.
     """
 
     def __init__(self, gyro: Gyro, rng: np.random.Generator, f_in_hz: float) -> None:
