@@ -226,10 +226,11 @@ class GyroSampler:
         """The motor cycles of the samples not yet taken that end at or before ``upto_cycle``."""
         out = []
         c, j = self._next, self._j
+        f_in, rate = self._f_in, self.gyro.rate_hz
         while c <= upto_cycle:
             out.append(c)
             j += 1
-            c = self._cycle_of(j)
+            c = int(math.floor(j * f_in / rate))     # :meth:`_cycle_of`
         return out
 
     def sample(self, cycle: int, heading_rad: float) -> None:

@@ -158,6 +158,11 @@ class OmniSubstep:
         # the plain case's per-wheel products, computed as the general case computes them
         self._neg_roller_load = [-base.roller_mu * load for load in self._static_list]
         self._mu_load = [base.mu * load for load in self._static_list]
+        #: what :meth:`_forces_plain` reads of the above, in one tuple (per wheel: direction,
+        #: normal, moment arms, radius, -roller_mu N, mu N)
+        self._plain_consts = (self._mass, self._s, self._j, self._inertia, *(
+            (*self._wheel_consts[i][:6], self._wheel_consts[i][8], self._neg_roller_load[i],
+             self._mu_load[i]) for i in range(3)))
 
     def commands(self, commanded_steps, command_steps) -> tuple[list, list]:
         """``(cmd_new, pos_new)`` of :attr:`forces` from the arguments of ``OmniBody.step``."""
@@ -171,7 +176,9 @@ class OmniSubstep:
         """:meth:`_forces_general` for powered motors on one plain floor, unrolled."""
         c, s = math.cos(th), math.sin(th)
         vx, vy = c * vwx + s * vwy, -s * vwx + c * vwy
-        m, steps = self._mass, self._s
+        m, steps, j, inertia, (d0x, d0y, n0x, n0y, k0, kn0, r0, rl0, mu0), \
+            (d1x, d1y, n1x, n1y, k1, kn1, r1, rl1, mu1), \
+            (d2x, d2y, n2x, n2y, k2, kn2, r2, rl2, mu2) = self._plain_consts
         p0, p1, p2 = pos_new
         o0, o1, o2 = self._pos_cmd
         n0, n1, n2 = self._lost_list
@@ -184,7 +191,6 @@ class OmniSubstep:
         (tp0, ka0, dk0, de0, jl0, dt0, ov0), (tp1, ka1, dk1, de1, jl1, dt1, ov1), \
             (tp2, ka2, dk2, de2, jl2, dt2, ov2) = motors
         coul = self._coulomb * dt_s
-        j = self._j
         # motors: the implicit spring step, saturated at the pull-out torque
         lag = p0 - n0 - q[0] * steps
         w0 = (w[0] + dk0 * lag) / de0
@@ -224,9 +230,6 @@ class OmniSubstep:
         dw = coul / j2
         w2 = w2 - dw if w2 > dw else (w2 + dw if w2 < -dw else 0.0)
         # rollers
-        (d0x, d0y, n0x, n0y, k0, kn0, _, _, r0), (d1x, d1y, n1x, n1y, k1, kn1, _, _, r1), \
-            (d2x, d2y, n2x, n2y, k2, kn2, _, _, r2) = self._wheel_consts
-        rl0, rl1, rl2 = self._neg_roller_load
         lat = (n0x * vx + n0y * vy + om * kn0) * 1e3
         f0 = rl0 * (1.0 if lat > 1.0 else (-1.0 if lat < -1.0 else lat))
         lat = (n1x * vx + n1y * vy + om * kn1) * 1e3
@@ -238,7 +241,7 @@ class OmniSubstep:
         tq = 0.0 + kn0 * f0 + kn1 * f1 + kn2 * f2
         # traction: the impulses that stop every rim slipping, clamped to mu N dt
         dt_m = dt_s / m
-        vxs, vys, oms = vx + fx * dt_m, vy + fy * dt_m, om + tq * dt_s / self._inertia
+        vxs, vys, oms = vx + fx * dt_m, vy + fy * dt_m, om + tq * dt_s / inertia
         s0 = r0 * w0 - (d0x * vxs + d0y * vys + k0 * oms)
         s1 = r1 * w1 - (d1x * vxs + d1y * vys + k1 * oms)
         s2 = r2 * w2 - (d2x * vxs + d2y * vys + k2 * oms)
@@ -249,7 +252,6 @@ class OmniSubstep:
         l0 = i00 * s0 + i01 * s1 + i02 * s2
         l1 = i10 * s0 + i11 * s1 + i12 * s2
         l2 = i20 * s0 + i21 * s1 + i22 * s2
-        mu0, mu1, mu2 = self._mu_load
         m0, m1, m2 = mu0 * dt_s, mu1 * dt_s, mu2 * dt_s
         if abs(l0) > m0 or abs(l1) > m1 or abs(l2) > m2:
             l0, l1, l2 = clamped_impulses((s0, s1, s2), (m0, m1, m2), (l0, l1, l2), a)
