@@ -1,6 +1,7 @@
 """The physics sandbox samples its gyro without cutting its fixed substep grid."""
 
 import numpy as np
+import pytest
 
 from ceilnav.sim.drive import SteppedSimulator
 from ceilnav.sim.physics import PhysicsSimulator
@@ -59,3 +60,32 @@ def test_the_grid_is_not_cut_by_the_gyro():
     for _ in range(2):
         plain.step_frame([0, 0, 0])
     np.testing.assert_array_equal(with_gyro.log.pose_world[-1], plain.log.pose_world[-1])
+
+
+
+class OwnStep(PhysicsSimulator):
+    """The body's own ``OmniBody._advance`` each substep (what floor zones take)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._omni._has_zones = True          # a plain floor: the forces ignore the position
+
+
+class PymunkAccessors(PhysicsSimulator):
+    """A pymunk without Chipmunk's raw accessors: every read through pymunk's properties."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._omni._cb = None
+
+
+@pytest.mark.parametrize("factory", [OwnStep, PymunkAccessors])
+def test_every_way_of_stepping_the_body_gives_the_same_run(factory):
+    fast, ff = _drive(PhysicsSimulator, Gyro())
+    slow, fs = _drive(factory, Gyro())
+    np.testing.assert_array_equal(fast.log.pose_world, slow.log.pose_world)
+    np.testing.assert_array_equal(fast.physics_log.slip_m, slow.physics_log.slip_m)
+    assert len(ff) == len(fs)
+    for a, b in zip(ff, fs, strict=True):
+        for key in ("gyro_rad_s", "gyro_dt_s", "gyro_t_s"):
+            np.testing.assert_array_equal(a.readings[key], b.readings[key])
