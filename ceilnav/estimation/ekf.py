@@ -262,7 +262,7 @@ class EkfEstimator:
 
         ``P <- F P F^T + G diag(sd^2) G^T`` (+ the gyro's white noise along the
         heading column and its bias walk), with ``F`` and ``G`` those of
-        :func:`motion_jacobians`. Plain floats: ``F`` is the identity but for
+        :func:`ceilnav.estimation.motion_jacobians`. Plain floats: ``F`` is the identity but for
         its heading (and bias) column, so the product takes a few dozen
         multiplications (numpy's 4 x 4 products cost more in calls than in arithmetic).
         """
