@@ -440,7 +440,7 @@ class OmniSubstep:
                 k1 = t_po * HALF_PI                       # N m per step of lag
                 hit.append((t_po, k1, dt_j * k1, 1.0 + k_steps_dt2 * k1 / j + visc_j,
                             j + k_steps_dt2 * k1, dt_j * t_po, 1.0 + visc_j))
-        if len(self._motor_cache) > 256:
+        if len(self._motor_cache) > 1024:
             self._motor_cache.clear()
         self._motor_cache[key] = hit
         return hit
@@ -456,7 +456,7 @@ class OmniSubstep:
             a = [row[:] for row in self._b_list]
             for i in range(3):
                 a[i][i] += self._radius_list[i] ** 2 / j_eff[i]
-            if len(self._a_inv) > 64:
+            if len(self._a_inv) > 1024:
                 self._a_inv.clear()
             hit = self._a_inv[j_eff] = (_inverse3(a), a)
         return hit
