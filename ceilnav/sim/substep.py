@@ -158,6 +158,11 @@ class OmniSubstep:
         # the plain case's per-wheel products, computed as the general case computes them
         self._neg_roller_load = [-base.roller_mu * load for load in self._static_list]
         self._mu_load = [base.mu * load for load in self._static_list]
+        #: what :meth:`_forces_plain` reads of the above, in one tuple (per wheel: direction,
+        #: normal, moment arms, radius, -roller_mu N, mu N)
+        self._plain_consts = (self._mass, self._s, self._j, self._inertia, *(
+            (*self._wheel_consts[i][:6], self._wheel_consts[i][8], self._neg_roller_load[i],
+             self._mu_load[i]) for i in range(3)))
 
     def commands(self, commanded_steps, command_steps) -> tuple[list, list]:
         """``(cmd_new, pos_new)`` of :attr:`forces` from the arguments of ``OmniBody.step``."""
@@ -171,17 +176,21 @@ class OmniSubstep:
         """:meth:`_forces_general` for powered motors on one plain floor, unrolled."""
         c, s = math.cos(th), math.sin(th)
         vx, vy = c * vwx + s * vwy, -s * vwx + c * vwy
-        m, steps = self._mass, self._s
+        m, steps, j, inertia, (d0x, d0y, n0x, n0y, k0, kn0, r0, rl0, mu0), \
+            (d1x, d1y, n1x, n1y, k1, kn1, r1, rl1, mu1), \
+            (d2x, d2y, n2x, n2y, k2, kn2, r2, rl2, mu2) = self._plain_consts
         p0, p1, p2 = pos_new
         o0, o1, o2 = self._pos_cmd
         n0, n1, n2 = self._lost_list
         q = self._q_list
         w = self._w_list
+        key = (p0 - o0, p1 - o1, p2 - o2, dt_s)
+        motors = self._motor_cache.get(key)   # :meth:`_motor_constants`' cache, looked up here
+        if motors is None:
+            motors = self._motor_constants(*key)
         (tp0, ka0, dk0, de0, jl0, dt0, ov0), (tp1, ka1, dk1, de1, jl1, dt1, ov1), \
-            (tp2, ka2, dk2, de2, jl2, dt2, ov2) = self._motor_constants(
-                p0 - o0, p1 - o1, p2 - o2, dt_s)
+            (tp2, ka2, dk2, de2, jl2, dt2, ov2) = motors
         coul = self._coulomb * dt_s
-        j = self._j
         # motors: the implicit spring step, saturated at the pull-out torque
         lag = p0 - n0 - q[0] * steps
         w0 = (w[0] + dk0 * lag) / de0
@@ -221,9 +230,6 @@ class OmniSubstep:
         dw = coul / j2
         w2 = w2 - dw if w2 > dw else (w2 + dw if w2 < -dw else 0.0)
         # rollers
-        (d0x, d0y, n0x, n0y, k0, kn0, _, _, r0), (d1x, d1y, n1x, n1y, k1, kn1, _, _, r1), \
-            (d2x, d2y, n2x, n2y, k2, kn2, _, _, r2) = self._wheel_consts
-        rl0, rl1, rl2 = self._neg_roller_load
         lat = (n0x * vx + n0y * vy + om * kn0) * 1e3
         f0 = rl0 * (1.0 if lat > 1.0 else (-1.0 if lat < -1.0 else lat))
         lat = (n1x * vx + n1y * vy + om * kn1) * 1e3
@@ -235,16 +241,17 @@ class OmniSubstep:
         tq = 0.0 + kn0 * f0 + kn1 * f1 + kn2 * f2
         # traction: the impulses that stop every rim slipping, clamped to mu N dt
         dt_m = dt_s / m
-        vxs, vys, oms = vx + fx * dt_m, vy + fy * dt_m, om + tq * dt_s / self._inertia
+        vxs, vys, oms = vx + fx * dt_m, vy + fy * dt_m, om + tq * dt_s / inertia
         s0 = r0 * w0 - (d0x * vxs + d0y * vys + k0 * oms)
         s1 = r1 * w1 - (d1x * vxs + d1y * vys + k1 * oms)
         s2 = r2 * w2 - (d2x * vxs + d2y * vys + k2 * oms)
-        a_inv, a = self._traction_inverse((j0, j1, j2))
+        j_eff = (j0, j1, j2)
+        hit = self._a_inv.get(j_eff)           # :meth:`_traction_inverse`' cache, looked up here
+        a_inv, a = hit if hit is not None else self._traction_inverse(j_eff)
         (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = a_inv
         l0 = i00 * s0 + i01 * s1 + i02 * s2
         l1 = i10 * s0 + i11 * s1 + i12 * s2
         l2 = i20 * s0 + i21 * s1 + i22 * s2
-        mu0, mu1, mu2 = self._mu_load
         m0, m1, m2 = mu0 * dt_s, mu1 * dt_s, mu2 * dt_s
         if abs(l0) > m0 or abs(l1) > m1 or abs(l2) > m2:
             l0, l1, l2 = clamped_impulses((s0, s1, s2), (m0, m1, m2), (l0, l1, l2), a)
@@ -267,12 +274,21 @@ class OmniSubstep:
         slip[2] += (ds if ds > 0.0 else -ds) * dt_s
         # pole slips
         lost = self._lost_list
-        for i, pi, qi in ((0, p0, q0), (1, p1, q1), (2, p2, q2)):
-            lag = pi - lost[i] - qi * steps
-            if lag > 2.0:
-                lost[i] += 4 * math.ceil((lag - 2.0) / 4.0)
-            elif lag < -2.0:
-                lost[i] -= 4 * math.ceil((-lag - 2.0) / 4.0)
+        lag = p0 - n0 - q0 * steps
+        if lag > 2.0:
+            lost[0] += 4 * math.ceil((lag - 2.0) / 4.0)
+        elif lag < -2.0:
+            lost[0] -= 4 * math.ceil((-lag - 2.0) / 4.0)
+        lag = p1 - n1 - q1 * steps
+        if lag > 2.0:
+            lost[1] += 4 * math.ceil((lag - 2.0) / 4.0)
+        elif lag < -2.0:
+            lost[1] -= 4 * math.ceil((-lag - 2.0) / 4.0)
+        lag = p2 - n2 - q2 * steps
+        if lag > 2.0:
+            lost[2] += 4 * math.ceil((lag - 2.0) / 4.0)
+        elif lag < -2.0:
+            lost[2] -= 4 * math.ceil((-lag - 2.0) / 4.0)
         self._cmd_list = cmd_new
         self._pos_cmd = pos_new
         self._acc_robot = (fx / m, fy / m)
@@ -424,7 +440,7 @@ class OmniSubstep:
                 k1 = t_po * HALF_PI                       # N m per step of lag
                 hit.append((t_po, k1, dt_j * k1, 1.0 + k_steps_dt2 * k1 / j + visc_j,
                             j + k_steps_dt2 * k1, dt_j * t_po, 1.0 + visc_j))
-        if len(self._motor_cache) > 256:
+        if len(self._motor_cache) > 1024:
             self._motor_cache.clear()
         self._motor_cache[key] = hit
         return hit
@@ -440,7 +456,7 @@ class OmniSubstep:
             a = [row[:] for row in self._b_list]
             for i in range(3):
                 a[i][i] += self._radius_list[i] ** 2 / j_eff[i]
-            if len(self._a_inv) > 64:
+            if len(self._a_inv) > 1024:
                 self._a_inv.clear()
             hit = self._a_inv[j_eff] = (_inverse3(a), a)
         return hit
