@@ -43,7 +43,9 @@ tracked frame in about 0.5 ms and 1.15 ms with the region search
    the coarse image. This normalises gain, gradient and colour cast the way the
    paper's equalisation does, and gives soft (fractional) weights at edges,
    hence sub-pixel centroids (a few hundredths of a pixel on a clean frame).
-   When the ceiling around the card shows noise, the box is box-filtered
+   When the ceiling around the card and the card's own yellow field show
+   noise (sensor noise does both; a textured ceiling around a clean card only
+   the first, and only the gate below runs for it), the box is box-filtered
    before unmixing (``noisy_smooth_px``; linear and symmetric, it moves no
    centroid and divides the noise) and soft weights are kept only within 2 px
    of each colour's 50 % contour, so noise far from an edge adds nothing. Where the

@@ -101,7 +101,10 @@ def _coarse(frame: np.ndarray, region, vp: VisionParams):
     x0, y0, x1, y1 = region
     f = vp.coarse_factor
     wc, hc = (x1 - x0) // f, (y1 - y0) // f
-    small = cv2.resize(frame[y0:y1, x0:x1], (wc, hc), interpolation=cv2.INTER_NEAREST)
+    # the rows it samples first, copied whole (a copy streams through memory; picking every
+    # f-th pixel of every f-th row straight from a frame not in cache costs 1.4x as much)
+    rows = np.ascontiguousarray(frame[y0:y0 + hc * f:f, x0:x1])
+    small = cv2.resize(rows, (wc, hc), interpolation=cv2.INTER_NEAREST)
     hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
     s_lo = _saturation_bound(hsv, vp)
     blue, yellow = _colour_masks(hsv, vp, s_lo)
@@ -189,7 +192,12 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
             ref_c = [max(ref_y)] * 3
         # the ring's spread (noise, texture, illumination) against the ramp's noise floor
         contrast = max(abs(a - b) for a, b in zip(ref_y, ref_c, strict=True))
-        noisy = spread > 0.08 * vp.ramp * contrast
+        floor = 0.08 * vp.ramp * contrast
+        busy = spread > floor
+        # sensor noise (or a steep illumination gradient) shows on the card's own yellow
+        # field too; a textured ceiling (speckle, tiles, bars) around a clean card does not
+        # need the noise measures, only the gate (touched, below)
+        noisy = busy and card_noise > floor
         refs = np.array([ref_b, ref_y, ref_c], dtype=float).T
         # illumination: a gain plane fitted to the ceiling ring (when the ring is not
         # flat); the references are brought to the ring's mean gain (blue and yellow
@@ -220,7 +228,7 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
                 plausible_shape=plausible,
                 saturation_lo=s_lo,
                 card_noise=card_noise,
-                touched=noisy or n_ring < n_all or n_ring < 3,
+                touched=busy or n_ring < n_all or n_ring < 3,
             )
         )
     if keep_rejected:

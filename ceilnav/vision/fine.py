@@ -225,28 +225,35 @@ def _rim_weights(roi: np.ndarray, gate: np.ndarray, cand: _Candidate, vp: Vision
     return rim, cv2.bitwise_and(yellow, rim)
 
 
-def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, weights_out=None):
+def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, weights_out=None,
+             box=None, unmix=None):
     """Sub-pixel F, B and the half-plane moments of one candidate, at full resolution.
 
     The pixel moments are mapped to robot-frame metres with eq. (2) and split
     by the bisector of F and B for the feature points of eqs. (6)-(8).
     None if the card's colours cannot be unmixed, a colour has (almost) no weight,
-    or F and B coincide.
+    or F and B coincide. ``box`` (c0, r0, c1, r1) replaces the box of the
+    candidate's blob (a carried card's predicted box) and ``unmix`` the
+    :func:`_unmix_matrix` of its reference colours, when the caller has them.
     """
     f = vp.coarse_factor
     hf, wf = frame.shape[:2]
     xa, ya, wa, ha = cand.box_coarse
     ox, oy = cand.region_origin
-    m = vp.box_margin_px
-    # full-resolution box of the blob's coarse pixels plus a margin
-    bx, by, bw, bh = cand.blob_box
-    c0 = max(ox + bx * f - m, 0)
-    r0 = max(oy + by * f - m, 0)
-    c1 = min(ox + (bx + bw) * f + m, wf)
-    r1 = min(oy + (by + bh) * f + m, hf)
-    unmix = _unmix_matrix(cand.ref_bgr, vp.ramp)
+    if box is None:
+        # full-resolution box of the blob's coarse pixels plus a margin
+        m = vp.box_margin_px
+        bx, by, bw, bh = cand.blob_box
+        c0 = max(ox + bx * f - m, 0)
+        r0 = max(oy + by * f - m, 0)
+        c1 = min(ox + (bx + bw) * f + m, wf)
+        r1 = min(oy + (by + bh) * f + m, hf)
+    else:
+        c0, r0, c1, r1 = box
     if unmix is None:
-        return None
+        unmix = _unmix_matrix(cand.ref_bgr, vp.ramp)
+        if unmix is None:
+            return None
     roi = frame[r0:r1, c0:c1]
     if cand.gain_plane is not None:
         roi = _flatten_gain(roi, cand, c0, r0, f)

@@ -60,11 +60,11 @@ class VisionParams:
         (1 = none). Being linear and symmetric it moves no centroid, and it
         divides the sensor and demosaicing noise by about ``smooth_px``.
     noisy_smooth_px : int
-        The same filter's side for a card whose ceiling ring shows noise (the
-        larger of the two applies); 3 divides the noise by 3, so a frame at
+        The same filter's side for a card whose ceiling ring and own yellow
+        show noise (the larger of the two applies); 3 divides the noise by 3, so a frame at
         sigma = 36 grey levels is measured like one at 12.
     outline_smooth_px : int
-        For a card whose ceiling ring shows noise, the outline behind
+        For a card whose ceiling ring and own yellow show noise, the outline behind
         ``complete`` is the 50 % contour of the card weight box-filtered over
         this side (1 = none), and its area the pixel count inside: noise
         specks on the rim then neither inflate the convex hull nor (clipped

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -12,7 +12,7 @@ from ..features import feature_points, landmark_to_robot
 from ..frames import robot_to_pixel
 from ..robot import RobotParams
 from .coarse import _K3, _Candidate, _candidates
-from .fine import _measure
+from .fine import _measure, _unmix_matrix
 from .params import _DEFAULT_ROBOT, _DEFAULT_VISION, Observation, VisionParams, validate_frame
 
 __all__ = ["observe", "Tracker", "stages", "BlobVerdict", "blob_verdicts"]
@@ -204,7 +204,8 @@ class Tracker:
         """Forget the tracked boxes."""
         self.boxes: list[tuple[int, int, int, int]] = []
         self.frame_index = 0
-        # per card seen whole on a quiet ceiling: (candidate, observation, card extent, motion)
+        # per card seen whole on a quiet ceiling: (candidate, observation, card extent, motion,
+        # unmixing matrix)
         self._carried: list = []
 
     def update(self, frame) -> list[Observation]:
@@ -235,7 +236,7 @@ class Tracker:
 
     def _remember(self, pairs) -> None:
         """Keep what the next frame may reuse: only cards seen whole on a quiet ceiling."""
-        previous = [o.F_px for _, o, _, _ in self._carried]
+        previous = [o.F_px for _, o, _, _, _ in self._carried]
         carried = []
         for o, c, ext in pairs:
             if (c.touched or c.noisy or c.gate_needed or not o.complete or o.touches_border):
@@ -248,7 +249,7 @@ class Tracker:
             step = min(steps, key=lambda d: float(d @ d), default=None)
             motion = (0.0, 0.0) if step is None or float(step @ step) > 80.0 ** 2 else (
                 float(step[0]), float(step[1]))
-            carried.append((c, o, ext, motion))
+            carried.append((c, o, ext, motion, _unmix_matrix(c.ref_bgr, self.vision.ramp)))
         self._carried = carried
 
     def _carry(self, frame):
@@ -264,7 +265,7 @@ class Tracker:
         f, m, pad = vp.coarse_factor, vp.box_margin_px, _CARRY_PAD_PX
         h, w = frame.shape[:2]
         out = []
-        for c, prev, (e0, f0, e1, f1), (dc, dr) in self._carried:
+        for c, prev, (e0, f0, e1, f1), (dc, dr), unmix in self._carried:
             # the card's extent moved as it moved last frame, plus a margin for turning
             c0 = max(int(math.floor(e0 + dc)) - pad, 0)
             r0 = max(int(math.floor(f0 + dr)) - pad, 0)
@@ -272,11 +273,12 @@ class Tracker:
             r1 = min(int(math.ceil(f1 + dr)) + pad, h)
             if c1 - c0 < 2 * m + f or r1 - r0 < 2 * m + f:
                 return None
-            # _measure's box is region origin + blob box (coarse pixels) +- the box margin
-            bw, bh = -(-(c1 - c0 - 2 * m) // f), -(-(r1 - r0 - 2 * m) // f)
-            cand = replace(c, blob_box=(0, 0, bw, bh), region_origin=(c0 + m, r0 + m))
+            # the box as _measure would take it from a blob of whole coarse pixels (region
+            # origin + blob box +- the box margin): its far edges rounded up to coarse pixels
+            c1 = min(c0 + 2 * m + f * -(-(c1 - c0 - 2 * m) // f), w)
+            r1 = min(r0 + 2 * m + f * -(-(r1 - r0 - 2 * m) // f), h)
             weights = []
-            o = _measure(frame, cand, params, vp, weights)
+            o = _measure(frame, c, params, vp, weights, (c0, r0, c1, r1), unmix)
             if o is None or not o.complete or o.touches_border:
                 return None
             if (abs(o.n_blue - prev.n_blue) > 0.03 * prev.n_blue
