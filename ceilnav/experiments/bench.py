@@ -89,7 +89,9 @@ def bench_vision(
     (:func:`aruco_design`, a square of the card's area) at the card's place on the
     same ceiling, rendered by the same camera. The tracked sequence is the robot driving past a card
     (0.1 m/s at 7 frames/s, turning slowly), observed through a
-    :class:`~ceilnav.vision.Tracker`. Every timing runs on one OpenCV thread.
+    :class:`~ceilnav.vision.Tracker` (the default one, which carries quiet cards, and
+    ``Tracker(carry=False)``, which runs the region search on every tracked frame).
+    Every timing runs on one OpenCV thread.
     Each pass runs one method over all its frames in turn, as a camera loop
     does (each frame new, the method's code warm), and the passes of the two
     methods alternate so that machine load hits both alike; each frame's
@@ -190,7 +192,11 @@ def bench_vision(
 
 
 def format_bench(results) -> str:
-    """Text report of :func:`bench_vision`: one result or a list of them (one per ceiling)."""
+    """Text report of :func:`bench_vision`: one result or a list of them (one per ceiling).
+
+    The table's tracked column is the default :class:`~ceilnav.vision.Tracker` (``carried_ms``,
+    what guidance runs); the region search (``tracked_ms``) follows on its own line.
+    """
     results = [results] if isinstance(results, dict) else list(results)
     r0 = results[0]
     tg = BENCH_TARGETS
@@ -202,12 +208,14 @@ def format_bench(results) -> str:
     ]
     for r in results:
         lines.append(
-            f"{r['ceiling']:24s} {r['observe_classify_ms']:6.3f} {r['tracked_ms']:8.3f} "
-            f"{r['aruco_ms']:7.3f}  {r['ratio']:8.2f} full {r['tracked_ratio']:4.1f} tr  "
+            f"{r['ceiling']:24s} {r['observe_classify_ms']:6.3f} {r['carried_ms']:8.3f} "
+            f"{r['aruco_ms']:7.3f}  {r['ratio']:8.2f} full {r['carried_ratio']:4.1f} tr  "
             f"{100 * r['recognised']:4.0f}% {100 * r['aruco_detected']:4.0f}%"
         )
-    lines.append("tracked with Tracker(carry=True) (quiet cards skip the coarse stage): "
-                 + "; ".join(f"{r['ceiling']} {r['carried_ms']:.3f} ms ({r['carried_ratio']:.1f}x)"
+    lines.append("tracked: the default Tracker(), as guidance uses it (a quiet card skips the "
+                 "coarse stage); with the region search on every tracked frame "
+                 "(Tracker(carry=False)): "
+                 + "; ".join(f"{r['ceiling']} {r['tracked_ms']:.3f} ms ({r['tracked_ratio']:.1f}x)"
                              for r in results))
     lines.append(f"targets: full <= {tg['full_ms']} ms and >= {tg['ratio']:g}x aruco, "
                  f"tracked <= {tg['tracked_ms']} ms")
