@@ -136,19 +136,12 @@ def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: in
     ink"). A bar, seam, lamp or dark fixture touching the card fails one or
     the other, so it adds no weight to the card and does not bend its outline.
     """
-    h, w = roi.shape[:2]
-    # the colours on every other pixel and row (a quarter of the work): the region's outline
-    # to a pixel, which the check below refines
-    sub = np.ascontiguousarray(roi[::2, ::2])
-    blue, yellow = _colour_masks(cv2.cvtColor(sub, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo)
-    near = cv2.dilate(cv2.bitwise_or(blue, yellow), _K3)
+    blue, yellow = _colour_masks(cv2.cvtColor(roi, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo)
+    colour = cv2.bitwise_or(blue, yellow)
+    near = cv2.dilate(colour, _K5)
     contours, _ = cv2.findContours(near, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    filled = np.zeros_like(near)
-    cv2.drawContours(filled, contours, -1, 255, -1)
-    # up-sampled linearly and every touched pixel kept: grown by about 2 px at full resolution
-    gate = cv2.threshold(cv2.resize(filled, (2 * filled.shape[1], 2 * filled.shape[0]),
-                                    interpolation=cv2.INTER_LINEAR)[:h, :w], 0, 255,
-                         cv2.THRESH_BINARY)[1]
+    gate = np.zeros_like(near)
+    cv2.drawContours(gate, contours, -1, 255, -1)
     (b0, y0, c0), (b1, y1, c1), (b2, y2, c2) = cand.ref_bgr.tolist()
     u = (b0 - c0, b1 - c1, b2 - c2)  # blue - ceiling
     v = (y0 - c0, y1 - c1, y2 - c2)  # yellow - ceiling
