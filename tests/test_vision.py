@@ -467,3 +467,41 @@ def test_noise_measures_leave_clean_frames_unchanged():
     np.testing.assert_array_equal(a.B_px, b.B_px)
     assert (a.solidity, a.rect_fill, a.area_px) == (b.solidity, b.rect_fill, b.area_px)
     assert a.sums.blue_pos_mass == b.sums.blue_pos_mass
+
+
+def test_colour_union_is_the_union_of_the_colour_masks():
+    # the gate's colours: the same pixels as blue | yellow of the two masks, for any bound
+    from ceilnav.vision.coarse import _colour_masks, _colour_union
+
+    vp = VisionParams()
+    rng = np.random.default_rng(8)
+    for s_lo in (0, 1, 77, 153, 255):
+        hsv = cv2.cvtColor(rng.integers(0, 256, (61, 83, 3), dtype=np.uint8),
+                           cv2.COLOR_BGR2HSV)
+        blue, yellow = _colour_masks(hsv, vp, s_lo)
+        union = _colour_union(hsv, vp, s_lo)
+        assert union.any() or s_lo == 255
+        np.testing.assert_array_equal(union, cv2.bitwise_or(blue, yellow))
+
+
+def test_a_clean_card_on_a_textured_ceiling_is_gated_but_not_smoothed():
+    # the ceiling's texture (speckle, bars) around a clean card calls for the gate, not for
+    # the noise measures: those follow the card's own yellow, which sensor noise roughens
+    from ceilnav.ceilings import tile_grid
+    from ceilnav.vision.coarse import _candidates
+
+    ceiling = tile_grid(np.random.default_rng(0))
+    lm = Landmark("7", 0.0, 0.0, 0.3)
+    cam = CeilingCamera([lm], ceiling_image=ceiling.image_bgr,
+                        ceiling_metres_per_pixel=ceiling.metres_per_pixel)
+    pose = (0.02, -0.01, 0.4)
+    params, full = RobotParams(), (0, 0, 800, 480)
+    clean = cam.capture(pose)
+    (c,) = _candidates(clean, full, params, VisionParams())
+    assert c.touched and not c.noisy
+    (o,) = observe(clean)
+    F, B = camera_truth(lm, pose)
+    assert o.complete and max(np.hypot(*(o.F_px - F)), np.hypot(*(o.B_px - B))) < 0.1
+    noisy = cam.capture(pose, Degradation(noise_sigma=6.0), rng=np.random.default_rng(2))
+    (c,) = _candidates(noisy, full, params, VisionParams())
+    assert c.touched and c.noisy

@@ -91,6 +91,22 @@ def _colour_masks(hsv: np.ndarray, vp: VisionParams, s_lo: int | None = None
     return blue, yellow
 
 
+def _colour_union(hsv: np.ndarray, vp: VisionParams, s_lo: int) -> np.ndarray:
+    """``blue | yellow`` of :func:`_colour_masks`, the same pixels with half the work.
+
+    On the planes: either hue range, and the saturation and value bounds once.
+    """
+    v_lo = int(round(vp.min_value * 255))
+    b0, b1 = _hue_bounds(vp.blue_hue_deg)
+    y0, y1 = _hue_bounds(vp.yellow_hue_deg)
+    planes = np.empty((3,) + hsv.shape[:2], np.uint8)
+    h, s, v = cv2.split(hsv, [planes[0], planes[1], planes[2]])
+    hue = cv2.bitwise_or(cv2.inRange(h, b0, b1), cv2.inRange(h, y0, y1))
+    sv = cv2.bitwise_and(cv2.threshold(s, s_lo - 1, 255, cv2.THRESH_BINARY)[1],
+                         cv2.threshold(v, v_lo - 1, 255, cv2.THRESH_BINARY)[1])
+    return cv2.bitwise_and(hue, sv)
+
+
 _K3 = np.ones((3, 3), np.uint8)
 _K5 = np.ones((5, 5), np.uint8)
 _K9 = np.ones((9, 9), np.uint8)

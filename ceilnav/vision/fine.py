@@ -9,7 +9,7 @@ import numpy as np
 
 from ..features import HalfPlaneSums
 from ..robot import RobotParams
-from .coarse import _K3, _K5, _K9, _Candidate, _colour_masks
+from .coarse import _K3, _K5, _K9, _Candidate, _colour_union
 from .params import Observation, VisionParams
 
 
@@ -136,8 +136,7 @@ def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: in
     ink"). A bar, seam, lamp or dark fixture touching the card fails one or
     the other, so it adds no weight to the card and does not bend its outline.
     """
-    blue, yellow = _colour_masks(cv2.cvtColor(roi, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo)
-    colour = cv2.bitwise_or(blue, yellow)
+    colour = _colour_union(cv2.cvtColor(roi, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo)
     near = cv2.dilate(colour, _K5)
     contours, _ = cv2.findContours(near, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     gate = np.zeros_like(near)
