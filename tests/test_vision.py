@@ -505,3 +505,16 @@ def test_a_clean_card_on_a_textured_ceiling_is_gated_but_not_smoothed():
     noisy = cam.capture(pose, Degradation(noise_sigma=6.0), rng=np.random.default_rng(2))
     (c,) = _candidates(noisy, full, params, VisionParams())
     assert c.touched and c.noisy
+
+
+def test_edge_share_is_reported_also_when_complete_did_not_need_it():
+    # a convex, rectangular outline is whole without the edge share, which is then worked
+    # out when read: near 1 on a whole card, lower once a corner is hidden
+    lm = Landmark("E", 0.0, 0.0, 0.0)
+    (whole,) = observe(CeilingCamera([lm]).capture((0.0, 0.0, 0.0)))
+    assert whole.complete and whole.edge_share >= VisionParams().min_edge_share
+    c = lm.corners_world()[0]
+    hide = Rectangle(c[0], c[1], 0.08, 0.08, 0.4, CEILING)
+    cut = observe(CeilingCamera([lm], occluders=[hide]).capture((0.0, 0.0, 0.0)))
+    assert cut and not any(o.complete for o in cut)
+    assert max(o.edge_share for o in cut) < whole.edge_share - 0.05

@@ -10,7 +10,7 @@ import numpy as np
 from ..features import HalfPlaneSums
 from ..robot import RobotParams
 from .coarse import _K3, _K5, _K9, _Candidate, _colour_union
-from .params import Observation, VisionParams
+from .params import Observation, VisionParams, _straight_edge_share
 
 
 def _unmix_matrix(ref_bgr: np.ndarray, ramp: float) -> np.ndarray | None:
@@ -365,7 +365,8 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         # notch wider than 4 px, as an occluder leaves, still shows
         card = cv2.morphologyEx(card, cv2.MORPH_CLOSE, _K5)
     contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    solidity = rect_fill = edge_share = 0.0
+    solidity = rect_fill = 0.0
+    edge = 0.0
     if contours:
         cnt = contours[0] if len(contours) == 1 else max(contours, key=cv2.contourArea)
         half_perimeter = 0.5 * cv2.arcLength(cnt, True)
@@ -376,11 +377,14 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         area = float(cv2.countNonZero(card)) if clean_outline else bm + ym
         solidity = min(area / max(hull, 1.0), 1.0)
         rect_fill = min(area / max((rw + 1.0) * (rh + 1.0), 1.0), 1.0)
-        edge_share = _straight_edge_share(cnt, rect, vp.edge_tolerance_px)
+        edge = (cnt, rect, vp.edge_tolerance_px)
     # whole: a convex, rectangular outline, or one whose points lie on four straight edges
-    # (what touches the card may nibble its rim by a pixel or two; a notch cannot hide)
-    whole = (solidity >= vp.min_solidity and rect_fill >= vp.min_rect_fill) or (
-        edge_share >= vp.min_edge_share and solidity >= vp.min_solidity - 0.03)
+    # (what touches the card may nibble its rim by a pixel or two; a notch cannot hide); the
+    # share of points on the edges is worked out here only if the first test fails
+    whole = solidity >= vp.min_solidity and rect_fill >= vp.min_rect_fill
+    if not whole and solidity >= vp.min_solidity - 0.03 and isinstance(edge, tuple):
+        edge = _straight_edge_share(*edge)
+        whole = edge >= vp.min_edge_share
     return Observation(
         F=sums.blue_first / bm,
         B=sums.yellow_first / ym,
@@ -395,20 +399,5 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         area_px=int(round(bm + ym)),
         solidity=solidity,
         rect_fill=rect_fill,
-        edge_share=edge_share,
+        _edge=edge,
     )
-
-
-def _straight_edge_share(contour: np.ndarray, rect, tol_px: float) -> float:
-    """Share of the contour's points within ``tol_px`` of the sides of ``rect`` (minAreaRect)."""
-    (cx, cy), (rw, rh), angle_deg = rect
-    pts = contour.reshape(-1, 2).T.astype(float)
-    px, py = pts[0] - cx, pts[1] - cy
-    a = math.radians(angle_deg)
-    ca, sa = math.cos(a), math.sin(a)
-    # |x| and |y| of the points in the rectangle's frame, minus its half sides (written out
-    # on 1-D arrays: a (n, 2) product and a minimum along its short axis cost 5x more)
-    dx = np.abs(np.abs(px * ca + py * sa) - 0.5 * rw)
-    dy = np.abs(np.abs(py * ca - px * sa) - 0.5 * rh)
-    on_edge = np.count_nonzero(np.minimum(dx, dy) <= tol_px)
-    return float(on_edge) / max(px.size, 1)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -150,7 +152,9 @@ class Observation:
         Outline measures behind ``complete`` (see :class:`VisionParams`).
     edge_share : float
         Share of the outline's points within ``edge_tolerance_px`` of the
-        minimum-area rectangle's sides (see :class:`VisionParams`).
+        minimum-area rectangle's sides (see :class:`VisionParams`); worked out
+        when first read if ``complete`` did not need it (a convex, rectangular
+        outline is whole without it).
     """
 
     F: np.ndarray
@@ -166,7 +170,14 @@ class Observation:
     area_px: int = 0
     solidity: float = 1.0
     rect_fill: float = 1.0
-    edge_share: float = 1.0
+    #: the edge share, or what it is worked out from: (outline points, minAreaRect, tolerance)
+    _edge: float | tuple = field(default=1.0, repr=False)
+
+    @cached_property
+    def edge_share(self) -> float:
+        """See the class docstring."""
+        e = self._edge
+        return e if isinstance(e, float) else _straight_edge_share(*e)
 
     @property
     def origin_robot(self) -> np.ndarray:
@@ -181,6 +192,21 @@ class Observation:
     def feature_points(self):
         """The feature points of this observation, see :func:`ceilnav.features.feature_points`."""
         return feature_points(self)
+
+
+def _straight_edge_share(contour: np.ndarray, rect, tol_px: float) -> float:
+    """Share of the contour's points within ``tol_px`` of the sides of ``rect`` (minAreaRect)."""
+    (cx, cy), (rw, rh), angle_deg = rect
+    pts = contour.reshape(-1, 2).T.astype(float)
+    px, py = pts[0] - cx, pts[1] - cy
+    a = math.radians(angle_deg)
+    ca, sa = math.cos(a), math.sin(a)
+    # |x| and |y| of the points in the rectangle's frame, minus its half sides (written out
+    # on 1-D arrays: a (n, 2) product and a minimum along its short axis cost 5x more)
+    dx = np.abs(np.abs(px * ca + py * sa) - 0.5 * rw)
+    dy = np.abs(np.abs(py * ca - px * sa) - 0.5 * rh)
+    on_edge = np.count_nonzero(np.minimum(dx, dy) <= tol_px)
+    return float(on_edge) / max(px.size, 1)
 
 
 def validate_frame(frame, params: RobotParams = _DEFAULT_ROBOT) -> np.ndarray:
