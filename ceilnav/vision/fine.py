@@ -364,7 +364,9 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         # a rim nibbled by what touches the card (specks, a bar's edge) is closed again; a
         # notch wider than 4 px, as an occluder leaves, still shows
         card = cv2.morphologyEx(card, cv2.MORPH_CLOSE, _K5)
-    contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    # the simple chain: the same hull, area and rectangle as every point's, from a third of
+    # the points (the edge share fills the runs in again)
+    contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     solidity = rect_fill = 0.0
     edge = 0.0
     if contours:

@@ -194,10 +194,29 @@ class Observation:
         return feature_points(self)
 
 
+def _chain_points(simple: np.ndarray) -> np.ndarray:
+    """Every point of a contour, (n, 2), from its ``CHAIN_APPROX_SIMPLE`` form.
+
+    The simple form keeps the ends of each horizontal, vertical or diagonal
+    run; the points between them are filled in, one pixel step apart
+    (``CHAIN_APPROX_NONE``'s points, in a cyclic order).
+    """
+    v = simple.reshape(-1, 2)
+    if len(v) < 2:
+        return v
+    d = np.roll(v, -1, axis=0) - v
+    n = np.abs(d).max(axis=1)
+    k = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+    return np.repeat(v, n, axis=0) + k[:, None] * np.repeat(np.sign(d), n, axis=0)
+
+
 def _straight_edge_share(contour: np.ndarray, rect, tol_px: float) -> float:
-    """Share of the contour's points within ``tol_px`` of the sides of ``rect`` (minAreaRect)."""
+    """Share of the contour's points within ``tol_px`` of the sides of ``rect`` (minAreaRect).
+
+    ``contour`` is in ``CHAIN_APPROX_SIMPLE`` form; every point of it counts.
+    """
     (cx, cy), (rw, rh), angle_deg = rect
-    pts = contour.reshape(-1, 2).T.astype(float)
+    pts = _chain_points(contour).T.astype(float)
     px, py = pts[0] - cx, pts[1] - cy
     a = math.radians(angle_deg)
     ca, sa = math.cos(a), math.sin(a)

@@ -237,6 +237,7 @@ class Tracker:
     def _remember(self, pairs) -> None:
         """Keep what the next frame may reuse: only cards seen whole on a quiet ceiling."""
         previous = [o.F_px for _, o, _, _, _ in self._carried]
+        unmixes = {id(c): u for c, _, _, _, u in self._carried}  # a card carried on: its own
         carried = []
         for o, c, ext in pairs:
             if (c.touched or c.noisy or c.gate_needed or not o.complete or o.touches_border):
@@ -249,7 +250,10 @@ class Tracker:
             step = min(steps, key=lambda d: float(d @ d), default=None)
             motion = (0.0, 0.0) if step is None or float(step @ step) > 80.0 ** 2 else (
                 float(step[0]), float(step[1]))
-            carried.append((c, o, ext, motion, _unmix_matrix(c.ref_bgr, self.vision.ramp)))
+            unmix = unmixes.get(id(c))
+            if unmix is None:
+                unmix = _unmix_matrix(c.ref_bgr, self.vision.ramp)
+            carried.append((c, o, ext, motion, unmix))
         self._carried = carried
 
     def _carry(self, frame):
