@@ -268,8 +268,8 @@ def _ceiling_ring(ssub: np.ndarray, ring: np.ndarray, grey: np.ndarray | None = 
     n = int(cum[-1])
     if n < 8:
         return ring
-    med = 0.5 * float(np.searchsorted(cum, (n - 1) // 2, side="right")
-                      + np.searchsorted(cum, n // 2, side="right"))
+    lo, hi = np.searchsorted(cum, ((n - 1) // 2, n // 2), side="right").tolist()
+    med = 0.5 * float(lo + hi)
     tol = 0.2 * med + 8.0
     near = cv2.inRange(grey, max(med - tol, 0.0), min(med + tol, 255.0))
     kept = cv2.bitwise_and(ring, near)

@@ -316,7 +316,8 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     )
     # blue and yellow times the half-plane, stacked: one product, one reduction gives both
     # row moments
-    prod = cv2.multiply(planes[:2].reshape(2 * hh, ww), np.vstack((half, half)), scale=1.0 / 255.0)
+    prod = cv2.multiply(planes[:2].reshape(2 * hh, ww), np.concatenate((half, half)),
+                        scale=1.0 / 255.0)
     pb, py = prod[:hh], prod[hh:]
     row_sums = cv2.reduce(prod, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)
     bpr, ypr = (row_sums.reshape(2, hh) @ rows).tolist()
