@@ -68,11 +68,13 @@ def _flatten_gain(roi: np.ndarray, cand: _Candidate, c0: int, r0: int, f: int) -
     cols = c0 - 0.5 + f * (np.arange(ws) + 0.5)
     rows = r0 - 0.5 + f * (np.arange(hs) + 0.5)
     g = k[0] + k[1] * cols[None, :] + k[2] * rows[:, None]
-    inv = np.clip(np.rint(128.0 / np.maximum(g, 0.2)), 0, 255).astype(np.uint8)
+    # 128 / g rounded half to even and saturated to 0-255, as numpy's rint and clip would
+    inv = cv2.convertScaleAbs(128.0 / np.maximum(g, 0.2))
     # up-sample one plane, copy it to three (the same numbers as up-sampling three), then crop
-    # (merging the contiguous planes, not cropped views of them, is ten times faster)
+    # (merging the contiguous planes, not cropped views of them, is ten times faster); the box
+    # is copied out of the frame first (the product reads a contiguous copy 2x faster)
     one = cv2.resize(inv, (ws * f, hs * f), interpolation=cv2.INTER_LINEAR)
-    return cv2.multiply(roi, cv2.merge([one, one, one])[:h, :w], scale=1.0 / 128.0)
+    return cv2.multiply(roi.copy(), cv2.merge([one, one, one])[:h, :w], scale=1.0 / 128.0)
 
 
 def _half_plane_mask(shape, origin_px, direction, lo=(0, 0)) -> np.ndarray:
