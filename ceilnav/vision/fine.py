@@ -267,39 +267,54 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     weights = cv2.transform(roi, unmix)
     # the card's own evidence: only pixels within 2 px of blue or yellow ones (holes filled)
     # carry weight, so a seam, bar or dark fixture touching the card adds nothing to it
+    keep = rim_yellow = blob = None
     if cand.touched:  # a quiet ring all round (the plain ceiling): nothing to gate out
         gate = _colour_gate(roi, cand, vp, smooth)
         # the rim by its own model (yellow + any shade of the ceiling, no ink): a dark bar or
         # vent along the card's edge does not read as blue ink at the card's rim
         rim, rim_yellow = _rim_weights(roi, gate, cand, vp, smooth)
         # the gate's pixels off the rim keep their weights; the rim's are (0, yellow, yellow)
-        weights = cv2.bitwise_and(weights, weights, mask=cv2.subtract(gate, rim))
-        weights = cv2.bitwise_or(weights, cv2.merge([np.zeros_like(rim), rim_yellow, rim_yellow]))
+        keep = cv2.subtract(gate, rim)
     if cand.gate_needed:
         # gate: the blob (dilated by one coarse pixel), at full resolution
         gate_full = cv2.resize(
             cv2.dilate(cand.label_mask, _K3), (wa * f, ha * f), interpolation=cv2.INTER_NEAREST
         )
-        gate = np.zeros((r1 - r0, c1 - c0), np.uint8)
+        blob = np.zeros((r1 - r0, c1 - c0), np.uint8)
         gx, gy = ox + xa * f - c0, oy + ya * f - r0
         sx0, sy0 = max(-gx, 0), max(-gy, 0)
-        sx1 = min(wa * f, gate.shape[1] - gx)
-        sy1 = min(ha * f, gate.shape[0] - gy)
-        gate[gy + sy0 : gy + sy1, gx + sx0 : gx + sx1] = gate_full[sy0:sy1, sx0:sx1]
-        weights = cv2.bitwise_and(weights, weights, mask=gate)
+        sx1 = min(wa * f, blob.shape[1] - gx)
+        sy1 = min(ha * f, blob.shape[0] - gy)
+        blob[gy + sy0 : gy + sy1, gx + sx0 : gx + sx1] = gate_full[sy0:sy1, sx0:sx1]
+    # blue, yellow, card (blue + yellow); splitting into given planes is faster than into new ones
+    planes = np.empty((3,) + weights.shape[:2], np.uint8)
     if cand.noisy:
+        # on the three channels at once: the band dilates each alike
+        if keep is not None:
+            weights = cv2.bitwise_and(weights, weights, mask=keep)
+            weights = cv2.bitwise_or(weights, cv2.merge([np.zeros_like(rim), rim_yellow,
+                                                         rim_yellow]))
+        if blob is not None:
+            weights = cv2.bitwise_and(weights, weights, mask=blob)
         # soft weights only within 2 px of each colour's 50 % contour: no noise far from edges
         band = cv2.dilate(cv2.threshold(weights, 127, 255, cv2.THRESH_BINARY)[1], _K5)
         weights = cv2.bitwise_and(weights, band)
-    # blue, yellow, card (blue + yellow); splitting into given planes is faster than into new ones
-    planes = np.empty((3,) + weights.shape[:2], np.uint8)
-    wb, wy, wc = cv2.split(weights, [planes[0], planes[1], planes[2]])
+        wb, wy, wc = cv2.split(weights, [planes[0], planes[1], planes[2]])
+    else:
+        # on the planes (the same bits as on the three channels, with fewer passes)
+        wb, wy, wc = cv2.split(weights, [planes[0], planes[1], planes[2]])
+        if keep is not None:
+            cv2.bitwise_and(wb, keep, dst=wb)
+            cv2.bitwise_or(cv2.bitwise_and(wy, keep), rim_yellow, dst=wy)
+            cv2.bitwise_or(cv2.bitwise_and(wc, keep), rim_yellow, dst=wc)
+        if blob is not None:
+            for plane in (wb, wy, wc):
+                cv2.bitwise_and(plane, blob, dst=plane)
     cols = _index_rows(c0, c1)
     rows = _index(r0, r1)
-    # zeroth and column moments of blue and yellow from one reduction of the 3 channels
-    (bm, ym, _), (bc, yc, _) = (
-        cols @ cv2.reduce(weights, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]
-    ).tolist()
+    # zeroth and column moments of blue and yellow
+    bm, bc = (cols @ cv2.reduce(wb, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]).tolist()
+    ym, yc = (cols @ cv2.reduce(wy, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]).tolist()
     bm, ym, bc, yc = bm / 255.0, ym / 255.0, bc / 255.0, yc / 255.0
     # row moments of blue and yellow from one reduction of the two stacked planes
     hh, ww = wb.shape
