@@ -3,12 +3,13 @@
 The paper's FPGA pipeline is colour space transformation, histogram
 equalisation, colour detection (blue and yellow), filtering, blob analysis and
 tracking. Here it runs coarse to fine, on one core: a whole 800 x 480 frame in
-about 0.65-0.7 ms on the plain ceiling (1.7-1.9x faster than ``cv2.aruco``
-marker detection on the same frames) and 1.5 ms on a tile grid (1.5x); a
-tracked frame in about 0.5 ms and 1.15 ms with the region search
-(``Tracker(carry=False)``), 0.37 ms on the plain ceiling with the default
-``Tracker()``, which carries a quiet card (see :func:`ceilnav.experiments.bench_vision`,
-``python -m ceilnav bench``):
+about 0.56-0.57 ms on the plain ceiling (2.1x faster than ``cv2.aruco``
+marker detection on the same frames) and 1.1 ms on a tile grid (2.0-2.1x); a
+tracked frame with the default ``Tracker()`` in 0.32-0.33 ms on the plain
+ceiling, where it carries the quiet card (3.6-3.7x), and 0.89-0.90 ms on the
+tile grid (2.5-2.7x), where it searches the region around the last box on
+every frame, as ``Tracker(carry=False)`` does everywhere (0.43 ms on the plain
+ceiling) (see :func:`ceilnav.experiments.bench_vision`, ``python -m ceilnav bench``):
 
 1. **Colour space transformation** -- a 1/4-scale copy of the frame
    (nearest-neighbour, so colours are not mixed) is converted to HSV.
