@@ -91,6 +91,22 @@ def _colour_masks(hsv: np.ndarray, vp: VisionParams, s_lo: int | None = None
     return blue, yellow
 
 
+def _colour_union(hsv: np.ndarray, vp: VisionParams, s_lo: int) -> np.ndarray:
+    """``blue | yellow`` of :func:`_colour_masks`, the same pixels with half the work.
+
+    On the planes: either hue range, and the saturation and value bounds once.
+    """
+    v_lo = int(round(vp.min_value * 255))
+    b0, b1 = _hue_bounds(vp.blue_hue_deg)
+    y0, y1 = _hue_bounds(vp.yellow_hue_deg)
+    planes = np.empty((3,) + hsv.shape[:2], np.uint8)
+    h, s, v = cv2.split(hsv, [planes[0], planes[1], planes[2]])
+    hue = cv2.bitwise_or(cv2.inRange(h, b0, b1), cv2.inRange(h, y0, y1))
+    sv = cv2.bitwise_and(cv2.threshold(s, s_lo - 1, 255, cv2.THRESH_BINARY)[1],
+                         cv2.threshold(v, v_lo - 1, 255, cv2.THRESH_BINARY)[1])
+    return cv2.bitwise_and(hue, sv)
+
+
 _K3 = np.ones((3, 3), np.uint8)
 _K5 = np.ones((5, 5), np.uint8)
 _K9 = np.ones((9, 9), np.uint8)
@@ -101,7 +117,10 @@ def _coarse(frame: np.ndarray, region, vp: VisionParams):
     x0, y0, x1, y1 = region
     f = vp.coarse_factor
     wc, hc = (x1 - x0) // f, (y1 - y0) // f
-    small = cv2.resize(frame[y0:y1, x0:x1], (wc, hc), interpolation=cv2.INTER_NEAREST)
+    # the rows it samples first, copied whole (a copy streams through memory; picking every
+    # f-th pixel of every f-th row straight from a frame not in cache costs 1.4x as much)
+    rows = np.ascontiguousarray(frame[y0:y0 + hc * f:f, x0:x1])
+    small = cv2.resize(rows, (wc, hc), interpolation=cv2.INTER_NEAREST)
     hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
     s_lo = _saturation_bound(hsv, vp)
     blue, yellow = _colour_masks(hsv, vp, s_lo)
@@ -189,7 +208,12 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
             ref_c = [max(ref_y)] * 3
         # the ring's spread (noise, texture, illumination) against the ramp's noise floor
         contrast = max(abs(a - b) for a, b in zip(ref_y, ref_c, strict=True))
-        noisy = spread > 0.08 * vp.ramp * contrast
+        floor = 0.08 * vp.ramp * contrast
+        busy = spread > floor
+        # sensor noise (or a steep illumination gradient) shows on the card's own yellow
+        # field too; a textured ceiling (speckle, tiles, bars) around a clean card does not
+        # need the noise measures, only the gate (touched, below)
+        noisy = busy and card_noise > floor
         refs = np.array([ref_b, ref_y, ref_c], dtype=float).T
         # illumination: a gain plane fitted to the ceiling ring (when the ring is not
         # flat); the references are brought to the ring's mean gain (blue and yellow
@@ -220,7 +244,7 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
                 plausible_shape=plausible,
                 saturation_lo=s_lo,
                 card_noise=card_noise,
-                touched=noisy or n_ring < n_all or n_ring < 3,
+                touched=busy or n_ring < n_all or n_ring < 3,
             )
         )
     if keep_rejected:
@@ -244,8 +268,8 @@ def _ceiling_ring(ssub: np.ndarray, ring: np.ndarray, grey: np.ndarray | None = 
     n = int(cum[-1])
     if n < 8:
         return ring
-    med = 0.5 * float(np.searchsorted(cum, (n - 1) // 2, side="right")
-                      + np.searchsorted(cum, n // 2, side="right"))
+    lo, hi = np.searchsorted(cum, ((n - 1) // 2, n // 2), side="right").tolist()
+    med = 0.5 * float(lo + hi)
     tol = 0.2 * med + 8.0
     near = cv2.inRange(grey, max(med - tol, 0.0), min(med + tol, 255.0))
     kept = cv2.bitwise_and(ring, near)

@@ -9,8 +9,8 @@ import numpy as np
 
 from ..features import HalfPlaneSums
 from ..robot import RobotParams
-from .coarse import _K3, _K5, _K9, _Candidate, _colour_masks
-from .params import Observation, VisionParams
+from .coarse import _K3, _K5, _K9, _Candidate, _colour_union
+from .params import Observation, VisionParams, _straight_edge_share
 
 
 def _unmix_matrix(ref_bgr: np.ndarray, ramp: float) -> np.ndarray | None:
@@ -68,11 +68,13 @@ def _flatten_gain(roi: np.ndarray, cand: _Candidate, c0: int, r0: int, f: int) -
     cols = c0 - 0.5 + f * (np.arange(ws) + 0.5)
     rows = r0 - 0.5 + f * (np.arange(hs) + 0.5)
     g = k[0] + k[1] * cols[None, :] + k[2] * rows[:, None]
-    inv = np.clip(np.rint(128.0 / np.maximum(g, 0.2)), 0, 255).astype(np.uint8)
+    # 128 / g rounded half to even and saturated to 0-255, as numpy's rint and clip would
+    inv = cv2.convertScaleAbs(128.0 / np.maximum(g, 0.2))
     # up-sample one plane, copy it to three (the same numbers as up-sampling three), then crop
-    # (merging the contiguous planes, not cropped views of them, is ten times faster)
+    # (merging the contiguous planes, not cropped views of them, is ten times faster); the box
+    # is copied out of the frame first (the product reads a contiguous copy 2x faster)
     one = cv2.resize(inv, (ws * f, hs * f), interpolation=cv2.INTER_LINEAR)
-    return cv2.multiply(roi, cv2.merge([one, one, one])[:h, :w], scale=1.0 / 128.0)
+    return cv2.multiply(roi.copy(), cv2.merge([one, one, one])[:h, :w], scale=1.0 / 128.0)
 
 
 def _half_plane_mask(shape, origin_px, direction, lo=(0, 0)) -> np.ndarray:
@@ -136,8 +138,7 @@ def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: in
     ink"). A bar, seam, lamp or dark fixture touching the card fails one or
     the other, so it adds no weight to the card and does not bend its outline.
     """
-    blue, yellow = _colour_masks(cv2.cvtColor(roi, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo)
-    colour = cv2.bitwise_or(blue, yellow)
+    colour = _colour_union(cv2.cvtColor(roi, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo)
     near = cv2.dilate(colour, _K5)
     contours, _ = cv2.findContours(near, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     gate = np.zeros_like(near)
@@ -225,28 +226,35 @@ def _rim_weights(roi: np.ndarray, gate: np.ndarray, cand: _Candidate, vp: Vision
     return rim, cv2.bitwise_and(yellow, rim)
 
 
-def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, weights_out=None):
+def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, weights_out=None,
+             box=None, unmix=None):
     """Sub-pixel F, B and the half-plane moments of one candidate, at full resolution.
 
     The pixel moments are mapped to robot-frame metres with eq. (2) and split
     by the bisector of F and B for the feature points of eqs. (6)-(8).
     None if the card's colours cannot be unmixed, a colour has (almost) no weight,
-    or F and B coincide.
+    or F and B coincide. ``box`` (c0, r0, c1, r1) replaces the box of the
+    candidate's blob (a carried card's predicted box) and ``unmix`` the
+    :func:`_unmix_matrix` of its reference colours, when the caller has them.
     """
     f = vp.coarse_factor
     hf, wf = frame.shape[:2]
     xa, ya, wa, ha = cand.box_coarse
     ox, oy = cand.region_origin
-    m = vp.box_margin_px
-    # full-resolution box of the blob's coarse pixels plus a margin
-    bx, by, bw, bh = cand.blob_box
-    c0 = max(ox + bx * f - m, 0)
-    r0 = max(oy + by * f - m, 0)
-    c1 = min(ox + (bx + bw) * f + m, wf)
-    r1 = min(oy + (by + bh) * f + m, hf)
-    unmix = _unmix_matrix(cand.ref_bgr, vp.ramp)
+    if box is None:
+        # full-resolution box of the blob's coarse pixels plus a margin
+        m = vp.box_margin_px
+        bx, by, bw, bh = cand.blob_box
+        c0 = max(ox + bx * f - m, 0)
+        r0 = max(oy + by * f - m, 0)
+        c1 = min(ox + (bx + bw) * f + m, wf)
+        r1 = min(oy + (by + bh) * f + m, hf)
+    else:
+        c0, r0, c1, r1 = box
     if unmix is None:
-        return None
+        unmix = _unmix_matrix(cand.ref_bgr, vp.ramp)
+        if unmix is None:
+            return None
     roi = frame[r0:r1, c0:c1]
     if cand.gain_plane is not None:
         roi = _flatten_gain(roi, cand, c0, r0, f)
@@ -259,39 +267,54 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     weights = cv2.transform(roi, unmix)
     # the card's own evidence: only pixels within 2 px of blue or yellow ones (holes filled)
     # carry weight, so a seam, bar or dark fixture touching the card adds nothing to it
+    keep = rim_yellow = blob = None
     if cand.touched:  # a quiet ring all round (the plain ceiling): nothing to gate out
         gate = _colour_gate(roi, cand, vp, smooth)
         # the rim by its own model (yellow + any shade of the ceiling, no ink): a dark bar or
         # vent along the card's edge does not read as blue ink at the card's rim
         rim, rim_yellow = _rim_weights(roi, gate, cand, vp, smooth)
         # the gate's pixels off the rim keep their weights; the rim's are (0, yellow, yellow)
-        weights = cv2.bitwise_and(weights, weights, mask=cv2.subtract(gate, rim))
-        weights = cv2.bitwise_or(weights, cv2.merge([np.zeros_like(rim), rim_yellow, rim_yellow]))
+        keep = cv2.subtract(gate, rim)
     if cand.gate_needed:
         # gate: the blob (dilated by one coarse pixel), at full resolution
         gate_full = cv2.resize(
             cv2.dilate(cand.label_mask, _K3), (wa * f, ha * f), interpolation=cv2.INTER_NEAREST
         )
-        gate = np.zeros((r1 - r0, c1 - c0), np.uint8)
+        blob = np.zeros((r1 - r0, c1 - c0), np.uint8)
         gx, gy = ox + xa * f - c0, oy + ya * f - r0
         sx0, sy0 = max(-gx, 0), max(-gy, 0)
-        sx1 = min(wa * f, gate.shape[1] - gx)
-        sy1 = min(ha * f, gate.shape[0] - gy)
-        gate[gy + sy0 : gy + sy1, gx + sx0 : gx + sx1] = gate_full[sy0:sy1, sx0:sx1]
-        weights = cv2.bitwise_and(weights, weights, mask=gate)
+        sx1 = min(wa * f, blob.shape[1] - gx)
+        sy1 = min(ha * f, blob.shape[0] - gy)
+        blob[gy + sy0 : gy + sy1, gx + sx0 : gx + sx1] = gate_full[sy0:sy1, sx0:sx1]
+    # blue, yellow, card (blue + yellow); splitting into given planes is faster than into new ones
+    planes = np.empty((3,) + weights.shape[:2], np.uint8)
     if cand.noisy:
+        # on the three channels at once: the band dilates each alike
+        if keep is not None:
+            weights = cv2.bitwise_and(weights, weights, mask=keep)
+            weights = cv2.bitwise_or(weights, cv2.merge([np.zeros_like(rim), rim_yellow,
+                                                         rim_yellow]))
+        if blob is not None:
+            weights = cv2.bitwise_and(weights, weights, mask=blob)
         # soft weights only within 2 px of each colour's 50 % contour: no noise far from edges
         band = cv2.dilate(cv2.threshold(weights, 127, 255, cv2.THRESH_BINARY)[1], _K5)
         weights = cv2.bitwise_and(weights, band)
-    # blue, yellow, card (blue + yellow); splitting into given planes is faster than into new ones
-    planes = np.empty((3,) + weights.shape[:2], np.uint8)
-    wb, wy, wc = cv2.split(weights, [planes[0], planes[1], planes[2]])
+        wb, wy, wc = cv2.split(weights, [planes[0], planes[1], planes[2]])
+    else:
+        # on the planes (the same bits as on the three channels, with fewer passes)
+        wb, wy, wc = cv2.split(weights, [planes[0], planes[1], planes[2]])
+        if keep is not None:
+            cv2.bitwise_and(wb, keep, dst=wb)
+            cv2.bitwise_or(cv2.bitwise_and(wy, keep), rim_yellow, dst=wy)
+            cv2.bitwise_or(cv2.bitwise_and(wc, keep), rim_yellow, dst=wc)
+        if blob is not None:
+            for plane in (wb, wy, wc):
+                cv2.bitwise_and(plane, blob, dst=plane)
     cols = _index_rows(c0, c1)
     rows = _index(r0, r1)
-    # zeroth and column moments of blue and yellow from one reduction of the 3 channels
-    (bm, ym, _), (bc, yc, _) = (
-        cols @ cv2.reduce(weights, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]
-    ).tolist()
+    # zeroth and column moments of blue and yellow
+    bm, bc = (cols @ cv2.reduce(wb, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]).tolist()
+    ym, yc = (cols @ cv2.reduce(wy, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]).tolist()
     bm, ym, bc, yc = bm / 255.0, ym / 255.0, bc / 255.0, yc / 255.0
     # row moments of blue and yellow from one reduction of the two stacked planes
     hh, ww = wb.shape
@@ -310,7 +333,8 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     )
     # blue and yellow times the half-plane, stacked: one product, one reduction gives both
     # row moments
-    prod = cv2.multiply(planes[:2].reshape(2 * hh, ww), np.vstack((half, half)), scale=1.0 / 255.0)
+    prod = cv2.multiply(planes[:2].reshape(2 * hh, ww), np.concatenate((half, half)),
+                        scale=1.0 / 255.0)
     pb, py = prod[:hh], prod[hh:]
     row_sums = cv2.reduce(prod, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)
     bpr, ypr = (row_sums.reshape(2, hh) @ rows).tolist()
@@ -358,8 +382,11 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         # a rim nibbled by what touches the card (specks, a bar's edge) is closed again; a
         # notch wider than 4 px, as an occluder leaves, still shows
         card = cv2.morphologyEx(card, cv2.MORPH_CLOSE, _K5)
-    contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    solidity = rect_fill = edge_share = 0.0
+    # the simple chain: the same hull, area and rectangle as every point's, from a third of
+    # the points (the edge share fills the runs in again)
+    contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    solidity = rect_fill = 0.0
+    edge = 0.0
     if contours:
         cnt = contours[0] if len(contours) == 1 else max(contours, key=cv2.contourArea)
         half_perimeter = 0.5 * cv2.arcLength(cnt, True)
@@ -370,11 +397,14 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         area = float(cv2.countNonZero(card)) if clean_outline else bm + ym
         solidity = min(area / max(hull, 1.0), 1.0)
         rect_fill = min(area / max((rw + 1.0) * (rh + 1.0), 1.0), 1.0)
-        edge_share = _straight_edge_share(cnt, rect, vp.edge_tolerance_px)
+        edge = (cnt, rect, vp.edge_tolerance_px)
     # whole: a convex, rectangular outline, or one whose points lie on four straight edges
-    # (what touches the card may nibble its rim by a pixel or two; a notch cannot hide)
-    whole = (solidity >= vp.min_solidity and rect_fill >= vp.min_rect_fill) or (
-        edge_share >= vp.min_edge_share and solidity >= vp.min_solidity - 0.03)
+    # (what touches the card may nibble its rim by a pixel or two; a notch cannot hide); the
+    # share of points on the edges is worked out here only if the first test fails
+    whole = solidity >= vp.min_solidity and rect_fill >= vp.min_rect_fill
+    if not whole and solidity >= vp.min_solidity - 0.03 and isinstance(edge, tuple):
+        edge = _straight_edge_share(*edge)
+        whole = edge >= vp.min_edge_share
     return Observation(
         F=sums.blue_first / bm,
         B=sums.yellow_first / ym,
@@ -389,20 +419,5 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         area_px=int(round(bm + ym)),
         solidity=solidity,
         rect_fill=rect_fill,
-        edge_share=edge_share,
+        _edge=edge,
     )
-
-
-def _straight_edge_share(contour: np.ndarray, rect, tol_px: float) -> float:
-    """Share of the contour's points within ``tol_px`` of the sides of ``rect`` (minAreaRect)."""
-    (cx, cy), (rw, rh), angle_deg = rect
-    pts = contour.reshape(-1, 2).T.astype(float)
-    px, py = pts[0] - cx, pts[1] - cy
-    a = math.radians(angle_deg)
-    ca, sa = math.cos(a), math.sin(a)
-    # |x| and |y| of the points in the rectangle's frame, minus its half sides (written out
-    # on 1-D arrays: a (n, 2) product and a minimum along its short axis cost 5x more)
-    dx = np.abs(np.abs(px * ca + py * sa) - 0.5 * rw)
-    dy = np.abs(np.abs(py * ca - px * sa) - 0.5 * rh)
-    on_edge = np.count_nonzero(np.minimum(dx, dy) <= tol_px)
-    return float(on_edge) / max(px.size, 1)

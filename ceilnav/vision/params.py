@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -60,11 +62,11 @@ class VisionParams:
         (1 = none). Being linear and symmetric it moves no centroid, and it
         divides the sensor and demosaicing noise by about ``smooth_px``.
     noisy_smooth_px : int
-        The same filter's side for a card whose ceiling ring shows noise (the
-        larger of the two applies); 3 divides the noise by 3, so a frame at
+        The same filter's side for a card whose ceiling ring and own yellow
+        show noise (the larger of the two applies); 3 divides the noise by 3, so a frame at
         sigma = 36 grey levels is measured like one at 12.
     outline_smooth_px : int
-        For a card whose ceiling ring shows noise, the outline behind
+        For a card whose ceiling ring and own yellow show noise, the outline behind
         ``complete`` is the 50 % contour of the card weight box-filtered over
         this side (1 = none), and its area the pixel count inside: noise
         specks on the rim then neither inflate the convex hull nor (clipped
@@ -150,7 +152,9 @@ class Observation:
         Outline measures behind ``complete`` (see :class:`VisionParams`).
     edge_share : float
         Share of the outline's points within ``edge_tolerance_px`` of the
-        minimum-area rectangle's sides (see :class:`VisionParams`).
+        minimum-area rectangle's sides (see :class:`VisionParams`); worked out
+        when first read if ``complete`` did not need it (a convex, rectangular
+        outline is whole without it).
     """
 
     F: np.ndarray
@@ -166,7 +170,14 @@ class Observation:
     area_px: int = 0
     solidity: float = 1.0
     rect_fill: float = 1.0
-    edge_share: float = 1.0
+    #: the edge share, or what it is worked out from: (outline points, minAreaRect, tolerance)
+    _edge: float | tuple = field(default=1.0, repr=False)
+
+    @cached_property
+    def edge_share(self) -> float:
+        """See the class docstring."""
+        e = self._edge
+        return e if isinstance(e, float) else _straight_edge_share(*e)
 
     @property
     def origin_robot(self) -> np.ndarray:
@@ -181,6 +192,40 @@ class Observation:
     def feature_points(self):
         """The feature points of this observation, see :func:`ceilnav.features.feature_points`."""
         return feature_points(self)
+
+
+def _chain_points(simple: np.ndarray) -> np.ndarray:
+    """Every point of a contour, (n, 2), from its ``CHAIN_APPROX_SIMPLE`` form.
+
+    The simple form keeps the ends of each horizontal, vertical or diagonal
+    run; the points between them are filled in, one pixel step apart
+    (``CHAIN_APPROX_NONE``'s points, in a cyclic order).
+    """
+    v = simple.reshape(-1, 2)
+    if len(v) < 2:
+        return v
+    d = np.roll(v, -1, axis=0) - v
+    n = np.abs(d).max(axis=1)
+    k = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+    return np.repeat(v, n, axis=0) + k[:, None] * np.repeat(np.sign(d), n, axis=0)
+
+
+def _straight_edge_share(contour: np.ndarray, rect, tol_px: float) -> float:
+    """Share of the contour's points within ``tol_px`` of the sides of ``rect`` (minAreaRect).
+
+    ``contour`` is in ``CHAIN_APPROX_SIMPLE`` form; every point of it counts.
+    """
+    (cx, cy), (rw, rh), angle_deg = rect
+    pts = _chain_points(contour).T.astype(float)
+    px, py = pts[0] - cx, pts[1] - cy
+    a = math.radians(angle_deg)
+    ca, sa = math.cos(a), math.sin(a)
+    # |x| and |y| of the points in the rectangle's frame, minus its half sides (written out
+    # on 1-D arrays: a (n, 2) product and a minimum along its short axis cost 5x more)
+    dx = np.abs(np.abs(px * ca + py * sa) - 0.5 * rw)
+    dy = np.abs(np.abs(py * ca - px * sa) - 0.5 * rh)
+    on_edge = np.count_nonzero(np.minimum(dx, dy) <= tol_px)
+    return float(on_edge) / max(px.size, 1)
 
 
 def validate_frame(frame, params: RobotParams = _DEFAULT_ROBOT) -> np.ndarray:
