@@ -516,7 +516,8 @@ def one_opencv_thread() -> Iterator[None]:
 
 def bench_mission(seed: int = 0, route_map=None, start: str = "2", target: str = "7",
                   simulator: SimulatorFactory | None = None,
-                  estimator_setup: Callable[[], tuple] | None = None) -> dict:
+                  estimator_setup: Callable[[], tuple] | None = None,
+                  repeats: int = 1) -> dict:
     """Real-time factor of the paper's mission, camera rendering and vision included.
 
     Runs :func:`run_mission` (the paper's map, 2 -> 7 by default; on ``simulator``,
@@ -524,15 +525,26 @@ def bench_mission(seed: int = 0, route_map=None, start: str = "2", target: str =
     time per wall-clock (and per CPU) second. ``estimator_setup``, called once per
     run, returns ``(estimator, guidance)`` for an estimate-aided mission (e.g.
     :class:`ceilnav.estimation.EkfEstimator` with ``GuidanceParams(steer_to_card=True)``);
-    None is the paper's dead reckoning.
+    None is the paper's dead reckoning. After one warm-up run the same mission is
+    timed ``repeats`` times (1-100) and the fastest run is reported, as the vision
+    bench keeps each frame's fastest pass: on a shared machine the fastest run is the
+    cost without preemption by other processes; the median is reported beside it.
 
     Returns
     -------
     dict
         ``real_time_factor``, ``cpu_real_time_factor``, ``sim_time_s``,
-        ``wall_time_s``, ``cpu_time_s``, ``frames``, ``ms_per_frame``,
-        ``reached``.
+        ``wall_time_s``, ``cpu_time_s`` (of the fastest run), ``frames``,
+        ``ms_per_frame``, ``reached``, ``repeats`` and
+        ``median_real_time_factor`` (wall, over the timed runs).
+
+    Raises
+    ------
+    ValueError
+        If ``repeats`` is not an int in 1-100.
     """
+    if not (isinstance(repeats, int) and not isinstance(repeats, bool) and 1 <= repeats <= 100):
+        raise ValueError(f"repeats must be an int in 1-100, got {repeats!r}")
     with one_opencv_thread():
         rm = _load_map(route_map)
 
@@ -542,11 +554,17 @@ def bench_mission(seed: int = 0, route_map=None, start: str = "2", target: str =
                                estimator=est, guidance=gp)
 
         once()  # warm-up: textures
-        c0, w0 = time.process_time(), time.perf_counter()
-        res = once()
-        cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+        runs = []
+        for _ in range(repeats):
+            c0, w0 = time.process_time(), time.perf_counter()
+            res = once()
+            runs.append((time.perf_counter() - w0, time.process_time() - c0))
+        wall, cpu = min(runs)
+        median_wall = float(np.median([w for w, _ in runs]))
     return {
         "real_time_factor": res.time_s / wall,
+        "median_real_time_factor": res.time_s / median_wall,
+        "repeats": repeats,
         "cpu_real_time_factor": res.time_s / cpu if cpu > 0 else math.inf,
         "sim_time_s": res.time_s,
         "wall_time_s": wall,

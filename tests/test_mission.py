@@ -222,6 +222,26 @@ def test_bench_mission_reports_numbers(tmp_path):
     assert {"real_time_factor", "sim_time_s", "wall_time_s", "frames"} <= set(b)
     assert b["reached"] and b["frames"] > 50 and b["sim_time_s"] > 10.0
     assert b["real_time_factor"] > 0 and b["wall_time_s"] > 0
+    assert b["repeats"] == 1 and b["median_real_time_factor"] == b["real_time_factor"]
+
+
+def test_bench_mission_keeps_the_fastest_of_its_runs(tmp_path):
+    from ceilnav.mission import bench_mission
+
+    made = []
+
+    def setup():
+        made.append(object())
+        return None, None
+
+    b = bench_mission(route_map=RouteMap.load(two_card_file(tmp_path)), start="K", target="P",
+                      estimator_setup=setup, repeats=3)
+    assert len(made) == 4  # one warm-up and three timed runs
+    assert b["repeats"] == 3 and b["real_time_factor"] >= b["median_real_time_factor"] > 0
+    assert b["wall_time_s"] == pytest.approx(b["sim_time_s"] / b["real_time_factor"])
+    for bad in (0, 101, 2.0, True):
+        with pytest.raises(ValueError, match="repeats"):
+            bench_mission(repeats=bad)
 
 
 def test_bench_mission_runs_an_estimate_aided_mission(tmp_path):

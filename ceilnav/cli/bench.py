@@ -23,8 +23,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--frames", type=count_arg(1, 10_000), default=40,
                    help="frames of each kind, 1-10000 (40)")
     p.add_argument("--repeats", type=count_arg(1, 100), default=5,
-                   help="timing passes over the frames, and runs of the whole mission "
-                        "process, 1-100 (5)")
+                   help="timing passes over the frames, timed runs of each mission (the "
+                        "fastest is reported) and of the whole mission process, 1-100 (5)")
     p.add_argument("--seed", type=seed_arg(), default=0,
                    help="seed of the frames, 0 <= N < 2**63 (0)")
     p.add_argument("--no-mission", action="store_true", help="skip the mission benchmarks")
@@ -41,7 +41,9 @@ def format_mission_bench(m: dict, what: str = "mission", target: float = 50.0) -
         f"simulated {m['sim_time_s']:.1f} s in {m['wall_time_s']:.2f} s wall "
         f"({m['cpu_time_s']:.2f} s CPU), {m['frames']} frames, {m['ms_per_frame']:.2f} ms/frame",
         f"real-time factor: {m['real_time_factor']:.0f}x wall, "
-        f"{m['cpu_real_time_factor']:.0f}x CPU (target >= {target:g}x)",
+        f"{m['cpu_real_time_factor']:.0f}x CPU (target >= {target:g}x)"
+        + (f"; fastest of {m['repeats']} runs, median {m['median_real_time_factor']:.0f}x wall"
+           if m.get("repeats", 1) > 1 else ""),
     ])
 
 
@@ -116,7 +118,8 @@ def run(args: argparse.Namespace) -> int:
           f"{e['update_us']:.0f} us ({e['frames']} frames)", flush=True)
     if not args.no_mission:
         print()
-        print(format_mission_bench(bench_mission(seed=args.seed)), flush=True)
+        print(format_mission_bench(bench_mission(seed=args.seed, repeats=args.repeats)),
+              flush=True)
         print(format_process_bench(bench_mission_process(args.repeats)), flush=True)
     if not args.no_mission and not args.no_physics:
         import functools
@@ -127,12 +130,13 @@ def run(args: argparse.Namespace) -> int:
         from ..spacing import bench_legs
 
         print()
-        print(format_mission_bench(bench_mission(seed=args.seed, simulator=PhysicsSimulator),
+        print(format_mission_bench(bench_mission(seed=args.seed, simulator=PhysicsSimulator,
+                                                 repeats=args.repeats),
                                    "physics mission (tile)", target=100.0), flush=True)
         for method in ("ekf", "ekf+gyro"):
             sensors = method_setup(method)[0]
             print(format_mission_bench(
-                bench_mission(seed=args.seed,
+                bench_mission(seed=args.seed, repeats=args.repeats,
                               simulator=functools.partial(PhysicsSimulator,
                                                           sensors=sensors or None),
                               estimator_setup=lambda m=method: method_setup(m)[1:]),
