@@ -59,6 +59,21 @@ def motion_model(pose, xi) -> tuple[float, float, float]:
     return compose_unwrapped(pose, exp_twist(*xi))
 
 
+def _twist_coefficients(w: float) -> tuple[float, float, float, float]:
+    """``sin(w)/w``, ``(1 - cos w)/w`` and their derivatives in ``w``: the twist's Jacobian.
+
+    A series below ``|w| = 1e-4`` rad, where the quotients lose their digits.
+
+    References
+    ----------
+    Shih & Ku (2016), eq. (5) (the heading change of one step).
+    """
+    if abs(w) < 1e-4:  # series of sin(w)/w, (1 - cos w)/w and their derivatives
+        return 1.0 - w * w / 6.0, 0.5 * w - w ** 3 / 24.0, -w / 3.0, 0.5 - w * w / 8.0
+    sw, cw = math.sin(w), math.cos(w)
+    return sw / w, (1.0 - cw) / w, (w * cw - sw) / (w * w), (w * sw - (1.0 - cw)) / (w * w)
+
+
 def motion_jacobians(pose, xi) -> tuple[np.ndarray, np.ndarray]:
     """Jacobians of :func:`motion_model` with respect to the pose and to the twist.
 
@@ -79,13 +94,7 @@ def motion_jacobians(pose, xi) -> tuple[np.ndarray, np.ndarray]:
     dx, dy, _ = exp_twist(a, b, w)
     c, s = math.cos(th), math.sin(th)
     f_x = np.array([[1.0, 0.0, -s * dx - c * dy], [0.0, 1.0, c * dx - s * dy], [0.0, 0.0, 1.0]])
-    if abs(w) < 1e-4:  # series of sin(w)/w, (1 - cos w)/w and their derivatives
-        sc, cc = 1.0 - w * w / 6.0, 0.5 * w - w ** 3 / 24.0
-        dsc, dcc = -w / 3.0, 0.5 - w * w / 8.0
-    else:
-        sw, cw = math.sin(w), math.cos(w)
-        sc, cc = sw / w, (1.0 - cw) / w
-        dsc, dcc = (w * cw - sw) / (w * w), (w * sw - (1.0 - cw)) / (w * w)
+    sc, cc, dsc, dcc = _twist_coefficients(w)
     j = np.array([[sc, -cc, a * dsc - b * dcc], [cc, sc, a * dcc + b * dsc], [0.0, 0.0, 1.0]])
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     return f_x, rot @ j

@@ -12,7 +12,7 @@ from ..frames import angle_residual, exp_twist, wrap_angle
 from ..kinematics import forward_matrix
 from ..measurement import fb_robot_jacobian, pose_from_landmark
 from ..robot import RobotParams
-from .base import check_sensors_given, motion_model, wheel_twist
+from .base import _twist_coefficients, check_sensors_given, motion_model, wheel_twist
 
 __all__ = ["EkfParams", "EkfEstimator", "UpdateRecord", "chi2_gate"]
 
@@ -293,13 +293,7 @@ class EkfEstimator:
         dx, dy, _ = exp_twist(a, b, w)
         c, s = math.cos(th), math.sin(th)
         fa, fb = -s * dx - c * dy, c * dx - s * dy
-        if abs(w) < 1e-4:  # series of sin(w)/w, (1 - cos w)/w and their derivatives
-            sc, cc = 1.0 - w * w / 6.0, 0.5 * w - w ** 3 / 24.0
-            dsc, dcc = -w / 3.0, 0.5 - w * w / 8.0
-        else:
-            sw, cw = math.sin(w), math.cos(w)
-            sc, cc = sw / w, (1.0 - cw) / w
-            dsc, dcc = (w * cw - sw) / (w * w), (w * sw - (1.0 - cw)) / (w * w)
+        sc, cc, dsc, dcc = _twist_coefficients(w)
         j02, j12 = a * dsc - b * dcc, a * dcc + b * dsc
         xi_rows = ((c * sc - s * cc, -c * cc - s * sc, c * j02 - s * j12),
                    (s * sc + c * cc, -s * cc + c * sc, s * j02 + c * j12),
