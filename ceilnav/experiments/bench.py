@@ -10,11 +10,11 @@ import time
 import cv2
 import numpy as np
 
-from ..camera import CeilingCamera
+from ..camera import CeilingCamera, SceneColours
 from ..landmarks import SYMBOLS, Landmark
 from ..recognition import default_table
 from ..robot import RobotParams
-from ..vision import Tracker, observe
+from ..vision import Tracker, VisionParams, observe
 from .aruco import ARUCO_COLOURS, _aruco_detector, aruco_design
 from .trials import _check_count
 
@@ -67,6 +67,61 @@ def _frames(n_frames, rng, params, degradation, ceiling):
         for k in range(n_frames)
     ]
     return ours, theirs, truth, seq
+
+
+def _floor_unmix() -> np.ndarray:
+    """The unmixing of the default scene colours (:class:`SceneColours`) for :func:`_floor_pass`.
+
+    On another ceiling its weights are wrong but cost the same: the floor is a timing.
+    """
+    from ..vision.fine import _unmix_matrix
+
+    sc = SceneColours()
+    refs = np.array([sc.blue_bgr, sc.yellow_bgr, sc.ceiling_bgr], dtype=float).T
+    return _unmix_matrix(refs, VisionParams().ramp)
+
+
+def _floor_pass(frame: np.ndarray, box, unmix: np.ndarray, f: int = 4):
+    """The calls no coarse-to-fine card reader can do without, on one frame: the cost floor.
+
+    Find: the 1/f-scale image, its HSV, the blue and yellow masks, their union and
+    its blobs (6 OpenCV calls). Measure, in the card's box at full resolution: a
+    copy, the unmixing transform, the column sums, the planes, the blue and yellow
+    row sums, the outline's threshold, its contour, hull and rectangle (10 calls).
+    No blob checks, no reference colours, no gating, no half-plane split, no
+    classification: what the pipeline adds to this is the price of reading cards
+    on real ceilings.
+
+    Returns
+    -------
+    n_blobs : int
+        Blobs of the coarse colour mask.
+    F_px, B_px : numpy.ndarray
+        The blue and yellow centroids (col, row) from the box's weights.
+    """
+    h, w = frame.shape[:2]
+    small = cv2.resize(frame, (w // f, h // f), interpolation=cv2.INTER_NEAREST)
+    hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
+    blue = cv2.inRange(hsv, (100, 60, 40), (130, 255, 255))
+    yellow = cv2.inRange(hsv, (20, 60, 40), (35, 255, 255))
+    blobs, _ = cv2.findContours(cv2.bitwise_or(blue, yellow), cv2.RETR_EXTERNAL,
+                                cv2.CHAIN_APPROX_SIMPLE)
+    c0, r0, c1, r1 = box
+    weights = cv2.transform(frame[r0:r1, c0:c1].copy(), unmix)
+    col_sums = cv2.reduce(weights, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]
+    wb, wy, wc = cv2.split(weights)
+    row_b = cv2.reduce(wb, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[:, 0]
+    row_y = cv2.reduce(wy, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[:, 0]
+    card = cv2.threshold(wc, 127, 255, cv2.THRESH_BINARY)[1]
+    contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    if contours:
+        cv2.minAreaRect(cv2.convexHull(max(contours, key=len)))
+    cols = np.arange(c0, c1, dtype=float)
+    rows = np.arange(r0, r1, dtype=float)
+    mass_b, mass_y = max(float(row_b.sum()), 1.0), max(float(row_y.sum()), 1.0)
+    f_px = np.array([cols @ col_sums[:, 0] / mass_b, rows @ row_b / mass_b])
+    b_px = np.array([cols @ col_sums[:, 1] / mass_y, rows @ row_y / mass_y])
+    return len(blobs), f_px, b_px
 
 
 def _median_ms(t: np.ndarray) -> float:
@@ -123,7 +178,8 @@ def bench_vision(
         (aruco / ours, full frames), ``tracked_ratio`` (aruco / tracked),
         ``carried_ms`` and ``carried_ratio`` (the same sequence through
         ``Tracker(carry=True)``),
-        ``cold_observe_classify_ms``, ``cold_aruco_ms``, ``cold_ratio``,
+        ``cold_observe_classify_ms``, ``cold_aruco_ms``, ``cold_ratio``, ``floor_ms``
+        (:func:`_floor_pass` on the same frames: the cost floor of the design),
         ``recognised`` and ``aruco_detected`` (fractions of frames), ``ceiling``
         (its name), ``n_frames``, ``repeats``.
     """
@@ -138,7 +194,12 @@ def bench_vision(
     cv2.setNumThreads(1)
     clock = time.perf_counter
     t = {k: np.full((repeats, n_frames), np.inf)
-         for k in ("ours", "aruco", "track", "carry", "cold_ours", "cold_aruco")}
+         for k in ("ours", "aruco", "track", "carry", "cold_ours", "cold_aruco", "floor")}
+    # the floor's boxes: each frame's card as the pipeline boxes it (the centre if none)
+    h, w = ours[0].shape[:2]
+    centre = (w // 2 - 100, h // 2 - 100, w // 2 + 100, h // 2 + 100)
+    boxes = [next((o.box_px for o in observe(frame, params)), centre) for frame in ours]
+    unmix = _floor_unmix()
     recognised = detected = 0
     try:
         for rep in range(repeats):
@@ -148,6 +209,10 @@ def bench_vision(
                 t["ours"][rep, k] = clock() - t0
                 if rep == 0:
                     recognised += any(m is not None and m.symbol == truth[k] for m in matches)
+            for k, frame in enumerate(ours):
+                t0 = clock()
+                _floor_pass(frame, boxes[k], unmix)
+                t["floor"][rep, k] = clock() - t0
             for k, frame in enumerate(theirs):
                 t0 = clock()
                 _, ids, _ = detector.detectMarkers(frame)
@@ -183,6 +248,7 @@ def bench_vision(
         "cold_observe_classify_ms": ms["cold_ours"],
         "cold_aruco_ms": ms["cold_aruco"],
         "cold_ratio": ms["cold_aruco"] / ms["cold_ours"],
+        "floor_ms": ms["floor"],
         "recognised": recognised / n_frames,
         "aruco_detected": detected / n_frames,
         "ceiling": "plain" if ceiling is None else ceiling.name,
@@ -219,6 +285,9 @@ def format_bench(results) -> str:
                              for r in results))
     lines.append(f"targets: full <= {tg['full_ms']} ms and >= {tg['ratio']:g}x aruco, "
                  f"tracked <= {tg['tracked_ms']} ms")
+    lines.append("floor: the 16 OpenCV calls any coarse-to-fine reader makes (find on 1/4 scale, "
+                 "unmix and outline in the box; no checks, no gating, no classification): "
+                 + "; ".join(f"{r['ceiling']} {r['floor_ms']:.3f} ms" for r in results))
     lines.append("interleaved frame by frame with aruco (each call's code and data evicted by "
                  "the other's): " + "; ".join(
                      f"{r['ceiling']} {r['cold_observe_classify_ms']:.3f} vs "
