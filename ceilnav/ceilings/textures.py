@@ -126,6 +126,13 @@ def _grid(img: np.ndarray, mpp: float, bar_bgr, bar_m: float = 0.024) -> None:
                 img[idx, :] = bar_bgr
 
 
+def _drawn_over(generator, rng, period_m: float, mpp: float):
+    """The checked ``rng`` and a float32 copy of ``generator``'s ceiling, to draw more on."""
+    rng = _check_rng(rng)
+    base = generator(rng, period_m=period_m, metres_per_pixel=mpp)
+    return rng, base.image_bgr.astype(np.float32)
+
+
 def _done(name, img, mpp, coloured=None) -> Ceiling:
     out = np.clip(np.rint(img), 0, 255).astype(np.uint8)
     if coloured is None:
@@ -243,9 +250,7 @@ def light_panels(rng, *, period_m: float = 1.2,
     One tile in each period is a light (clipped at 255), with a bloom that
     brightens its neighbours over about 60 mm and a glare streak.
     """
-    rng = _check_rng(rng)
-    base = tile_grid(rng, period_m=period_m, metres_per_pixel=metres_per_pixel)
-    img = base.image_bgr.astype(np.float32)
+    rng, img = _drawn_over(tile_grid, rng, period_m, metres_per_pixel)
     h, w = img.shape[:2]
     tile = int(round(TILE_M / metres_per_pixel))
     light = np.zeros((h, w), np.float32)
@@ -263,9 +268,7 @@ def light_panels(rng, *, period_m: float = 1.2,
 def vents_and_sprinklers(rng, *, period_m: float = 1.2,
                          metres_per_pixel: float = METRES_PER_PIXEL) -> Ceiling:
     """A tile grid with a slotted air vent and chrome sprinkler heads (with red glass bulbs)."""
-    rng = _check_rng(rng)
-    base = tile_grid(rng, period_m=period_m, metres_per_pixel=metres_per_pixel)
-    img = base.image_bgr.astype(np.float32)
+    rng, img = _drawn_over(tile_grid, rng, period_m, metres_per_pixel)
     h, w = img.shape[:2]
     s = metres_per_pixel
     side = int(round(0.4 / s))
@@ -284,9 +287,7 @@ def vents_and_sprinklers(rng, *, period_m: float = 1.2,
 def cable_trays(rng, *, period_m: float = 1.2,
                 metres_per_pixel: float = METRES_PER_PIXEL) -> Ceiling:
     """Plaster crossed by a galvanised wire cable tray with grey, black, white and red cables."""
-    rng = _check_rng(rng)
-    base = plaster(rng, period_m=period_m, metres_per_pixel=metres_per_pixel)
-    img = base.image_bgr.astype(np.float32)
+    rng, img = _drawn_over(plaster, rng, period_m, metres_per_pixel)
     h, w = img.shape[:2]
     s = metres_per_pixel
     width = int(round(0.2 / s))
@@ -313,9 +314,7 @@ def signs(rng, *, period_m: float = 1.2,
     The signs are yellows and blues of about a card's hue and saturation, but
     never a blue glyph inside a yellow field; their footprint is ``coloured``.
     """
-    rng = _check_rng(rng)
-    base = tile_grid(rng, period_m=period_m, metres_per_pixel=metres_per_pixel)
-    img = base.image_bgr.astype(np.float32)
+    rng, img = _drawn_over(tile_grid, rng, period_m, metres_per_pixel)
     h, w = img.shape[:2]
     s = metres_per_pixel
     coloured = np.zeros((h, w), np.uint8)

@@ -106,8 +106,10 @@ def plot_lost_steps(holding_torque_n_m: float = 0.02, ax=None):
     lag = log.commanded_steps - plog.wheel_angle_rad * s
     styles = (("tab:blue", "-", 3.0), ("tab:orange", "-", 1.5), ("tab:green", "--", 1.5))
     for i, (colour, ls, lw) in enumerate(styles):    # wheels 1 and 3 mirror each other here
+        lost = int(sim.lost_steps[i])  # signed like the command: < 0 on a wheel turning back
         ax.step(plog.time_s, lag[:, i], where="post", color=colour, ls=ls, lw=lw,
-                label=f"wheel {i + 1}: {int(sim.lost_steps[i])} steps lost")
+                label=f"wheel {i + 1}: {abs(lost)} steps lost"
+                      + (" (turning backwards)" if lost < 0 else ""))
     ax.axhline(0, color="0.5", lw=0.8)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("steps sent - steps turned")
