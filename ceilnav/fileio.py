@@ -9,8 +9,9 @@ PDF) goes through this module:
   ``max_bytes + 1`` bytes, so a file that grows while it is read is refused too;
 - :func:`check_writable` refuses, before any long work starts, an output that is a
   folder, sits in a missing or read-only folder, or is an existing read-only file;
-- :func:`atomic_write` writes to a temporary file beside the output and renames it
-  over the output only once the writing succeeded: Ctrl-C or a full disk leave an
+- :func:`atomic_write` (an open file) and :func:`atomic_path` (a name, for writers
+  that take one) write to a temporary file beside the output and rename it over
+  the output only once the writing succeeded: Ctrl-C or a full disk leave an
   earlier good file as it was, and no temporary file behind;
 - :func:`image_size` reads a PNG's or JPEG's width and height from its header, so
   that a huge image is refused before it is decoded.
@@ -43,8 +44,8 @@ import struct
 import tempfile
 from pathlib import Path
 
-__all__ = ["InputFileError", "read_bytes", "read_text", "read_json", "atomic_write",
-           "check_writable", "image_size", "size_text"]
+__all__ = ["InputFileError", "read_bytes", "read_head", "read_text", "read_json", "atomic_write",
+           "atomic_path", "check_writable", "image_size", "captured_stderr", "size_text"]
 
 
 class InputFileError(ValueError):
@@ -75,6 +76,43 @@ def _reason(exc: OSError) -> str:
     return exc.strerror or type(exc).__name__
 
 
+def _open_regular(p: str, what: str) -> tuple[int, int]:
+    """``(fd, size)`` of the regular file ``p`` opened for reading (never a FIFO: refused
+    from ``os.stat`` before any open, and opened with ``O_NONBLOCK`` against a swap).
+    """
+    try:
+        st = os.stat(p)
+    except OSError as exc:
+        raise InputFileError(f"{p}: cannot read: {_reason(exc)}; expected {what}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise InputFileError(f"{p}: is {_kind(st.st_mode)}; expected {what} (a regular file)")
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0)
+    try:
+        fd = os.open(p, flags)
+    except OSError as exc:
+        raise InputFileError(f"{p}: cannot read: {_reason(exc)}; expected {what}") from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):  # replaced between stat and open
+        os.close(fd)
+        raise InputFileError(f"{p}: is not a regular file; expected {what}")
+    return fd, st.st_size
+
+
+def _read_at_most(fd: int, p: str, n_bytes: int, what: str) -> bytes:
+    chunks, left = [], n_bytes
+    try:
+        while left > 0:
+            chunk = os.read(fd, min(left, 1 << 20))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            left -= len(chunk)
+    except OSError as exc:
+        raise InputFileError(f"{p}: cannot read: {_reason(exc)}; expected {what}") from None
+    finally:
+        os.close(fd)
+    return b"".join(chunks)
+
+
 def read_bytes(path, *, max_bytes: int, what: str) -> bytes:
     """The content of the regular file ``path``, at most ``max_bytes`` long.
 
@@ -92,42 +130,33 @@ def read_bytes(path, *, max_bytes: int, what: str) -> bytes:
     InputFileError
         If ``path`` is missing, unreadable, not a regular file (a folder, FIFO,
         device or socket: refused from ``os.stat``, a FIFO is never opened for
-        reading) or longer than ``max_bytes`` (also when it grows while read).
+        reading) or longer than ``max_bytes`` (also when it grows while read:
+        at most ``max_bytes + 1`` bytes are read).
     """
     p = os.fspath(path)
-    try:
-        st = os.stat(p)
-    except OSError as exc:
-        raise InputFileError(f"{p}: cannot read: {_reason(exc)}; expected {what}") from None
-    if not stat.S_ISREG(st.st_mode):
-        raise InputFileError(f"{p}: is {_kind(st.st_mode)}; expected {what} (a regular file)")
-    if st.st_size > max_bytes:
-        raise InputFileError(f"{p}: is {size_text(st.st_size)}, larger than the "
-                             f"{size_text(max_bytes)} accepted for {what}")
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0)
-    try:
-        fd = os.open(p, flags)
-    except OSError as exc:
-        raise InputFileError(f"{p}: cannot read: {_reason(exc)}; expected {what}") from None
-    try:
-        if not stat.S_ISREG(os.fstat(fd).st_mode):  # replaced between stat and open
-            raise InputFileError(f"{p}: is not a regular file; expected {what}")
-        chunks, left = [], max_bytes + 1
-        while left > 0:
-            chunk = os.read(fd, min(left, 1 << 20))
-            if not chunk:
-                break
-            chunks.append(chunk)
-            left -= len(chunk)
-    except OSError as exc:
-        raise InputFileError(f"{p}: cannot read: {_reason(exc)}; expected {what}") from None
-    finally:
+    fd, size = _open_regular(p, what)
+    if size > max_bytes:
         os.close(fd)
-    data = b"".join(chunks)
+        raise InputFileError(f"{p}: is {size_text(size)}, larger than the "
+                             f"{size_text(max_bytes)} accepted for {what}")
+    data = _read_at_most(fd, p, max_bytes + 1, what)
     if len(data) > max_bytes:
         raise InputFileError(f"{p}: is larger than the {size_text(max_bytes)} accepted for "
                              f"{what}")
     return data
+
+
+def read_head(path, n_bytes: int, *, what: str) -> tuple[bytes, int]:
+    """The first ``n_bytes`` of the regular file ``path`` and the file's size.
+
+    Raises
+    ------
+    InputFileError
+        As :func:`read_bytes` (without its size cap).
+    """
+    p = os.fspath(path)
+    fd, size = _open_regular(p, what)
+    return _read_at_most(fd, p, n_bytes, what), size
 
 
 def read_text(path, *, max_bytes: int, what: str) -> str:
@@ -191,9 +220,13 @@ def check_writable(path, *, what: str) -> Path:
     if not folder.is_dir():
         raise InputFileError(f"{text}: folder {folder} does not exist; expected {what} in an "
                              f"existing folder")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise InputFileError(f"{text}: folder {folder} is not writable; expected {what} in a "
-                             f"writable folder")
+    try:  # a probe, not os.access: root passes access() on a read-only file system
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=f".{p.stem}.", suffix=".probe")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputFileError(f"{text}: folder {folder} is not writable ({_reason(exc)}); "
+                             f"expected {what} in a writable folder") from None
     try:
         st = os.stat(p)
     except FileNotFoundError:
@@ -203,10 +236,68 @@ def check_writable(path, *, what: str) -> Path:
     if not stat.S_ISREG(st.st_mode):
         raise InputFileError(f"{text}: is {_kind(st.st_mode)}; expected {what} (a regular "
                              f"file or a new name)")
-    if not os.access(p, os.W_OK):
+    try:  # opening for writing without O_TRUNC changes nothing; an immutable file refuses
+        os.close(os.open(p, os.O_WRONLY | getattr(os, "O_NONBLOCK", 0)))
+        writable = os.access(p, os.W_OK)
+    except OSError:
+        writable = False
+    if not writable:
         raise InputFileError(f"{text}: the existing file is read-only; expected {what} that "
                              f"may be replaced")
     return p
+
+
+@contextlib.contextmanager
+def atomic_path(path):
+    """A temporary path beside ``path`` to write by name, renamed over ``path`` at the end.
+
+    For writers that take a file name and pick the format from its extension
+    (matplotlib's ``savefig`` and animation writers, ``cv2.imwrite``): the temporary
+    name ends in ``path``'s extension. ``path`` is replaced (``os.replace``) only
+    when the ``with`` block ends without an exception; on any exception,
+    ``KeyboardInterrupt`` included, the temporary file is removed and an earlier
+    ``path`` is left untouched. A new file gets the usual permissions (``0o666``
+    less the umask); an existing file keeps its mode.
+
+    Raises
+    ------
+    InputFileError
+        If the temporary file cannot be made, the writer fails with an
+        :class:`OSError` (a full disk) or the rename fails (with the reason).
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "x.txt")
+    >>> with atomic_path(p) as tmp:
+    ...     _ = tmp.write_text("hello")
+    >>> open(p).read()
+    'hello'
+    """
+    target = Path(os.fspath(path))
+    try:
+        fd, name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.stem}.",
+                                    suffix=f".part{target.suffix}")
+        os.close(fd)
+    except OSError as exc:
+        raise InputFileError(f"{target}: cannot write: {_reason(exc)}") from None
+    tmp = Path(name)
+    try:
+        try:
+            mode_bits = stat.S_IMODE(os.stat(target).st_mode)
+        except OSError:
+            umask = os.umask(0)
+            os.umask(umask)
+            mode_bits = 0o666 & ~umask
+        os.chmod(tmp, mode_bits)
+        yield tmp
+        os.replace(tmp, target)
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        if isinstance(exc, OSError) and not isinstance(exc, InputFileError):
+            raise InputFileError(f"{target}: cannot write: {_reason(exc)}") from None
+        raise
 
 
 @contextlib.contextmanager
@@ -214,16 +305,14 @@ def atomic_write(path, mode: str = "wb", *, encoding: str | None = None):
     """Write ``path`` through a temporary file in the same folder, renamed over it at the end.
 
     Yields an open file (``mode`` ``"wb"`` or ``"w"``; text in UTF-8 unless
-    ``encoding`` says otherwise). The temporary file replaces ``path``
-    (``os.replace``) only when the ``with`` block ends without an exception; on any
-    exception, ``KeyboardInterrupt`` included, the temporary file is removed and an
-    earlier ``path`` is left untouched. A new file gets the usual permissions
-    (``0o666`` less the umask); an existing file keeps its mode.
+    ``encoding`` says otherwise); see :func:`atomic_path` for what happens on
+    success and on an exception (``KeyboardInterrupt`` included: the earlier
+    ``path`` is left untouched, no temporary file stays behind).
 
     Raises
     ------
     InputFileError
-        If the temporary file cannot be made or the rename fails (with the reason).
+        As :func:`atomic_path`.
 
     Examples
     --------
@@ -236,33 +325,9 @@ def atomic_write(path, mode: str = "wb", *, encoding: str | None = None):
     """
     if mode not in ("wb", "w"):
         raise ValueError(f"atomic_write mode must be 'wb' or 'w', got {mode!r}")
-    target = Path(os.fspath(path))
-    try:
-        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.",
-                                   suffix=".part")
-    except OSError as exc:
-        raise InputFileError(f"{target}: cannot write: {_reason(exc)}") from None
-    try:
-        try:
-            mode_bits = stat.S_IMODE(os.stat(target).st_mode)
-        except OSError:
-            umask = os.umask(0)
-            os.umask(umask)
-            mode_bits = 0o666 & ~umask
-        os.chmod(tmp, mode_bits)
-        kwargs = {"encoding": encoding or "utf-8"} if mode == "w" else {}
-        with os.fdopen(fd, mode, **kwargs) as fh:
-            fd = -1
-            yield fh
-        os.replace(tmp, target)
-    except BaseException as exc:
-        if fd >= 0:
-            os.close(fd)
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        if isinstance(exc, OSError):
-            raise InputFileError(f"{target}: cannot write: {_reason(exc)}") from None
-        raise
+    kwargs = {"encoding": encoding or "utf-8"} if mode == "w" else {}
+    with atomic_path(path) as tmp, open(tmp, mode, **kwargs) as fh:
+        yield fh
 
 
 # -- image headers ------------------------------------------------------------------------------
@@ -271,19 +336,22 @@ _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _JPEG_SOF = {0xC0, 0xC1, 0xC2, 0xC3, 0xC5, 0xC6, 0xC7, 0xC9, 0xCA, 0xCB, 0xCD, 0xCE, 0xCF}
 
 
-def image_size(path, *, max_bytes: int = 64 << 20) -> tuple[int, int] | None:
+def image_size(path, *, head_bytes: int = 1 << 20) -> tuple[int, int] | None:
     """``(width, height)`` of a PNG or JPEG from its header, before any decoding.
 
-    Returns None for another format (the decoder then judges it). The file is
-    read through :func:`read_bytes` (a regular file of at most ``max_bytes``).
+    Reads the first ``head_bytes`` of the file (a PNG's IHDR chunk comes first; a
+    JPEG's frame header follows its metadata segments). Returns None for another
+    format, or a JPEG whose frame header lies beyond ``head_bytes`` (the decoder
+    then judges it).
 
     Raises
     ------
     InputFileError
-        As :func:`read_bytes`, or if a PNG or JPEG header is broken.
+        As :func:`read_head` (missing, a folder, FIFO or device), or if a PNG or
+        JPEG header is broken.
     """
-    data = read_bytes(path, max_bytes=max_bytes, what="an image (PNG, JPEG, ...)")
     p = os.fspath(path)
+    data, size = read_head(path, head_bytes, what="an image (PNG, JPEG, ...)")
     if data.startswith(_PNG_SIGNATURE):
         if len(data) < 24 or data[12:16] != b"IHDR":
             raise InputFileError(f"{p}: broken PNG header (no IHDR chunk); expected a PNG image")
@@ -307,6 +375,40 @@ def image_size(path, *, max_bytes: int = 64 << 20) -> tuple[int, int] | None:
                 height, width = struct.unpack(">HH", data[i + 5:i + 9])
                 return width, height
             i += 2 + length
+        if i >= len(data) and size > len(data):
+            return None  # the frame header is further on: the decoder judges
         raise InputFileError(f"{p}: broken JPEG header (no frame header found); expected a "
                              f"JPEG image")
     return None
+
+
+@contextlib.contextmanager
+def captured_stderr():
+    """Capture what C libraries (libpng, libjpeg) print on file descriptor 2.
+
+    Yields a list that, after the ``with`` block, holds the captured text as one
+    string (stripped; empty if nothing was printed), for a caller to put into its
+    own one-line message instead of leaving a stray line on the terminal.
+    """
+    import sys
+
+    out: list[str] = []
+    try:
+        sys.stderr.flush()
+    except (AttributeError, ValueError, OSError):
+        pass
+    try:
+        saved = os.dup(2)
+    except OSError:  # no file descriptor 2: nothing to capture
+        out.append("")
+        yield out
+        return
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield out
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            out.append(tmp.read(4096).decode("utf-8", "replace").strip())

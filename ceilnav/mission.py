@@ -47,6 +47,7 @@ from .guidance import (
     GuidanceResult,
     map_landmark,
 )
+from .opencv_threads import opencv_fork_safe
 from .robot import RobotParams
 from .sim.base import Robot, Simulation, SimulatorFactory
 
@@ -387,6 +388,7 @@ def run_mission(
     ----------
     Shih & Ku (2016), section 4 and section 5.3, Figure 13.
     """
+    opencv_fork_safe()  # the vision starts OpenCV's threads; a later fork must not hang
     rm = _load_map(route_map)
     p = params if params is not None else RobotParams()
     if not isinstance(p, RobotParams):

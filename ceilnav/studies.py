@@ -35,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from .opencv_threads import opencv_fork_safe
+
 __all__ = ["run_trials", "process_pool", "TrialError"]
 
 #: Chunks in flight per worker: enough to keep every worker busy while results come back.
@@ -228,6 +230,7 @@ def run_trials(
     """
     if not callable(trial):
         raise ValueError(f"trial must be callable as trial(config, rng), got {trial!r}")
+    opencv_fork_safe()  # a user's executor may fork this process (Linux's default)
     root = _root(seed)
     workers = _positive("workers", workers)
     chunk_size = _positive("chunk_size", chunk_size)

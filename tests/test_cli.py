@@ -1,6 +1,15 @@
-"""The command line through ``python -m ceilnav`` in a subprocess: exit statuses, one-line
-errors (never a traceback), inputs and outputs checked before the work."""
+"""The command line: exit statuses, one-line errors (never a traceback), inputs and outputs
+checked before the work.
 
+Most commands run in this process (:func:`run`: ``ceilnav.cli.main`` with stdout and stderr
+captured), which is what ``python -m ceilnav`` runs after start-up; a few run
+``python -m ceilnav`` or the console script in a subprocess (:func:`run_process`) for what
+only a real process shows: the program name, the exit status, no traceback on stderr. The
+edge cases of files and interrupts are in ``tests/test_edges.py``, all in subprocesses.
+"""
+
+import contextlib
+import io
 import json
 import math
 import subprocess
@@ -8,15 +17,26 @@ import sys
 from pathlib import Path
 from types import SimpleNamespace
 
+import matplotlib
 import pytest
 
-from ceilnav.cli import readme
+from ceilnav.cli import main, readme
 from ceilnav.cli.mission import format_summary
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def run(*args, cwd=None):
+def run(*args):
+    """``ceilnav ARGS`` in this process: returncode, stdout and stderr as a subprocess's."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), \
+            matplotlib.rc_context():  # a command's figure style must not leak into later tests
+        rc = main([str(a) for a in args])
+    return SimpleNamespace(returncode=rc, stdout=out.getvalue(), stderr=err.getvalue())
+
+
+def run_process(*args, cwd=None):
+    """``python -m ceilnav ARGS`` in a subprocess."""
     return subprocess.run([sys.executable, "-m", "ceilnav", *map(str, args)],
                           capture_output=True, text=True, cwd=cwd, timeout=600)
 
@@ -46,7 +66,7 @@ def two(length_m=1.6, **extra):
             "links": [["K", "P"]], **extra}
 
 
-# -- section 3: seeds and counts name their flag -------------------------------------------
+# -- seeds and counts name their flag -------------------------------------------
 @pytest.mark.parametrize("args, flag", [
     (["recognize", "--seed", "-1", "--quick"], "--seed"),
     (["bench", "--seed", "-3", "--no-mission", "--frames", "2"], "--seed"),
@@ -67,7 +87,7 @@ def test_unknown_command_and_usage_errors_are_one_line():
     one_error(run("mission", "--no-such-flag"), 2, "--no-such-flag", command="mission")
 
 
-# -- section 2: every input bounded, refused up front ----------------------------------------
+# -- every input bounded, refused up front ----------------------------------------
 @pytest.mark.parametrize("args, needle", [
     (["--blur", "1e9"], "--blur must be in [0, 20]"),
     (["--blur", "nan"], "--blur"),
@@ -91,7 +111,7 @@ def test_far_landmark_is_refused_at_load(tmp_path):
               "misses its card", command="mission")
 
 
-# -- section 3: map files that used to crash ----------------------------------------------
+# -- map files that used to crash ----------------------------------------------
 @pytest.mark.parametrize("text, needle", [
     ('{"landmarks": [{"symbol": "K", "x_m": 1' + "0" * 400 + ', "y_m": 0, "phi_deg": 0}],'
      ' "links": []}', "'x_m' must be"),
@@ -106,15 +126,16 @@ def test_bad_map_files_are_one_line(tmp_path, text, needle):
 
 
 def test_map_size_is_capped():
-    one_error(run("route-table", "--map", "/dev/zero"), 2, "larger than 1024 KiB",
+    one_error(run("route-table", "--map", "/dev/zero"), 2, "/dev/zero: is a device",
               command="route-table")
 
 
 def test_empty_and_missing_map_paths(tmp_path):
     one_error(run("route-table", "--map", ""), 2, "path is empty", command="route-table")
-    one_error(run("mission", "--map", tmp_path / "none.json"), 2, "cannot read route map",
+    one_error(run("mission", "--map", tmp_path / "none.json"), 2, "none.json: cannot read: No "
+              "such file", command="mission")
+    one_error(run("mission", "--map", tmp_path), 2, "is a folder; expected a route map",
               command="mission")
-    one_error(run("mission", "--map", tmp_path), 2, "cannot read route map", command="mission")
 
 
 def test_bom_map_is_accepted(tmp_path):
@@ -143,7 +164,7 @@ def test_huge_phi_is_reduced_before_radians(tmp_path):
     assert res.stdout.splitlines()[-1].split()[2:] == ["0", "deg", "200", "deg"]
 
 
-# -- section 4: undrivable maps refused, marginal ones warned ---------------------------------
+# -- undrivable maps refused, marginal ones warned ---------------------------------
 def test_theta_g_pointing_away_is_refused(tmp_path):
     d = two(2.0)
     d["routes"] = [{"current": "K", "targets": ["P"], "next": "P", "theta_g_deg": 180},
@@ -184,9 +205,9 @@ def test_marginal_leg_needs_force(tmp_path):
     assert res.returncode == 0 and res.stderr == ""
 
 
-# -- section 3: exit statuses mean one thing ---------------------------------------------------
+# -- exit statuses mean one thing ---------------------------------------------------
 def test_mission_exit_statuses(tmp_path):
-    res = run("mission", "--no-progress")
+    res = run_process("mission", "--no-progress")  # the real process's exit status
     assert res.returncode == 0 and res.stderr == "" and ": reached" in res.stdout
     res = run("mission", "--gain", "0.02", "--no-progress")  # a dark room: stops short
     assert res.returncode == 1 and res.stderr == ""
@@ -223,7 +244,7 @@ def test_internal_error_is_rc_3_and_one_line():
 
 
 def test_usage_names_how_it_was_run():
-    res = run("--help")
+    res = run_process("--help")
     assert res.returncode == 0 and res.stdout.startswith("usage: python -m ceilnav")
     script = "import sys; from ceilnav.cli import main; sys.exit(main())"  # the console script
     res = subprocess.run([sys.executable, "-c", script, "mission", "--help"],
@@ -231,7 +252,7 @@ def test_usage_names_how_it_was_run():
     assert res.returncode == 0 and res.stdout.startswith("usage: ceilnav mission")
 
 
-# -- section 6: outputs checked before the work ------------------------------------------------
+# -- outputs checked before the work ------------------------------------------------
 @pytest.mark.parametrize("flag, value, needle", [
     ("--plot", "{tmp}/", "is a folder"),
     ("--plot", "{tmp}", "is a folder"),
@@ -259,8 +280,9 @@ def test_print_landmarks_checks(tmp_path):
               command="print-landmarks")
     one_error(run("print-landmarks", tmp_path / "c.pdf", "--symbols", "1122"), 2,
               "12 given more than once", command="print-landmarks")
-    one_error(run("print-landmarks", tmp_path / "c.pdf", "--symbols", "1a"), 2, "SYMBOLS",
-              command="print-landmarks")
+    line = one_error(run("print-landmarks", tmp_path / "c.pdf", "--symbols", "1a"), 2,
+                     "--symbols 1a: a not a card symbol", command="print-landmarks")
+    assert "SYMBOLS" not in line and "0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZ" in line
     one_error(run("print-landmarks", tmp_path / "c.pdf", "--paper", "B5"), 2, "--paper",
               command="print-landmarks")
     res = run("print-landmarks", tmp_path / "a3.pdf", "--symbols", "12", "--paper", "A3")
@@ -312,7 +334,7 @@ def test_figures_command(tmp_path):
               "no_such_figure", "kinematics_frames", command="figures")
 
 
-# -- section 7: the README's quoted outputs are the outputs ------------------------------------
+# -- the README's quoted outputs are the outputs ------------------------------------
 def test_readme_quoted_outputs_are_current():
     text = (ROOT / "README.md").read_text(encoding="utf-8")
     blocks = readme.quoted_outputs(text)
@@ -362,7 +384,7 @@ def test_progress_on_stderr_when_not_a_terminal(tmp_path, monkeypatch, capsys):
     assert capsys.readouterr().err == ""
 
 
-# -- issue 9: the physics sandbox from the command line ---------------------------------
+# -- the physics sandbox from the command line ---------------------------------
 @pytest.mark.parametrize("floor", ["tile", "carpet"])
 def test_mission_on_the_physics_sandbox(floor):
     res = run("mission", "--sim", "physics", "--floor", floor, "--json", "--no-progress")

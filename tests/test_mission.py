@@ -313,7 +313,7 @@ def test_degraded_camera_draws_fresh_noise_and_validates():
 def test_simulator_class_is_a_factory_and_gets_the_simulator_stream(paper_runs):
     from ceilnav.sim import KinematicSimulator
 
-    # the class itself (the bug of issue 8: it raised TypeError)
+    # the class itself (it once raised TypeError)
     r = run_mission(None, "2", "7", simulator=KinematicSimulator)
     assert r.reached and r.visited == ("2", "1", "6", "7")
     assert r.time_s == paper_runs[0].time_s  # the default factory is this class

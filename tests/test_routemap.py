@@ -398,7 +398,7 @@ def test_next_hop_errors():
 
 
 def test_other_rejections(tmp_path):
-    with pytest.raises(MapError, match="cannot read route map"):
+    with pytest.raises(MapError, match="cannot read: No such file"):
         RouteMap.load(tmp_path / "missing.json")
     with pytest.raises(MapError, match="a route map is a JSON object"):
         RouteMap.loads("[1, 2]")
@@ -436,7 +436,7 @@ def test_route_row_and_paths():
 
 
 
-# -- hardening (issue 7, sections 3 and 4) ------------------------------------------------
+# -- hardening ------------------------------------------------
 def _two(length_m=1.6, **extra):
     return {"landmarks": [{"symbol": "K", "x_m": 0.0, "y_m": 0.0, "phi_deg": 10},
                           {"symbol": "P", "x_m": length_m, "y_m": 0.0, "phi_deg": 200}],
@@ -468,7 +468,7 @@ def test_load_wants_a_path(path, needle):
 
 
 def test_load_folder_is_a_clear_error(tmp_path):
-    with pytest.raises(MapError, match="cannot read route map"):
+    with pytest.raises(MapError, match="is a folder; expected a route map"):
         RouteMap.load(tmp_path)
 
 
@@ -491,9 +491,9 @@ def test_map_files_are_capped(tmp_path):
 
     p = tmp_path / "big.json"
     p.write_text(json.dumps(_two(notes="x" * MAX_MAP_BYTES)))
-    with pytest.raises(MapError, match="larger than 1024 KiB"):
+    with pytest.raises(MapError, match="larger than the 1 MiB accepted"):
         RouteMap.load(p)
-    with pytest.raises(MapError, match="larger than 1024 KiB"):
+    with pytest.raises(MapError, match="/dev/zero: is a device; expected a route map"):
         RouteMap.load("/dev/zero")
 
 

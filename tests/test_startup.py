@@ -1,4 +1,4 @@
-"""``python -m ceilnav mission`` starts lean (issue 11): what the default mission imports,
+"""``python -m ceilnav mission`` starts lean: what the default mission imports,
 checked by module name in a fresh interpreter (never by the clock), and the deferred
 progress bar that keeps tqdm out of a short run.
 """

@@ -220,3 +220,37 @@ def test_rejection_and_leave_one_out_tables_are_the_same_on_threads():
     rej_serial = ex.rejection_experiment(np.random.default_rng(4), **rej_kw)
     assert same_trials(rej.non_landmarks, rej_serial.non_landmarks)
     assert same_trials(rej.damaged, rej_serial.damaged)
+
+
+FORK_AFTER_MISSION = """
+import concurrent.futures, multiprocessing, threading
+from ceilnav.mission import run_mission
+from ceilnav.studies import run_trials
+
+def trial(config, rng):
+    import cv2
+    return (config, cv2.getNumThreads(), float(rng.random()))
+
+if __name__ == "__main__":
+    result = run_mission(None, "2", "7", seed=5)   # starts OpenCV's thread pool
+    assert result.reached
+    fork = multiprocessing.get_context("fork")     # Linux's default start method
+    with concurrent.futures.ProcessPoolExecutor(2, mp_context=fork) as pool:
+        records = run_trials(trial, range(6), seed=123, executor=pool, progress=False)
+    serial = run_trials(trial, range(6), seed=123, progress=False)
+    assert [r[::2] for r in records] == [r[::2] for r in serial], (records, serial)
+    assert {r[1] for r in records} == {1}, records   # one OpenCV thread in each worker
+    print("ok")
+"""
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="no fork on this platform")
+def test_a_study_on_a_forking_executor_after_a_mission_does_not_hang(tmp_path):
+    # the forked workers used to wait forever in OpenCV's pthread_cond_destroy (the
+    # parent's pool threads were asleep on it when the process was forked): a timeout
+    # makes a regression fail instead of hanging the suite
+    script = tmp_path / "fork_after_mission.py"
+    script.write_text(FORK_AFTER_MISSION)
+    res = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                         timeout=240)
+    assert res.returncode == 0 and res.stdout.strip() == "ok", res.stderr

@@ -6,7 +6,7 @@ One module per subcommand (:mod:`.mission`, :mod:`.figures`, :mod:`.route_table`
 holds the error type, the one error printer, argument types, progress bars and the
 allocator setting of a command run as a program;
 :mod:`.readme` regenerates the command outputs quoted in the README. A command line
-imports the module of its own subcommand only (start-up time, issue 11).
+imports the module of its own subcommand only (start-up time).
 
 Every message is one line on stderr, ``ceilnav <command>: error: ...``, never a
 traceback. Exit statuses: 0 success, 1 a negative outcome (the mission stopped

@@ -188,21 +188,26 @@ class _DeferredBar:
 
 
 # -- outputs, checked before the work --------------------------------------------------------
-def output_file(option: str, path: Path, suffixes: tuple[str, ...], default: str | None) -> Path:
+def output_file(option: str, path: Path, suffixes: tuple[str, ...], default: str | None, *,
+                stem: str = "out") -> Path:
     """Check an output file name before any work: a file (not a folder) in an existing,
-    writable folder, with one of ``suffixes``; a name without a suffix gets ``default``
-    appended (if given). Returns the path that will be written.
+    writable folder, not an existing read-only file, with one of ``suffixes``; a name
+    without a suffix gets ``default`` appended (if given). Returns the path that will be
+    written (write it with :func:`ceilnav.fileio.atomic_path`).
 
     Raises
     ------
     UserError
-        Naming the option, the path and what was expected.
+        Naming the option, the path and what was expected (a folder is answered with a
+        file name in it: ``stem`` plus the first suffix).
     """
+    from .. import fileio
+
     text = str(path)
     expected = "/".join(suffixes)
     if text.endswith(("/", os.sep)) or path.is_dir():
         raise UserError(f"{option} {text} is a folder; give a file name such as "
-                        f"{path / ('mission' + suffixes[0])}")
+                        f"{path / (stem + suffixes[0])}")
     if path.suffix == "":
         if default is None:
             raise UserError(f"{option} {text} has no extension; expected {expected}")
@@ -210,12 +215,17 @@ def output_file(option: str, path: Path, suffixes: tuple[str, ...], default: str
     if path.suffix.lower() not in suffixes:
         raise UserError(f"{option} {text}: unsupported extension {path.suffix!r}; "
                         f"expected {expected}")
-    folder = path.parent
-    if not folder.is_dir():
-        raise UserError(f"{option} {text}: folder {folder} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise UserError(f"{option} {text}: folder {folder} is not writable")
-    return path
+    try:
+        return fileio.check_writable(path, what=f"the {option} output ({expected})")
+    except fileio.InputFileError as exc:
+        raise UserError(f"{option} {exc}") from None
+
+
+def write_failed(option: str, exc: BaseException) -> UserError:
+    """The :class:`UserError` of an output that could not be written after all (a full
+    disk, an immutable file): ``--plot out.png: cannot write: No space left on device``.
+    """
+    return UserError(f"{option} {one_line(exc)}")
 
 
 # -- route maps -------------------------------------------------------------------------------

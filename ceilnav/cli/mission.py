@@ -13,6 +13,7 @@ import json
 import math
 from pathlib import Path
 
+from .. import fileio
 from ._common import (
     EXIT_OK,
     EXIT_SHORT,
@@ -24,6 +25,7 @@ from ._common import (
     output_file,
     progress_bar,
     seed_arg,
+    write_failed,
 )
 
 __all__ = ["format_summary", "plural", "add_parser", "run"]
@@ -31,6 +33,8 @@ __all__ = ["format_summary", "plural", "add_parser", "run"]
 #: Formats ``--plot`` can write (matplotlib's savefig), and ``--animate`` (pillow's GIF writer).
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 ANIMATE_SUFFIXES = (".gif",)
+#: The payload of ``--payload-offset`` without ``--payload-kg``, kg.
+DEFAULT_PAYLOAD_KG = 3.0
 
 #: The Degradation field behind each flag (to name the flag in a refusal; the
 #: bounds themselves live in one place, :class:`ceilnav.camera.Degradation`).
@@ -109,7 +113,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--profile", choices=("rectangular", "trapezoidal"), default="rectangular",
                    help="velocity profile of the relative moves (eq. 13): the paper's "
                         "rectangular one, or trapezoidal at 0.5 m/s^2 (rectangular)")
-    est = p.add_argument_group("estimation (issue 10)")
+    est = p.add_argument_group("estimation")
     est.add_argument("--estimator", choices=("paper", "ekf"), default="paper",
                      help="paper: dead reckoning reset at every landmark, open-loop heading "
                           "between them (default); ekf: the extended Kalman filter, updated "
@@ -126,11 +130,13 @@ def add_parser(sub) -> argparse.ArgumentParser:
     floor.add_argument("--floor", choices=("tile", "carpet", "wet", "ice"), default=None,
                        help="floor preset (default: the map's \"floor\" key, else tile)")
     floor.add_argument("--mu", type=float_arg(0.0, 2.0), default=None,
-                       help="a uniform floor with this friction coefficient, 0-2")
+                       help="a uniform floor with this friction coefficient, 0-2 (none)")
     phys.add_argument("--payload-offset", type=_pair_arg, default=None, metavar="X,Y",
-                      help="put a payload of --payload-kg at X,Y metres in the robot frame")
-    phys.add_argument("--payload-kg", type=float_arg(0.0, 20.0), default=3.0,
-                      help="payload mass for --payload-offset, kg, 0-20 (3)")
+                      help="put a payload of --payload-kg at X,Y metres in the robot frame, "
+                           "each within +-0.3 (none)")
+    phys.add_argument("--payload-kg", type=float_arg(0.0, 20.0), default=None, metavar="KG",
+                      help=f"payload mass at --payload-offset (needs it), kg, 0-20 "
+                           f"({DEFAULT_PAYLOAD_KG:g})")
     phys.add_argument("--wheel-radius-error", type=_radius_arg, default=None, metavar="PCT",
                       help="true wheel radius off by PCT %% (one value for all wheels, or "
                            "P1,P2,P3), each within +-20")
@@ -197,6 +203,8 @@ def _simulator(args, rm, sensors=()):
     physics_flags = {"--floor": args.floor, "--mu": args.mu,
                      "--payload-offset": args.payload_offset,
                      "--wheel-radius-error": args.wheel_radius_error}
+    if args.payload_kg is not None and args.payload_offset is None:
+        raise UserError("--payload-kg needs --payload-offset X,Y (where the payload sits)")
     if args.sim != "physics":
         used = [flag for flag, value in physics_flags.items() if value is not None]
         if used:
@@ -222,7 +230,8 @@ def _simulator(args, rm, sensors=()):
             floor = floor_from_map(rm) or Floor()
         kw = {}
         if args.payload_offset is not None:
-            kw.update(payload_kg=args.payload_kg, payload_offset_m=args.payload_offset)
+            kg = DEFAULT_PAYLOAD_KG if args.payload_kg is None else args.payload_kg
+            kw.update(payload_kg=kg, payload_offset_m=args.payload_offset)
         if args.wheel_radius_error is not None:
             kw.update(wheel_radius_error=args.wheel_radius_error)
         body = BodyParams(**kw)
@@ -308,9 +317,10 @@ def run(args: argparse.Namespace) -> int:
         fig, ax = plt.subplots(figsize=(7, 7))
         plot_mission_path(result, route_map=rm, ax=ax)
         try:
-            fig.savefig(plot, dpi=120)
-        except OSError as exc:
-            raise UserError(f"cannot write {plot}: {exc.strerror or exc}") from None
+            with fileio.atomic_path(plot) as tmp:  # whole or not at all
+                fig.savefig(tmp, dpi=120, format=plot.suffix[1:].lower())
+        except (OSError, fileio.InputFileError) as exc:
+            raise write_failed("--plot", exc) from None
         finally:
             plt.close(fig)
         if not args.json:
@@ -318,10 +328,15 @@ def run(args: argparse.Namespace) -> int:
     if anim is not None:
         from ..figures.guidance import animate_mission
 
+        bar = progress_bar(args, None, f"animation {anim.name}", "frames")
         try:
-            animate_mission(result, anim, route_map=rm)
-        except OSError as exc:
-            raise UserError(f"cannot write {anim}: {exc.strerror or exc}") from None
+            animate_mission(result, anim, route_map=rm,
+                            progress=None if bar is None else lambda i, n: bar.update(1))
+        except (OSError, fileio.InputFileError) as exc:
+            raise write_failed("--animate", exc) from None
+        finally:
+            if bar is not None:
+                bar.close()
         if not args.json:
             print(f"animation: {anim}")
     return EXIT_OK if result.reached else EXIT_SHORT

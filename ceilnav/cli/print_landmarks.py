@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import EXIT_OK, UserError, output_file
+from .. import fileio
+from ._common import EXIT_OK, UserError, one_line, output_file, write_failed
 
 __all__ = ["add_parser", "run"]
 
@@ -24,7 +25,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     )
     p.add_argument("out", type=Path, metavar="OUT.pdf", help="PDF file to write (.pdf)")
     p.add_argument("--symbols", default=None,
-                   help="only these symbols, each once, e.g. 1269 (all 36)")
+                   help="only these card symbols (0-9, A-Z), each once, e.g. 1269 (all 36)")
     p.add_argument("--paper", default=papers[0], choices=papers,
                    help=f"paper size ({papers[0]})")
     p.add_argument("--no-mirror", action="store_true",
@@ -41,7 +42,11 @@ def _symbols(text: str | None) -> str:
     if text is None:
         return SYMBOLS
     if not text:
-        raise UserError("--symbols is empty; give symbols of SYMBOLS, e.g. 1269")
+        raise UserError(f"--symbols is empty; give symbols of {SYMBOLS}, e.g. 1269")
+    bad = sorted(set(text) - set(SYMBOLS))
+    if bad:
+        raise UserError(f"--symbols {text}: {''.join(bad)} not a card symbol; expected "
+                        f"characters of {SYMBOLS}")
     dup = sorted({s for s in text if text.count(s) > 1})
     if dup:
         raise UserError(f"--symbols {text}: symbol(s) {''.join(dup)} given more than once; "
@@ -53,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     """Check the output, the symbols and that the card fits the paper, then write the PDF."""
     from ..landmarks import PAPER_M, cards_page_layout, write_cards_pdf
 
-    out = output_file("output file", args.out, (".pdf",), None)
+    out = output_file("OUT.pdf", args.out, (".pdf",), None, stem="landmarks")
     symbols = _symbols(args.symbols)
     try:
         cards_page_layout(paper=args.paper)
@@ -70,9 +75,12 @@ def run(args: argparse.Namespace) -> int:
     try:
         path = write_cards_pdf(out, symbols=symbols, mirror=not args.no_mirror, paper=args.paper,
                                marks=not args.no_marks)
+    except fileio.InputFileError as exc:  # the disk filled up, the file became read-only
+        raise write_failed("OUT.pdf", exc) from None
     except ValueError as exc:
-        raise UserError(str(exc)) from None
+        raise UserError(one_line(exc)) from None
     except OSError as exc:
-        raise UserError(f"cannot write {out}: {exc.strerror or exc}") from None
+        raise write_failed("OUT.pdf", fileio.InputFileError(
+            f"{out}: cannot write: {exc.strerror or exc}")) from None
     print(path)
     return EXIT_OK

@@ -16,6 +16,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .. import fileio
 from ..frames import robot_to_world
 from ..robot import RobotParams
 from .mission_map import _map_of, _truth_index, plot_route_map
@@ -24,7 +25,7 @@ __all__ = ["animate_mission"]
 
 
 def animate_mission(result, path, step: int = 2, fps: float = 10.0, route_map=None,
-                    params: RobotParams | None = None) -> Path:
+                    params: RobotParams | None = None, progress=None) -> Path:
     """Write a GIF of a mission: the top view and the camera's view at each frame.
 
     The top view keeps one box holding every card, the whole path and the camera's
@@ -47,10 +48,19 @@ def animate_mission(result, path, step: int = 2, fps: float = 10.0, route_map=No
         The map drawn under the path; by default as :func:`plot_mission_path`.
     params : RobotParams, optional
         Camera; the paper's by default.
+    progress : callable, optional
+        ``progress(frames_done, frames_total)``, called after each GIF frame is drawn.
 
     Returns
     -------
     pathlib.Path
+
+    Raises
+    ------
+    ceilnav.fileio.InputFileError
+        If the GIF cannot be written. The GIF is written whole or not at all: it goes
+        to a temporary file renamed over ``path`` at the end, so an interrupted run
+        (Ctrl-C) leaves an earlier ``path`` as it was (:func:`ceilnav.fileio.atomic_path`).
     """
     from matplotlib.animation import FuncAnimation, PillowWriter
     from matplotlib.patches import Circle
@@ -100,6 +110,14 @@ def animate_mission(result, path, step: int = 2, fps: float = 10.0, route_map=No
 
     anim = FuncAnimation(fig, draw, frames=len(t_log), blit=False)
     out = Path(path)
-    anim.save(out, writer=PillowWriter(fps=fps))
-    plt.close(fig)
+
+    def done(i: int, n: int) -> None:
+        if progress is not None:
+            progress(i + 1, n)
+
+    try:
+        with fileio.atomic_path(out) as tmp:
+            anim.save(tmp, writer=PillowWriter(fps=fps), progress_callback=done)
+    finally:
+        plt.close(fig)
     return out

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import fileio
 from ._raster import SYMBOLS, _finite, _positive
 from .design import DEFAULT_DESIGN, CardDesign
 
@@ -219,13 +220,18 @@ def write_cards_pdf(
     ValueError
         For an unknown symbol, an empty ``symbols``, a bad dpi or colour, or a
         card that does not fit on the paper.
+    ceilnav.fileio.InputFileError
+        If the PDF cannot be written (a :class:`ValueError` too). The PDF is written
+        whole or not at all: an interrupted run (Ctrl-C) leaves an earlier ``path``
+        as it was (:func:`ceilnav.fileio.atomic_path`).
     """
     from matplotlib.backends.backend_pdf import PdfPages
 
     path = Path(path)
     pages = iter_card_pages(design, symbols, mirror, dpi, blue_rgb, yellow_rgb, paper, marks)
     first = next(pages)  # validates the arguments before the file is created
-    with _print_rc(), PdfPages(path) as pdf:
+    # whole or not at all: an interrupted run leaves an earlier PDF as it was
+    with fileio.atomic_path(path) as tmp, _print_rc(), PdfPages(tmp) as pdf:
         pdf.savefig(first)
         for fig in pages:
             pdf.savefig(fig)

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import codecs
 import json
 import math
 import os
+import re
 import warnings
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .. import fileio
 from ..landmarks import Landmark
 from ._base import (
     _LANDMARK_KEYS,
@@ -133,12 +134,7 @@ class RouteMap(_MapChecks):
             raise MapError(f"{source}: 'accept_marginal_legs' must be true or false, "
                            f"got {_short(accept)}")
         if "floor" in self._extras:   # the physics sandbox's floor and magnetic zones
-            from ..sim.floor import Floor
-
-            try:
-                Floor.from_dict(self._extras["floor"], where=f"{source}: floor")
-            except ValueError as exc:
-                raise MapError(str(exc)) from None
+            _check_floor(self._extras["floor"], source)
         if self._marginal and not accept:
             for msg in self._marginal:
                 warnings.warn(MapWarning(msg), stacklevel=3)
@@ -274,6 +270,8 @@ class RouteMap(_MapChecks):
                 )
                 routes.append(RouteRow(cur, targets, nxt, theta_rad, getattr(entry, "line", None)))
         extras = {k: v for k, v in data.items() if k not in ("landmarks", "links", "routes")}
+        if "floor" in extras:  # checked here too, where the lines are still known
+            _check_floor(extras["floor"], source)
         return cls(landmarks, links, routes, _plain(extras), source=source, _lines=lines)
 
     @classmethod
@@ -311,22 +309,10 @@ class RouteMap(_MapChecks):
         if isinstance(path, str) and not path.strip():
             raise MapError("RouteMap.load: the map path is empty; expected a JSON file name")
         p = Path(path)
-        try:
-            with open(p, "rb") as fh:
-                raw = fh.read(MAX_MAP_BYTES + 1)
-        except OSError as exc:
-            raise MapError(f"{p}: cannot read route map: {exc.strerror or exc}") from None
-        if len(raw) > MAX_MAP_BYTES:
-            raise MapError(
-                f"{p}: route map file is larger than {MAX_MAP_BYTES // 1024} KiB; a map of all "
-                f"36 landmarks is a few kB (is this the right file?)"
-            )
-        if raw.startswith(codecs.BOM_UTF8):
-            raw = raw[len(codecs.BOM_UTF8):]  # UTF-8 with a byte-order mark (Windows editors)
-        try:
-            text = raw.decode("utf-8")
-        except UnicodeDecodeError as exc:
-            raise MapError(f"{p}: route map is not UTF-8 text: {exc.reason}") from None
+        try:  # a regular file only (a FIFO would block), capped, UTF-8 with or without a BOM
+            text = fileio.read_text(p, max_bytes=MAX_MAP_BYTES, what="a route map (JSON)")
+        except fileio.InputFileError as exc:
+            raise MapError(str(exc)) from None
         return cls.loads(text, source=str(p))
 
     # -- queries -------------------------------------------------------------------
@@ -553,9 +539,18 @@ class RouteMap(_MapChecks):
         return json.dumps(self.to_dict(include_routes), indent=indent) + "\n"
 
     def save(self, path, include_routes: bool | None = None) -> Path:
-        """Write the map to a JSON file and return its path."""
-        p = Path(path)
-        p.write_text(self.to_json(include_routes), encoding="utf-8")
+        """Write the map to a JSON file and return its path.
+
+        The file is written whole or not at all (:func:`ceilnav.fileio.atomic_write`).
+
+        Raises
+        ------
+        ceilnav.fileio.InputFileError
+            If ``path`` cannot be written (a folder, a read-only place, a full disk).
+        """
+        p = fileio.check_writable(path, what="a route map (JSON)")
+        with fileio.atomic_write(p, "w") as fh:
+            fh.write(self.to_json(include_routes))
         return p
 
     def __repr__(self) -> str:
@@ -563,3 +558,39 @@ class RouteMap(_MapChecks):
             f"RouteMap({len(self._landmarks)} landmarks {''.join(self._landmarks)}, "
             f"{len(self._links)} links, {len(self._routes)} routes, source={self._source!r})"
         )
+
+
+_FLOOR_PATH = re.compile(r"floor(?:\.\w+|\[\d+\])*")
+
+
+def _check_floor(value, source: str) -> None:
+    """Check a map's ``"floor"`` value (:meth:`ceilnav.sim.floor.Floor.from_dict`).
+
+    Raises
+    ------
+    MapError
+        ``<source>, line <n>: floor.zones[2].surface: ...``: the file, the line of the
+        innermost object or list at fault (when the value still carries its lines) and
+        the key, each once.
+    """
+    from ..sim.floor import Floor
+
+    try:
+        Floor.from_dict(value, where="floor")
+    except ValueError as exc:
+        msg = " ".join(str(exc).split())
+        # "floor.zones[0]: floor.zones[0].surface: ..." -> "floor.zones[0].surface: ..."
+        while (m := _FLOOR_PATH.match(msg)) and msg[m.end():].startswith(": floor") and \
+                msg[m.end() + 2:].startswith(m.group()):
+            msg = msg[m.end() + 2:]
+        m = _FLOOR_PATH.match(msg)
+        line, obj = getattr(value, "line", None), value
+        for step in re.findall(r"\.(\w+)|\[(\d+)\]", m.group() if m else "floor"):
+            key, index = step
+            try:
+                obj = obj[key] if key else obj[int(index)]
+            except (KeyError, IndexError, TypeError):
+                break
+            line = getattr(obj, "line", line)
+        at = f"{source}, line {line}" if line is not None else source
+        raise MapError(f"{at}: {msg}") from None
