@@ -62,7 +62,7 @@ def animate_mission(result, path, step: int = 2, fps: float = 10.0, route_map=No
         to a temporary file renamed over ``path`` at the end, so an interrupted run
         (Ctrl-C) leaves an earlier ``path`` as it was (:func:`ceilnav.fileio.atomic_path`).
     """
-    from matplotlib.animation import FuncAnimation, PillowWriter
+    from matplotlib.animation import PillowWriter
     from matplotlib.patches import Circle
 
     from ..camera import CeilingCamera
@@ -108,16 +108,20 @@ def animate_mission(result, path, step: int = 2, fps: float = 10.0, route_map=No
         title.set_text(f"camera view, t = {t_log[j]:.1f} s")
         return [path_line, body, heading, fov_line, im, title]
 
-    anim = FuncAnimation(fig, draw, frames=len(t_log), blit=False)
     out = Path(path)
-
-    def done(i: int, n: int) -> None:
-        if progress is not None:
-            progress(i + 1, n)
-
+    writer = PillowWriter(fps=fps)
     try:
-        with fileio.atomic_path(out) as tmp:
-            anim.save(tmp, writer=PillowWriter(fps=fps), progress_callback=done)
+        # frame by frame through the writer (not Animation.save, whose writer writes the
+        # frames it has on any exception: a Ctrl-C left a truncated GIF, or none at all)
+        # and, as Animation.save, with savefig.bbox unset: "tight" would resize the frames
+        with fileio.atomic_path(out) as tmp, plt.rc_context({"savefig.bbox": None}):
+            writer.setup(fig, tmp)
+            for j in range(len(t_log)):
+                draw(j)
+                writer.grab_frame()
+                if progress is not None:
+                    progress(j + 1, len(t_log))
+            writer.finish()
     finally:
         plt.close(fig)
     return out
