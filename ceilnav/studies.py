@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from . import validate
 from .opencv_threads import opencv_fork_safe
 
 __all__ = ["run_trials", "process_pool", "TrialError"]
@@ -129,12 +130,8 @@ def _root(seed) -> tuple:
     return seq.entropy, tuple(seq.spawn_key), seq.pool_size
 
 
-def _positive(name: str, value) -> int | None:
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} must be an int >= 1 or None, got {value!r}")
-    return int(value)
+def _count_or_none(name: str, value) -> int | None:
+    return None if value is None else validate.count(name, value)
 
 
 def process_pool(workers: int):
@@ -158,9 +155,7 @@ def process_pool(workers: int):
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    workers = _positive("workers", workers)
-    if workers is None:
-        raise ValueError("workers must be an int >= 1, got None")
+    workers = validate.count("workers", workers)
     methods = multiprocessing.get_all_start_methods()
     context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
     return ProcessPoolExecutor(max_workers=workers, mp_context=context,
@@ -232,9 +227,9 @@ def run_trials(
         raise ValueError(f"trial must be callable as trial(config, rng), got {trial!r}")
     opencv_fork_safe()  # a user's executor may fork this process (Linux's default)
     root = _root(seed)
-    workers = _positive("workers", workers)
-    chunk_size = _positive("chunk_size", chunk_size)
-    max_pending = _positive("max_pending", max_pending)
+    workers = _count_or_none("workers", workers)
+    chunk_size = _count_or_none("chunk_size", chunk_size)
+    max_pending = _count_or_none("max_pending", max_pending)
     if executor is not None and workers is not None:
         raise ValueError("pass either executor or workers, not both (workers makes a process "
                          "pool; an executor brings its own workers)")

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 import numbers
 
-__all__ = ["finite", "positive", "non_negative", "in_range", "count", "seed", "flag",
+__all__ = ["finite", "positive", "non_negative", "in_range", "count", "seed", "flag", "rng",
            "SEED_LIMIT"]
 
 #: Seeds are non-negative integers below 2**63 (what every numpy generator and an
@@ -100,6 +100,18 @@ def seed(name: str, value) -> int:
         raise ValueError(
             f"{name} must be a non-negative whole number below 2**63, got {value!r}"
         ) from None
+
+
+def rng(name: str, value):
+    """A :class:`numpy.random.Generator` (a seed or the legacy ``RandomState`` is refused:
+    randomness is passed in explicitly, one generator per stream).
+    """
+    import numpy as np
+
+    if not isinstance(value, np.random.Generator):
+        raise ValueError(f"{name} must be a numpy.random.Generator (np.random.default_rng(seed)),"
+                         f" got {value!r}")
+    return value
 
 
 def flag(name: str, value) -> bool:

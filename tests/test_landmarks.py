@@ -115,18 +115,18 @@ def test_the_shipped_card_centres_equal_the_rasters():
     # `python -m ceilnav.cli.template_table` rewrites it after a change to the cards or font
     from ceilnav.landmarks import _raster
 
-    stored = _raster._shipped_centres(_raster.design_digest(DEFAULT_DESIGN))
+    stored = _raster.shipped_centres(_raster.design_digest(DEFAULT_DESIGN))
     assert stored is not None and list(stored) == list(SYMBOLS)
     for sym in SYMBOLS:
         f, b = DEFAULT_DESIGN.centres(sym)
         assert f is stored[sym][0] and b is stored[sym][1]  # the shipped numbers are used
-        rf, rb = _raster._raster_centres(DEFAULT_DESIGN, sym)
+        rf, rb = _raster.raster_centres(DEFAULT_DESIGN, sym)
         np.testing.assert_allclose(f, rf, rtol=0, atol=1e-12)
         np.testing.assert_allclose(b, rb, rtol=0, atol=1e-12)
     # another design is not covered by the file: its centres come from its raster
     other = CardDesign(width_m=0.15)
-    assert _raster._shipped_centres(_raster.design_digest(other)) is None
-    np.testing.assert_array_equal(other.centres("7")[0], _raster._raster_centres(other, "7")[0])
+    assert _raster.shipped_centres(_raster.design_digest(other)) is None
+    np.testing.assert_array_equal(other.centres("7")[0], _raster.raster_centres(other, "7")[0])
 
 
 def test_card_fits_in_field_of_view_with_room():

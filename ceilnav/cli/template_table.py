@@ -29,10 +29,10 @@ __all__ = ["main", "stale_reason", "write_centres"]
 def write_centres(path=None):
     """Compute F and B of every default card from its raster and write them (returns the path)."""
     from ..landmarks import DEFAULT_DESIGN
-    from ..landmarks._raster import CENTRES_PATH, _raster_centres, design_digest
+    from ..landmarks._raster import CENTRES_PATH, design_digest, raster_centres
 
     path = CENTRES_PATH if path is None else path
-    rows = {s: [v.tolist() for v in _raster_centres(DEFAULT_DESIGN, s)]
+    rows = {s: [v.tolist() for v in raster_centres(DEFAULT_DESIGN, s)]
             for s in DEFAULT_DESIGN.symbols}
     body = ",\n".join(f"  {json.dumps(s)}: {json.dumps(v)}" for s, v in rows.items())
     path.write_text(f'{{\n "format": 1,\n "digest": "{design_digest(DEFAULT_DESIGN)}",\n'
@@ -47,17 +47,17 @@ def stale_reason(tol: float = 1e-8) -> str | None:
     than ``tol`` in a coordinate or |F - B| (metres), phi (radians) or a mass share.
     """
     from ..landmarks import DEFAULT_DESIGN
-    from ..landmarks._raster import _raster_centres, _shipped_centres, design_digest
+    from ..landmarks._raster import design_digest, raster_centres, shipped_centres
     from ..recognition import compute_default_table
     from ..robot import RobotParams
     from ..template_store import load_templates
 
-    centres = _shipped_centres(design_digest(DEFAULT_DESIGN))
+    centres = shipped_centres(design_digest(DEFAULT_DESIGN))
     if centres is None or list(centres) != list(DEFAULT_DESIGN.symbols):
         return "no card centres are shipped for the current cards and font"
     for s, fb in centres.items():
         worst = max(float(np.abs(a - b).max())
-                    for a, b in zip(fb, _raster_centres(DEFAULT_DESIGN, s), strict=True))
+                    for a, b in zip(fb, raster_centres(DEFAULT_DESIGN, s), strict=True))
         if worst > tol:
             return f"the centres of card {s!r} differ by {worst:.3g} m"
     stored = load_templates(RobotParams())
@@ -86,13 +86,13 @@ def main(argv: list[str] | None = None) -> int:
         print("shipped tables are current" if reason is None
               else f"a shipped table is stale: {reason}")
         return 0 if reason is None else 1
-    from ..landmarks._raster import _shipped_centres
+    from ..landmarks._raster import shipped_centres
     from ..recognition import compute_default_table
     from ..robot import RobotParams
     from ..template_store import dump_templates
 
     print(f"wrote {write_centres()}")
-    _shipped_centres.cache_clear()
+    shipped_centres.cache_clear()
     params = RobotParams()
     print(f"wrote {dump_templates(compute_default_table(params).templates, params)}")
     return 0

@@ -8,10 +8,12 @@ arrays.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
+from .. import validate
 from ..landmarks import SYMBOLS, CardDesign
 
 __all__ = ["CORRECT", "REJECTED", "MISNAMED", "Trials", "confusion_matrix"]
@@ -170,16 +172,9 @@ def _match_fields(match) -> tuple[str, float]:
 
 
 # -- argument checks shared by the experiments --------------------------------------------
-def _check_rng(rng) -> np.random.Generator:
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError(f"rng must be a numpy.random.Generator, got {rng!r}")
-    return rng
-
-
-def _check_count(name: str, value) -> int:
-    if not (isinstance(value, int) and value >= 1):
-        raise ValueError(f"{name} must be an int >= 1, got {value!r}")
-    return value
+#: :mod:`ceilnav.validate`'s checks under the names the experiments import.
+_check_rng = functools.partial(validate.rng, "rng")
+_check_count = validate.count
 
 
 def _check_symbols(symbols: str, design: CardDesign) -> str:

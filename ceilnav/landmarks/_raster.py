@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
+from .. import validate
 from ..features import HalfPlaneSums, feature_points_from_sums
 from ..strokefont import glyph_paths, stroke_mask
 
@@ -35,27 +36,15 @@ _FINE_PX_PER_M = 4000.0
 GlyphMaskFn = Callable[[str, int, int], np.ndarray]
 
 
-def _finite(name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    return v
-
-
 def _check_symbol(symbol) -> str:
     if not isinstance(symbol, str) or len(symbol) != 1 or symbol not in SYMBOLS:
         raise ValueError(f"symbol must be one character of SYMBOLS = {SYMBOLS!r}, got {symbol!r}")
     return symbol
 
 
-def _positive(name: str, value) -> float:
-    v = _finite(name, value)
-    if v <= 0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-    return v
+#: The checks of :mod:`ceilnav.validate`, under the names :mod:`.design` imports.
+_finite = validate.finite
+_positive = validate.positive
 
 
 def _affine_card_to_raster(src_c, src_r, dst_c, dst_r, rot_rad) -> np.ndarray:
@@ -240,7 +229,7 @@ def design_digest(design: CardDesign) -> str | None:
 
 
 @functools.lru_cache(maxsize=16)
-def _shipped_centres(digest: str | None) -> dict | None:
+def shipped_centres(digest: str | None) -> dict | None:
     """``{symbol: (F, B)}`` stored in :data:`CENTRES_PATH` for ``digest``, or None."""
     if digest is None or not CENTRES_PATH.is_file():
         return None
@@ -259,13 +248,13 @@ def _shipped_centres(digest: str | None) -> dict | None:
 @functools.lru_cache(maxsize=256)
 def _centres(design: CardDesign, symbol: str):
     """F and B of a card: the shipped numbers for the default cards, else from the raster."""
-    stored = _shipped_centres(design_digest(design))
+    stored = shipped_centres(design_digest(design))
     if stored is not None and symbol in stored:
         return stored[symbol]
-    return _raster_centres(design, symbol)
+    return raster_centres(design, symbol)
 
 
-def _raster_centres(design: CardDesign, symbol: str):
+def raster_centres(design: CardDesign, symbol: str):
     """F and B from the design's fine raster (what :data:`CENTRES_PATH` stores)."""
     lab = _fine_labels(design, symbol)
     xs, ys = _grid_m(lab)

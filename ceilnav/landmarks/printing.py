@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import fileio
-from ._raster import SYMBOLS, _finite, _positive
+from .. import fileio, validate
+from ._raster import SYMBOLS
 from .design import DEFAULT_DESIGN, CardDesign
 
 __all__ = [
@@ -260,13 +260,13 @@ def iter_card_pages(
         raise ValueError(f"symbols must be a non-empty string of SYMBOLS, got {symbols!r}")
     for sym in symbols:
         design.check_symbol(sym)
-    dpi = _positive("dpi", dpi)
+    dpi = validate.positive("dpi", dpi)
     if dpi < 72:
         raise ValueError(f"dpi must be >= 72, got {dpi!r}")
     colours = []
     for name, rgb in (("blue_rgb", blue_rgb), ("yellow_rgb", yellow_rgb)):
         if not (isinstance(rgb, Sequence) and len(rgb) == 3) or any(
-            not (0.0 <= _finite(name, v) <= 1.0) for v in rgb
+            not (0.0 <= validate.finite(name, v) <= 1.0) for v in rgb
         ):
             raise ValueError(f"{name} must be an (r, g, b) triple in 0..1, got {rgb!r}")
         colours.append(np.asarray(rgb, dtype=float))
