@@ -377,3 +377,20 @@ def test_print_landmarks_symbols_name_the_flag(tmp_path):
     line = one_error(ceilnav("print-landmarks", tmp_path / "c.pdf", "--symbols", "abc",
                              timeout=60), 2, "--symbols abc", command="print-landmarks")
     assert "SYMBOLS" not in line
+
+
+@pytest.mark.parametrize("polygon", [
+    [[0, 0], [1, 1], [1, 0], [0, 1]],          # a symmetric bow tie: zero signed area
+    [[0, 0], [2, 2], [2, 0], [0, 1]],          # a lopsided one: a signed area, still crossed
+    [[0, 0], [4, 0], [4, 4], [2, 0], [0, 4]],  # a vertex touching an edge
+], ids=["bow-tie", "lopsided-bow-tie", "touching"])
+def test_a_self_intersecting_floor_zone_is_refused_alike(tmp_path, polygon):
+    m = {"landmarks": [{"symbol": "K", "x_m": 0.0, "y_m": 0.0, "phi_deg": 10},
+                       {"symbol": "P", "x_m": 1.6, "y_m": 0.0, "phi_deg": 200}],
+         "links": [["K", "P"]],
+         "floor": {"zones": [{"polygon_m": polygon, "surface": "wet"}]}}
+    path = tmp_path / "zone.json"
+    path.write_text(json.dumps(m))
+    one_error(ceilnav("route-table", "--map", path, timeout=60), 2, str(path),
+              "floor.zones[0].polygon_m: edges", "expected a simple polygon",
+              command="route-table")

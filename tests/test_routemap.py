@@ -628,3 +628,14 @@ def test_readme_quotes_the_map_limits():
                        (lim["long_m"], "longer than {:.2f} m (a 2°"),
                        (math.degrees(lim["heading"](2.0)), "e.g. {:.1f}° for a 2 m leg")):
         assert fmt.format(value) in text, fmt.format(value)
+
+
+def test_polygon_crossing_finds_crossing_and_touching_edges():
+    from ceilnav.routemap._map import polygon_crossing
+
+    assert polygon_crossing([[0, 0], [1, 0], [1, 1], [0, 1]]) is None           # a square
+    assert polygon_crossing([[0, 0], [2, 0], [2, 2], [1, 0.5], [0, 2]]) is None  # concave
+    assert polygon_crossing([[0, 0], [1, 1], [1, 0], [0, 1]]) == (0, 2)
+    assert polygon_crossing([[0, 0], [4, 0], [4, 4], [2, 0], [0, 4]]) is not None
+    with pytest.raises(ValueError, match="at most"):
+        polygon_crossing([[0, 0]] * 10_001)
