@@ -40,6 +40,8 @@ from .opencv_threads import opencv_fork_safe
 
 __all__ = ["run_trials", "process_pool", "TrialError"]
 
+#: The progress bar appears only once a study has run this long (seconds).
+PROGRESS_DELAY_S = 2.0
 #: Chunks in flight per worker: enough to keep every worker busy while results come back.
 _PENDING_PER_WORKER = 2
 #: Largest default chunk: trials a worker runs per task when the caller does not say.
@@ -197,7 +199,9 @@ def run_trials(
         pool, make it once and pass it as ``executor``). Neither given: serial,
         in this process.
     progress : bool
-        Show a ``tqdm`` progress bar on stderr.
+        Show a ``tqdm`` progress bar on stderr once the study has run for
+        :data:`PROGRESS_DELAY_S` (redrawn every 0.1 s on a terminal, every 5 s into
+        a log file).
     chunk_size : int, optional
         Trials per task sent to the executor (default: about four tasks per
         worker, at most 64 trials each). Chunks amortise the cost of a task
@@ -238,8 +242,10 @@ def run_trials(
 
     from tqdm import tqdm
 
+    tty = bool(getattr(sys.stderr, "isatty", lambda: False)())
     bar = tqdm(total=n, disable=not progress, file=sys.stderr, desc=_trial_name(trial),
-               unit="trial", dynamic_ncols=True)
+               unit="trial", dynamic_ncols=tty, delay=PROGRESS_DELAY_S,
+               mininterval=0.1 if tty else 5.0)
     try:
         if executor is None and workers is None:
             records = []

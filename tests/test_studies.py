@@ -96,7 +96,10 @@ def test_an_error_in_a_trial_names_the_failing_config(where):
     assert info.value.index == 3 and info.value.config == 3
 
 
-def test_progress_goes_to_stderr_and_can_be_silenced(capsys):
+def test_progress_goes_to_stderr_and_can_be_silenced(capsys, monkeypatch):
+    import ceilnav.studies
+
+    monkeypatch.setattr(ceilnav.studies, "PROGRESS_DELAY_S", 0.0)  # shown at once, not after 2 s
     run_trials(draw, range(7), seed=1, progress=True)
     captured = capsys.readouterr()
     assert "7/7" in captured.err and captured.out == ""

@@ -54,7 +54,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--symbols", default=None,
                    help="the cards to try, each once, e.g. 0123AB (all 36)")
     p.add_argument("--views", type=count_arg(1, 100000), default=72,
-                   help="views with a whole card, 1-100000 (72; about 0.1 s each)")
+                   help="views with a whole card, 1-100000 (72)")
     p.add_argument("--seed", type=seed_arg(), default=0,
                    help="seed of the poses, 0 <= N < 2**63 (0)")
     p.add_argument("--plot", type=Path, default=None, metavar="OUT.png",
