@@ -125,4 +125,4 @@ def test_headline_table_and_the_cli_reading_saved_results(tmp_path, capsys):
     assert main(["ekf-chart", "--from", str(p)]) == 0
     assert capsys.readouterr().out.strip() == text.strip()
     assert main(["ekf-chart", "--from", str(tmp_path / "missing.json")]) == 2
-    assert "cannot read results" in capsys.readouterr().err
+    assert "missing.json: cannot read" in capsys.readouterr().err
