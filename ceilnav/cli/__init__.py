@@ -20,6 +20,7 @@ from __future__ import annotations
 import importlib
 import sys
 
+from ..fileio import InputFileError
 from ._common import (
     EXIT_INTERNAL,
     EXIT_OK,
@@ -93,7 +94,7 @@ def main(argv: list[str] | None = None, prog: str = "ceilnav") -> int:
         return int(exc.code or 0)
     try:
         return int(args.func(args) or 0)
-    except UserError as exc:
+    except (UserError, InputFileError) as exc:  # a user's file a command did not word itself
         say(args.command, "error", one_line(exc))
         return EXIT_USAGE
     except BrokenPipeError:  # output piped into e.g. `head`

@@ -22,6 +22,8 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from .. import fileio
+
 __all__ = ["QuotedOutput", "quoted_outputs", "run_command", "refresh", "main"]
 
 _MARKER = re.compile(r"^<!-- output of: ceilnav (?P<args>.+?) -->\n```[a-z]*\n(?P<body>.*?)^```$",
@@ -65,7 +67,8 @@ def refresh(readme: Path, check: bool = False) -> list[str]:
         pos = q.end
     out.append(text[pos:])
     if stale and not check:
-        readme.write_text("".join(out), encoding="utf-8")
+        with fileio.atomic_write(readme, "w") as fh:  # whole or not at all
+            fh.write("".join(out))
     return stale
 
 

@@ -23,6 +23,8 @@ import sys
 
 import numpy as np
 
+from .. import fileio
+
 __all__ = ["main", "stale_reason", "write_centres"]
 
 
@@ -35,8 +37,9 @@ def write_centres(path=None):
     rows = {s: [v.tolist() for v in raster_centres(DEFAULT_DESIGN, s)]
             for s in DEFAULT_DESIGN.symbols}
     body = ",\n".join(f"  {json.dumps(s)}: {json.dumps(v)}" for s, v in rows.items())
-    path.write_text(f'{{\n "format": 1,\n "digest": "{design_digest(DEFAULT_DESIGN)}",\n'
-                    f' "centres": {{\n{body}\n }}\n}}\n')
+    with fileio.atomic_write(path, "w") as fh:  # whole or not at all
+        fh.write(f'{{\n "format": 1,\n "digest": "{design_digest(DEFAULT_DESIGN)}",\n'
+                 f' "centres": {{\n{body}\n }}\n}}\n')
     return path
 
 
