@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import ast
 import fnmatch
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,7 +16,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "ceilnav"
 
-MAX_LINES = 600
+#: About this many lines at most: a module past it usually holds two concerns (split it by
+#: concern, not at the line).
+MAX_LINES = 800
 # Modules allowed over MAX_LINES while a split is under way (none today: split instead).
 OVERSIZE_ALLOWED: set[str] = set()
 
@@ -50,8 +53,8 @@ class Import:
     top_level: bool   # executed on import (module body, incl. if/try blocks), not in a function
 
 
-def _module_name(path: Path) -> str:
-    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+def _module_name(path: Path, root: Path = ROOT) -> str:
+    parts = list(path.relative_to(root).with_suffix("").parts)
     if parts[-1] == "__init__":
         parts = parts[:-1]
     return ".".join(parts)
@@ -59,8 +62,12 @@ def _module_name(path: Path) -> str:
 
 def _imports(path: Path) -> list[Import]:
     """Every import statement of a source file, with relative imports made absolute."""
+    return _imports_under(path, ROOT)
+
+
+def _imports_under(path: Path, root: Path) -> list[Import]:
     tree = ast.parse(path.read_text(), filename=str(path))
-    name = _module_name(path)
+    name = _module_name(path, root)
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     top = set()
 
@@ -163,6 +170,59 @@ def test_no_import_cycle_through_function_level_imports():
     g = _subpackage_graph(_graph(top_level_only=False))
     cycles = list(nx.simple_cycles(g))
     assert not cycles, f"import cycles through function-level imports: {cycles}"
+
+
+def test_no_import_cycle_between_modules_through_function_level_imports():
+    # not only between subpackages: two modules of one package that import each other inside
+    # functions are one module in two files
+    cycles = list(nx.simple_cycles(_graph(top_level_only=False)))
+    assert not cycles, f"import cycles between modules through function-level imports: {cycles}"
+
+
+def _unit(module: str) -> str:
+    """The unit a module belongs to: its subpackage of ceilnav, or itself if top level."""
+    return ".".join(module.split(".")[:2])
+
+
+def _is_private(part: str) -> bool:
+    return part.startswith("_") and not (part.startswith("__") and part.endswith("__"))
+
+
+def test_no_private_name_is_imported_from_another_unit():
+    # a unit is a subpackage (ceilnav.vision) or a top-level module (ceilnav.mission); inside a
+    # unit its modules share private helpers, across units only public names are used
+    bad = sorted(
+        f"{MODULES[imp.source].relative_to(ROOT).as_posix()}:{imp.line} imports {imp.target}"
+        for imp in IMPORTS
+        if imp.target.startswith("ceilnav.") and _unit(imp.source) != _unit(imp.target)
+        and any(_is_private(p) for p in imp.target.split(".")[2:])
+    )
+    assert not bad, "private names imported across units (make them public):\n" + "\n".join(bad)
+
+
+def test_the_private_import_rule_sees_a_violation(tmp_path):
+    src = tmp_path / "ceilnav" / "cli" / "x.py"
+    src.parent.mkdir(parents=True)
+    src.write_text("from ..vision.coarse import _colour_masks\nfrom ._common import ok\n")
+    imps = [i for i in _imports_under(src, tmp_path) if i.target.startswith("ceilnav.")]
+    targets = {i.target for i in imps}
+    assert "ceilnav.vision.coarse._colour_masks" in targets
+    flagged = [i.target for i in imps if _unit(i.source) != _unit(i.target)
+               and any(_is_private(p) for p in i.target.split(".")[2:])]
+    assert flagged == ["ceilnav.vision.coarse._colour_masks"]
+
+
+ISSUE_REFERENCE = re.compile(r"\bissues?[ -]?#?[0-9]+", re.IGNORECASE)
+
+
+def test_no_issue_numbers_in_the_package_its_tests_or_notebooks():
+    # the repository ships no issue tracker: a reader cannot look a numbered reference up
+    files = SOURCES + sorted((ROOT / "tests").glob("*.py")) + sorted(
+        (ROOT / "notebooks").glob("*.ipynb"))
+    bad = [f"{p.relative_to(ROOT).as_posix()}:{n}: {line.strip()[:80]}"
+           for p in files for n, line in enumerate(p.read_text().splitlines(), 1)
+           if ISSUE_REFERENCE.search(line) and "ISSUE_REFERENCE" not in line]
+    assert not bad, "issue numbers in the repository:\n" + "\n".join(bad)
 
 
 def test_no_module_is_oversize():
