@@ -246,11 +246,8 @@ def test_heavy_imports_only_where_they_belong(package):
     assert not bad, f"{package} imported outside {allowed}: {bad}"
 
 
-def _readme_section(title: str) -> str:
-    text = (ROOT / "README.md").read_text()
-    start = text.index(f"\n## {title}\n")
-    end = text.find("\n## ", start + 1)
-    return text[start:end if end >= 0 else None]
+def _architecture_page() -> str:
+    return (ROOT / "docs" / "architecture.md").read_text()
 
 
 def _resolve(dotted: str):
@@ -271,7 +268,7 @@ def _resolve(dotted: str):
 def test_the_readme_architecture_names_exist():
     import re
 
-    section = _readme_section("Architecture")
+    section = _architecture_page()
     names = set(re.findall(r"\bceilnav(?:\.[A-Za-z_]\w*)+", section))
     assert len(names) > 20
     for dotted in sorted(names):
