@@ -312,15 +312,18 @@ def test_figures_command(tmp_path):
               "no_such_figure", "kinematics_frames", command="figures")
 
 
-# -- section 7: the README's quoted outputs are the outputs ------------------------------------
+# -- the quoted outputs of README.md and docs/ are the outputs ---------------------------------
 def test_readme_quoted_outputs_are_current():
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    blocks = readme.quoted_outputs(text)
-    assert [b.args[:1] for b in blocks][:1] == [("mission",)]  # the Quick-start mission
-    for b in blocks:
-        assert readme.run_command(b.args, cwd=ROOT) == b.quoted, (
-            f"README block for `ceilnav {' '.join(b.args)}` is stale: "
-            f"run `python -m ceilnav.cli.readme` to refresh it")
+    pages = readme.documents(ROOT)
+    assert len(pages) > 3 and all(p.exists() for p in pages)
+    blocks = {p.name: readme.quoted_outputs(p.read_text(encoding="utf-8")) for p in pages}
+    assert [b.args[:1] for b in blocks["README.md"]][:1] == [("mission",)]  # the main command
+    assert sum(map(len, blocks.values())) >= 4
+    for name, found in blocks.items():
+        for b in found:
+            assert readme.run_command(b.args, cwd=ROOT) == b.quoted, (
+                f"{name} block for `ceilnav {' '.join(b.args)}` is stale: "
+                f"run `python -m ceilnav.cli.readme` to refresh it")
 
 
 def test_readme_refresh_rewrites_a_stale_block(tmp_path):

@@ -146,8 +146,8 @@ def test_animation_draws_the_path_up_to_the_current_frame(tmp_path):
     assert red[0] < red[1] < red[2]  # the path grows; the whole path is not there at frame 0
 
 
-def test_readme_states_the_tolerance_of_the_writer():
-    text = (ROOT / "README.md").read_text()
+def test_the_docs_state_the_tolerance_of_the_writer():
+    text = (ROOT / "docs" / "cli.md").read_text()
     t = figures.TOLERANCE
     assert f"< {100 * t.max_share_differing:g} % of pixels different" in text
     assert f"< {100 * t.max_share_strong:g} % by more than {t.strong_grey_levels} grey" in text

@@ -614,13 +614,13 @@ def test_leg_lengths_against_the_open_loop_model():
     assert issubclass(MapWarning, UserWarning)
 
 
-def test_readme_quotes_the_map_limits():
+def test_the_docs_quote_the_map_limits():
     from pathlib import Path
 
     from ceilnav.routemap import _leg_limits
 
     lim = _leg_limits()
-    text = " ".join((Path(__file__).resolve().parents[1] / "README.md").read_text().split())
+    text = " ".join((Path(__file__).resolve().parents[1] / "docs" / "maps.md").read_text().split())
     for value, fmt in ((lim["overlap_m"], "shorter than {:.3f} m"),
                        (lim["refuse_long_m"], "longer than {:.1f} m"),
                        (lim["pass_under_m"], "within {:.3f} m"),

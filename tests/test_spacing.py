@@ -110,12 +110,12 @@ def test_study_records_in_the_order_of_the_legs():
     assert [r.frames_whole > 0 for r in alone] == [True] * 6
 
 
-def test_readme_quotes_the_design_chart_study():
+def test_the_docs_quote_the_design_chart_study():
     from pathlib import Path
 
     from ceilnav.experiments.physics import SPACING_STUDY
 
-    text = " ".join((Path(__file__).resolve().parents[1] / "README.md").read_text().split())
+    text = " ".join((Path(__file__).resolve().parents[1] / "docs" / "physics.md").read_text().split())
     full = SPACING_STUDY["sizes"]["full"]
     assert f"({full['trials']} legs per point" in text
     assert f"at least {100 * full['required']:g} % of legs acquire" in text
