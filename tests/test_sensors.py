@@ -300,3 +300,84 @@ def test_a_batch_of_gyro_samples_is_the_samples_one_at_a_time():
         got += c
     assert got == [math.floor(j * f_in / gyro.rate_hz) for j in range(1, len(got) + 1)]
     assert got[-1] <= 1999 < math.floor((len(got) + 1) * f_in / gyro.rate_hz)
+
+
+# -- the same samplers for N robots in lockstep ----------------------------------------------
+
+def test_an_n_robot_gyro_of_one_is_the_one_robot_sampler():
+    gyro = Gyro()
+    f_in = 15744.0
+    w = 0.03  # rad/s: the heading is linear in time, so interpolation between frames is exact
+    ref = gyro.sampler(np.random.default_rng(5), f_in)
+    ref.start(0.2)
+    bg = gyro.sampler(np.random.default_rng(5), f_in, n=1)
+    bg.start(np.array([0.2]))
+    c0 = 0
+    for k in range(1, 8):
+        c1 = k * 2249
+        rates, dts = bg.frame(c0, 0.2 + w * c0 / f_in, c1, 0.2 + w * c1 / f_in)
+        while (c := ref.next_cycle()) <= c1:
+            ref.sample(c, 0.2 + w * c / f_in)
+        r = ref.flush()
+        assert rates.shape == (1, len(dts)) and len(dts) >= 14
+        np.testing.assert_allclose(rates[0], r["gyro_rad_s"], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(dts, r["gyro_dt_s"], rtol=0, atol=1e-15)
+        c0 = c1
+    assert bg.bias_rad_s.shape == (1,)
+    assert bg.bias_rad_s[0] == pytest.approx(ref.bias_rad_s, abs=1e-15)
+
+
+def test_an_n_robot_gyro_reads_each_robot_s_rate_with_its_own_noise_and_walk():
+    """Robot i's sample k: (its heading change) / dt + its bias + its noise; draws (N, 2)
+    per sample as documented (noise, walk of each robot in turn)."""
+    g = Gyro(noise_density_rad_s_rthz=0.01, bias_rad_s=0.02, bias_walk_rad_s_rts=0.003)
+    f_in, n = 15744.0, 4
+    rates_true = np.array([0.0, 0.1, -0.4, 1.5])
+    s = g.sampler(np.random.default_rng(11), f_in, n=n)
+    s.start(np.zeros(n))
+    draws = np.random.default_rng(11)
+    bias = np.full(n, 0.02)
+    c0 = 0
+    for k in range(1, 6):
+        c1 = k * 2249
+        got, dts = s.frame(c0, rates_true * c0 / f_in, c1, rates_true * c1 / f_in)
+        assert got.shape == (n, len(dts)) and np.all(dts > 0)
+        for j, dt in enumerate(dts):
+            nz = draws.standard_normal((n, 2))
+            want = rates_true + bias + 0.01 / math.sqrt(dt) * nz[:, 0]
+            np.testing.assert_allclose(got[:, j], want, rtol=0, atol=1e-9)
+            bias = bias + 0.003 * math.sqrt(dt) * nz[:, 1]
+        c0 = c1
+    np.testing.assert_allclose(s.bias_rad_s, bias, rtol=0, atol=1e-12)
+    assert len(set(np.round(s.bias_rad_s, 12))) == n            # each robot walks on its own
+    assert s.frame(c0, rates_true * c0 / f_in, c0 + 1, rates_true * c0 / f_in)[0].shape == (n, 0)
+
+
+def test_an_n_robot_compass_of_one_is_the_one_robot_sampler_and_adds_the_offset():
+    comp = Compass(disturbances=(MagneticDisturbance((1.0, 0.0), 0.5, math.radians(10)),))
+    ref = comp.sampler(np.random.default_rng(3))
+    many = comp.sampler(np.random.default_rng(3), n=1)
+    for pose in ((0.0, 0.0, 0.3), (1.1, 0.1, -3.1), (2.0, 0.0, 3.0)):
+        want = ref.read(pose)["compass_rad"][0]
+        assert many.read_many([pose])[0] == pytest.approx(want, abs=1e-12)
+    quiet = Compass(noise_rad=0.0, disturbances=comp.disturbances)
+    poses = np.array([[0.0, 0.0, 0.3], [1.1, 0.1, -3.1], [2.0, 0.0, 3.0]])
+    z = quiet.sampler(np.random.default_rng(0), n=3).read_many(poses, offset_rad=0.5)
+    np.testing.assert_allclose(z, wrap_angle(poses[:, 2] + 0.5 + [0.0, math.radians(10), 0.0]),
+                               rtol=0, atol=1e-12)
+    noisy = Compass(noise_rad=0.02).sampler(np.random.default_rng(1), n=4000)
+    z = noisy.read_many(np.tile([0.0, 0.0, 0.5], (4000, 1)))
+    assert z.std() == pytest.approx(0.02, rel=0.06)               # one draw per robot
+
+
+def test_bad_robot_counts_and_shapes_are_refused():
+    for bad in (0, -1, 2.0, True, "3"):
+        with pytest.raises(ValueError, match="n must be"):
+            Gyro().sampler(np.random.default_rng(0), 15744.0, n=bad)
+        with pytest.raises(ValueError, match="n must be"):
+            Compass().sampler(np.random.default_rng(0), n=bad)
+    s = Gyro().sampler(np.random.default_rng(0), 15744.0, n=3)
+    with pytest.raises(ValueError, match="3 heading"):
+        s.start([0.0, 0.1])
+    with pytest.raises(ValueError, match=r"\(3, 3\) poses"):
+        Compass().sampler(np.random.default_rng(0), n=3).read_many(np.zeros((2, 3)))

@@ -21,7 +21,10 @@ and fill :attr:`ceilnav.sim.Frame.readings`:
 
 The simulator feeds the samplers the *true* heading at the sample instants
 (:meth:`GyroSampler.sample_many`) and the true pose at a frame
-(:meth:`CompassSampler.read`); guidance sees only the readings.
+(:meth:`CompassSampler.read`); guidance sees only the readings. The same
+samplers run N robots in lockstep (``Gyro().sampler(rng, f_in_hz, n=N)``,
+:meth:`GyroSampler.frame`; ``Compass().sampler(rng, n=N)``,
+:meth:`CompassSampler.read_many`); for N = 1 they give the one-robot numbers.
 
 Default values (typical of a consumer 6-axis MEMS IMU, not one part's guarantee)
 ----------------------------------------------------------------------------------
@@ -58,22 +61,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..frames import wrap_angle
+from ..validate import finite, non_negative, positive
 
 __all__ = ["Gyro", "Compass", "MagneticDisturbance", "GyroSampler", "CompassSampler",
            "check_sensors"]
 
 
-def _finite(owner: str, name: str, value, *, positive: bool = False, nonneg: bool = False):
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{owner}.{name} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ValueError(f"{owner}.{name} must be finite, got {value!r}")
-    if positive and not v > 0:
-        raise ValueError(f"{owner}.{name} must be > 0, got {value!r}")
-    if nonneg and v < 0:
-        raise ValueError(f"{owner}.{name} must be >= 0, got {value!r}")
-    return v
+def _robots(n) -> int | None:
+    """``n=`` of a sampler: None (one robot, scalar API) or a whole number of robots >= 1."""
+    if n is None:
+        return None
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n must be None (one robot) or a whole number of robots >= 1, "
+                         f"got {n!r}")
+    return int(n)
 
 
 @dataclass(frozen=True)
@@ -101,14 +102,19 @@ class Gyro:
     bias_walk_rad_s_rts: float = math.radians(0.002)
 
     def __post_init__(self) -> None:
-        _finite("Gyro", "rate_hz", self.rate_hz, positive=True)
-        _finite("Gyro", "noise_density_rad_s_rthz", self.noise_density_rad_s_rthz, nonneg=True)
-        _finite("Gyro", "bias_rad_s", self.bias_rad_s)
-        _finite("Gyro", "bias_walk_rad_s_rts", self.bias_walk_rad_s_rts, nonneg=True)
+        positive("Gyro.rate_hz", self.rate_hz)
+        non_negative("Gyro.noise_density_rad_s_rthz", self.noise_density_rad_s_rthz)
+        finite("Gyro.bias_rad_s", self.bias_rad_s)
+        non_negative("Gyro.bias_walk_rad_s_rts", self.bias_walk_rad_s_rts)
 
-    def sampler(self, rng: np.random.Generator, f_in_hz: float) -> GyroSampler:
-        """The running gyro of one simulation, on the motor clock ``f_in_hz``."""
-        return GyroSampler(self, rng, f_in_hz)
+    def sampler(self, rng: np.random.Generator, f_in_hz: float, n: int | None = None
+                ) -> GyroSampler:
+        """The running gyro of one simulation, on the motor clock ``f_in_hz``.
+
+        ``n=None`` samples one robot (floats in, floats out); ``n=N`` samples N
+        robots in lockstep on the same clock (arrays with a leading axis of N).
+        """
+        return GyroSampler(self, rng, f_in_hz, n)
 
 
 @dataclass(frozen=True)
@@ -139,8 +145,8 @@ class MagneticDisturbance:
             raise ValueError("MagneticDisturbance.centre_world must be (x_m, y_m), got "
                              f"{self.centre_world!r}") from None
         object.__setattr__(self, "centre_world", (cx, cy))
-        _finite("MagneticDisturbance", "radius_m", self.radius_m, positive=True)
-        _finite("MagneticDisturbance", "offset_rad", self.offset_rad)
+        positive("MagneticDisturbance.radius_m", self.radius_m)
+        finite("MagneticDisturbance.offset_rad", self.offset_rad)
 
     def contains(self, x_m: float, y_m: float) -> bool:
         """Whether the world point is inside the disc."""
@@ -165,7 +171,7 @@ class Compass:
     disturbances: tuple[MagneticDisturbance, ...] = ()
 
     def __post_init__(self) -> None:
-        _finite("Compass", "noise_rad", self.noise_rad, nonneg=True)
+        non_negative("Compass.noise_rad", self.noise_rad)
         zones = tuple(self.disturbances)
         for z in zones:
             if not isinstance(z, MagneticDisturbance):
@@ -176,44 +182,70 @@ class Compass:
         """The disturbance's heading offset at a world point (0 outside every zone)."""
         return float(sum(z.offset_rad for z in self.disturbances if z.contains(x_m, y_m)))
 
-    def sampler(self, rng: np.random.Generator) -> CompassSampler:
-        """The running compass of one simulation."""
-        return CompassSampler(self, rng)
+    def offsets_rad(self, xy_world, base_rad: float = 0.0) -> np.ndarray:
+        """:meth:`offset_rad` at N world points ``xy_world`` (N, 2), plus ``base_rad``."""
+        p = np.asarray(xy_world, dtype=float).reshape(-1, 2)
+        off = np.full(len(p), float(base_rad))
+        for z in self.disturbances:
+            cx, cy = z.centre_world
+            off += np.where(np.hypot(p[:, 0] - cx, p[:, 1] - cy) <= z.radius_m, z.offset_rad, 0.0)
+        return off
+
+    def sampler(self, rng: np.random.Generator, n: int | None = None) -> CompassSampler:
+        """The running compass of one simulation (``n=N``: of N robots, read by ``read_many``)."""
+        return CompassSampler(self, rng, n)
 
 
 class GyroSampler:
-    """The running state of a :class:`Gyro`: its sample grid, the bias, the buffer of samples.
+    """The running state of a :class:`Gyro` for one robot or N: the sample grid, bias, buffer.
 
-    Sample j ends at motor cycle ``floor(j f_in / rate_hz)``. The simulator
-    asks :meth:`cycles_until` a frame (or a segment's end) for the instants,
-    then gives :meth:`sample_many` the true heading at each (the kinematic
-    simulator stops its body there; the physics sandbox interpolates within
-    its fixed substep, so a gyro does not change how the body is integrated).
-    :meth:`next_cycle` and :meth:`sample` do the same one sample at a time.
+    Sample j ends at motor cycle ``floor(j f_in / rate_hz)`` (the same grid
+    for every robot). Its reading is the mean true rate over its interval
+    ``dt`` plus the bias and white noise ``density / sqrt(dt) N(0, 1)``; the
+    bias then walks by ``bias_walk sqrt(dt) N(0, 1)``. Each sample draws
+    ``standard_normal((N, 2))`` (noise, walk of each robot), so a run of m
+    samples at once draws the same numbers as m samples one at a time, and
+    ``n=1`` reads what the one-robot sampler does.
+
+    One robot (``n=None``): the simulator asks :meth:`cycles_until` a frame
+    (or a segment's end) for the instants, then gives :meth:`sample_many` the
+    true heading at each (the kinematic simulator stops its body there; the
+    physics sandbox interpolates within its fixed substep, so a gyro does not
+    change how the body is integrated); :meth:`next_cycle` and :meth:`sample`
+    do the same one sample at a time, and :meth:`flush` hands the buffer to a
+    frame. N robots (``n=N``): :meth:`frame` takes the samples between two
+    camera frames, interpolating each robot's heading linearly between them.
     """
 
-    def __init__(self, gyro: Gyro, rng: np.random.Generator, f_in_hz: float) -> None:
+    def __init__(self, gyro: Gyro, rng: np.random.Generator, f_in_hz: float,
+                 n: int | None = None) -> None:
         self.gyro = gyro
+        self.n = _robots(n)
         self._rng = rng
-        self._f_in = float(f_in_hz)
+        self._f_in = positive("f_in_hz", f_in_hz)
         self._j = 1
         self._next = self._cycle_of(1)
         self._prev_cycle = 0
-        self._prev_heading: float | None = None
-        self._bias = float(gyro.bias_rad_s)
-        # the samples since the last flush: rate (rad/s), interval (s), end time (s)
-        self._meas: list[float] = []
-        self._dts: list[float] = []
-        self._ts: list[float] = []
+        size = 1 if self.n is None else self.n
+        self._prev_heading: np.ndarray | None = None
+        self._bias = np.full(size, float(gyro.bias_rad_s))
+        # the samples since the last flush: rates (N, m) chunks, intervals, end times (s)
+        self._meas: list[np.ndarray] = []
+        self._dts: list[np.ndarray] = []
+        self._ts: list[np.ndarray] = []
 
     @property
-    def bias_rad_s(self) -> float:
-        """The bias now (truth, for scoring)."""
-        return self._bias
+    def bias_rad_s(self):
+        """The bias now (truth, for scoring): a float for one robot, (N,) for N."""
+        return float(self._bias[0]) if self.n is None else self._bias.copy()
 
-    def start(self, heading_rad: float) -> None:
-        """Set the true heading at cycle 0 (the simulator's start pose)."""
-        self._prev_heading = float(heading_rad)
+    def start(self, heading_rad) -> None:
+        """Set the true heading at cycle 0 (the start pose): a float, or (N,) for N robots."""
+        size = 1 if self.n is None else self.n
+        h = np.asarray(heading_rad, dtype=float)
+        if h.size != size:
+            raise ValueError(f"start needs {size} heading(s), got shape {h.shape}")
+        self._prev_heading = h.reshape(size).copy()
 
     def _cycle_of(self, j: int) -> int:
         return int(math.floor(j * self._f_in / self.gyro.rate_hz))
@@ -226,15 +258,39 @@ class GyroSampler:
         """The motor cycles of the samples not yet taken that end at or before ``upto_cycle``."""
         out = []
         c, j = self._next, self._j
-        f_in, rate = self._f_in, self.gyro.rate_hz
         while c <= upto_cycle:
             out.append(c)
             j += 1
-            c = int(math.floor(j * f_in / rate))     # :meth:`_cycle_of`
+            c = self._cycle_of(j)
         return out
 
+    def _take(self, cycles, headings) -> tuple[np.ndarray, np.ndarray]:
+        """The samples ending at ``cycles`` (m,), true headings there ``headings`` (m, N).
+
+        Returns ``(rates (N, m), dt_s (m,))`` and advances the grid and the bias.
+        """
+        if self._prev_heading is None:
+            raise RuntimeError("GyroSampler.start(heading) must be called before sampling")
+        g = self.gyro
+        m, size = len(cycles), len(self._bias)
+        c = np.asarray(cycles, dtype=float)
+        dt = np.diff(c, prepend=self._prev_cycle) / self._f_in
+        root = np.sqrt(dt)[:, None]
+        nz = self._rng.standard_normal((m, size, 2))
+        h = np.asarray(headings, dtype=float).reshape(m, size)
+        prev_h = np.concatenate([self._prev_heading[None], h[:-1]])
+        # bias of each sample: the start bias, then a walk step after every sample
+        walk = np.concatenate([self._bias[None], g.bias_walk_rad_s_rts * root * nz[:, :, 1]])
+        bias = np.cumsum(walk, axis=0)
+        rates = (h - prev_h) / dt[:, None] + bias[:-1] + g.noise_density_rad_s_rthz / root * nz[
+            :, :, 0]
+        self._prev_cycle, self._prev_heading, self._bias = int(cycles[-1]), h[-1].copy(), bias[-1]
+        self._j += m
+        self._next = self._cycle_of(self._j)
+        return rates.T, dt
+
     def sample(self, cycle: int, heading_rad: float) -> None:
-        """Take the sample ending at ``cycle`` given the true (unwrapped) heading there.
+        """Take the sample ending at ``cycle`` given the true (unwrapped) heading there (one robot).
 
         The reading is ``(heading - previous heading) / dt + bias + noise``, the
         mean true rate over the interval; the bias then walks by
@@ -245,53 +301,88 @@ class GyroSampler:
     def sample_many(self, cycles, headings_rad) -> None:
         """:meth:`sample` for each of ``cycles`` (the next ones, in order) and its true heading.
 
-        One draw from the stream for all of them (white noise and bias walk of
-        each sample in turn: the same numbers as one :meth:`sample` at a time).
+        ``headings_rad`` is (m,) for one robot, (m, N) for N. One draw from the
+        stream for all of them: the same numbers as one :meth:`sample` at a time.
         """
-        n = len(cycles)
-        if n == 0:
+        if len(cycles) == 0:
             return
-        g = self.gyro
-        f_in = self._f_in
-        density, walk = g.noise_density_rad_s_rthz, g.bias_walk_rad_s_rts
-        draws = self._rng.standard_normal(2 * n).tolist()
-        meas, dts, ts = self._meas, self._dts, self._ts
-        prev_c, prev_h, bias = self._prev_cycle, self._prev_heading, self._bias
-        for k in range(n):
-            cycle, heading = cycles[k], float(headings_rad[k])
-            dt = (cycle - prev_c) / f_in
-            root = math.sqrt(dt)
-            meas.append((heading - prev_h) / dt + bias + density / root * draws[2 * k])
-            dts.append(dt)
-            ts.append(cycle / f_in)
-            bias += walk * root * draws[2 * k + 1]
-            prev_c, prev_h = cycle, heading
-        self._prev_cycle, self._prev_heading, self._bias = prev_c, prev_h, bias
-        self._j += n
-        self._next = self._cycle_of(self._j)
+        rates, dt = self._take(cycles, headings_rad)
+        self._meas.append(rates)
+        self._dts.append(dt)
+        self._ts.append(np.asarray(cycles, dtype=float) / self._f_in)
 
     def flush(self) -> dict[str, np.ndarray]:
-        """The samples since the last flush, as frame readings; empties the buffer."""
-        out = {"gyro_rad_s": np.array(self._meas, dtype=float),
-               "gyro_dt_s": np.array(self._dts, dtype=float),
-               "gyro_t_s": np.array(self._ts, dtype=float)}
+        """The samples since the last flush, as frame readings; empties the buffer.
+
+        ``gyro_rad_s`` is (m,) for one robot and (N, m) for N; ``gyro_dt_s``
+        and ``gyro_t_s`` are (m,).
+        """
+        size = len(self._bias)
+        rates = np.concatenate(self._meas, axis=1) if self._meas else np.zeros((size, 0))
+        out = {"gyro_rad_s": rates[0] if self.n is None else rates,
+               "gyro_dt_s": np.concatenate(self._dts) if self._dts else np.zeros(0),
+               "gyro_t_s": np.concatenate(self._ts) if self._ts else np.zeros(0)}
         self._meas, self._dts, self._ts = [], [], []
         return out
 
+    def frame(self, c0: int, h0, c1: int, h1) -> tuple[np.ndarray, np.ndarray]:
+        """Samples ending in (c0, c1], the true heading being h0 at cycle c0 and h1 at c1.
+
+        For a caller that keeps the poses at camera frames only (the batched
+        legs): the heading at a sample instant is interpolated linearly
+        between the frames, so over a frame the samples' sum is exact up to
+        the heading's curvature within the last sample interval.
+
+        Parameters
+        ----------
+        c0, c1 : int
+            Motor cycles of the two frames (c0 < c1).
+        h0, h1 : float or array_like (N,)
+            True (unwrapped) headings at c0 and c1, rad.
+
+        Returns
+        -------
+        rates : numpy.ndarray, (N, m)
+            The readings, rad/s (N = 1 for a one-robot sampler).
+        dt_s : numpy.ndarray, (m,)
+            Their intervals.
+        """
+        size = len(self._bias)
+        cycles = self.cycles_until(c1)
+        if not cycles:
+            return np.zeros((size, 0)), np.zeros(0)
+        h0 = np.broadcast_to(np.asarray(h0, dtype=float), (size,))
+        h1 = np.broadcast_to(np.asarray(h1, dtype=float), (size,))
+        frac = (np.asarray(cycles, dtype=float) - c0) / (c1 - c0)
+        return self._take(cycles, h0 + (h1 - h0) * frac[:, None])
+
 
 class CompassSampler:
-    """The running state of a :class:`Compass` (its noise stream)."""
+    """The running state of a :class:`Compass` (its noise stream), for one robot or N."""
 
-    def __init__(self, compass: Compass, rng: np.random.Generator) -> None:
+    def __init__(self, compass: Compass, rng: np.random.Generator, n: int | None = None) -> None:
         self.compass = compass
+        self.n = _robots(n)
         self._rng = rng
 
-    def read(self, pose_world) -> dict[str, np.ndarray]:
-        """The reading at a true pose: heading + disturbance + noise, wrapped."""
-        x, y, th = (float(v) for v in pose_world)
+    def read_many(self, poses_world, offset_rad: float = 0.0) -> np.ndarray:
+        """Readings at N true poses (N, 3): heading + disturbance (+ ``offset_rad``) + noise.
+
+        Wrapped to [-pi, pi).
+
+        One draw per robot, ``standard_normal(N)``; ``offset_rad`` is a
+        heading offset common to every robot (a misaligned map or mounting).
+        """
+        p = np.asarray(poses_world, dtype=float).reshape(-1, 3)
+        if self.n is not None and len(p) != self.n:
+            raise ValueError(f"read_many needs ({self.n}, 3) poses, got shape {p.shape}")
         c = self.compass
-        z = th + c.offset_rad(x, y) + c.noise_rad * float(self._rng.standard_normal())
-        return {"compass_rad": np.array([wrap_angle(z)])}
+        off = c.offsets_rad(p[:, :2], offset_rad)
+        return wrap_angle(p[:, 2] + off + c.noise_rad * self._rng.standard_normal(len(p)))
+
+    def read(self, pose_world) -> dict[str, np.ndarray]:
+        """The reading at one true pose (heading + disturbance + noise, wrapped), as readings."""
+        return {"compass_rad": np.atleast_1d(self.read_many(pose_world))}
 
 
 def check_sensors(sensors) -> tuple:
