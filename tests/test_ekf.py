@@ -16,11 +16,12 @@ from ceilnav.estimation import (
     motion_jacobians,
     motion_model,
 )
+from ceilnav.estimation.models import card_model, compass_model, innovation
 from ceilnav.experiments.ekf import LegConfig, consistency_run, method_setup
-from ceilnav.frames import wrap_angle
+from ceilnav.frames import angle_residual, wrap_angle
 from ceilnav.kinematics import heading_wheel_rates
 from ceilnav.landmarks import Landmark
-from ceilnav.measurement import fb_robot, fb_robot_jacobian
+from ceilnav.measurement import fb_robot, fb_robot_jacobian, landmark_fb_world
 from ceilnav.sim import KinematicSimulator
 from ceilnav.sim.sensors import Compass, Gyro, MagneticDisturbance
 
@@ -55,9 +56,9 @@ def test_ekf_implements_the_estimator_protocol():
     assert EkfEstimator(gyro=Gyro(), estimate_gyro_bias=False).state.shape == (3,)
 
 
-def test_motion_jacobians_match_finite_differences():
+@pytest.mark.parametrize("xi", [(0.012, -0.004, 0.03), (0.012, -0.004, 3e-5), (0.01, 0.0, 0.0)])
+def test_motion_jacobians_match_finite_differences(xi):
     pose = (0.3, -0.2, 0.7)
-    xi = (0.012, -0.004, 0.03)
     f_x, f_xi = motion_jacobians(pose, xi)
     eps = 1e-7
     for j in range(3):
@@ -72,9 +73,13 @@ def test_motion_jacobians_match_finite_differences():
 
 
 def test_chi2_gate_matches_scipy():
-    for dof in (1, 2, 3, 4):
+    for dof in (1, 2, 3, 4, 7):
         for prob in (0.95, 0.99, 0.999):
             assert chi2_gate(prob, dof) == pytest.approx(chi2.ppf(prob, dof), rel=1e-6)
+    assert chi2_gate(0.999, 4) == pytest.approx(18.47, abs=0.01)
+    for prob, dof in ((1.0, 4), (0.0, 4), (0.9, 0), (0.9, 1.5), (0.9, True)):
+        with pytest.raises(ValueError, match="chi2_gate"):
+            chi2_gate(prob, dof)
 
 
 def test_predict_agrees_with_dead_reckoning_and_grows_the_covariance():
@@ -240,10 +245,44 @@ def test_study_methods_and_leg_config():
         LegConfig("ekf", 0.0)
 
 
-def test_cached_measurement_model_is_the_seams():
-    ekf = EkfEstimator(gyro=Gyro())
-    x = np.array([0.3, -0.1, 2.5, 0.001])
-    for lm in LMS:
-        assert np.allclose(ekf._h_fb(x, lm), fb_robot(x[:3], lm), atol=1e-15)
-        assert np.allclose(ekf._H_fb(x, lm)[:, :3], fb_robot_jacobian(x[:3], lm), atol=1e-15)
-        assert np.all(ekf._H_fb(x, lm)[:, 3] == 0)
+def test_the_card_and_compass_models_match_finite_differences_over_n_robots():
+    rng = np.random.default_rng(4)
+    x = np.column_stack([rng.uniform(-1, 1, (6, 2)), rng.uniform(-4, 4, 6), rng.normal(0, 1e-3, 6)])
+    fb = np.array([landmark_fb_world(lm) for lm in LMS])
+    zp, h, r = card_model(x, fb, 1e-4)
+    assert zp.shape == (6, 4) and h.shape == (6, 4, 4) and np.all(h[..., 3] == 0)
+    np.testing.assert_allclose(r, np.eye(4) * 1e-8, rtol=1e-12)
+    eps = 1e-7
+    for i, lm in enumerate(LMS):
+        np.testing.assert_allclose(zp[i], fb_robot(x[i, :3], lm), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(h[i, :, :3], fb_robot_jacobian(x[i, :3], lm), rtol=0,
+                                   atol=1e-15)
+        for j in range(3):
+            d = np.zeros(4)
+            d[j] = eps
+            num = (card_model(x[i] + d, fb[i], 1e-4)[0] - card_model(x[i] - d, fb[i], 1e-4)[0])
+            np.testing.assert_allclose(h[i, :, j], num / (2 * eps), rtol=0, atol=1e-7)
+    zc, hc, rc = compass_model(x, 0.02)
+    np.testing.assert_array_equal(zc[:, 0], x[:, 2])
+    assert hc.shape == (6, 1, 4) and hc[0].tolist() == [[0.0, 0.0, 1.0, 0.0]]
+    assert rc.tolist() == [[0.02 ** 2]]
+
+
+def test_the_compass_residual_wraps_across_pi():
+    """Heading 179.5 deg, compass -179.5 deg: 1 deg of innovation, not 359; the update moves
+    the heading forward through pi."""
+    comp = Compass(noise_rad=math.radians(1.0))
+    ekf = EkfEstimator(compass=comp)
+    lm = Landmark("0", 0.0, 0.0, 0.0)
+    ekf.predict(Fr(0.0, np.zeros(3)))
+    ekf.correct(_obs(fb_robot((0.0, 0.0, math.radians(179.5)), lm)), lm)
+    ekf._kf.P[2, 2] = math.radians(1.0) ** 2                 # as sure as the compass
+    ekf.predict(Fr(0.1, np.zeros(3), {"compass_rad": np.array([math.radians(-179.5)])}))
+    rec = ekf.updates[-1]
+    assert rec.kind == "compass" and rec.accepted
+    assert rec.nis == pytest.approx(0.5, rel=1e-6)           # (1 deg)^2 / (2 (1 deg)^2)
+    assert math.degrees(ekf.state[2]) == pytest.approx(180.0, abs=1e-9)   # unwrapped state
+    assert abs(math.degrees(wrap_angle(ekf.pose[2] - math.pi))) < 1e-9
+    y, s, d2 = innovation(np.array([[-3.1]]), np.array([[3.1]]), np.ones((1, 1, 1)),
+                          np.zeros((1, 1, 1)), np.ones((1, 1)), residual=angle_residual)
+    assert y[0, 0] == pytest.approx(2 * math.pi - 6.2) and d2[0] == pytest.approx(y[0, 0] ** 2)

@@ -51,11 +51,12 @@ def _runs(n_robots, gyro, compass, n_frames=40):
     return out
 
 
+@pytest.mark.parametrize("n", [1, 3])
 @pytest.mark.parametrize("sensors", ["odometry", "gyro", "gyro+compass"])
-def test_batch_ekf_matches_ekf_estimator_on_identical_inputs(sensors):
+def test_batch_ekf_matches_ekf_estimator_on_identical_inputs(sensors, n):
+    """The same models over N robots and one at a time through filterpy: states within 1e-9."""
     gyro = Gyro() if "gyro" in sensors else None
     compass = Compass() if "compass" in sensors else None
-    n = 3
     runs = _runs(n, gyro, compass)
     singles = [EkfEstimator(gyro=gyro, compass=compass) for _ in range(n)]
     batch = BatchEkf(n, gyro=gyro, compass=compass)
@@ -96,7 +97,9 @@ def test_batch_ekf_matches_ekf_estimator_on_identical_inputs(sensors):
         for i, est in enumerate(singles):
             np.testing.assert_allclose(batch.x[i], est.state, rtol=0, atol=1e-9)
             np.testing.assert_allclose(batch.P[i], est.state_covariance, rtol=1e-7, atol=1e-15)
-    assert accepted >= 10 and gated >= 1
+    assert accepted >= (10 if n > 1 else 4) and gated >= (1 if n > 1 else 0)
+    if compass is not None:
+        assert any(u.kind == "compass" and u.accepted for u in singles[0].updates)
 
 
 def test_batch_ekf_rejects_bad_inputs():

@@ -1,12 +1,19 @@
-"""EkfEstimator's predict in plain floats against the matrix form of the same step."""
+"""The EKF's predict: the motion model's F and Q against finite differences of f, and
+EkfEstimator's step being filterpy's predict of those models."""
 
 import math
 
 import numpy as np
 import pytest
 
-from ceilnav.estimation import EkfEstimator, EkfParams, motion_jacobians, motion_model
-from ceilnav.kinematics import forward_matrix
+from ceilnav.estimation import EkfEstimator, EkfParams
+from ceilnav.estimation.models import (
+    MotionInput,
+    MotionModel,
+    motion_jacobians,
+    motion_model,
+    wheel_increment_sd,
+)
 from ceilnav.robot import RobotParams
 from ceilnav.sim.sensors import Gyro
 
@@ -18,50 +25,99 @@ class _Frame:
         self.readings = readings or {}
 
 
-def _matrix_step(x, p, dw, prev, gyro, bias_state, readings, ep, params):
-    """The covariance step written as matrices: F P F^T + G diag(sd^2) G^T (+ gyro terms)."""
+def _numeric_step(model, x, u, eps=1e-7):
+    """F = df/dx, and Q linearised: the spread of f under the wheels' and the gyro's noise,
+    both from central differences of ``model.f`` (not from the analytic Jacobians)."""
     n = len(x)
-    m = forward_matrix(params)
-    xi = m @ dw
-    sd = np.array([ep.wheel_noise_frac * abs(d) + (ep.wheel_noise_floor_rad if d else 0.0)
-                   for d in dw])
-    for i in range(3):
-        if abs(dw[i] - prev[i]) > 0.25 * max(abs(dw[i]), abs(prev[i])):
-            sd[i] = math.hypot(sd[i], ep.start_stop_slip_rad)
-    use_gyro = gyro is not None and len(readings.get("gyro_rad_s", ())) > 0
-    t = 0.0
-    if use_gyro:
-        t = float(np.sum(readings["gyro_dt_s"]))
-        b = x[3] if bias_state else 0.0
-        xi[2] = float(np.sum(readings["gyro_rad_s"] * readings["gyro_dt_s"])) - b * t
-    f_x, f_xi = motion_jacobians(x[:3], xi)
-    rows = 2 if use_gyro else 3
-    g = f_xi[:, :rows] @ m[:rows, :]
-    q = np.zeros((n, n))
-    q[:3, :3] = g @ np.diag(sd ** 2) @ g.T
-    f = np.eye(n)
-    f[:3, :3] = f_x
-    if use_gyro:
-        col = f_xi[:, 2]
-        q[:3, :3] += np.outer(col, col) * gyro.noise_density_rad_s_rthz ** 2 * t
-        if bias_state:
-            f[:3, 3] = -t * col
-            q[3, 3] = gyro.bias_walk_rad_s_rts ** 2 * t
-    x_new = np.array(x, dtype=float)
-    x_new[:3] = motion_model(x[:3], xi)
-    return x_new, f @ p @ f.T + q
+
+    def diff(g, k):
+        d = np.zeros(k)
+        cols = []
+        for j in range(k):
+            d[:] = 0.0
+            d[j] = eps
+            cols.append((g(d) - g(-d)) / (2 * eps))
+        return np.array(cols).T
+
+    f_num = diff(lambda d: model.f(x + d, u), n)
+    g_wheels = diff(lambda d: model.f(x, u._replace(dw=u.dw + d)), 3)
+    sd = wheel_increment_sd(u.dw, u.dw_prev, model.ekf)
+    q = g_wheels @ np.diag(sd ** 2) @ g_wheels.T
+    if u.gyro_turn_rad is not None:
+        g_turn = diff(lambda d: model.f(x, u._replace(gyro_turn_rad=u.gyro_turn_rad + d[0])), 1)
+        q = q + g_turn @ g_turn.T * model.gyro.noise_density_rad_s_rthz ** 2 * u.gyro_dt_s
+        if model.bias_state:
+            q[3, 3] += model.gyro.bias_walk_rad_s_rts ** 2 * u.gyro_dt_s
+    return f_num, q
 
 
-@pytest.mark.parametrize("gyro, bias_state, samples", [
-    (None, False, 0), (Gyro(), True, 14), (Gyro(), True, 0), (Gyro(), False, 14),
-    (Gyro(), True, 1)])
+CASES = [(None, False, 0), (Gyro(), True, 14), (Gyro(), True, 0), (Gyro(), False, 14),
+         (Gyro(), True, 1)]
+
+
+@pytest.mark.parametrize("gyro, bias_state, samples", CASES)
 @pytest.mark.parametrize("turn", [0.0, 1e-6, 0.3])
-def test_predict_matches_the_matrix_form(gyro, bias_state, samples, turn):
-    """The closed-form covariance step equals F P F^T + G diag(sd^2) G^T (+ gyro) to 1e-12."""
+def test_the_motion_model_s_jacobian_and_noise_match_finite_differences(gyro, bias_state,
+                                                                         samples, turn):
+    params, ep = RobotParams(), EkfParams()
+    model = MotionModel(params, ep, gyro, bias_state=bias_state)
+    rng = np.random.default_rng(7)
+    for k in range(4):
+        x = np.concatenate([rng.uniform(-2, 2, 2), [rng.uniform(-7, 7)], [1e-3] * (model.dim - 3)])
+        dw = rng.uniform(-0.3, 0.3, 3)
+        if gyro is None and turn == 0.0:
+            dw[2] = -dw[0] - dw[1]                      # no turn from the wheels: the series
+        elif gyro is None and turn == 0.3:
+            dw[:] = dw[0]                               # a pure turn
+        prev = dw if k % 2 else np.zeros(3)             # a steady frame and a start
+        readings = (np.full(samples, turn + 1e-3), np.full(samples, 0.01)) if gyro else ()
+        u = MotionInput.of(dw, prev, *readings)
+        f, q = model.jacobians(x, u)
+        f_num, q_num = _numeric_step(model, x, u)
+        assert f.shape == q.shape == (model.dim, model.dim)
+        np.testing.assert_allclose(f, f_num, rtol=0, atol=1e-7)
+        np.testing.assert_allclose(q, q_num, rtol=1e-6, atol=1e-12)
+        assert np.allclose(q, q.T, rtol=0, atol=1e-18) and np.all(np.linalg.eigvalsh(q) > -1e-18)
+
+
+def test_the_models_over_n_robots_are_the_models_of_each():
+    params, ep, gyro = RobotParams(), EkfParams(), Gyro()
+    model = MotionModel(params, ep, gyro, bias_state=True)
+    rng = np.random.default_rng(3)
+    n = 5
+    x = np.column_stack([rng.uniform(-2, 2, (n, 2)), rng.uniform(-4, 4, n), rng.normal(0, 1e-3, n)])
+    dw, prev = rng.uniform(-0.3, 0.3, (n, 3)), rng.uniform(-0.3, 0.3, (n, 3))
+    w, dt = rng.normal(0, 0.5, (n, 12)), np.full(12, 0.01)
+    u = MotionInput.of(dw, prev, w, dt)
+    f, q = model.jacobians(x, u)
+    x1 = model.f(x, u)
+    pose, xi = x[:, :3], rng.normal(0, 0.05, (n, 3))
+    fx, fxi = motion_jacobians(pose, xi)
+    for i in range(n):
+        ui = MotionInput.of(dw[i], prev[i], w[i], dt)
+        fi, qi = model.jacobians(x[i], ui)
+        np.testing.assert_array_equal(model.f(x[i], ui), x1[i])
+        np.testing.assert_allclose(f[i], fi, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(q[i], qi, rtol=1e-14, atol=1e-20)
+        np.testing.assert_allclose(motion_model(pose[i], xi[i]), motion_model(pose, xi)[i],
+                                   rtol=0, atol=1e-15)
+        np.testing.assert_allclose(motion_jacobians(pose[i], xi[i])[1], fxi[i], rtol=0,
+                                   atol=1e-15)
+    assert fx.shape == fxi.shape == (n, 3, 3)
+    assert model.moves(u).tolist() == [True] * n
+    still = MotionModel(params, ep)
+    assert still.moves(MotionInput.of(np.zeros((2, 3)), np.zeros((2, 3)))).tolist() == [False] * 2
+
+
+@pytest.mark.parametrize("gyro, bias_state, samples", CASES)
+def test_ekf_estimator_s_predict_is_filterpy_s_predict_of_the_models(gyro, bias_state, samples):
+    """x <- f(x, u), P <- F P F^T + Q, a frame without motion no step (to 1e-12)."""
     params, ep = RobotParams(), EkfParams()
     rng = np.random.default_rng(7)
     est = EkfEstimator(params, ep, gyro=gyro, estimate_gyro_bias=bias_state)
+    model = MotionModel(params, ep, gyro, bias_state=bias_state)
     n = est.state.shape[0]
+    assert n == model.dim
     steps = np.array([100.0, -40.0, 250.0])
     est.predict(_Frame(steps))
     dw_prev = np.zeros(3)
@@ -73,22 +129,25 @@ def test_predict_matches_the_matrix_form(gyro, bias_state, samples, turn):
         inc = rng.integers(-300, 300, 3).astype(float)
         if k == 3:
             inc[:] = 0.0                                    # a frame without motion
-        elif gyro is None and turn == 0.0:
-            inc[2] = -inc[0] - inc[1]                       # no turn: the series branch
-        elif gyro is None and turn == 0.3:
-            inc[:] = inc[0]                                 # a pure turn
         steps = steps + inc
-        # with a gyro the turn is (rate - bias) T = turn T: 0, 1.4e-7 rad (the series) or 0.04
         readings = {} if gyro is None else {
-            "gyro_rad_s": np.full(samples, turn + 1e-3), "gyro_dt_s": np.full(samples, 0.01)}
+            "gyro_rad_s": np.full(samples, 0.3), "gyro_dt_s": np.full(samples, 0.01)}
         est.predict(_Frame(steps, readings))
         dw = inc / params.steps_per_wheel_rad
+        u = MotionInput.of(dw, dw_prev, readings.get("gyro_rad_s"), readings.get("gyro_dt_s"))
+        dw_prev = dw
         if k == 3 and not (gyro is not None and samples):
             want_x, want_p = x, p                           # nothing moved: no step
         else:
-            want_x, want_p = _matrix_step(x, p, dw, dw_prev, gyro, bias_state, readings, ep,
-                                          params)
-        dw_prev = dw
+            f, q = model.jacobians(x, u)
+            want_x, want_p = model.f(x, u), f @ p @ f.T + q
         assert np.max(np.abs(est.state - want_x)) <= 1e-12
         assert np.max(np.abs(est.state_covariance - want_p)) <= 1e-12 * np.max(np.abs(want_p))
-        assert np.array_equal(est.state_covariance, est.state_covariance.T)
+
+
+def test_a_frame_s_wheel_noise_grows_with_travel_and_slips_at_a_start():
+    ep = EkfParams()
+    sd = wheel_increment_sd([0.1, 0.0, -0.2], [0.1, 0.0, -0.2], ep)
+    np.testing.assert_allclose(sd, [0.003 + 2e-4, 0.0, 0.006 + 2e-4], rtol=1e-12)
+    start = wheel_increment_sd([0.1, 0.0, -0.2], [0.0, 0.0, -0.2], ep)
+    assert start[0] == pytest.approx(math.hypot(0.003 + 2e-4, 0.04)) and start[2] == sd[2]

@@ -12,10 +12,15 @@ alpha and the observed position at every recognised landmark (section 4.1).
 It has no uncertainty model (``covariance`` is None).
 
 :class:`EkfEstimator` implements the same protocol as an extended Kalman
-filter (filterpy's, imported when the filter is built) over (x, y, theta) and
-optionally a gyro bias: the same motion model (:func:`motion_model`, with its
-Jacobians :func:`motion_jacobians`), the measurement model
-:func:`ceilnav.measurement.fb_robot` and its Jacobian, gated updates.
+filter (filterpy's ``ExtendedKalmanFilter``, imported when the filter is
+built) over (x, y, theta) and optionally a gyro bias, with gated updates.
+Its models are written once in :mod:`ceilnav.estimation.models`, over one
+robot or N: the motion model (:func:`motion_model`, its Jacobians
+:func:`motion_jacobians`, the process noise of
+:class:`~ceilnav.estimation.models.MotionModel`), the card's F and B (eq. 1,
+:func:`ceilnav.measurement.fb_world_to_robot`) and the compass's heading.
+:class:`ceilnav.estimation.batch.BatchEkf` runs the same models over N
+robots in numpy.
 
 Adding an estimator: implement the four members of :class:`PoseEstimator`
 and ``reset()``, and pass it as ``Guidance(..., estimator=...)``.
@@ -25,8 +30,9 @@ References
 .. [1] Shih & Ku (2016), eqs. (3), (5), section 4.1.
 """
 
-from .base import DeadReckoning, PoseEstimator, motion_jacobians, motion_model, wheel_twist
-from .ekf import EkfEstimator, EkfParams, UpdateRecord, chi2_gate
+from .base import DeadReckoning, PoseEstimator
+from .ekf import EkfEstimator, UpdateRecord
+from .models import EkfParams, chi2_gate, motion_jacobians, motion_model, wheel_twist
 
 __all__ = ["PoseEstimator", "DeadReckoning", "wheel_twist", "motion_model", "motion_jacobians",
            "EkfParams", "EkfEstimator", "UpdateRecord", "chi2_gate"]

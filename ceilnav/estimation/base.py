@@ -1,7 +1,6 @@
-"""The estimation seam's protocol, the shared motion model (eqs. 3 and 5) with its
-Jacobians, and the paper's dead reckoning.
+"""The estimation seam's protocol and the paper's dead reckoning (eqs. 3 and 5, through the
+motion model of :mod:`ceilnav.estimation.models`).
 """
-
 
 from __future__ import annotations
 
@@ -10,14 +9,14 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..frames import compose_unwrapped, exp_twist, wrap_angle
+from ..frames import wrap_angle
 from ..kinematics import forward_matrix
 from ..measurement import pose_from_landmark
 from ..robot import RobotParams
+from .models import motion_jacobians, motion_model, wheel_twist
 
 __all__ = ["PoseEstimator", "DeadReckoning", "wheel_twist", "motion_model", "motion_jacobians",
            "check_sensors_given"]
-
 
 
 def check_sensors_given(gyro, compass) -> None:
@@ -29,75 +28,6 @@ def check_sensors_given(gyro, compass) -> None:
     if compass is not None and not isinstance(compass, Compass):
         raise ValueError(f"compass must be a ceilnav.sim.sensors.Compass or None, "
                          f"got {compass!r}")
-
-
-def wheel_twist(delta_wheels_rad, fwd) -> tuple[float, float, float]:
-    """Body twist (robot frame) of wheel increments, eq. (3): ``xi = M delta_wheels``.
-
-    Parameters
-    ----------
-    delta_wheels_rad : sequence of 3 floats
-        Wheel angle increments (rad).
-    fwd : 3 x 3 nested sequence
-        :func:`ceilnav.kinematics.forward_matrix` of the robot (as floats).
-
-    References
-    ----------
-    Shih & Ku (2016), eq. (3).
-    """
-    d = delta_wheels_rad
-    return tuple(fwd[j][0] * d[0] + fwd[j][1] * d[1] + fwd[j][2] * d[2] for j in range(3))
-
-
-def motion_model(pose, xi) -> tuple[float, float, float]:
-    """The pose after a constant body twist ``xi``: ``pose (+) exp(xi)``, eq. (5); theta unwrapped.
-
-    References
-    ----------
-    Shih & Ku (2016), eq. (5).
-    """
-    return compose_unwrapped(pose, exp_twist(*xi))
-
-
-def _twist_coefficients(w: float) -> tuple[float, float, float, float]:
-    """``sin(w)/w``, ``(1 - cos w)/w`` and their derivatives in ``w``: the twist's Jacobian.
-
-    A series below ``|w| = 1e-4`` rad, where the quotients lose their digits.
-
-    References
-    ----------
-    Shih & Ku (2016), eq. (5) (the heading change of one step).
-    """
-    if abs(w) < 1e-4:  # series of sin(w)/w, (1 - cos w)/w and their derivatives
-        return 1.0 - w * w / 6.0, 0.5 * w - w ** 3 / 24.0, -w / 3.0, 0.5 - w * w / 8.0
-    sw, cw = math.sin(w), math.cos(w)
-    return sw / w, (1.0 - cw) / w, (w * cw - sw) / (w * w), (w * sw - (1.0 - cw)) / (w * w)
-
-
-def motion_jacobians(pose, xi) -> tuple[np.ndarray, np.ndarray]:
-    """Jacobians of :func:`motion_model` with respect to the pose and to the twist.
-
-    Both are exact: ``F_x = d f / d pose`` and ``F_xi = R(theta) J(xi)``
-    with ``J`` the derivative of :func:`ceilnav.frames.exp_twist` (series
-    below ``|w| = 1e-4`` rad).
-
-    Returns
-    -------
-    F_x, F_xi : numpy.ndarray, shape (3, 3)
-
-    References
-    ----------
-    Shih & Ku (2016), eq. (5).
-    """
-    th = float(pose[2])
-    a, b, w = (float(v) for v in xi)
-    dx, dy, _ = exp_twist(a, b, w)
-    c, s = math.cos(th), math.sin(th)
-    f_x = np.array([[1.0, 0.0, -s * dx - c * dy], [0.0, 1.0, c * dx - s * dy], [0.0, 0.0, 1.0]])
-    sc, cc, dsc, dcc = _twist_coefficients(w)
-    j = np.array([[sc, -cc, a * dsc - b * dcc], [cc, sc, a * dcc + b * dsc], [0.0, 0.0, 1.0]])
-    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    return f_x, rot @ j
 
 
 @runtime_checkable
@@ -163,7 +93,7 @@ class DeadReckoning:
         if params is not None and not isinstance(params, RobotParams):
             raise ValueError(f"params must be a RobotParams, got {params!r}")
         self.params = params or RobotParams()
-        self._fwd = tuple(tuple(float(v) for v in row) for row in forward_matrix(self.params))
+        self._fwd = np.asarray(forward_matrix(self.params), dtype=float)
         self._steps_per_rad = self.params.steps_per_wheel_rad
         self.reset()
 
@@ -213,8 +143,9 @@ class DeadReckoning:
         if len(s) != 3:
             raise ValueError(f"frame.commanded_steps must hold 3 counts, got {s!r}")
         if self._ref is not None and s != self._ref:
-            dth = [(s[i] - self._ref[i]) / self._steps_per_rad for i in range(3)]
-            self._pose = motion_model(self._pose, wheel_twist(dth, self._fwd))
+            dth = (np.array(s, dtype=float) - self._ref) / self._steps_per_rad
+            self._pose = tuple(float(v) for v in motion_model(self._pose,
+                                                                wheel_twist(dth, self._fwd)))
         self._ref = s
         return self.pose
 
