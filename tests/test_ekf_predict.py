@@ -151,3 +151,25 @@ def test_a_frame_s_wheel_noise_grows_with_travel_and_slips_at_a_start():
     np.testing.assert_allclose(sd, [0.003 + 2e-4, 0.0, 0.006 + 2e-4], rtol=1e-12)
     start = wheel_increment_sd([0.1, 0.0, -0.2], [0.0, 0.0, -0.2], ep)
     assert start[0] == pytest.approx(math.hypot(0.003 + 2e-4, 0.04)) and start[2] == sd[2]
+
+
+def test_the_gyro_standing_still_reads_its_bias():
+    """Zero rate: the time-weighted mean of the samples is the bias, with variance density^2/T;
+    one update from it moves the bias state by the Kalman gain of that model."""
+    from ceilnav.estimation.models import gyro_rate_model, innovation
+
+    g = Gyro()
+    x = np.array([[0.0, 0.0, 0.3, 0.0], [1.0, 2.0, -1.0, 1e-3]])
+    z, h, r = gyro_rate_model(x, g.noise_density_rad_s_rthz, 2.0)
+    np.testing.assert_array_equal(z[:, 0], x[:, 3])
+    assert h.shape == (2, 1, 4) and h[0].tolist() == [[0.0, 0.0, 0.0, 1.0]]
+    assert r[0, 0] == pytest.approx(g.noise_density_rad_s_rthz ** 2 / 2.0)
+    rng = np.random.default_rng(0)
+    dt = np.full(200, 0.01)
+    w = g.bias_rad_s + g.noise_density_rad_s_rthz / np.sqrt(dt) * rng.standard_normal(200)
+    p = np.diag([1e-6, 1e-6, 1e-4, math.radians(0.2) ** 2])
+    y, s, _ = innovation(np.array([w @ dt / dt.sum()]), z[0], h[0], p, r)
+    bias = x[0, 3] + (p @ h[0].T @ np.linalg.inv(s) @ y)[3]
+    assert abs(bias - g.bias_rad_s) < 3 * math.sqrt(r[0, 0])
+    with pytest.raises(ValueError, match="n = 4"):
+        gyro_rate_model(np.zeros(3), 1e-4, 1.0)

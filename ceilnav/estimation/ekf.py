@@ -66,16 +66,19 @@ class UpdateRecord:
 class EkfEstimator:
     """EKF over (x, y, theta) [+ gyro bias] on filterpy's ``ExtendedKalmanFilter``.
 
-    Predict (every frame): the commanded step increments through eqs. (3)
-    and (5) (:func:`motion_model`), process noise from the wheel travel
+    Predict (every frame, filterpy's ``predict`` with :attr:`motion`'s f, F
+    and Q): the commanded step increments through eqs. (3) and (5)
+    (:func:`motion_model`), process noise from the wheel travel
     (:class:`EkfParams`). With a gyro the heading change is the gyro's
     ``sum((w - b) dt)`` and the wheels give only the translation; the bias
     ``b`` is a state. A compass reading in the frame is an update of theta
-    (angle-wrapped residual, chi-square gate of 1 dof).
+    (:func:`~ceilnav.estimation.models.compass_model`, filterpy's ``update``
+    with the angle-wrapped ``residual``, chi-square gate of 1 dof).
 
     Update (``correct``): the observed F and B of a named card against
-    :func:`ceilnav.measurement.fb_robot` at the card's map pose, with
-    :func:`ceilnav.measurement.fb_robot_jacobian`, gated by the Mahalanobis
+    :func:`~ceilnav.estimation.models.card_model` at the card's map pose
+    (:func:`ceilnav.measurement.fb_world_to_robot` and its Jacobian, filterpy's
+    ``update``), gated by the Mahalanobis
     distance of the innovation (chi-square, 4 dof): a misrecognised or
     swapped card is rejected, not followed. The first card localises the
     filter (:func:`ceilnav.measurement.pose_from_landmark`, covariance
@@ -99,6 +102,8 @@ class EkfEstimator:
     ----------
     updates : list of UpdateRecord
         Every measurement offered since :meth:`reset` (for NIS and gating checks).
+    motion : ceilnav.estimation.models.MotionModel
+        The motion model (f, F, Q) the filter predicts with.
 
     References
     ----------

@@ -24,10 +24,13 @@ frame's ``T = sum(dt)``:
 
 Measurements (``z``, ``h(x)``, ``H``, ``R``): the card's F and B
 (:func:`card_model`, eq. 1 through
-:func:`ceilnav.measurement.fb_world_to_robot`) and the compass's heading
+:func:`ceilnav.measurement.fb_world_to_robot`), the compass's heading
 (:func:`compass_model`, an angle: its residual is wrapped,
-:func:`ceilnav.frames.angle_residual`). :func:`card_localisation` is the
-first card's fix (the inverse of h and its covariance ``(H^T H)^-1 sd^2``).
+:func:`ceilnav.frames.angle_residual`) and the gyro's mean rate while the
+robot stands still, which reads its bias (:func:`gyro_rate_model`; the
+filters do not use it yet: a moving gyro enters the predict as an input).
+:func:`card_localisation` is the first card's fix (the inverse of h and its
+covariance ``(H^T H)^-1 sd^2``).
 
 References
 ----------
@@ -49,7 +52,7 @@ from ..validate import non_negative, positive
 
 __all__ = ["EkfParams", "MotionInput", "MotionModel", "wheel_twist", "twist_coefficients",
            "motion_model", "motion_jacobians", "wheel_increment_sd", "card_model",
-           "compass_model", "card_localisation", "innovation", "chi2_gate"]
+           "compass_model", "gyro_rate_model", "card_localisation", "innovation", "chi2_gate"]
 
 
 @dataclass(frozen=True)
@@ -139,25 +142,24 @@ def wheel_twist(delta_wheels_rad, fwd) -> np.ndarray:
 def twist_coefficients(w) -> tuple[np.ndarray, ...]:
     """``sin(w)/w``, ``(1 - cos w)/w`` and their derivatives in ``w``, elementwise.
 
-    The first two give the arc of eq. (5) (:func:`ceilnav.frames.exp_twist`:
-    half-angle form, a series below ``|w| = 1e-6`` rad); the derivatives give
-    its Jacobian (a series below ``|w| = 1e-4`` rad, where the quotients lose
-    their digits).
+    The first two give the arc of eq. (5) (:func:`ceilnav.frames.exp_twist`),
+    through ``sinc`` (exact at ``w = 0``, no series needed) and the half-angle
+    form ``1 - cos w = 2 sin^2(w/2)``; the derivatives
+    ``(cos w - sin(w)/w) / w`` and ``sin(w)/w - (1 - cos w)/w^2`` give its
+    Jacobian (the first by its series ``-w/3`` below ``|w| = 1e-4`` rad,
+    where the difference loses its digits).
 
     References
     ----------
     Shih & Ku (2016), eq. (5) (the heading change of one step).
     """
     w = np.asarray(w, dtype=float)
-    w2 = w * w
-    small, tiny = np.abs(w) < 1e-6, np.abs(w) < 1e-4
-    safe = np.where(small, 1.0, w)
-    half = np.sin(0.5 * w)
-    sc = np.where(small, 1.0 - w2 / 6.0, np.sin(w) / safe)
-    cc = np.where(small, 0.5 * w - w * w2 / 24.0, 2.0 * half * half / safe)
-    sq = np.where(tiny, 1.0, w2)
-    dsc = np.where(tiny, -w / 3.0, (w * np.cos(w) - np.sin(w)) / sq)
-    dcc = np.where(tiny, 0.5 - w2 / 8.0, (w * np.sin(w) - 2.0 * half * half) / sq)
+    sc = np.sinc(w / np.pi)                        # sin(w) / w
+    half = np.sinc(w / (2.0 * np.pi))              # sin(w/2) / (w/2)
+    cc = 0.5 * w * half * half                     # (1 - cos w) / w
+    tiny = np.abs(w) < 1e-4
+    dsc = np.where(tiny, -w / 3.0, (np.cos(w) - sc) / np.where(tiny, 1.0, w))
+    dcc = sc - 0.5 * half * half                   # sin(w)/w - (1 - cos w)/w^2
     return sc, cc, dsc, dcc
 
 
@@ -210,15 +212,15 @@ def motion_jacobians(pose, xi) -> tuple[np.ndarray, np.ndarray]:
     dx, dy = a * sc - b * cc, a * cc + b * sc
     th = pose[..., 2]
     c, s = np.cos(th), np.sin(th)
-    zero, one = np.zeros_like(th), np.ones_like(th)
-    f_x = np.stack([np.stack([one, zero, -s * dx - c * dy], -1),
-                    np.stack([zero, one, c * dx - s * dy], -1),
-                    np.stack([zero, zero, one], -1)], -2)
-    j = np.stack([np.stack([sc, -cc, a * dsc - b * dcc], -1),
-                  np.stack([cc, sc, a * dcc + b * dsc], -1),
-                  np.stack([zero, zero, one], -1)], -2)
-    rot = np.stack([np.stack([c, -s, zero], -1), np.stack([s, c, zero], -1),
-                    np.stack([zero, zero, one], -1)], -2)
+    eye = np.broadcast_to(np.eye(3), (*th.shape, 3, 3))
+    f_x = eye.copy()                                   # I + the heading column
+    f_x[..., 0, 2] = -s * dx - c * dy
+    f_x[..., 1, 2] = c * dx - s * dy
+    j = eye.copy()                                     # d exp_twist / d xi
+    j[..., 0, 0], j[..., 0, 1], j[..., 0, 2] = sc, -cc, a * dsc - b * dcc
+    j[..., 1, 0], j[..., 1, 1], j[..., 1, 2] = cc, sc, a * dcc + b * dsc
+    rot = eye.copy()                                   # R(theta)
+    rot[..., 0, 0], rot[..., 0, 1], rot[..., 1, 0], rot[..., 1, 1] = c, -s, s, c
     return f_x, rot @ j
 
 
@@ -392,6 +394,24 @@ def compass_model(x, noise_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarr
     h = np.zeros((*x.shape[:-1], 1, x.shape[-1]))
     h[..., 0, 2] = 1.0
     return x[..., 2:3], h, np.array([[noise_rad ** 2]])
+
+
+def gyro_rate_model(x, noise_density_rad_s_rthz: float, dt_s: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The gyro standing still (a zero-rate reading): ``h(x) = b`` (..., 1), ``H``, ``R``.
+
+    While the robot does not turn, the gyro's time-weighted mean
+    ``z = sum(w dt) / T`` over ``T = dt_s`` reads its bias ``b`` (the state's
+    fourth element) with the white noise's variance ``density^2 / T``. For a
+    state with the bias (n = 4).
+    """
+    x = np.asarray(x, dtype=float)
+    if x.shape[-1] != 4:
+        raise ValueError(f"gyro_rate_model needs a state with the gyro bias (n = 4), "
+                         f"got shape {x.shape}")
+    h = np.zeros((*x.shape[:-1], 1, 4))
+    h[..., 0, 3] = 1.0
+    return x[..., 3:4], h, np.array([[noise_density_rad_s_rthz ** 2 / positive("dt_s", dt_s)]])
 
 
 def card_localisation(z_fb, landmark, fb_world, fb_noise_m: float
