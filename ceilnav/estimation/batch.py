@@ -2,7 +2,7 @@
 
 A Monte Carlo of EKF-aided legs (:mod:`ceilnav.experiments.ekf_chart`) runs
 hundreds of robots in lockstep on :class:`ceilnav.sim.batch.BatchOmni`; one
-:class:`EkfEstimator` per robot would cost about 50 us a frame each (filterpy
+:class:`EkfEstimator` per robot would cost about 0.15 ms a frame each (filterpy
 and Python floats). :class:`BatchEkf` calls the same model functions
 (:mod:`ceilnav.estimation.models`: the motion model's f, F and Q, the card's
 and the compass's h, H and R) on (N, n) states and (N, n, n) covariances, and
