@@ -52,7 +52,10 @@ Where it believes it is comes from a :class:`ceilnav.estimation.PoseEstimator`
 its ``predict`` (odometry from the frame's ``commanded_steps``), every
 recognised landmark to its ``correct`` (theta = phi_i - alpha and the
 position, section 4.1). The wheel rates of eq. (10) are recomputed on every
-frame from its heading, and the log records its pose on every frame.
+frame from its heading, and the log records its pose on every frame. The
+direction a leg drives is :func:`steer_to_card`: the route map's ``theta_g``,
+or with ``GuidanceParams.steer_to_card`` the bearing to the next card's map
+position (the rule the batched legs of :mod:`ceilnav.experiments.legs` share).
 
 Leave and arrive detection
 --------------------------
@@ -79,6 +82,7 @@ References
 from .machine import Guidance
 from .records import Event, GuidanceLog, GuidanceResult, Snapshot
 from .states import PAPER_STEP_EVENTS, STOP_REASONS, GuidanceParams, State
+from .steering import steer_to_card
 from .tracking import (
     default_classifier,
     default_observer,
@@ -91,6 +95,7 @@ from .tracking import (
 __all__ = [
     "State",
     "GuidanceParams",
+    "steer_to_card",
     "Event",
     "Snapshot",
     "GuidanceLog",

@@ -22,6 +22,7 @@ from ..robot import RobotParams
 from ..sim.base import Robot
 from .records import Event, GuidanceLog, GuidanceResult, Snapshot
 from .states import GuidanceParams, State
+from .steering import steer_to_card
 from .tracking import (
     _ahead,
     _associate,
@@ -380,7 +381,7 @@ class Guidance:
         self._state = State.MOVE
         lm_c, lm_n = self._landmark(current), self._landmark(nxt)
         leg_m = float(math.hypot(lm_n.x_m - lm_c.x_m, lm_n.y_m - lm_c.y_m))
-        budget_m = self.gp.travel_budget_factor * leg_m + self.gp.travel_budget_margin_m
+        budget_m = float(self.gp.travel_budget_m(leg_m))
         gate = self.gp.track_gate_m
         steady_tol = self.gp.arrive_steady_tol_m
 
@@ -398,8 +399,9 @@ class Guidance:
         theta_cmd = theta_g
         for _ in range(max_frames):
             theta_est = float(self._est[2])  # eq. (10) from the estimate, every frame
-            if self.gp.steer_to_card and self.estimator.localised:
-                theta_cmd = self._bearing_to(lm_n, theta_cmd)
+            if self.estimator.localised:  # the route map's theta_g, or steered to the card
+                theta_cmd = float(steer_to_card(self._est, (lm_n.x_m, lm_n.y_m), theta_cmd,
+                                                self.gp)[0])
             rates = tuple(float(r) for r in heading_wheel_rates(
                 theta_cmd, theta_est, self.params, self.v_m_s))
             self._tick(attended, rates)
@@ -449,13 +451,6 @@ class Guidance:
             f"{budget_m:.2f} m ({self.gp.travel_budget_factor:g} x {leg_m:.2f} m + "
             f"{self.gp.travel_budget_margin_m:g} m)",
         )
-
-    def _bearing_to(self, lm, held: float) -> float:
-        """World direction from the estimated position to a card's map position (or ``held``)."""
-        dx, dy = lm.x_m - float(self._est[0]), lm.y_m - float(self._est[1])
-        if math.hypot(dx, dy) <= self.gp.steer_hold_m:
-            return held
-        return math.atan2(dy, dx)
 
     # -- the mission -------------------------------------------------------------------
     def run(self, target: str, progress: Callable[[float], None] | None = None) -> GuidanceResult:

@@ -7,14 +7,12 @@ References
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from enum import IntEnum
 
-import numpy as np
-
 from ..motors import MotionProfile
 from ..robot import RobotParams
+from ..validate import count, flag, positive
 
 __all__ = ["State", "STOP_REASONS", "PAPER_STEP_EVENTS", "GuidanceParams"]
 
@@ -46,21 +44,6 @@ _COUNT_LIMITS = {"servo_max_iterations": (1, 100), "arrive_steady_frames": (1, 5
                  "max_legs": (1, 1000), "startup_max_frames": (1, 100),
                  "recognise_max_frames": (1, 100), "max_snapshots": (0, 1000),
                  "servo_slowdown_max": (0, 10)}
-
-
-def _count(name: str, value) -> None:
-    lo, hi = _COUNT_LIMITS[name]
-    if (isinstance(value, bool) or not isinstance(value, (int, np.integer))
-            or not lo <= value <= hi):
-        raise ValueError(f"GuidanceParams.{name} must be a whole number in [{lo}, {hi}], "
-                         f"got {value!r}")
-
-
-def _positive(name: str, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"GuidanceParams.{name} must be a number > 0, got {value!r}")
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"GuidanceParams.{name} must be a finite number > 0, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -167,11 +150,9 @@ class GuidanceParams:
     servo_slowdown_max: int = 3
 
     def __post_init__(self) -> None:
-        if not isinstance(self.steer_to_card, bool):
-            raise ValueError(
-                f"GuidanceParams.steer_to_card must be True or False, got {self.steer_to_card!r}")
+        flag("GuidanceParams.steer_to_card", self.steer_to_card)
         if self.speed_m_s is not None:
-            _positive("speed_m_s", self.speed_m_s)
+            positive("GuidanceParams.speed_m_s", self.speed_m_s)
         if self.profile is not None and not isinstance(self.profile, MotionProfile):
             raise ValueError(
                 f"GuidanceParams.profile must be a MotionProfile, got {self.profile!r}"
@@ -185,9 +166,21 @@ class GuidanceParams:
             "relocalise_radius_m",
             "steer_hold_m",
         ):
-            _positive(name, getattr(self, name))
-        for name in _COUNT_LIMITS:
-            _count(name, getattr(self, name))
+            positive(f"GuidanceParams.{name}", getattr(self, name))
+        for name, (lo, hi) in _COUNT_LIMITS.items():
+            value = getattr(self, name)
+            if isinstance(value, str):  # count() reads "5" as 5; a parameter class does not
+                raise ValueError(f"GuidanceParams.{name} must be a whole number in "
+                                 f"[{lo}, {hi}], got {value!r}")
+            count(f"GuidanceParams.{name}", value, lo, hi)
+
+    def travel_budget_m(self, leg_m):
+        """The distance a leg of map length ``leg_m`` may travel before it is ``"lost"``.
+
+        ``travel_budget_factor * leg_m + travel_budget_margin_m`` (1.5 L + 0.25 m);
+        ``leg_m`` a float or an array of lengths (the batched legs).
+        """
+        return self.travel_budget_factor * leg_m + self.travel_budget_margin_m
 
     def speed_for(self, params: RobotParams) -> float:
         """The travel speed V for a robot (the paper's V when ``speed_m_s`` is None).
