@@ -86,7 +86,7 @@ def format_process_bench(b: dict) -> str:
 
 
 def format_legs_bench(b: dict) -> str:
-    """The lines of :func:`ceilnav.spacing.bench_legs`'s record."""
+    """The lines of :func:`ceilnav.experiments.legs.bench_legs`'s record."""
     return "\n".join([
         f"Monte Carlo: {b['n_legs']} open-loop legs of {b['leg_m']:g} m in the physics sandbox",
         f"without rendering (batched sandbox, geometric observer, {b['workers']} "
@@ -125,9 +125,8 @@ def run(args: argparse.Namespace) -> int:
         import functools
         import os
 
-        from ..experiments.ekf import method_setup
+        from ..experiments.legs import bench_legs, method_setup
         from ..sim.physics import PhysicsSimulator
-        from ..spacing import bench_legs
 
         print()
         print(format_mission_bench(bench_mission(seed=args.seed, simulator=PhysicsSimulator,

@@ -17,7 +17,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p = sub.add_parser("ekf-chart", help="run the per-method design chart's study (paper, ekf, "
                                          "ekf+gyro, ekf+gyro+compass) and print its table")
     p.add_argument("--size", choices=("full", "ci", "smoke"), default="smoke",
-                   help="study size (ceilnav.experiments.ekf_chart.METHOD_STUDY); 'full' takes "
+                   help="study size (ceilnav.experiments.legs.METHOD_STUDY); 'full' takes "
                         "several minutes")
     p.add_argument("--workers", type=int, default=None, help="processes (serial by default)")
     p.add_argument("--write", type=Path, default=None, metavar="JSON",
@@ -40,7 +40,7 @@ def _clean(obj):
 
 def run(args: argparse.Namespace) -> int:
     """Run the study (or read its results) and print the headline table."""
-    from ..experiments.ekf_chart import headline_table, method_results
+    from ..experiments.legs import headline_table, method_results
 
     if args.source is not None:
         try:

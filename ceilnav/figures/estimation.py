@@ -31,7 +31,7 @@ CONSISTENCY_RUNS = 12
 @lru_cache(maxsize=2)
 def ekf_mission_result(seed: int = 0):
     """The paper's mission 2 -> 7 in the physics sandbox, EKF with gyro, steering to cards."""
-    from ..experiments.ekf import method_setup
+    from ..experiments.legs import method_setup
     from ..mission import run_mission
     from ..routemap import load_paper_map
     from ..sim.physics import PhysicsSimulator
@@ -116,7 +116,7 @@ def plot_nis(runs, ax=None, dof: int = 4):
 
 def plot_leg_success(records, ax=None, confidence: float = 0.95):
     """Leg success rate against leg length, one curve per method, Wilson intervals."""
-    from ..spacing import wilson_interval
+    from ..experiments.legs import wilson_interval
 
     ax = get_ax(ax)
     methods = list(dict.fromkeys(r["method"] for r in records))
@@ -168,7 +168,7 @@ def fig_consistency():
 @lru_cache(maxsize=3)
 def method_results(size: str = "full"):
     """:func:`ceilnav.experiments.ekf_chart.method_results` at ``size``, cached."""
-    from ..experiments.ekf_chart import method_results as run
+    from ..experiments.legs import method_results as run
 
     return run(size)
 
@@ -181,7 +181,7 @@ def _series_name(key: str) -> str:
 
 def plot_method_acquisition(results, ax=None):
     """Share of legs that acquire the next card against spacing, per method and chart series."""
-    from ..experiments.ekf import METHODS
+    from ..experiments.legs import METHODS
 
     ax = get_ax(ax)
     styles = ("--", "-")
@@ -204,7 +204,7 @@ def plot_method_acquisition(results, ax=None):
 
 def plot_method_spacing(results, ax=None):
     """The design chart per method: the longest spacing whose lower bound meets the requirement."""
-    from ..experiments.ekf import METHODS
+    from ..experiments.legs import METHODS
 
     ax = get_ax(ax)
     keys = list(results["chart"])
@@ -229,8 +229,8 @@ def plot_method_spacing(results, ax=None):
 
 def plot_method_sweeps(results, ax=None):
     """Rms cross-track error on arrival per sweep level and method, the share acquired on top."""
-    from ..experiments.ekf import METHODS
-    from ..experiments.ekf_chart import _SWEEP_UNIT
+    from ..experiments.legs import METHODS
+    from ..experiments.legs import SWEEP_UNIT as _SWEEP_UNIT
 
     ax = get_ax(ax)
     rows = [(kind, lv, row) for kind, levels in results["sweeps"].items()

@@ -11,6 +11,7 @@ import numpy as np
 
 from .. import kinematics as kin
 from .. import openloop
+from ..experiments.legs import max_spacing_m
 from ..experiments.physics import (
     SPACING_STUDY,
     WET_PATCH,
@@ -24,7 +25,6 @@ from ..robot import RobotParams
 from ..routemap import load_paper_map
 from ..sim.floor import SURFACES, Floor
 from ..sim.physics import DriveParams, PhysicsSimulator
-from ..spacing import max_spacing_m
 from . import register
 
 __all__ = [
@@ -264,7 +264,7 @@ def plot_acquisition(cells, ax=None):
 
 
 def _heading_sigma_rad() -> float:
-    from ..spacing import LegTrialConfig
+    from ..experiments.legs import LegSpec as LegTrialConfig
 
     return LegTrialConfig(1.0).heading_sigma_rad
 

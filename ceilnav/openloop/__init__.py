@@ -72,7 +72,7 @@ from .model import (
 
 if TYPE_CHECKING:
     from ..camera import card_whole_in_view
-    from .legs import LegSimulation, LegStudy, leg_study, simulate_leg
+    from .legs import LegSimulation, LegStudy, leg_study, longest_run, simulate_leg
     from .maplegs import (
         MapLeg,
         MapLegLimit,
@@ -89,7 +89,8 @@ if TYPE_CHECKING:
 #: simulated legs and studies are needed far less often.
 _LAZY = {
     "card_whole_in_view": "ceilnav.camera",
-    **dict.fromkeys(("LegSimulation", "LegStudy", "leg_study", "simulate_leg"), ".legs"),
+    **dict.fromkeys(("LegSimulation", "LegStudy", "leg_study", "longest_run", "simulate_leg"),
+                    ".legs"),
     **dict.fromkeys(("MapLeg", "MapLegLimit", "format_leg_limits", "map_leg_limits", "map_legs",
                      "simulate_map_leg", "simulated_max_heading_error_rad",
                      "with_orientation_error"), ".maplegs"),
@@ -124,6 +125,7 @@ __all__ = [
     "card_whole_in_view",
     "LegSimulation",
     "simulate_leg",
+    "longest_run",
     "MapLeg",
     "map_legs",
     "simulate_map_leg",

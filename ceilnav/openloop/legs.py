@@ -32,6 +32,7 @@ from .model import (
 )
 
 __all__ = [
+    "longest_run",
     "LegSimulation",
     "simulate_leg",
     "LegStudy",
@@ -39,7 +40,8 @@ __all__ = [
 ]
 
 
-def _longest_run(mask: np.ndarray) -> int:
+def longest_run(mask) -> int:
+    """Length of the longest run of consecutive true values of a boolean sequence."""
     best = run = 0
     for v in mask:
         run = run + 1 if v else 0
@@ -211,7 +213,7 @@ def simulate_leg(
     else:
         whole = card_whole_in_view(landmark, frame_poses, p) if len(frame_poses) else np.zeros(
             0, dtype=bool)
-        run = _longest_run(whole)
+        run = longest_run(whole)
     return LegSimulation(
         leg_m=length,
         heading_error_rad=delta,

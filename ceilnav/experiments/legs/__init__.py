@@ -1,0 +1,111 @@
+"""Leg studies: how far apart may the cards be, for the paper's guidance and the EKF-aided one?
+
+Between two cards the paper's robot drives open loop (section 4.1): it holds the
+eq. (10) wheel rates for the heading it read off the last card and stops when
+the next card shows up whole (section 4.2). A leg *acquires* the next card when
+the card is whole in the 800 x 480 view for ``arrive_frames`` consecutive frames
+before the guidance's travel budget
+(:meth:`ceilnav.guidance.GuidanceParams.travel_budget_m`) runs out.
+
+One study, by concern:
+
+* :mod:`.cases` -- the leg specification :class:`LegSpec` (floor, imperfection,
+  start heading error, start profile; the trapezoidal start :data:`TRAPEZOIDAL`),
+  and the one case generator :func:`draw_cases` (:class:`LegCases`, drawn as a
+  :class:`CaseModel` says);
+* :mod:`.drive` -- the one batched driver :func:`drive_legs`, parameterised by the
+  guidance method (:data:`METHODS`: the paper's dead reckoning and the EKF
+  variants), on :class:`ceilnav.sim.batch.BatchOmni`; the one record
+  :class:`LegRecord`. The camera is not rendered: the frames' true poses are
+  tested with :func:`ceilnav.camera.card_whole_in_view` (the geometric observer);
+* :mod:`.camera` -- the camera-in-the-loop checks of that fast path:
+  :func:`observer_check` (rendering and vision on the same leg),
+  :func:`mission_leg` and :func:`camera_check` (a whole mission, any method);
+* :mod:`.study` -- :func:`run_legs` on :func:`ceilnav.studies.run_trials` (any
+  executor), :func:`acquisition_table` (success rates with Wilson 95 %
+  intervals per cell) and :func:`max_spacing_m` (the longest leg whose lower
+  confidence bound meets the requirement);
+* :mod:`.charts` -- the two studies' settings and summaries: :data:`SPACING_STUDY`
+  (notebook 05) and :data:`METHOD_STUDY` (notebook 06, :func:`method_results`).
+
+Each leg draws what differs from leg to leg -- the heading error left by the
+start card (vision's alpha plus the card's installation error,
+``N(0, heading_sigma_rad)``), the robot's heading relative to its travel
+direction (uniform: the paper's robot does not turn), and the imperfection at
+the configured level (per-wheel radius and mounting errors uniform in
+``+-level``, a payload of ``level`` kg at a random point within 0.1 m, carpet
+drift of ``level`` in a random direction, or a floor of friction ``level``).
+
+References
+----------
+.. [1] Shih & Ku (2016), sections 4.1-4.2 (eqs. 9-10), 5.2 and 6.
+"""
+
+from .camera import (
+    VISION_MEASURED_FB_SD_M,
+    CameraLeg,
+    ObserverCheck,
+    camera_check,
+    mission_leg,
+    observer_check,
+)
+from .cases import (
+    FLOORS,
+    IMPERFECTIONS,
+    RAMP_STEP_S,
+    SPACING_CASES,
+    START_SYMBOL,
+    TARGET_SYMBOL,
+    TRAPEZOIDAL,
+    VISION_FB_SD_M,
+    CardSighting,
+    CaseModel,
+    LegCases,
+    LegSpec,
+    draw_body_and_floor,
+    draw_cases,
+    fb_seen,
+    fb_world,
+    in_card_frame,
+    install_sigma_rad,
+    make_cases,
+    start_ramp,
+)
+from .charts import (
+    METHOD_STUDY,
+    SPACING_STUDY,
+    SWEEP_UNIT,
+    ProfilePairs,
+    headline_table,
+    method_results,
+    panel_cells,
+    profile_pairs,
+    spacing_cells,
+    spacing_series,
+)
+from .drive import METHODS, LegRecord, drive_legs, method_setup
+from .study import (
+    AcquisitionCell,
+    LegBatch,
+    acquisition_table,
+    bench_legs,
+    leg_batch,
+    leg_specs,
+    max_spacing_m,
+    run_legs,
+    wilson_interval,
+)
+
+__all__ = [
+    "IMPERFECTIONS", "FLOORS", "LegSpec", "TRAPEZOIDAL", "RAMP_STEP_S", "start_ramp",
+    "VISION_FB_SD_M", "START_SYMBOL", "TARGET_SYMBOL", "CaseModel", "SPACING_CASES",
+    "CardSighting", "LegCases", "make_cases", "draw_cases", "draw_body_and_floor",
+    "install_sigma_rad", "in_card_frame", "fb_seen", "fb_world",
+    "METHODS", "LegRecord", "drive_legs", "method_setup",
+    "ObserverCheck", "observer_check", "CameraLeg", "mission_leg", "camera_check",
+    "VISION_MEASURED_FB_SD_M",
+    "leg_specs", "LegBatch", "leg_batch", "run_legs", "wilson_interval", "AcquisitionCell",
+    "acquisition_table", "max_spacing_m", "bench_legs",
+    "SPACING_STUDY", "spacing_series", "spacing_cells", "panel_cells", "ProfilePairs",
+    "profile_pairs", "METHOD_STUDY", "method_results", "headline_table", "SWEEP_UNIT",
+]
