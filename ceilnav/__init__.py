@@ -22,8 +22,9 @@ Communications 4, 1-14. Modules, one per concern:
 - :mod:`ceilnav.guidance` -- the state machine of Figure 6;
 - :mod:`ceilnav.mission` -- a mission with the camera in the loop (the main job);
 - :mod:`ceilnav.openloop` -- how far an open-loop leg may go;
-- :mod:`ceilnav.spacing` -- how far apart the cards may be: leg Monte Carlo in the sandbox;
-- :mod:`ceilnav.experiments` -- the recognition experiments and the benchmark;
+- :mod:`ceilnav.experiments` -- the recognition experiments and the benchmark; the leg
+  studies (:mod:`ceilnav.experiments.legs`: how far apart the cards may be, per guidance
+  method, Monte Carlo of legs in the sandbox);
 - :mod:`ceilnav.studies` -- many independent trials on one core, a process pool or a cluster;
 - :mod:`ceilnav.plotting`, :mod:`ceilnav.figures` -- plots and the figure registry;
 - :mod:`ceilnav.validate` -- checks of user-supplied values (one place for the messages);

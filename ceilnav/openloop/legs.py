@@ -21,6 +21,7 @@ from ..landmarks import Landmark
 from ..robot import RobotParams
 from ..sim.base import SimulatorFactory
 from ..studies import run_trials
+from ..validate import finite
 from .model import (
     _heading_errors,
     _lengths,
@@ -181,14 +182,11 @@ def simulate_leg(
     length = float(_lengths("leg_m", leg_m))
     delta = float(_heading_errors(heading_error_rad))
     extra = float(_lengths("overshoot_m", overshoot_m, allow_zero=True))
-    for name, value in (("theta_g_rad", theta_g_rad), ("travel_dir_robot_rad",
-                                                       travel_dir_robot_rad)):
-        if isinstance(value, bool) or not math.isfinite(float(value)):
-            raise ValueError(f"{name} must be a finite angle in rad, got {value!r}")
+    theta_g = finite("theta_g_rad", theta_g_rad)
+    psi = finite("travel_dir_robot_rad", travel_dir_robot_rad)
     if landmark is not None and not isinstance(landmark, Landmark):
         raise ValueError(f"landmark must be a Landmark or None, got {landmark!r}")
     v = _speed(p, speed_m_s)
-    theta_g, psi = float(theta_g_rad), float(travel_dir_robot_rad)
     u = np.array([math.cos(theta_g), math.sin(theta_g)])
     n = np.array([-u[1], u[0]])
     if landmark is None:

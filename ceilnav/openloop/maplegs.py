@@ -26,6 +26,7 @@ import numpy as np
 from ..robot import RobotParams
 from ..sim.base import SimulatorFactory
 from ..studies import run_trials
+from ..validate import count, finite, positive
 from .legs import LegSimulation, simulate_leg
 from .model import (
     _heading_errors,
@@ -180,11 +181,10 @@ def simulated_max_heading_error_rad(
     Shih & Ku (2016), eqs. (9)-(10), sections 4.1-4.2.
     """
     p = _params(params)
-    if isinstance(min_frames_whole, bool) or not isinstance(min_frames_whole, (int, np.integer)) \
-            or min_frames_whole < 1:
+    if isinstance(min_frames_whole, str):
         raise ValueError(f"min_frames_whole must be a whole number >= 1, got {min_frames_whole!r}")
-    if not (math.isfinite(tol_rad) and tol_rad > 0):
-        raise ValueError(f"tol_rad must be a finite angle > 0, got {tol_rad!r}")
+    count("min_frames_whole", min_frames_whole, 1)
+    positive("tol_rad", tol_rad, unit="rad")
     dirs = [float(d) for d in travel_dirs_robot_rad]
     if not dirs:
         raise ValueError("travel_dirs_robot_rad must contain at least one direction")
@@ -345,9 +345,7 @@ def with_orientation_error(route_map, symbol: str, error_rad: float):
         If ``error_rad`` is not finite, or ``symbol`` is not on the map (the
         route map's ``MapError``).
     """
-    err = float(error_rad)
-    if not math.isfinite(err):
-        raise ValueError(f"error_rad must be a finite angle in rad, got {error_rad!r}")
+    err = finite("error_rad", error_rad)
     route_map.landmark(symbol)
     landmarks = [replace(lm, phi_rad=lm.phi_rad + err) if lm.symbol == symbol else lm
                  for lm in route_map.landmarks]

@@ -18,6 +18,7 @@ from ..kinematics import forward_matrix
 from ..landmarks import DEFAULT_DESIGN, SYMBOLS, CardDesign, Landmark
 from ..motors import input_clock_hz
 from ..robot import RobotParams
+from ..validate import non_negative, positive
 
 __all__ = [
     "step_rim_m",
@@ -74,13 +75,7 @@ def _card_radius(card_radius) -> float:
     """``card_radius`` checked, or :func:`card_radius_m` of all default cards if None."""
     if card_radius is None:
         return card_radius_m()
-    try:
-        r = float(card_radius)
-    except (TypeError, ValueError):
-        r = math.nan
-    if not (math.isfinite(r) and r >= 0):
-        raise ValueError(f"card_radius must be a finite length >= 0 in metres, got {card_radius!r}")
-    return r
+    return non_negative("card_radius", card_radius, unit="m")
 
 
 def _scalar(arr: np.ndarray):
@@ -88,18 +83,11 @@ def _scalar(arr: np.ndarray):
 
 
 def _speed(params: RobotParams, speed_m_s) -> float:
+    """``speed_m_s`` checked against the paper's V (f_max on the busiest wheel); V if None."""
     v_max = params.max_linear_speed_m_s
     if speed_m_s is None:
         return v_max
-    if isinstance(speed_m_s, bool) or not isinstance(speed_m_s, (int, float, np.number)):
-        raise ValueError(f"speed_m_s must be a speed in m/s, got {speed_m_s!r}")
-    v = float(speed_m_s)
-    if not (math.isfinite(v) and 0 < v <= v_max * (1 + 1e-12)):
-        raise ValueError(
-            f"speed_m_s must be in (0, {v_max:.6g}] m/s (the paper's V, f_max on the busiest "
-            f"wheel), got {speed_m_s!r}"
-        )
-    return min(v, v_max)
+    return min(positive("speed_m_s", speed_m_s, v_max * (1 + 1e-12), unit="m/s"), v_max)
 
 
 # -- the analytic model ----------------------------------------------------------------
