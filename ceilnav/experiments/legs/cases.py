@@ -259,7 +259,8 @@ def install_sigma_rad(heading_sigma_rad: float, fb_sd_m: float = VISION_FB_SD_M)
 
 def draw_body_and_floor(spec: LegSpec, rng: np.random.Generator):
     """The robot's body and the floor of one leg, the imperfection drawn at ``spec.level``."""
-    from ...sim.physics import BodyParams, Floor, Surface
+    from ...sim.floor import Floor, Surface
+    from ...sim.physics_params import BodyParams
 
     floor = Floor.preset(spec.floor)
     body = BodyParams()
