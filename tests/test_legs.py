@@ -335,3 +335,16 @@ def test_headline_table_and_the_cli_reading_saved_results(tmp_path, capsys):
     assert capsys.readouterr().out.strip() == text.strip()
     assert main(["ekf-chart", "--from", str(tmp_path / "missing.json")]) == 2
     assert "cannot read results" in capsys.readouterr().err
+
+
+def test_the_leg_studies_import_nothing_that_imports_them():
+    """experiments.ekf (the filter's own checks) sits on the leg studies, never below them."""
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "ceilnav" / "experiments"
+    for path in (root / "legs").glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                target = "." * node.level + (node.module or "")
+                assert target not in ("..ekf", "..physics", "...experiments.ekf"), (path, target)

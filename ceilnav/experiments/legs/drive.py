@@ -121,7 +121,7 @@ class LegRecord:
 
 
 def drive_legs(method: str, cases: LegCases, rng: np.random.Generator,
-               params: RobotParams | None = None, *, ekf=None,
+               params: RobotParams | None = None, *, ekf=None, gyro=None, compass=None,
                guidance: GuidanceParams | None = None) -> tuple[LegRecord, ...]:
     """Drive the legs of ``cases`` by ``method`` (one of :data:`METHODS`) on one BatchOmni.
 
@@ -134,6 +134,9 @@ def drive_legs(method: str, cases: LegCases, rng: np.random.Generator,
     params : RobotParams, optional
     ekf : ceilnav.estimation.EkfParams, optional
         The filter's settings (its defaults if None).
+    gyro, compass : ceilnav.sim.sensors.Gyro, ceilnav.sim.sensors.Compass, optional
+        The sensors of the methods that have them (their defaults if None): the
+        robot's and the filter's.
     guidance : GuidanceParams, optional
         The travel budget and the steering; ``GuidanceParams(steer_to_card=method
         != "paper")`` by default.
@@ -187,12 +190,12 @@ def drive_legs(method: str, cases: LegCases, rng: np.random.Generator,
             raise ValueError("the EKF legs must be at least 1 m long (the batch assumes both "
                              "cards are never in view together)")
         frames, travelled, wheel, heading_err = _drive_ekf(method, cases, sim, rng, p, gp,
-                                                           budget, ekf)
+                                                           budget, ekf, gyro, compass)
     return _judge(cases, method, frames, travelled, wheel, budget, heading_err,
                   sim.slip_m.sum(axis=1), p)
 
 
-def _drive_ekf(method, cases, sim, rng, p, gp, budget, ekf):
+def _drive_ekf(method, cases, sim, rng, p, gp, budget, ekf, gyro, compass):
     """The EKF methods' legs, frame by frame: (frames, travelled, wheel travel, delta)."""
     from ...camera import card_whole_in_view
     from ...estimation.batch import BatchEkf
@@ -212,8 +215,8 @@ def _drive_ekf(method, cases, sim, rng, p, gp, budget, ekf):
     canon_a = np.concatenate([card_a.F_world, card_a.B_world])
     canon_b = np.concatenate([card_b.F_world, card_b.B_world])
     fb_sd_m = cases.model.vision_fb_sd_m
-    gyro = Gyro() if "gyro" in method else None
-    compass = Compass() if "compass" in method else None
+    gyro = (gyro if gyro is not None else Gyro()) if "gyro" in method else None
+    compass = (compass if compass is not None else Compass()) if "compass" in method else None
     est = BatchEkf(n, p, ekf, gyro=gyro, compass=compass)
     est.predict(np.zeros((n, 3)))
     est.localise(cases.z0, [Landmark(START_SYMBOL, 0.0, 0.0, float(a)) for a in cases.phi_a])

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,6 +23,11 @@ from ...robot import RobotParams
 from ...validate import count
 from .cases import SPACING_CASES, CaseModel, LegSpec, draw_cases
 from .drive import METHODS, LegRecord, drive_legs
+
+if TYPE_CHECKING:
+    from ...estimation import EkfParams
+    from ...guidance import GuidanceParams
+    from ...sim.sensors import Compass, Gyro
 
 __all__ = ["leg_specs", "LegBatch", "leg_batch", "run_legs", "wilson_interval",
            "AcquisitionCell", "acquisition_table", "max_spacing_m", "bench_legs"]
@@ -48,13 +54,19 @@ class LegBatch:
 
     ``case_seed`` draws the cases (``default_rng(case_seed)``: the same for every
     method), the trial's ``rng`` the sensors' noise; with ``case_seed=None`` the
-    trial's ``rng`` draws the cases too. ``model`` says how (:class:`CaseModel`).
+    trial's ``rng`` draws the cases too. ``model`` says how (:class:`CaseModel`);
+    ``ekf``, ``gyro``, ``compass`` and ``guidance`` go to :func:`drive_legs` (their
+    defaults if None).
     """
 
     method: str
     specs: tuple
     case_seed: int | None = None
     model: CaseModel = CaseModel()
+    ekf: EkfParams | None = None
+    gyro: Gyro | None = None
+    compass: Compass | None = None
+    guidance: GuidanceParams | None = None
 
 
 def leg_batch(batch: LegBatch, rng: np.random.Generator,
@@ -62,7 +74,8 @@ def leg_batch(batch: LegBatch, rng: np.random.Generator,
     """Draw the cases of ``batch`` and drive them by its method (:func:`drive_legs`)."""
     case_rng = rng if batch.case_seed is None else np.random.default_rng(batch.case_seed)
     cases = draw_cases(batch.specs, case_rng, batch.model)
-    return drive_legs(batch.method, cases, rng, params)
+    return drive_legs(batch.method, cases, rng, params, ekf=batch.ekf, gyro=batch.gyro,
+                      compass=batch.compass, guidance=batch.guidance)
 
 
 def _drifts(spec: LegSpec) -> bool:
@@ -73,8 +86,8 @@ def _drifts(spec: LegSpec) -> bool:
 
 def run_legs(specs: Sequence[LegSpec], methods: Sequence[str] = METHODS, *, seed: int = 0,
              batch: int = 400, model: CaseModel | None = None, shared_cases: bool = True,
-             executor=None, workers: int | None = None,
-             progress: bool = False) -> dict[str, list[LegRecord]]:
+             executor=None, workers: int | None = None, progress: bool = False,
+             **settings) -> dict[str, list[LegRecord]]:
     """Drive every leg by every method, in batches of up to ``batch`` robots.
 
     Legs are sorted by length into batches (so that a batch drives about as long
@@ -85,7 +98,8 @@ def run_legs(specs: Sequence[LegSpec], methods: Sequence[str] = METHODS, *, seed
     the same legs; without, each batch draws them from its trial's generator.
     ``model`` says how the cases are drawn (:class:`CaseModel`, its defaults if
     None). Results depend on ``seed``, ``batch`` and ``model``, not on the
-    executor or the worker count.
+    executor or the worker count. ``settings`` (``ekf=``, ``gyro=``, ``compass=``,
+    ``guidance=``) go to every :class:`LegBatch`.
 
     Returns
     -------
@@ -106,7 +120,7 @@ def run_legs(specs: Sequence[LegSpec], methods: Sequence[str] = METHODS, *, seed
         seeds = [int(s.generate_state(1)[0])
                  for s in np.random.SeedSequence(seed).spawn(len(chunks))]
     model = model if model is not None else CaseModel()
-    jobs = [LegBatch(m, tuple(specs[i] for i in c), cs, model)
+    jobs = [LegBatch(m, tuple(specs[i] for i in c), cs, model, **settings)
             for m in methods for c, cs in zip(chunks, seeds, strict=True)]
     out = run_trials(leg_batch, jobs, seed=seed, executor=executor, workers=workers,
                      progress=progress)
