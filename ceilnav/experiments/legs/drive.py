@@ -156,33 +156,11 @@ def drive_legs(method: str, cases: LegCases, rng: np.random.Generator,
     p = params or RobotParams()
     gp = guidance if guidance is not None else GuidanceParams(steer_to_card=method != "paper")
     specs = cases.specs
-    n = len(specs)
-    v = p.max_linear_speed_m_s
-    length = np.array([s.leg_m for s in specs])
-    budget = gp.travel_budget_m(length)
-    start = np.column_stack([np.zeros((n, 2)), cases.heading0])
+    budget = gp.travel_budget_m(np.array([s.leg_m for s in specs]))
+    start = np.column_stack([np.zeros((len(specs), 2)), cases.heading0])
     sim = BatchOmni(p, start, list(cases.bodies), list(cases.surfaces))
-    r_w, period = p.wheel_radius_m, p.frame_period_s
     if method == "paper":
-        trap = np.array([s.profile == "trapezoidal" for s in specs])
-        est0 = np.column_stack([np.zeros((n, 2)), cases.heading_est0])
-        theta_cmd = steer_to_card(est0, cases.target_xy, cases.theta_g, gp)  # held all leg
-        rates = heading_wheel_rates(theta_cmd, cases.heading_est0, p, v)
-        # a ramped start (any trapezoidal leg: the others drive full rates meanwhile)
-        ramp = start_ramp(v) if trap.any() else np.zeros(0)
-        n_ramp = len(ramp)
-        for scale in ramp:
-            sim.drive_rates(rates * np.where(trap, scale, 1.0)[:, None], RAMP_STEP_S)
-        t_ramp = n_ramp * RAMP_STEP_S
-        ramp_m = np.where(trap, v * RAMP_STEP_S * (n_ramp + 1) / 2.0, v * RAMP_STEP_S * n_ramp)
-        sim.drive_rates(rates, float(max(0.0, (budget - ramp_m).max()) / v), steady=True)
-        frames = sim.frames()
-        k = np.arange(1, len(frames) + 1)[:, None]
-        # the distance the paper's dead reckoning has travelled at each frame
-        travelled = ramp_m[None, :] + v * period * k - v * t_ramp
-        rim = np.abs(rates).sum(axis=1) * r_w * period
-        wheel = k * rim[None, :]
-        heading_err = wrap_angle(cases.heading_est0 - cases.heading0)
+        frames, travelled, wheel, heading_err = _drive_paper(cases, sim, p, gp, budget)
     else:
         if any(s.profile != "rectangular" for s in specs):
             raise ValueError("the EKF legs use the paper's rectangular profile")
@@ -193,6 +171,30 @@ def drive_legs(method: str, cases: LegCases, rng: np.random.Generator,
                                                            budget, ekf, gyro, compass)
     return _judge(cases, method, frames, travelled, wheel, budget, heading_err,
                   sim.slip_m.sum(axis=1), p)
+
+
+def _drive_paper(cases, sim, p, gp, budget):
+    """The paper's legs, one segment each: (frames, travelled, wheel travel, delta)."""
+    n = len(cases.specs)
+    v = p.max_linear_speed_m_s
+    trap = np.array([s.profile == "trapezoidal" for s in cases.specs])
+    est0 = np.column_stack([np.zeros((n, 2)), cases.heading_est0])
+    theta_cmd = steer_to_card(est0, cases.target_xy, cases.theta_g, gp)  # held all leg
+    rates = heading_wheel_rates(theta_cmd, cases.heading_est0, p, v)
+    # a ramped start (any trapezoidal leg: the others drive full rates meanwhile)
+    ramp = start_ramp(v) if trap.any() else np.zeros(0)
+    n_ramp = len(ramp)
+    for scale in ramp:
+        sim.drive_rates(rates * np.where(trap, scale, 1.0)[:, None], RAMP_STEP_S)
+    t_ramp = n_ramp * RAMP_STEP_S
+    ramp_m = np.where(trap, v * RAMP_STEP_S * (n_ramp + 1) / 2.0, v * RAMP_STEP_S * n_ramp)
+    sim.drive_rates(rates, float(max(0.0, (budget - ramp_m).max()) / v), steady=True)
+    frames = sim.frames()
+    k = np.arange(1, len(frames) + 1)[:, None]
+    # the distance the paper's dead reckoning has travelled at each frame
+    travelled = ramp_m[None, :] + v * p.frame_period_s * k - v * t_ramp
+    rim = np.abs(rates).sum(axis=1) * p.wheel_radius_m * p.frame_period_s
+    return frames, travelled, k * rim[None, :], wrap_angle(cases.heading_est0 - cases.heading0)
 
 
 def _drive_ekf(method, cases, sim, rng, p, gp, budget, ekf, gyro, compass):
