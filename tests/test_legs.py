@@ -266,7 +266,8 @@ def test_method_setup():
 def test_the_docs_quote_the_design_chart_study():
     from pathlib import Path
 
-    text = " ".join((Path(__file__).resolve().parents[1] / "docs" / "physics.md").read_text().split())
+    page = Path(__file__).resolve().parents[1] / "docs" / "physics.md"
+    text = " ".join(page.read_text().split())
     full = L.SPACING_STUDY["sizes"]["full"]
     assert f"({full['trials']} legs per point" in text
     assert f"at least {100 * full['required']:g} % of legs acquire" in text

@@ -1,4 +1,4 @@
-"""Keep the command outputs quoted in README.md and docs/*.md true: ``python -m ceilnav.cli.readme``.
+"""Keep the outputs quoted in README.md and docs/*.md true: ``python -m ceilnav.cli.readme``.
 
 A quoted output in the README is a fenced block right after a marker line
 
