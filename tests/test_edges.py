@@ -20,8 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from ceilnav.experiments.ekf import METHODS
-from ceilnav.experiments.ekf_chart import METHOD_STUDY
+from ceilnav.experiments.legs import METHOD_STUDY, METHODS
 from ceilnav.routemap import MAX_MAP_BYTES, shipped_map_path
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX files (FIFOs, devices)")

@@ -21,7 +21,7 @@ __all__ = ["add_parser", "run", "check_results", "MAX_RESULTS_BYTES", "SIZES"]
 #: The largest results file ``--from`` reads (the full study's is about 20 kB).
 MAX_RESULTS_BYTES = 16 << 20
 
-#: The study sizes (``ceilnav.experiments.ekf_chart.METHOD_STUDY``) and what each costs
+#: The study sizes (``ceilnav.experiments.legs.METHOD_STUDY``) and what each costs
 #: on a 2-core machine, for ``--help``.
 SIZES = {"smoke": "4 legs per spacing, about 30 s", "ci": "36 legs per spacing, a few minutes",
          "full": "400 legs per spacing, about 18 min"}
@@ -82,8 +82,7 @@ def check_results(data) -> dict:
     ValueError
         Naming the key at fault and what was expected.
     """
-    from ..experiments.ekf import METHODS
-    from ..experiments.ekf_chart import METHOD_STUDY
+    from ..experiments.legs import METHOD_STUDY, METHODS
 
     if not isinstance(data, dict):
         kind = "null" if data is None else type(data).__name__
@@ -156,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
                 out = fileio.check_writable(args.write, what="the study's results (JSON)")
             except fileio.InputFileError as exc:
                 raise UserError(f"--write {exc}") from None
-        from ..experiments.ekf_chart import method_results
+        from ..experiments.legs import method_results
 
         results = method_results(args.size or "smoke", workers=args.workers,
                                  progress=args.progress)
@@ -166,7 +165,7 @@ def run(args: argparse.Namespace) -> int:
                     fh.write(json.dumps(_clean(results), indent=1) + "\n")
             except fileio.InputFileError as exc:
                 raise write_failed("--write", exc) from None
-    from ..experiments.ekf_chart import headline_table
+    from ..experiments.legs import headline_table
 
     print(headline_table(results))
     return EXIT_OK
