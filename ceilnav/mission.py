@@ -54,6 +54,7 @@ from .sim.base import Robot, Simulation, SimulatorFactory
 __all__ = [
     "MissionResult",
     "run_mission",
+    "estimated_time_s",
     "bench_mission",
     "plan_route",
     "STREAMS",
@@ -488,8 +489,10 @@ def _truth_array(sim, name: str, dtype) -> np.ndarray | None:
     return None if value is None else np.asarray(value, dtype=dtype).copy()
 
 
-def _estimated_time_s(route_map, route: list[str], params: RobotParams) -> float:
-    """Rough mission time: the legs at V plus about a second per landmark for the servo."""
+def estimated_time_s(route_map, route: list[str], params: RobotParams) -> float:
+    """Rough mission time, seconds: the legs at V plus about a second per landmark for the
+    servo (the length of ``ceilnav mission``'s progress bar).
+    """
     legs = 0.0
     for a, b in zip(route[:-1], route[1:], strict=True):
         la, lb = map_landmark(route_map, a), map_landmark(route_map, b)

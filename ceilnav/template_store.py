@@ -59,8 +59,7 @@ def table_digest(params: RobotParams) -> str | None:
     be shipped for it).
     """
     from .camera import SceneColours
-    from .landmarks import DEFAULT_DESIGN
-    from .landmarks._raster import design_digest
+    from .landmarks import DEFAULT_DESIGN, design_digest
     from .vision import VisionParams
 
     cards = design_digest(DEFAULT_DESIGN)

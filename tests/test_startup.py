@@ -13,7 +13,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 #: Imported by none of the default mission's steps (parser, map, camera, vision,
-#: guidance, scoring): each of these cost start-up time before issue 11.
+#: guidance, scoring): each of these once cost start-up time.
 NOT_FOR_THE_MISSION = (
     "networkx",                    # ~0.15 s: route tables are computed without it
     "matplotlib", "scipy", "sympy", "pymunk", "filterpy",

@@ -258,7 +258,7 @@ def _degradation(args):
 
 def run(args: argparse.Namespace) -> int:
     """Run ``mission``; every check on the inputs and outputs happens before the run."""
-    from ..mission import _estimated_time_s, one_opencv_thread, plan_route, run_mission
+    from ..mission import estimated_time_s, one_opencv_thread, plan_route, run_mission
     from ..robot import RobotParams
     from ..routemap import MapError
 
@@ -281,7 +281,7 @@ def run(args: argparse.Namespace) -> int:
         route = plan_route(rm, args.start, args.target)
     except (MapError, KeyError, ValueError) as exc:
         raise UserError(one_line(exc)) from None
-    bar = progress_bar(args, _estimated_time_s(rm, route, RobotParams()),
+    bar = progress_bar(args, estimated_time_s(rm, route, RobotParams()),
                        f"mission {args.start} -> {args.target}", "s simulated")
     last = [0.0]
 

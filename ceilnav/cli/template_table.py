@@ -30,8 +30,7 @@ __all__ = ["main", "stale_reason", "write_centres"]
 
 def write_centres(path=None):
     """Compute F and B of every default card from its raster and write them (returns the path)."""
-    from ..landmarks import DEFAULT_DESIGN
-    from ..landmarks._raster import CENTRES_PATH, design_digest, raster_centres
+    from ..landmarks import CENTRES_PATH, DEFAULT_DESIGN, design_digest, raster_centres
 
     path = CENTRES_PATH if path is None else path
     rows = {s: [v.tolist() for v in raster_centres(DEFAULT_DESIGN, s)]
@@ -49,8 +48,7 @@ def stale_reason(tol: float = 1e-8) -> str | None:
     Differs: missing or made for other inputs, another symbol order, or more
     than ``tol`` in a coordinate or |F - B| (metres), phi (radians) or a mass share.
     """
-    from ..landmarks import DEFAULT_DESIGN
-    from ..landmarks._raster import design_digest, raster_centres, shipped_centres
+    from ..landmarks import DEFAULT_DESIGN, design_digest, raster_centres, shipped_centres
     from ..recognition import compute_default_table
     from ..robot import RobotParams
     from ..template_store import load_templates
@@ -89,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         print("shipped tables are current" if reason is None
               else f"a shipped table is stale: {reason}")
         return 0 if reason is None else 1
-    from ..landmarks._raster import shipped_centres
+    from ..landmarks import shipped_centres
     from ..recognition import compute_default_table
     from ..robot import RobotParams
     from ..template_store import dump_templates

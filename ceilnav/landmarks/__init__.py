@@ -100,7 +100,16 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from ..strokefont import STROKE_FONTS
-from ._raster import LABEL_BLUE, LABEL_NONE, LABEL_YELLOW, SYMBOLS
+from ._raster import (
+    CENTRES_PATH,
+    LABEL_BLUE,
+    LABEL_NONE,
+    LABEL_YELLOW,
+    SYMBOLS,
+    design_digest,
+    raster_centres,
+    shipped_centres,
+)
 from .design import DEFAULT_DESIGN, CardDesign, Landmark, design_separation, fb_distances_m
 
 if TYPE_CHECKING:
@@ -138,6 +147,10 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "SYMBOLS",
+    "CENTRES_PATH",
+    "design_digest",
+    "raster_centres",
+    "shipped_centres",
     "LABEL_NONE",
     "LABEL_YELLOW",
     "LABEL_BLUE",
