@@ -639,3 +639,22 @@ def test_polygon_crossing_finds_crossing_and_touching_edges():
     assert polygon_crossing([[0, 0], [4, 0], [4, 4], [2, 0], [0, 4]]) is not None
     with pytest.raises(ValueError, match="at most"):
         polygon_crossing([[0, 0]] * 10_001)
+
+
+def test_save_is_whole_or_nothing(tmp_path, monkeypatch):
+    from ceilnav.fileio import InputFileError
+
+    m = RouteMap.loads(json.dumps(_two()))
+    path = m.save(tmp_path / "m.json")
+    assert RouteMap.load(path).landmarks == m.landmarks
+    with pytest.raises(InputFileError, match="is a folder"):
+        m.save(tmp_path)
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(RouteMap, "to_json", interrupted)
+    before = path.read_bytes()
+    with pytest.raises(KeyboardInterrupt):
+        m.save(path)
+    assert path.read_bytes() == before and [p.name for p in tmp_path.iterdir()] == ["m.json"]
