@@ -119,7 +119,8 @@ def test_cli_print_landmarks(tmp_path, capsys):
     assert main(["print-landmarks", str(out), "--symbols", "12"]) == 0
     assert out.read_bytes().startswith(b"%PDF")
     assert main(["print-landmarks", str(tmp_path / "x.pdf"), "--symbols", "1a"]) == 2
-    assert "SYMBOLS" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--symbols 1a" in err and "SYMBOLS" not in err  # the flag, not a constant
 
 
 def test_cli_recognize_quick(capsys):
