@@ -233,7 +233,7 @@ def test_the_ekf_gates_the_compass_inside_a_map_placed_zone():
 def test_a_malformed_magnetic_zone_is_a_clear_map_error(zone, message):
     from ceilnav.routemap import MapError, RouteMap
 
-    with pytest.raises(MapError, match=r"m\.json: floor\." + message):
+    with pytest.raises(MapError, match=r"m\.json, line \d+: floor\." + message):
         RouteMap.loads(_map_text({"magnetic": [zone]}), source="m.json")
     with pytest.raises(MapError, match=r"floor\.magnetic must be a list"):
         RouteMap.loads(_map_text({"magnetic": _ZONE}), source="m.json")
@@ -270,7 +270,8 @@ def test_mission_builds_its_compass_from_the_map(tmp_path):
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert res.stderr.strip().splitlines() == [
-        f"ceilnav mission: error: {bad}: floor.magnetic[0].radius_m must be in (0, 1000], got -1"]
+        f"ceilnav mission: error: {bad}, line 1: floor.magnetic[0].radius_m must be in (0, 1000], "
+        f"got -1"]
 
 
 def test_a_batch_of_gyro_samples_is_the_samples_one_at_a_time():
