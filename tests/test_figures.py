@@ -1,12 +1,11 @@
 """The figure registry: every figure drawn, the committed files reproduced, files left alone.
 
-The expensive figures (the recognition sweeps and the rejection study, ~90 s at full
-size) are drawn at the registry's reduced size; every other figure is rendered at full
-size and compared with the committed file under :data:`ceilnav.figures.TOLERANCE`.
-``python -m ceilnav figures`` regenerates all of them at full size.
+Every figure is rendered at full size and compared with the committed file under
+:data:`ceilnav.figures.TOLERANCE`; the figures of the long studies (the design charts,
+the recognition sweeps, the rejection experiment) are drawn from their committed
+results files (``figures/data/``), which ``tests/test_results.py`` checks.
 """
 
-import inspect
 import io
 import os
 from pathlib import Path
@@ -21,23 +20,18 @@ ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "figures"
 
 
-def _has_quick(name):
-    return "quick" in inspect.signature(figures.get(name).func).parameters
-
-
-EXPENSIVE = [n for n in figures.names() if _has_quick(n)]
-CHEAP = [n for n in figures.names() if not _has_quick(n)]
+FROM_FILES = [n for n in figures.names() if figures.studies_of(n)]
 
 
 def test_every_registered_figure_is_committed_and_nothing_else():
     assert {p.stem for p in COMMITTED.glob("*.png")} == set(figures.names())
-    assert set(EXPENSIVE) == {"recognition_noise", "recognition_blur", "recognition_gain",
-                              "recognition_scale", "recognition_offset", "recognition_partial",
-                              "recognition_rejection", "physics_spacing_chart",
-                              "estimation_method_chart"}
+    assert set(FROM_FILES) == {"recognition_noise", "recognition_blur", "recognition_gain",
+                               "recognition_scale", "recognition_offset", "recognition_partial",
+                               "recognition_rejection", "physics_spacing_chart",
+                               "estimation_method_chart"}
 
 
-@pytest.mark.parametrize("name", CHEAP)
+@pytest.mark.parametrize("name", figures.names())
 def test_committed_figure_is_reproduced_within_tolerance(name):
     png = figures.render_png(name)
     diff = figures.image_difference(png, COMMITTED / f"{name}.png")
@@ -47,18 +41,24 @@ def test_committed_figure_is_reproduced_within_tolerance(name):
         f"{diff.tolerance.strong_grey_levels}); run `python -m ceilnav figures` and look at it")
 
 
-@pytest.mark.parametrize("name", EXPENSIVE)
-def test_expensive_figure_is_drawn_at_reduced_size(name):
-    fig = figures.make(name, quick=True)
+@pytest.mark.parametrize("name", FROM_FILES)
+def test_figure_of_a_study_reads_its_results_file_and_runs_nothing(name, tmp_path, monkeypatch):
+    import ceilnav.experiments.scenes
+    import ceilnav.studies
+
+    def no_study(*args, **kwargs):
+        raise AssertionError("a figure ran a study")
+
+    monkeypatch.setattr(ceilnav.studies, "run_trials", no_study)
+    monkeypatch.setattr(ceilnav.experiments.scenes, "run_trials", no_study)
+    # an empty data folder: the figure asks for its file there, and says which
+    with pytest.raises(ValueError, match=f"{figures.studies_of(name)[0]}.json"):
+        figures.make(name, data_dir=tmp_path)
+    fig = figures.make(name)
     try:
         axes = fig.get_axes()
         assert axes and all(ax.get_title() for ax in axes)
         assert sum(len(ax.lines) + len(ax.patches) for ax in axes) >= 4
-        if name.startswith("recognition_") and name != "recognition_rejection":
-            (ax,) = axes
-            labels = ax.get_legend_handles_labels()[1]
-            assert "ceilnav card: correct" in labels and any("ArUco" in t for t in labels)
-            assert "trials per level" in ax.get_title()
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=figures.DPI)
         assert len(buf.getvalue()) > 5000

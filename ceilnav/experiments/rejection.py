@@ -20,6 +20,7 @@ from ..recognition import TemplateTable, default_table
 from ..robot import RobotParams
 from ..vision import VisionParams
 from .scenes import _CameraSpec, _run, _Scene, _scene_under
+from .settings import REJECTION_PER_KIND, REJECTION_SEED
 from .trials import (
     CORRECT,
     MISNAMED,
@@ -32,7 +33,7 @@ from .trials import (
 )
 
 __all__ = ["NON_LANDMARK_KINDS", "RejectionResult", "rejection_experiment",
-           "unknown_landmark_experiment"]
+           "unknown_landmark_experiment", "RejectionCounts", "rejection_counts"]
 
 #: Non-landmark scenes of :func:`rejection_experiment`.
 NON_LANDMARK_KINDS = (
@@ -312,3 +313,85 @@ def unknown_landmark_experiment(
     return trials
 
 
+
+
+@dataclass(frozen=True)
+class RejectionCounts:
+    """What a results file keeps of a :class:`RejectionResult`: counts per non-landmark
+    kind and per damage level (:func:`ceilnav.figures.recognition.plot_rejection` draws it).
+
+    Attributes
+    ----------
+    kinds : tuple of str
+        The non-landmark kinds, in :data:`NON_LANDMARK_KINDS` order.
+    non_landmarks : dict of str to dict
+        Per kind: ``n`` scenes, ``detected`` (passed the vision as a card candidate),
+        ``rejected`` (nothing named) and ``misnamed`` (a symbol named).
+    damage_levels : numpy.ndarray, shape (k,)
+    damaged : dict of str to numpy.ndarray
+        ``n``, ``correct``, ``rejected``, ``misnamed`` per damage level (int) and
+        ``ink_fraction`` (the mean share of the glyph's ink covered).
+    """
+
+    kinds: tuple
+    non_landmarks: dict
+    damage_levels: np.ndarray
+    damaged: dict
+
+    @classmethod
+    def of(cls, result: RejectionResult) -> RejectionCounts:
+        """The counts of a :class:`RejectionResult`."""
+        nl, kind = result.non_landmarks, result.non_landmark_kind
+        kinds = tuple(k for k in NON_LANDMARK_KINDS if np.any(kind == k))
+        per_kind = {k: {name: int(getattr(nl, name)[kind == k].sum()) if name != "n"
+                        else int(np.sum(kind == k))
+                        for name in ("n", "detected", "rejected", "misnamed")} for k in kinds}
+        d, lv = result.damaged, result.damage_levels
+        damaged = {name: np.array([int(getattr(d, name)[d.level == v].sum()) for v in lv])
+                   for name in ("correct", "rejected", "misnamed")}
+        damaged["n"] = np.array([int(np.sum(d.level == v)) for v in lv])
+        damaged["ink_fraction"] = np.array([float(result.ink_fraction[d.level == v].mean())
+                                            for v in lv])
+        return cls(kinds, per_kind, np.asarray(lv, float), damaged)
+
+    @classmethod
+    def from_record(cls, record: dict) -> RejectionCounts:
+        """The counts in a results file's records (:meth:`to_record`)."""
+        nl = {k: dict(v) for k, v in record["non_landmarks"].items()}
+        damaged = {k: np.asarray(v, dtype=float if k == "ink_fraction" else int)
+                   for k, v in record["damaged"].items()}
+        return cls(tuple(nl), nl, np.asarray(record["damage_levels"], float), damaged)
+
+    def to_record(self) -> dict:
+        """JSON values: ``{"non_landmarks", "damage_levels", "damaged"}``."""
+        return {"non_landmarks": self.non_landmarks,
+                "damage_levels": [float(v) for v in self.damage_levels],
+                "damaged": {k: v.tolist() for k, v in self.damaged.items()}}
+
+    @property
+    def n_non_landmarks(self) -> int:
+        """Scenes without a landmark."""
+        return sum(v["n"] for v in self.non_landmarks.values())
+
+    @property
+    def n_damaged(self) -> int:
+        """Damaged cards shown."""
+        return int(self.damaged["n"].sum())
+
+    def damaged_rates(self) -> dict[str, np.ndarray]:
+        """Correct / rejected / misnamed shares of damaged cards per damage level."""
+        n = np.maximum(self.damaged["n"], 1)
+        return {name: self.damaged[key] / n for name, key in
+                ((CORRECT, "correct"), (REJECTED, "rejected"), (MISNAMED, "misnamed"))}
+
+
+def rejection_counts(*, seed: int = REJECTION_SEED, n_per_kind: int = REJECTION_PER_KIND,
+                     symbols: str | None = None, executor=None, workers: int | None = None,
+                     progress: bool = False) -> dict:
+    """The registered rejection experiment (:func:`rejection_experiment` from
+    ``default_rng(seed)``) as the records of its results file (:meth:`RejectionCounts.to_record`).
+    """
+    kw = {} if symbols is None else {"symbols": symbols}
+    res = rejection_experiment(np.random.default_rng(seed), n_per_kind=n_per_kind,
+                               executor=executor, workers=workers, progress=progress, **kw)
+    return RejectionCounts.of(res).to_record()

@@ -39,7 +39,8 @@ from .settings import SWEEP_ORIENTATIONS, SWEEP_SEED
 from .trials import Trials, _check_count, _check_rng, _check_symbols, _per_level
 
 __all__ = ["SweepSpec", "SWEEPS", "SweepResult", "degradation_sweep", "aruco_sweep",
-           "sweep_pair", "sweep_frames", "format_sweep", "scale_invariant_sweep"]
+           "sweep_pair", "sweep_frames", "format_sweep", "scale_invariant_sweep", "SweepCounts",
+           "sweep_counts", "sweeps_from_records", "SCALE_INVARIANT"]
 
 
 @dataclass(frozen=True)
@@ -456,3 +457,108 @@ def scale_invariant_sweep(table=None, *, seed: int = SWEEP_SEED,
     return degradation_sweep("scale", rng=np.random.default_rng(seed),
                              n_orientations=n_orientations, table=si, executor=executor,
                              workers=workers, progress=progress, **kw)
+
+
+#: The label of the scale-invariant templates' curve in the scale sweep's records.
+SCALE_INVARIANT = "ceilnav, scale-invariant templates"
+
+
+@dataclass(frozen=True)
+class SweepCounts:
+    """Outcome counts per level of one detector over one sweep: what a results file keeps
+    of a :class:`SweepResult`, with the same rates (so :func:`ceilnav.figures.recognition.
+    plot_sweep` draws either).
+
+    Attributes
+    ----------
+    kind : str
+        A key of :data:`SWEEPS`.
+    method : str
+        ``"ceilnav"`` or ``"aruco"``.
+    levels : numpy.ndarray, shape (k,)
+    n_per_level, correct, rejected, misnamed : numpy.ndarray of int, shape (k,)
+        Trials, and trials of each outcome, per level.
+    """
+
+    kind: str
+    method: str
+    levels: np.ndarray
+    n_per_level: np.ndarray
+    correct: np.ndarray
+    rejected: np.ndarray
+    misnamed: np.ndarray
+
+    @classmethod
+    def of(cls, result: SweepResult) -> SweepCounts:
+        """The counts of a :class:`SweepResult`."""
+        t = result.trials
+        count = [np.array([int(np.sum(m & (t.level == lv))) for lv in result.levels])
+                 for m in (t.correct, t.rejected, t.misnamed)]
+        return cls(result.kind, result.method, np.asarray(result.levels, float),
+                   result.n_per_level, *count)
+
+    @classmethod
+    def from_record(cls, kind: str, method: str, levels, record: dict) -> SweepCounts:
+        """The counts of one method in a sweep's records (:func:`sweep_counts`)."""
+        arr = {k: np.asarray(record[k], dtype=int) for k in ("n", "correct", "rejected",
+                                                             "misnamed")}
+        return cls(kind, method, np.asarray(levels, float), arr["n"], arr["correct"],
+                   arr["rejected"], arr["misnamed"])
+
+    def to_record(self) -> dict:
+        """The JSON record of :meth:`from_record`."""
+        return {"n": self.n_per_level.tolist(), "correct": self.correct.tolist(),
+                "rejected": self.rejected.tolist(), "misnamed": self.misnamed.tolist()}
+
+    def _rate(self, k: np.ndarray) -> np.ndarray:
+        return k / np.maximum(self.n_per_level, 1)
+
+    @property
+    def correct_rate(self) -> np.ndarray:
+        """Share named correctly at each level, (k,)."""
+        return self._rate(self.correct)
+
+    @property
+    def rejected_rate(self) -> np.ndarray:
+        """Share rejected at each level, (k,)."""
+        return self._rate(self.rejected)
+
+    @property
+    def misnamed_rate(self) -> np.ndarray:
+        """Share misnamed at each level, (k,)."""
+        return self._rate(self.misnamed)
+
+    @property
+    def spec(self) -> SweepSpec:
+        """The :class:`SweepSpec` of :attr:`kind`."""
+        return SWEEPS[self.kind]
+
+
+def sweep_counts(kind: str, *, seed: int = SWEEP_SEED, n_orientations: int = SWEEP_ORIENTATIONS,
+                 symbols: str | None = None, executor=None, workers: int | None = None,
+                 progress: bool = False) -> dict:
+    """The registered sweep of ``kind`` (:func:`sweep_pair`, and for ``"scale"`` also
+    :func:`scale_invariant_sweep`) as the records of its results file.
+
+    Returns
+    -------
+    dict
+        ``{"kind", "levels": [...], "methods": {"ceilnav": counts, "aruco": counts[,
+        SCALE_INVARIANT: counts]}}``, each ``counts`` a :meth:`SweepCounts.to_record`.
+    """
+    kw = {} if symbols is None else {"symbols": symbols}
+    run = dict(executor=executor, workers=workers, progress=progress)
+    ours, aru = sweep_pair(kind, seed=seed, n_orientations=n_orientations, **kw, **run)
+    methods = {"ceilnav": SweepCounts.of(ours), "aruco": SweepCounts.of(aru)}
+    if kind == "scale":
+        methods[SCALE_INVARIANT] = SweepCounts.of(scale_invariant_sweep(
+            seed=seed, n_orientations=n_orientations, symbols=symbols, **run))
+    return {"kind": kind, "levels": [float(v) for v in ours.levels],
+            "methods": {k: c.to_record() for k, c in methods.items()}}
+
+
+def sweeps_from_records(records: dict) -> dict[str, SweepCounts]:
+    """The :class:`SweepCounts` of each method in a sweep's records (:func:`sweep_counts`)."""
+    kind, levels = records["kind"], records["levels"]
+    return {m: SweepCounts.from_record(kind, "aruco" if m == "aruco" else "ceilnav", levels, r)
+            for m, r in records["methods"].items()}

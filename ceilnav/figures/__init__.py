@@ -4,16 +4,17 @@ Each chapter of the package has a module in this package (``figures/kinematics.p
 ...) whose functions are decorated with :func:`register`. A generator is deterministic
 (any randomness comes from a fixed seed inside it) and returns a
 :class:`matplotlib.figure.Figure`; it never shows or saves. It takes no arguments, or
-only the keyword ``quick`` (see below). The notebooks call the same generators, so the
-README's pictures are the notebooks' pictures.
+only the keyword ``data_dir`` (see below). The notebooks call the same generators, so
+the README's pictures are the notebooks' pictures.
 
-Reduced size
-------------
-Generators whose study takes more than a few seconds (the recognition sweeps and the
-rejection experiment) accept ``quick=True``: the same drawing code on a reduced study
-(the symbols of :data:`QUICK_SYMBOLS`, one orientation, a couple of scenes per kind),
-so a smoke test can draw every figure in seconds. Its numbers are not the study's;
-the committed files are always the full size, written by :func:`generate`.
+Results files
+-------------
+Figures whose study is long (the two design charts' Monte Carlo, the recognition
+sweeps, the rejection experiment) never run it: they draw the study's committed
+results file, ``figures/data/<study>.json`` (:mod:`ceilnav.results`), and take the
+keyword ``data_dir`` to read another folder's. ``python -m ceilnav figures
+--recompute NAME`` re-runs a study and rewrites its file; :func:`studies_of` says
+which files a figure reads.
 
 What "identical" means
 ----------------------
@@ -61,12 +62,12 @@ __all__ = [
     "ImageDifference",
     "Written",
     "TOLERANCE",
-    "QUICK_SYMBOLS",
     "DPI",
     "register",
     "names",
     "get",
     "make",
+    "studies_of",
     "render_png",
     "image_difference",
     "generate",
@@ -74,9 +75,6 @@ __all__ = [
 
 #: Resolution of every written PNG (dots per inch).
 DPI = 110
-
-#: Symbols of the reduced-size studies behind ``make(name, quick=True)``.
-QUICK_SYMBOLS = "0O8B7"
 
 
 @dataclass(frozen=True)
@@ -202,20 +200,28 @@ def get(name: str) -> FigureSpec:
         raise KeyError(f"no figure named {name!r}; registered: {', '.join(_REGISTRY)}") from None
 
 
-def make(name: str, quick: bool = False):
+def make(name: str, data_dir=None):
     """Build one registered figure and return the :class:`matplotlib.figure.Figure`.
 
     Parameters
     ----------
     name : str
-    quick : bool
-        Draw the reduced-size study (see the module docstring) where the generator
-        has one; generators without a ``quick`` keyword are always full size.
+    data_dir : str or Path, optional
+        Folder of the results files the figure reads (default: the committed
+        ``figures/data/``); ignored by figures that read none.
     """
     func = get(name).func
-    if quick and "quick" in inspect.signature(func).parameters:
-        return func(quick=True)
+    if data_dir is not None and "data_dir" in inspect.signature(func).parameters:
+        return func(data_dir=data_dir)
     return func()
+
+
+def studies_of(name: str) -> tuple[str, ...]:
+    """The studies (:mod:`ceilnav.results`) whose results files figure ``name`` draws."""
+    from ..results import studies
+
+    fig = get(name).name
+    return tuple(s.name for s in studies().values() if fig in s.figures)
 
 
 def _decode(png: bytes) -> np.ndarray:
@@ -248,12 +254,13 @@ def image_difference(a, b, tolerance: Tolerance = TOLERANCE) -> ImageDifference:
                            int(d.max(initial=0)), tolerance)
 
 
-def render_png(name: str, quick: bool = False) -> bytes:
+def render_png(name: str, data_dir=None) -> bytes:
     """PNG bytes of one registered figure, under the fixed style of :func:`generate`.
 
     The style is matplotlib's defaults (whatever ``matplotlibrc`` says, so the
     bundled DejaVu Sans) followed by :func:`ceilnav.plotting.set_style`; the PNG
     carries no ``Software`` entry, so the bytes do not name library versions.
+    ``data_dir`` is passed to :func:`make`.
     """
     import matplotlib as mpl
     import matplotlib.pyplot as plt
@@ -263,7 +270,7 @@ def render_png(name: str, quick: bool = False) -> bytes:
     with mpl.rc_context():
         mpl.rcdefaults()
         set_style()
-        fig = make(name, quick=quick)
+        fig = make(name, data_dir=data_dir)
         try:
             buf = io.BytesIO()
             fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
@@ -272,8 +279,24 @@ def render_png(name: str, quick: bool = False) -> bytes:
     return buf.getvalue()
 
 
+def _write_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to a temporary file beside ``path``, then rename it over ``path``."""
+    import os
+    import tempfile
+
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
 def generate(out_dir: str | Path = "figures", only: list[str] | None = None,
-             tolerance: Tolerance = TOLERANCE) -> list[Written]:
+             tolerance: Tolerance = TOLERANCE, data_dir=None) -> list[Written]:
     """Render registered figures and write those that changed into ``out_dir``.
 
     A figure whose file already exists and is identical within ``tolerance``
@@ -289,6 +312,8 @@ def generate(out_dir: str | Path = "figures", only: list[str] | None = None,
         Names to make; all registered figures by default.
     tolerance : Tolerance
         When a new render counts as the file already there.
+    data_dir : str or Path, optional
+        Folder of the results files (default: the committed ``figures/data/``).
 
     Returns
     -------
@@ -304,7 +329,7 @@ def generate(out_dir: str | Path = "figures", only: list[str] | None = None,
     out.mkdir(parents=True, exist_ok=True)
     done = []
     for name in todo:
-        png = render_png(name)
+        png = render_png(name, data_dir=data_dir)
         path = out / f"{name}.png"
         if not path.exists():
             status = "new"
@@ -313,6 +338,6 @@ def generate(out_dir: str | Path = "figures", only: list[str] | None = None,
         else:
             status = "updated"
         if status != "unchanged":
-            path.write_bytes(png)
+            _write_atomic(path, png)
         done.append(Written(name, path, status))
     return done

@@ -1,7 +1,10 @@
-"""Figures of the EKF study (issue 10): covariance along a mission, NEES/NIS, leg success.
+"""Figures of the EKF study: covariance along a mission, NEES/NIS, leg success, the
+per-method design chart.
 
-Plot helpers take ``ax=None`` (a new axes when missing) and return the axes;
-the registered generators build whole figures from seeded runs.
+Plot helpers take ``ax=None`` (a new axes when missing) and return the axes; the
+registered generators build whole figures from seeded runs, and the design chart
+from its committed results file (:mod:`ceilnav.results`, study
+``estimation_method_chart``), never by re-running its study.
 """
 
 from __future__ import annotations
@@ -18,14 +21,21 @@ from scipy.stats import chi2
 from ..plotting import get_ax
 from . import register
 
-__all__ = ["ELLIPSE_SCALE", "CONSISTENCY_RUNS", "ekf_mission_result", "consistency_runs",
-           "plot_covariance_ellipses", "plot_nees", "plot_nis", "plot_leg_success",
-           "method_results", "plot_method_acquisition", "plot_method_spacing", "plot_method_sweeps"]
+__all__ = ["ELLIPSE_SCALE", "CONSISTENCY_RUNS", "SWEEP_LABELS", "ekf_mission_result",
+           "consistency_runs", "plot_covariance_ellipses", "plot_nees", "plot_nis",
+           "plot_leg_success", "sweep_label", "plot_method_acquisition", "plot_method_spacing",
+           "plot_method_sweeps", "method_chart_figure"]
 
 #: Ellipses are drawn this many times larger than their 3-sigma size (mm on a metre map).
 ELLIPSE_SCALE = 50.0
 #: Monte Carlo runs behind the registered consistency figure.
 CONSISTENCY_RUNS = 12
+#: Tick label and scale of each sweep of the design chart's study (its levels are SI:
+#: radians, fractions), e.g. ``"mounting": ("mounting +-{} deg", 180 / pi)``.
+SWEEP_LABELS = {"friction": ("mu = {}", 1.0), "radius": ("radius +-{} %", 100.0),
+                "mounting": ("mounting +-{} deg", 180.0 / math.pi),
+                "drift": ("drift {} %", 100.0), "payload": ("payload {} kg", 1.0),
+                "compass": ("compass off by {} deg", 180.0 / math.pi)}
 
 
 @lru_cache(maxsize=2)
@@ -165,12 +175,10 @@ def fig_consistency():
 
 
 # -- the per-method design chart --------------------------------------------------------
-@lru_cache(maxsize=3)
-def method_results(size: str = "full"):
-    """:func:`ceilnav.experiments.ekf_chart.method_results` at ``size``, cached."""
-    from ..experiments.ekf_chart import method_results as run
-
-    return run(size)
+def sweep_label(kind: str, level) -> str:
+    """The tick label of one sweep level (:data:`SWEEP_LABELS`), e.g. ``"mu = 0.3"``."""
+    fmt, scale = SWEEP_LABELS[kind]
+    return fmt.format(f"{float(level) * scale:.3g}")
 
 
 def _series_name(key: str) -> str:
@@ -230,7 +238,6 @@ def plot_method_spacing(results, ax=None):
 def plot_method_sweeps(results, ax=None):
     """Rms cross-track error on arrival per sweep level and method, the share acquired on top."""
     from ..experiments.ekf import METHODS
-    from ..experiments.ekf_chart import _SWEEP_UNIT
 
     ax = get_ax(ax)
     rows = [(kind, lv, row) for kind, levels in results["sweeps"].items()
@@ -245,23 +252,17 @@ def plot_method_sweeps(results, ax=None):
             if share < 1.0:
                 ax.text(xi, v + 2, f"{100 * share:.1f} %", ha="center", va="bottom",
                         fontsize=6, rotation=90)
-    labels = []
-    for kind, lv, _ in rows:
-        fmt, scale = _SWEEP_UNIT[kind]
-        labels.append(fmt.format(f"{float(lv) * scale:.3g}"))
+    labels = [sweep_label(kind, lv) for kind, lv, _ in rows]
     ax.set_xticks(np.arange(len(rows)), labels, rotation=30, ha="right", fontsize=7)
     ax.set_ylabel("rms cross-track error on arrival (mm)")
     ax.legend(fontsize=7, loc="upper left")
     return ax
 
 
-@register("estimation_method_chart",
-          caption="The design chart per guidance method: pure landmark guidance (paper) against "
-                  "EKF-aided guidance with odometry, + gyro, + compass, on the same legs in the "
-                  "batched physics sandbox")
-def fig_method_chart(quick: bool = False):
-    """Acquisition against spacing, the longest 99 % spacing per method, and the sweeps."""
-    res = method_results("smoke" if quick else "full")
+def method_chart_figure(res: dict):
+    """The design chart per method from the study's records (``method_results``' dict):
+    acquisition against spacing, the longest 99 % spacing per method, and the sweeps.
+    """
     fig, axes = plt.subplots(1, 3, figsize=(18.0, 5.8), gridspec_kw={"width_ratios": [1.2, 1, 1.3]})
     plot_method_acquisition(res, ax=axes[0])
     axes[0].set_title(f"{res['trials']} legs per point (Wilson 95 % intervals)")
@@ -272,3 +273,14 @@ def fig_method_chart(quick: bool = False):
                       "cross-track on arrival (share acquired if < 100 %)")
     fig.tight_layout()
     return fig
+
+
+@register("estimation_method_chart",
+          caption="The design chart per guidance method: pure landmark guidance (paper) against "
+                  "EKF-aided guidance with odometry, + gyro, + compass, on the same legs in the "
+                  "batched physics sandbox")
+def fig_method_chart(data_dir=None):
+    """:func:`method_chart_figure` of the committed results (``figures/data/``)."""
+    from ..results import load_study
+
+    return method_chart_figure(load_study("estimation_method_chart", data_dir).records)

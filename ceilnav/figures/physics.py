@@ -17,14 +17,13 @@ from ..experiments.physics import (
     mission_on_floors,
     panel_cells,
     slip_profiles,
-    spacing_cells,
 )
 from ..plotting import get_ax
 from ..robot import RobotParams
 from ..routemap import load_paper_map
 from ..sim.floor import SURFACES, Floor
 from ..sim.physics import DriveParams, PhysicsSimulator
-from ..spacing import max_spacing_m
+from ..spacing import AcquisitionCell, max_spacing_m
 from . import register
 
 __all__ = [
@@ -35,6 +34,9 @@ __all__ = [
     "plot_paths",
     "plot_acquisition",
     "plot_spacing_chart",
+    "spacing_chart_figure",
+    "spacing_records_cells",
+    "PANEL_TITLES",
 ]
 
 # -- the model -----------------------------------------------------------------------
@@ -313,17 +315,8 @@ PANEL_TITLES = {
 }
 
 
-@register("physics_spacing_chart",
-          caption="How far apart may the cards be? Left: share of open-loop legs that acquire "
-                  "the next card (Wilson 95 % intervals); right: the longest spacing whose lower "
-                  "bound meets the requirement, with the analytic open-loop model. Top: per "
-                  "floor and imperfection; bottom: per friction coefficient, with the paper's "
-                  "abrupt leg start and a trapezoidal one.")
-def fig_spacing_chart(quick: bool = False):
-    """The landmark-spacing design chart, one row per panel of the study."""
-    size = "smoke" if quick else "full"
-    cells = spacing_cells(size)
-    required = SPACING_STUDY["sizes"][size]["required"]
+def spacing_chart_figure(cells, required: float):
+    """The landmark-spacing design chart of ``cells`` (one row per panel of the study)."""
     panels = list(SPACING_STUDY["panels"])
     fig, axes = plt.subplots(len(panels), 2, figsize=(16, 5.5 * len(panels)),
                              gridspec_kw={"width_ratios": (1, 1.1)})
@@ -338,3 +331,22 @@ def fig_spacing_chart(quick: bool = False):
         row[1].set_title(f"design chart: {PANEL_TITLES[panel].split(' (')[0]}", fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def spacing_records_cells(records: dict) -> list[AcquisitionCell]:
+    """The :class:`ceilnav.spacing.AcquisitionCell` list of the study's records."""
+    return [AcquisitionCell(**c) for c in records["cells"]]
+
+
+@register("physics_spacing_chart",
+          caption="How far apart may the cards be? Left: share of open-loop legs that acquire "
+                  "the next card (Wilson 95 % intervals); right: the longest spacing whose lower "
+                  "bound meets the requirement, with the analytic open-loop model. Top: per "
+                  "floor and imperfection; bottom: per friction coefficient, with the paper's "
+                  "abrupt leg start and a trapezoidal one.")
+def fig_spacing_chart(data_dir=None):
+    """:func:`spacing_chart_figure` of the committed results (``figures/data/``)."""
+    from ..results import load_study
+
+    records = load_study("physics_spacing_chart", data_dir).records
+    return spacing_chart_figure(spacing_records_cells(records), records["required"])

@@ -1,4 +1,10 @@
-"""Figures of chapter 3: Table 1, the paper's 360 trials, degradation sweeps, ArUco, rejection."""
+"""Figures of chapter 3: Table 1, the paper's 360 trials, degradation sweeps, ArUco, rejection.
+
+The sweeps and the rejection experiment are drawn from their committed results files
+(:mod:`ceilnav.results`: ``figures/data/recognition_<kind>.json``,
+``recognition_rejection.json``); Table 1, the paper's 360 trials, the example views and
+the ceilings take seconds and are run here.
+"""
 
 from __future__ import annotations
 
@@ -8,17 +14,13 @@ import numpy as np
 from .. import experiments as ex
 from ..ceilings import GENERATORS, recogniser, views
 from ..experiments.ceiling_rates import CEILING_DEGRADATION, CEILING_SEED
-from ..experiments.settings import (
-    PAPER_SEED,
-    REJECTION_PER_KIND,
-    REJECTION_SEED,
-    SWEEP_ORIENTATIONS,
-    SWEEP_SEED,
-)
+from ..experiments.rejection import RejectionCounts
+from ..experiments.settings import PAPER_SEED
+from ..experiments.sweeps import SCALE_INVARIANT, sweeps_from_records
 from ..landmarks import SYMBOLS
 from ..plotting import get_ax
 from ..vision import observe
-from . import QUICK_SYMBOLS, register
+from . import register
 
 __all__ = [
     "plot_table1",
@@ -26,6 +28,8 @@ __all__ = [
     "plot_sweep",
     "plot_rejection",
     "sweep_figure",
+    "sweep_results",
+    "rejection_results",
     "table1_figure",
     "confusion_figure",
     "rejection_figure",
@@ -124,8 +128,8 @@ def plot_sweep(ours, aruco=None, ax=None, misnamed: bool = True, extra=None):
 
     Parameters
     ----------
-    ours : ceilnav.experiments.SweepResult
-    aruco : ceilnav.experiments.SweepResult, optional
+    ours : ceilnav.experiments.SweepResult or ceilnav.experiments.sweeps.SweepCounts
+    aruco : the same, optional
         The same sweep for ArUco markers.
     ax : matplotlib Axes, optional
     misnamed : bool
@@ -180,20 +184,21 @@ def plot_rejection(result, axes=None):
 
     Parameters
     ----------
-    result : ceilnav.experiments.RejectionResult
+    result : ceilnav.experiments.RejectionResult or ceilnav.experiments.rejection.RejectionCounts
     axes : pair of matplotlib Axes, optional
 
     Returns
     -------
     pair of matplotlib Axes
     """
+    counts = result if isinstance(result, RejectionCounts) else RejectionCounts.of(result)
     if axes is None:
         _, axes = plt.subplots(1, 2, figsize=(12.0, 4.2))
     ax0, ax1 = axes
-    kinds = list(ex.NON_LANDMARK_KINDS)
-    nl = result.non_landmarks
-    det = [100 * nl.detected[result.non_landmark_kind == k].mean() for k in kinds]
-    rej = [100 * nl.rejected[result.non_landmark_kind == k].mean() for k in kinds]
+    kinds = list(counts.kinds)
+    nl = counts.non_landmarks
+    det = [100 * nl[k]["detected"] / nl[k]["n"] for k in kinds]
+    rej = [100 * nl[k]["rejected"] / nl[k]["n"] for k in kinds]
     y = np.arange(len(kinds))
     ax0.barh(y - 0.2, rej, 0.4, color="tab:green", label="rejected (nothing named)")
     ax0.barh(y + 0.2, det, 0.4, color="0.6", label="passed the vision as a card candidate")
@@ -201,24 +206,25 @@ def plot_rejection(result, axes=None):
     ax0.invert_yaxis()
     ax0.set_xlim(0, 105)
     ax0.set_xlabel("scenes [%]")
-    ax0.set_title(f"{nl.n} scenes without a landmark: {int(nl.misnamed.sum())} named",
+    named = sum(v["misnamed"] for v in nl.values())
+    ax0.set_title(f"{counts.n_non_landmarks} scenes without a landmark: {named} named",
                   fontsize=10)
     ax0.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=8, ncol=2)
-    rates = result.damaged_rates()
-    x = np.arange(len(result.damage_levels))
+    rates = counts.damaged_rates()
+    x = np.arange(len(counts.damage_levels))
     bottom = np.zeros(len(x))
     for name, col in ((ex.CORRECT, "tab:blue"), (ex.REJECTED, "tab:green"),
                       (ex.MISNAMED, "tab:red")):
         ax1.bar(x, 100 * rates[name], 0.6, bottom=bottom, color=col, label=name)
         bottom += 100 * rates[name]
-    ink = [result.ink_fraction[result.damaged.level == lv].mean() for lv in result.damage_levels]
+    ink = counts.damaged["ink_fraction"]
     ax1.set_xticks(x, [f"{lv:.2f}\n({100 * f:.0f} % ink)" for lv, f in
-                       zip(result.damage_levels, ink, strict=True)], fontsize=8)
+                       zip(counts.damage_levels, ink, strict=True)], fontsize=8)
     ax1.set_xlabel("occluder diameter / glyph height (mean share of the ink covered)")
     ax1.set_ylabel("damaged cards [%]")
     ax1.set_ylim(0, 118)
     ax1.set_yticks(np.arange(0, 101, 20))
-    ax1.set_title(f"{result.damaged.n} damaged cards: {int(result.damaged.misnamed.sum())} "
+    ax1.set_title(f"{counts.n_damaged} damaged cards: {int(counts.damaged['misnamed'].sum())} "
                   "misnamed", fontsize=10)
     ax1.legend(loc="upper center", fontsize=8, ncol=3)
     return ax0, ax1
@@ -358,71 +364,78 @@ def fig_paper_confusion():
     return confusion_figure(res)
 
 
-def _sweep_size(quick: bool) -> dict:
-    """Keywords of the registered sweeps: full size, or the registry's reduced size."""
-    if quick:
-        return {"n_orientations": 1, "symbols": QUICK_SYMBOLS}
-    return {"n_orientations": SWEEP_ORIENTATIONS}
+def sweep_results(kind: str, data_dir=None) -> dict:
+    """The committed sweep of ``kind`` by method: ``{"ceilnav": SweepCounts, "aruco": ...}``
+    (and for ``"scale"`` the scale-invariant templates, key
+    :data:`ceilnav.experiments.sweeps.SCALE_INVARIANT`).
+    """
+    from ..results import load_study
+
+    return sweeps_from_records(load_study(f"recognition_{kind}", data_dir).records)
 
 
-def _sweep_fig(kind: str, extra=None, quick: bool = False):
-    """:func:`sweep_figure` of the registered sweep of ``kind``, ceilnav beside ArUco."""
-    ours, aru = ex.sweep_pair(kind, seed=SWEEP_SEED, **_sweep_size(quick))
-    return sweep_figure(ours, aru, extra=extra)
+def rejection_results(data_dir=None) -> RejectionCounts:
+    """The committed rejection experiment's counts."""
+    from ..results import load_study
+
+    return RejectionCounts.from_record(load_study("recognition_rejection", data_dir).records)
+
+
+def _sweep_fig(kind: str, data_dir=None):
+    """:func:`sweep_figure` of the committed sweep of ``kind``, ceilnav beside ArUco."""
+    per = sweep_results(kind, data_dir)
+    extra = {SCALE_INVARIANT: per[SCALE_INVARIANT]} if SCALE_INVARIANT in per else None
+    return sweep_figure(per["ceilnav"], per["aruco"], extra=extra)
 
 
 @register("recognition_noise", caption="Accuracy against sensor noise: ceilnav cards vs ArUco.")
-def fig_noise(quick: bool = False):
+def fig_noise(data_dir=None):
     """Noise sweep."""
-    return _sweep_fig("noise", quick=quick)
+    return _sweep_fig("noise", data_dir)
 
 
 @register("recognition_blur", caption="Accuracy against defocus blur: ceilnav cards vs ArUco.")
-def fig_blur(quick: bool = False):
+def fig_blur(data_dir=None):
     """Blur sweep."""
-    return _sweep_fig("blur", quick=quick)
+    return _sweep_fig("blur", data_dir)
 
 
 @register("recognition_gain",
           caption="Accuracy against illumination gain: ceilnav cards vs ArUco.")
-def fig_gain(quick: bool = False):
+def fig_gain(data_dir=None):
     """Gain sweep."""
-    return _sweep_fig("gain", quick=quick)
+    return _sweep_fig("gain", data_dir)
 
 
 @register("recognition_scale",
           caption="Accuracy against a ceiling-height error (image scale +-10 %): the paper's "
                   "metric templates are scale-sensitive; scale-invariant templates and ArUco "
                   "are not.")
-def fig_scale(quick: bool = False):
+def fig_scale(data_dir=None):
     """Scale sweep, with the scale-invariant templates as a third curve."""
-    si = ex.scale_invariant_sweep(**_sweep_size(quick))
-    return _sweep_fig("scale", extra={"ceilnav, scale-invariant templates": si}, quick=quick)
+    return _sweep_fig("scale", data_dir)
 
 
 @register("recognition_offset",
           caption="Accuracy against the landmark's offset from the image centre.")
-def fig_offset(quick: bool = False):
+def fig_offset(data_dir=None):
     """Offset sweep."""
-    return _sweep_fig("offset", quick=quick)
+    return _sweep_fig("offset", data_dir)
 
 
 @register("recognition_partial",
           caption="Partial views (card cut by the image border): ceilnav never names them; "
                   "ArUco reads a marker until its black border is cut.")
-def fig_partial(quick: bool = False):
+def fig_partial(data_dir=None):
     """Partial-view sweep."""
-    return _sweep_fig("partial", quick=quick)
+    return _sweep_fig("partial", data_dir)
 
 
 @register("recognition_rejection",
           caption="Non-landmarks are never named; damaged cards are mostly rejected.")
-def fig_rejection(quick: bool = False):
+def fig_rejection(data_dir=None):
     """Rejection of non-landmarks and damaged cards."""
-    size = ({"n_per_kind": 2, "symbols": QUICK_SYMBOLS} if quick
-            else {"n_per_kind": REJECTION_PER_KIND})
-    res = ex.rejection_experiment(np.random.default_rng(REJECTION_SEED), **size)
-    return rejection_figure(res)
+    return rejection_figure(rejection_results(data_dir))
 
 
 @register("recognition_views",

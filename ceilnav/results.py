@@ -1,0 +1,725 @@
+"""Results files: what a long study wrote, read back by the figures and the notebooks.
+
+A Monte Carlo or otherwise long study (the two design charts, the recognition
+sweeps, the rejection experiment) runs once, by ``python -m ceilnav figures
+--recompute NAME`` or :func:`recompute`, and writes its records to one JSON file
+per study, ``figures/data/<name>.json``, committed beside the figures. The figure
+generators and the notebooks read that file; nothing re-runs a study to draw it.
+
+A file holds, besides the records, what is needed to trust and redo them: the
+study's name and size, its seed and size parameters, the wall time and worker
+count of the run, and the code version (the package version and, where the
+source is a git checkout, ``git describe``). Files are written atomically (a
+temporary file beside the target, then :func:`os.replace`), so an interrupted run
+leaves the previous file whole.
+
+:func:`load_results` trusts nothing: it refuses what is not a regular file (a
+FIFO, a device) and files over :data:`MAX_RESULTS_BYTES`, parses strict JSON and
+checks every key and type against the study's schema, so ``"trials": "many"`` or
+``"required": NaN`` is a :class:`ValueError` that names the file and the key.
+
+Studies are registered here (:func:`studies`, :func:`get_study`) with a full size
+(the committed file) and a reduced ``"ci"`` size (what a notebook re-runs under
+CI to check that its numbers agree with the file within their intervals). The
+study functions themselves live with their models; this module only wraps them.
+
+Examples
+--------
+>>> from ceilnav import results
+>>> "physics_spacing_chart" in results.study_names()
+True
+>>> results.results_path("physics_spacing_chart").name
+'physics_spacing_chart.json'
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import math
+import os
+import stat
+import subprocess
+import tempfile
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+__all__ = [
+    "FORMAT",
+    "FORMAT_VERSION",
+    "MAX_RESULTS_BYTES",
+    "DATA_DIR",
+    "ResultsFile",
+    "Study",
+    "studies",
+    "study_names",
+    "get_study",
+    "results_path",
+    "code_version",
+    "save_results",
+    "load_results",
+    "load_study",
+    "run_study",
+    "recompute",
+    "Int",
+    "Num",
+    "Str",
+    "Bool",
+    "ListOf",
+    "MapOf",
+    "Record",
+]
+
+#: The ``"format"`` key of every results file.
+FORMAT = "ceilnav-results"
+#: The ``"format_version"`` this module writes and reads.
+FORMAT_VERSION = 1
+#: Largest results file :func:`load_results` reads (bytes); the largest committed one is
+#: about 60 kB.
+MAX_RESULTS_BYTES = 16 * 1024 * 1024
+#: The committed results, ``figures/data/`` of the source checkout.
+DATA_DIR = Path(__file__).resolve().parents[1] / "figures" / "data"
+
+
+# -- the schema of a file's values ------------------------------------------------------------
+class _Spec:
+    """A check of one JSON value: ``check(value, where)`` returns it or raises ValueError."""
+
+    def check(self, value, where: str):  # pragma: no cover - interface
+        raise NotImplementedError
+
+    @staticmethod
+    def _fail(where: str, expected: str, value) -> None:
+        shown = repr(value)
+        if len(shown) > 60:
+            shown = shown[:57] + "..."
+        raise ValueError(f"{where}: expected {expected}, got {shown}")
+
+
+@dataclass(frozen=True)
+class Int(_Spec):
+    """A JSON integer (not a bool, not a float) in ``[low, high]``."""
+
+    low: int | None = None
+    high: int | None = None
+    nullable: bool = False
+
+    def check(self, value, where: str):
+        """Return ``value`` or raise ValueError naming ``where``."""
+        if value is None and self.nullable:
+            return None
+        expect = "a whole number" + (f" >= {self.low}" if self.low is not None else "") + (
+            f" <= {self.high}" if self.high is not None else "")
+        if (isinstance(value, bool) or not isinstance(value, int)
+                or (self.low is not None and value < self.low)
+                or (self.high is not None and value > self.high)):
+            self._fail(where, expect + (" or null" if self.nullable else ""), value)
+        return value
+
+
+@dataclass(frozen=True)
+class Num(_Spec):
+    """A finite JSON number in ``[low, high]`` (integers count; NaN and infinities do not)."""
+
+    low: float | None = None
+    high: float | None = None
+    nullable: bool = False
+
+    def check(self, value, where: str):
+        """Return ``value`` as a float or raise ValueError naming ``where``."""
+        if value is None and self.nullable:
+            return None
+        rng = ""
+        if self.low is not None and self.high is not None:
+            rng = f" in [{self.low:g}, {self.high:g}]"
+        elif self.low is not None:
+            rng = f" >= {self.low:g}"
+        elif self.high is not None:
+            rng = f" <= {self.high:g}"
+        ok = (not isinstance(value, bool) and isinstance(value, (int, float))
+              and math.isfinite(value)
+              and (self.low is None or value >= self.low)
+              and (self.high is None or value <= self.high))
+        if not ok:
+            self._fail(where, f"a finite number{rng}" + (" or null" if self.nullable else ""),
+                       value)
+        return float(value)
+
+
+@dataclass(frozen=True)
+class Str(_Spec):
+    """A JSON string (one of ``choices`` if given)."""
+
+    choices: tuple[str, ...] | None = None
+    nullable: bool = False
+
+    def check(self, value, where: str):
+        """Return ``value`` or raise ValueError naming ``where``."""
+        if value is None and self.nullable:
+            return None
+        if not isinstance(value, str) or (self.choices is not None and value not in self.choices):
+            expect = "a string" if self.choices is None else f"one of {list(self.choices)}"
+            self._fail(where, expect, value)
+        return value
+
+
+@dataclass(frozen=True)
+class Bool(_Spec):
+    """A JSON ``true`` or ``false``."""
+
+    def check(self, value, where: str):
+        """Return ``value`` or raise ValueError naming ``where``."""
+        if not isinstance(value, bool):
+            self._fail(where, "true or false", value)
+        return value
+
+
+@dataclass(frozen=True)
+class ListOf(_Spec):
+    """A JSON list of at least ``min_len`` items, each checked by ``item``."""
+
+    item: _Spec
+    min_len: int = 0
+
+    def check(self, value, where: str):
+        """Return the checked list or raise ValueError naming ``where``."""
+        if not isinstance(value, list) or len(value) < self.min_len:
+            self._fail(where, f"a list of at least {self.min_len} items", value)
+        return [self.item.check(v, f"{where}[{k}]") for k, v in enumerate(value)]
+
+
+@dataclass(frozen=True)
+class MapOf(_Spec):
+    """A JSON object with any (at least ``min_len``) string keys, each value checked by
+    ``value``.
+    """
+
+    value: _Spec
+    min_len: int = 1
+
+    def check(self, value, where: str):
+        """Return the checked dict or raise ValueError naming ``where``."""
+        if not isinstance(value, dict) or len(value) < self.min_len:
+            self._fail(where, f"an object of at least {self.min_len} entries", value)
+        return {k: self.value.check(v, f"{where}.{k}") for k, v in value.items()}
+
+
+@dataclass(frozen=True)
+class Record(_Spec):
+    """A JSON object with exactly the keys of ``fields`` (each checked by its spec)."""
+
+    fields: Mapping[str, _Spec]
+
+    def check(self, value, where: str):
+        """Return the checked dict or raise ValueError naming ``where`` and the key."""
+        if not isinstance(value, dict):
+            self._fail(where, f"an object with the keys {sorted(self.fields)}", value)
+        missing = [k for k in self.fields if k not in value]
+        extra = [k for k in value if k not in self.fields]
+        if missing:
+            raise ValueError(f"{where}: missing key {missing[0]!r} (expected the keys "
+                             f"{sorted(self.fields)})")
+        if extra:
+            raise ValueError(f"{where}: unexpected key {extra[0]!r} (expected the keys "
+                             f"{sorted(self.fields)})")
+        return {k: spec.check(value[k], f"{where}.{k}") for k, spec in self.fields.items()}
+
+
+#: A probability (a rate or an interval bound).
+_SHARE = Num(0.0, 1.0)
+#: The keys of a file besides ``"sizes"`` (any object) and ``"records"`` (the study's schema).
+_HEADER = Record({
+    "format": Str((FORMAT,)),
+    "format_version": Int(FORMAT_VERSION, FORMAT_VERSION),
+    "study": Str(),
+    "size": Str(),
+    "seed": Int(0, 2**63 - 1, nullable=True),
+    "wall_time_s": Num(0.0, nullable=True),
+    "workers": Int(1, nullable=True),
+    "code_version": Record({"package": Str(), "git": Str(nullable=True)}),
+    "note": Str(),
+})
+
+
+# -- the file -----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ResultsFile:
+    """The records of one study run, with what is needed to trust and redo them.
+
+    Attributes
+    ----------
+    study : str
+        The registered study's name (:func:`studies`), also the file's stem.
+    size : str
+        Which of the study's sizes ran (``"full"`` for committed files).
+    seed : int or None
+        The study's root seed.
+    sizes : dict
+        The size's parameters (legs per cell, leg lengths, ...), as the study defines them.
+    wall_time_s : float or None
+        Wall time of the run (None for a file converted from an older format).
+    workers : int or None
+        Worker processes of the run (None: serial, or unknown).
+    code_version : dict
+        ``{"package": ceilnav.__version__, "git": "git describe" output or None}``.
+    note : str
+        Free text: how the file came about when that is not a plain run.
+    records : Any
+        The study's records (JSON values, checked against the study's schema).
+    """
+
+    study: str
+    size: str
+    seed: int | None
+    sizes: dict
+    wall_time_s: float | None
+    workers: int | None
+    code_version: dict
+    records: Any
+    note: str = ""
+
+    def to_json(self) -> dict:
+        """The file's JSON object (keys in a fixed order)."""
+        return {"format": FORMAT, "format_version": FORMAT_VERSION, "study": self.study,
+                "size": self.size, "seed": self.seed, "sizes": self.sizes,
+                "wall_time_s": self.wall_time_s, "workers": self.workers,
+                "code_version": self.code_version, "note": self.note,
+                "records": self.records}
+
+
+# -- the registry of studies -----------------------------------------------------------------
+@dataclass(frozen=True)
+class Study:
+    """A registered long study.
+
+    Attributes
+    ----------
+    name : str
+        The results file's stem and the ``--recompute`` name.
+    run : callable
+        ``run(size, *, workers, executor, progress) -> records`` (JSON values; NaN
+        floats are written as null).
+    sizes : Mapping
+        The study's sizes by name, at least ``"full"`` and ``"ci"``; each a mapping of
+        its parameters (what goes into the file's ``"sizes"``).
+    seed : int or None
+        The study's root seed.
+    records : _Spec
+        The schema of its records.
+    figures : tuple of str
+        The figures drawn from its file.
+    summary : str
+        One line for ``figures --list``.
+    """
+
+    name: str
+    run: Callable[..., Any]
+    sizes: Mapping[str, Mapping]
+    seed: int | None
+    records: _Spec
+    figures: tuple[str, ...]
+    summary: str
+    takes_executor: bool = field(default=True)
+
+
+_STUDIES: dict[str, Study] = {}
+
+
+def studies() -> Mapping[str, Study]:
+    """Every registered study by name (read-only); registered on first use, so that
+    importing this module imports no study.
+    """
+    if not _STUDIES:
+        _register_all()
+    return MappingProxyType(_STUDIES)
+
+
+def _register(study: Study) -> Study:
+    if not {"full", "ci"} <= set(study.sizes):
+        raise ValueError(f"study {study.name!r} needs a 'full' and a 'ci' size")
+    _STUDIES[study.name] = study
+    return study
+
+
+def study_names() -> list[str]:
+    """Names of the registered studies."""
+    return list(studies())
+
+
+def get_study(name: str) -> Study:
+    """The registered :class:`Study` called ``name``.
+
+    Raises
+    ------
+    KeyError
+        Naming the registered studies.
+    """
+    try:
+        return studies()[name]
+    except (KeyError, TypeError):
+        raise KeyError(f"no study named {name!r}; registered: {', '.join(_STUDIES)}") from None
+
+
+def results_path(name: str, data_dir: str | Path | None = None) -> Path:
+    """The results file of study ``name`` in ``data_dir`` (default :data:`DATA_DIR`)."""
+    return Path(DATA_DIR if data_dir is None else data_dir) / f"{get_study(name).name}.json"
+
+
+# -- writing -------------------------------------------------------------------------------------
+def code_version() -> dict:
+    """``{"package": ceilnav.__version__, "git": git describe of the source, or None}``.
+
+    ``git describe --always --dirty`` is tried in the package's checkout only; no git,
+    no checkout or any failure gives None (it is never required).
+    """
+    from . import __version__
+
+    root = Path(__file__).resolve().parents[1]
+    git = None
+    if (root / ".git").exists():
+        try:
+            out = subprocess.run(["git", "-C", str(root), "describe", "--always", "--dirty"],
+                                 capture_output=True, text=True, timeout=10, check=False)
+            git = out.stdout.strip() or None if out.returncode == 0 else None
+        except (OSError, subprocess.SubprocessError):
+            git = None
+    return {"package": __version__, "git": git}
+
+
+def _json_values(obj):
+    """``obj`` as plain JSON values: tuples as lists, numpy scalars as numbers, NaN as None."""
+    if isinstance(obj, Mapping):
+        return {str(k): _json_values(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_values(v) for v in obj]
+    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):  # numpy scalars
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def _check(data, path, study: str | None) -> ResultsFile:
+    """Validate a parsed file against the header and its study's schema."""
+    where = str(path)
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: expected a JSON object (a ceilnav results file), got "
+                         f"{type(data).__name__}")
+    head = dict(data)
+    for key in ("sizes", "records"):
+        if key not in head:
+            raise ValueError(f"{where}: missing key {key!r}")
+    sizes, records = head.pop("sizes"), head.pop("records")
+    checked = _HEADER.check(head, where)
+    name = checked["study"]
+    if study is not None and name != study:
+        raise ValueError(f"{where}.study: expected {study!r}, got {name!r}")
+    if name not in study_names():
+        raise ValueError(f"{where}.study: expected one of {study_names()}, got {name!r}")
+    spec = get_study(name)
+    Str(tuple(spec.sizes)).check(checked["size"], f"{where}.size")
+    if not isinstance(sizes, dict):
+        raise ValueError(f"{where}.sizes: expected an object, got {sizes!r}")
+    recs = spec.records.check(records, f"{where}.records")
+    return ResultsFile(study=name, size=checked["size"], seed=checked["seed"], sizes=sizes,
+                       wall_time_s=checked["wall_time_s"], workers=checked["workers"],
+                       code_version=checked["code_version"], records=recs,
+                       note=checked["note"])
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in its folder and os.replace."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def _check_writable(path: Path) -> None:
+    """Refuse an output ``path`` that is a folder or whose folder is missing or read-only."""
+    if path.is_dir():
+        raise ValueError(f"{path} is a folder; expected a results file name")
+    if not path.parent.is_dir():
+        raise ValueError(f"{path}: folder {path.parent} does not exist")
+    if not os.access(path.parent, os.W_OK):
+        raise ValueError(f"{path}: folder {path.parent} is not writable")
+
+
+def save_results(results: ResultsFile, path: str | Path) -> Path:
+    """Validate ``results`` against its study's schema and write it to ``path`` atomically.
+
+    Raises
+    ------
+    ValueError
+        If the records do not match the schema (nothing is written) or ``path``
+        cannot be written (a folder, a missing or read-only folder).
+    """
+    path = Path(path)
+    _check_writable(path)
+    data = _json_values(results.to_json())
+    _check(data, path, results.study)  # never write a file load_results would refuse
+    text = json.dumps(data, indent=1, allow_nan=False) + "\n"
+    _atomic_write_text(path, text)
+    return path
+
+
+# -- reading -------------------------------------------------------------------------------------
+def _read_capped(path: Path, cap: int) -> bytes:
+    """The bytes of a regular file of at most ``cap`` bytes (a FIFO never blocks the read)."""
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise ValueError(f"{path}: not a regular file (a folder, FIFO or device); expected a "
+                         "results file")
+    if st.st_size > cap:
+        raise ValueError(f"{path}: {st.st_size} bytes, larger than the {cap}-byte cap of a "
+                         "results file")
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    with os.fdopen(fd, "rb") as f:
+        if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):  # swapped since the stat
+            raise ValueError(f"{path}: not a regular file; expected a results file")
+        data = f.read(cap + 1)
+    if len(data) > cap:
+        raise ValueError(f"{path}: larger than the {cap}-byte cap of a results file")
+    return data
+
+
+def _refuse_constant(token: str):
+    raise ValueError(f"{token} is not a JSON number")
+
+
+def load_results(path: str | Path, study: str | None = None, *,
+                 max_bytes: int = MAX_RESULTS_BYTES) -> ResultsFile:
+    """Read and validate a results file.
+
+    Parameters
+    ----------
+    path : str or Path
+    study : str, optional
+        The study the file must hold (default: whichever registered study it names).
+    max_bytes : int
+        Size cap (:data:`MAX_RESULTS_BYTES`).
+
+    Raises
+    ------
+    ValueError
+        Naming the file and what was wrong: not a regular file, over the cap, not
+        UTF-8 JSON (``NaN`` and ``Infinity`` are not JSON), or a key missing, extra
+        or of the wrong type or range (named by its path, ``records.trials``).
+    """
+    path = Path(path)
+    raw = _read_capped(path, max_bytes)
+    try:
+        data = json.loads(raw.decode("utf-8"), parse_constant=_refuse_constant)
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not UTF-8 text; expected a JSON results file") from None
+    except ValueError as exc:
+        raise ValueError(f"{path}: not valid JSON ({exc}); expected a results file") from None
+    return _check(data, path, study)
+
+
+def load_study(name: str, data_dir: str | Path | None = None) -> ResultsFile:
+    """The committed results of study ``name`` (:func:`results_path`, :func:`load_results`)."""
+    return load_results(results_path(name, data_dir), study=name)
+
+
+# -- running -------------------------------------------------------------------------------------
+def run_study(name: str, size: str = "full", *, workers: int | None = None, executor=None,
+              progress: bool = False) -> ResultsFile:
+    """Run study ``name`` at ``size`` and return its :class:`ResultsFile` (nothing written).
+
+    Parameters
+    ----------
+    name : str
+        A registered study (:func:`study_names`).
+    size : str
+        One of the study's sizes (``"full"``, ``"ci"``, ...).
+    workers : int, optional
+        Worker processes (serial by default).
+    executor : concurrent.futures.Executor, optional
+        Run the trials on this executor instead (any ``concurrent.futures`` executor).
+    progress : bool
+        A progress bar on stderr.
+
+    Raises
+    ------
+    ValueError
+        For an unknown size, a bad worker count, or an executor given to a study whose
+        library call does not take one.
+    """
+    st = get_study(name)
+    if size not in st.sizes:
+        raise ValueError(f"size must be one of {sorted(st.sizes)}, got {size!r}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or not 1 <= workers <= 256):
+        raise ValueError(f"workers must be a whole number in [1, 256], got {workers!r}")
+    if executor is not None and not st.takes_executor:
+        raise ValueError(f"study {name!r} runs on worker processes only (its library call "
+                         "takes no executor); pass workers=N")
+    t0 = time.perf_counter()
+    records = st.run(size, workers=workers, executor=executor, progress=progress)
+    wall = time.perf_counter() - t0
+    n_workers = getattr(executor, "_max_workers", None) if executor is not None else workers
+    return ResultsFile(study=name, size=size, seed=st.seed, sizes=_json_values(st.sizes[size]),
+                       wall_time_s=round(wall, 2), workers=n_workers, code_version=code_version(),
+                       records=_json_values(records))
+
+
+def recompute(name: str, size: str = "full", *, workers: int | None = None, executor=None,
+              progress: bool = False, data_dir: str | Path | None = None) -> Path:
+    """Re-run study ``name`` and rewrite its results file; returns the file's path.
+
+    The output is checked before the run (a missing or read-only folder is refused
+    first, not after minutes of work) and written atomically after it. See
+    :func:`run_study` for the arguments; ``data_dir`` defaults to :data:`DATA_DIR`.
+    """
+    path = results_path(name, data_dir)
+    _check_writable(path)
+    res = run_study(name, size, workers=workers, executor=executor, progress=progress)
+    return save_results(res, path)
+
+
+# -- the studies -----------------------------------------------------------------------------
+def _accepts(func, name: str) -> bool:
+    return name in inspect.signature(func).parameters
+
+
+# the per-method design chart (ceilnav.experiments.ekf_chart)
+def _method_chart(size, *, workers, executor, progress):
+    from .experiments.ekf_chart import method_results
+
+    kw = {"executor": executor} if executor is not None else {}
+    return method_results(size, workers=workers, progress=progress, **kw)
+
+
+_CELL = Record({"leg_m": Num(0.0), "n": Int(1), "acquired": Int(0), "low": _SHARE,
+                "high": _SHARE})
+_SWEEP_ROW = Record({"n": Int(1), "acquired": Int(0), "low": _SHARE, "high": _SHARE,
+                     "cross_track_rms_m": Num(0.0), "time_s": Num(0.0, nullable=True),
+                     "wheel_travel_m": Num(0.0, nullable=True)})
+_METHOD_RECORDS = Record({
+    "size": Str(), "trials": Int(1), "sweep_trials": Int(1), "sweep_leg_m": Num(0.0),
+    "required": _SHARE,
+    "chart": MapOf(MapOf(Record({"cells": ListOf(_CELL, 1), "max_spacing_m": Num(0.0)}))),
+    "sweeps": MapOf(MapOf(MapOf(_SWEEP_ROW))),
+})
+
+
+# the landmark-spacing design chart (ceilnav.experiments.physics)
+def _spacing_chart(size, *, workers, executor, progress):
+    import dataclasses
+
+    from .experiments.physics import SPACING_STUDY, spacing_series
+    from .spacing import acquisition_table, spacing_configs, spacing_study
+
+    sz = SPACING_STUDY["sizes"][size]
+    legs = []
+    for floor, kind, level, profile in spacing_series(size):
+        legs += spacing_configs(sz["legs_m"], floors=(floor,), imperfections=((kind, level),),
+                                trials=sz["trials"], profile=profile)
+    records = spacing_study(legs, seed=SPACING_STUDY["seed"], executor=executor,
+                            workers=workers, progress=progress)
+    return {"required": sz["required"],
+            "cells": [dataclasses.asdict(c) for c in acquisition_table(records)]}
+
+
+_SPACING_RECORDS = Record({"required": _SHARE, "cells": ListOf(Record({
+    "floor": Str(), "imperfection": Str(), "level": Num(), "profile": Str(), "leg_m": Num(0.0),
+    "n": Int(1), "acquired": Int(0), "low": _SHARE, "high": _SHARE}), 1)})
+
+
+# the recognition sweeps and the rejection experiment (ceilnav.experiments)
+def _sweep_study(kind: str):
+    def run(size, *, workers, executor, progress):
+        from .experiments.sweeps import sweep_counts
+
+        return sweep_counts(kind, **_recognition_size(size), executor=executor, workers=workers,
+                            progress=progress)
+
+    return run
+
+
+def _recognition_size(size: str) -> dict:
+    from .experiments.settings import RECOGNITION_SIZES
+
+    return dict(RECOGNITION_SIZES[size])
+
+
+_COUNTS = Record({"n": ListOf(Int(0), 1), "correct": ListOf(Int(0), 1),
+                  "rejected": ListOf(Int(0), 1), "misnamed": ListOf(Int(0), 1)})
+_SWEEP_RECORDS = Record({"kind": Str(), "levels": ListOf(Num(), 1), "methods": MapOf(_COUNTS)})
+
+
+def _rejection(size, *, workers, executor, progress):
+    from .experiments.rejection import rejection_counts
+    from .experiments.settings import REJECTION_SIZES
+
+    return rejection_counts(**REJECTION_SIZES[size], executor=executor, workers=workers,
+                            progress=progress)
+
+
+_REJECTION_RECORDS = Record({
+    "non_landmarks": MapOf(Record({"n": Int(1), "detected": Int(0), "rejected": Int(0),
+                                   "misnamed": Int(0)})),
+    "damage_levels": ListOf(Num(0.0), 1),
+    "damaged": Record({"n": ListOf(Int(0), 1), "correct": ListOf(Int(0), 1),
+                       "rejected": ListOf(Int(0), 1), "misnamed": ListOf(Int(0), 1),
+                       "ink_fraction": ListOf(Num(0.0, 1.0), 1)}),
+})
+
+
+def _register_all() -> None:
+    from .experiments.ekf_chart import METHOD_STUDY
+    from .experiments.physics import SPACING_STUDY
+    from .experiments.settings import (
+        RECOGNITION_SIZES,
+        REJECTION_SEED,
+        REJECTION_SIZES,
+        SWEEP_SEED,
+    )
+
+    _register(Study(
+        "estimation_method_chart", _method_chart, METHOD_STUDY["sizes"], METHOD_STUDY["seed"],
+        _METHOD_RECORDS, ("estimation_method_chart",),
+        "legs of the paper's and the EKF-aided guidance methods (batched physics; ~18 min full)",
+        takes_executor=_accepts(_method_chart_target(), "executor")))
+    _register(Study(
+        "physics_spacing_chart", _spacing_chart, SPACING_STUDY["sizes"], SPACING_STUDY["seed"],
+        _SPACING_RECORDS, ("physics_spacing_chart",),
+        "open-loop legs per floor, imperfection and start profile (batched physics; ~15 min "
+        "full)"))
+    for kind in ("noise", "blur", "gain", "scale", "offset", "partial"):
+        _register(Study(
+            f"recognition_{kind}", _sweep_study(kind), RECOGNITION_SIZES, SWEEP_SEED,
+            _SWEEP_RECORDS, (f"recognition_{kind}",),
+            f"the {kind} sweep: cards and ArUco markers read under one degradation"))
+    _register(Study(
+        "recognition_rejection", _rejection, REJECTION_SIZES, REJECTION_SEED,
+        _REJECTION_RECORDS, ("recognition_rejection",),
+        "non-landmarks and damaged cards shown to the vision"))
+
+
+def _method_chart_target():
+    from .experiments.ekf_chart import method_results
+
+    return method_results
+
