@@ -37,211 +37,139 @@ from __future__ import annotations
 import inspect
 import json
 import math
-import os
-import stat
 import subprocess
-import tempfile
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-__all__ = [
-    "FORMAT",
-    "FORMAT_VERSION",
-    "MAX_RESULTS_BYTES",
-    "DATA_DIR",
-    "ResultsFile",
-    "Study",
-    "studies",
-    "study_names",
-    "get_study",
-    "results_path",
-    "code_version",
-    "save_results",
-    "load_results",
-    "load_study",
-    "run_study",
-    "recompute",
-    "Int",
-    "Num",
-    "Str",
-    "Bool",
-    "ListOf",
-    "MapOf",
-    "Record",
-]
+from .fileio import atomic_write, check_writable, read_json
+
+__all__ = ["FORMAT", "FORMAT_VERSION", "MAX_RESULTS_BYTES", "DATA_DIR", "ResultsFile", "Study",
+           "studies", "study_names", "get_study", "results_path", "code_version", "save_results",
+           "load_results", "load_study", "run_study", "recompute", "Spec", "num", "whole", "text",
+           "list_of", "map_of", "record"]
 
 #: The ``"format"`` key of every results file.
 FORMAT = "ceilnav-results"
 #: The ``"format_version"`` this module writes and reads.
 FORMAT_VERSION = 1
 #: Largest results file :func:`load_results` reads (bytes); the largest committed one is
-#: about 60 kB.
+#: about 25 kB.
 MAX_RESULTS_BYTES = 16 * 1024 * 1024
 #: The committed results, ``figures/data/`` of the source checkout.
 DATA_DIR = Path(__file__).resolve().parents[1] / "figures" / "data"
+#: What a results file is, in messages.
+_WHAT = "a ceilnav results file (JSON)"
 
 
 # -- the schema of a file's values ------------------------------------------------------------
-class _Spec:
-    """A check of one JSON value: ``check(value, where)`` returns it or raises ValueError."""
-
-    def check(self, value, where: str):  # pragma: no cover - interface
-        raise NotImplementedError
-
-    @staticmethod
-    def _fail(where: str, expected: str, value) -> None:
-        shown = repr(value)
-        if len(shown) > 60:
-            shown = shown[:57] + "..."
-        raise ValueError(f"{where}: expected {expected}, got {shown}")
+#: A check of one JSON value: ``check(value, where)`` returns it or raises a ValueError
+#: that names ``where`` (the file and the key path, ``"x.json: records.trials"``).
+Spec = Callable[[Any, str], Any]
 
 
-@dataclass(frozen=True)
-class Int(_Spec):
-    """A JSON integer (not a bool, not a float) in ``[low, high]``."""
-
-    low: int | None = None
-    high: int | None = None
-    nullable: bool = False
-
-    def check(self, value, where: str):
-        """Return ``value`` or raise ValueError naming ``where``."""
-        if value is None and self.nullable:
-            return None
-        expect = "a whole number" + (f" >= {self.low}" if self.low is not None else "") + (
-            f" <= {self.high}" if self.high is not None else "")
-        if (isinstance(value, bool) or not isinstance(value, int)
-                or (self.low is not None and value < self.low)
-                or (self.high is not None and value > self.high)):
-            self._fail(where, expect + (" or null" if self.nullable else ""), value)
-        return value
+def _fail(where: str, expected: str, value) -> None:
+    shown = repr(value)
+    shown = shown if len(shown) <= 60 else shown[:57] + "..."
+    raise ValueError(f"{where}: expected {expected}, got {shown}")
 
 
-@dataclass(frozen=True)
-class Num(_Spec):
-    """A finite JSON number in ``[low, high]`` (integers count; NaN and infinities do not)."""
-
-    low: float | None = None
-    high: float | None = None
-    nullable: bool = False
-
-    def check(self, value, where: str):
-        """Return ``value`` as a float or raise ValueError naming ``where``."""
-        if value is None and self.nullable:
-            return None
-        rng = ""
-        if self.low is not None and self.high is not None:
-            rng = f" in [{self.low:g}, {self.high:g}]"
-        elif self.low is not None:
-            rng = f" >= {self.low:g}"
-        elif self.high is not None:
-            rng = f" <= {self.high:g}"
-        ok = (not isinstance(value, bool) and isinstance(value, (int, float))
-              and math.isfinite(value)
-              and (self.low is None or value >= self.low)
-              and (self.high is None or value <= self.high))
-        if not ok:
-            self._fail(where, f"a finite number{rng}" + (" or null" if self.nullable else ""),
-                       value)
-        return float(value)
-
-
-@dataclass(frozen=True)
-class Str(_Spec):
-    """A JSON string (one of ``choices`` if given)."""
-
-    choices: tuple[str, ...] | None = None
-    nullable: bool = False
-
-    def check(self, value, where: str):
-        """Return ``value`` or raise ValueError naming ``where``."""
-        if value is None and self.nullable:
-            return None
-        if not isinstance(value, str) or (self.choices is not None and value not in self.choices):
-            expect = "a string" if self.choices is None else f"one of {list(self.choices)}"
-            self._fail(where, expect, value)
-        return value
-
-
-@dataclass(frozen=True)
-class Bool(_Spec):
-    """A JSON ``true`` or ``false``."""
-
-    def check(self, value, where: str):
-        """Return ``value`` or raise ValueError naming ``where``."""
-        if not isinstance(value, bool):
-            self._fail(where, "true or false", value)
-        return value
-
-
-@dataclass(frozen=True)
-class ListOf(_Spec):
-    """A JSON list of at least ``min_len`` items, each checked by ``item``."""
-
-    item: _Spec
-    min_len: int = 0
-
-    def check(self, value, where: str):
-        """Return the checked list or raise ValueError naming ``where``."""
-        if not isinstance(value, list) or len(value) < self.min_len:
-            self._fail(where, f"a list of at least {self.min_len} items", value)
-        return [self.item.check(v, f"{where}[{k}]") for k, v in enumerate(value)]
-
-
-@dataclass(frozen=True)
-class MapOf(_Spec):
-    """A JSON object with any (at least ``min_len``) string keys, each value checked by
-    ``value``.
+def num(low: float | None = None, high: float | None = None, *, integer: bool = False,
+        nullable: bool = False) -> Spec:
+    """A finite JSON number in ``[low, high]`` (a JSON integer with ``integer``); bools,
+    strings, NaN and infinities are refused, and null unless ``nullable``.
     """
+    what = "a whole number" if integer else "a finite number"
+    if low is not None or high is not None:
+        what += (f" in [{low:g}, {high:g}]" if low is not None and high is not None
+                 else f" >= {low:g}" if low is not None else f" <= {high:g}")
+    what += " or null" if nullable else ""
 
-    value: _Spec
-    min_len: int = 1
+    def check(value, where: str):
+        if value is None and nullable:
+            return None
+        if (isinstance(value, bool) or not isinstance(value, int if integer else (int, float))
+                or not math.isfinite(value) or (low is not None and value < low)
+                or (high is not None and value > high)):
+            _fail(where, what, value)
+        return value
 
-    def check(self, value, where: str):
-        """Return the checked dict or raise ValueError naming ``where``."""
-        if not isinstance(value, dict) or len(value) < self.min_len:
-            self._fail(where, f"an object of at least {self.min_len} entries", value)
-        return {k: self.value.check(v, f"{where}.{k}") for k, v in value.items()}
+    return check
 
 
-@dataclass(frozen=True)
-class Record(_Spec):
-    """A JSON object with exactly the keys of ``fields`` (each checked by its spec)."""
+def whole(low: int | None = None, high: int | None = None, *, nullable: bool = False) -> Spec:
+    """A JSON integer in ``[low, high]`` (:func:`num` with ``integer=True``)."""
+    return num(low, high, integer=True, nullable=nullable)
 
-    fields: Mapping[str, _Spec]
 
-    def check(self, value, where: str):
-        """Return the checked dict or raise ValueError naming ``where`` and the key."""
+def text(choices: tuple[str, ...] | None = None, *, nullable: bool = False) -> Spec:
+    """A JSON string (one of ``choices`` if given; null only if ``nullable``)."""
+    what = "a string" if choices is None else f"one of {list(choices)}"
+
+    def check(value, where: str):
+        if value is None and nullable:
+            return None
+        if not isinstance(value, str) or (choices is not None and value not in choices):
+            _fail(where, what, value)
+        return value
+
+    return check
+
+
+def list_of(item: Spec, min_len: int = 0) -> Spec:
+    """A JSON list of at least ``min_len`` values, each checked by ``item``."""
+    def check(value, where: str):
+        if not isinstance(value, list) or len(value) < min_len:
+            _fail(where, f"a list of at least {min_len} values", value)
+        return [item(v, f"{where}[{k}]") for k, v in enumerate(value)]
+
+    return check
+
+
+def map_of(value_spec: Spec, min_len: int = 1) -> Spec:
+    """A JSON object of at least ``min_len`` entries with any keys, each value checked."""
+    def check(value, where: str):
+        if not isinstance(value, dict) or len(value) < min_len:
+            _fail(where, f"an object of at least {min_len} entries", value)
+        return {k: value_spec(v, f"{where}.{k}") for k, v in value.items()}
+
+    return check
+
+
+def record(fields: Mapping[str, Spec]) -> Spec:
+    """A JSON object with exactly the keys of ``fields``, each value checked by its spec."""
+    keys = sorted(fields)
+
+    def check(value, where: str):
         if not isinstance(value, dict):
-            self._fail(where, f"an object with the keys {sorted(self.fields)}", value)
-        missing = [k for k in self.fields if k not in value]
-        extra = [k for k in value if k not in self.fields]
-        if missing:
-            raise ValueError(f"{where}: missing key {missing[0]!r} (expected the keys "
-                             f"{sorted(self.fields)})")
-        if extra:
-            raise ValueError(f"{where}: unexpected key {extra[0]!r} (expected the keys "
-                             f"{sorted(self.fields)})")
-        return {k: spec.check(value[k], f"{where}.{k}") for k, spec in self.fields.items()}
+            _fail(where, f"an object with the keys {keys}", value)
+        for k in fields:
+            if k not in value:
+                raise ValueError(f"{where}: missing key {k!r} (expected the keys {keys})")
+        for k in value:
+            if k not in fields:
+                raise ValueError(f"{where}: unexpected key {k!r} (expected the keys {keys})")
+        return {k: spec(value[k], f"{where}.{k}") for k, spec in fields.items()}
+
+    return check
 
 
 #: A probability (a rate or an interval bound).
-_SHARE = Num(0.0, 1.0)
+_SHARE = num(0.0, 1.0)
 #: The keys of a file besides ``"sizes"`` (any object) and ``"records"`` (the study's schema).
-_HEADER = Record({
-    "format": Str((FORMAT,)),
-    "format_version": Int(FORMAT_VERSION, FORMAT_VERSION),
-    "study": Str(),
-    "size": Str(),
-    "seed": Int(0, 2**63 - 1, nullable=True),
-    "wall_time_s": Num(0.0, nullable=True),
-    "workers": Int(1, nullable=True),
-    "code_version": Record({"package": Str(), "git": Str(nullable=True)}),
-    "note": Str(),
+_HEADER = record({
+    "format": text((FORMAT,)),
+    "format_version": whole(FORMAT_VERSION, FORMAT_VERSION),
+    "study": text(),
+    "size": text(),
+    "seed": whole(0, 2**63 - 1, nullable=True),
+    "wall_time_s": num(0.0, nullable=True),
+    "workers": whole(1, nullable=True),
+    "code_version": record({"package": text(), "git": text(nullable=True)}),
+    "note": text(),
 })
 
 
@@ -308,8 +236,8 @@ class Study:
         its parameters (what goes into the file's ``"sizes"``).
     seed : int or None
         The study's root seed.
-    records : _Spec
-        The schema of its records.
+    records : Spec
+        The schema of its records (:func:`record`, :func:`num`, ...).
     figures : tuple of str
         The figures drawn from its file.
     summary : str
@@ -320,10 +248,10 @@ class Study:
     run: Callable[..., Any]
     sizes: Mapping[str, Mapping]
     seed: int | None
-    records: _Spec
+    records: Spec
     figures: tuple[str, ...]
     summary: str
-    takes_executor: bool = field(default=True)
+    takes_executor: bool = True
 
 
 _STUDIES: dict[str, Study] = {}
@@ -414,49 +342,21 @@ def _check(data, path, study: str | None) -> ResultsFile:
         if key not in head:
             raise ValueError(f"{where}: missing key {key!r}")
     sizes, records = head.pop("sizes"), head.pop("records")
-    checked = _HEADER.check(head, where)
+    checked = _HEADER(head, where)
     name = checked["study"]
     if study is not None and name != study:
         raise ValueError(f"{where}.study: expected {study!r}, got {name!r}")
     if name not in study_names():
         raise ValueError(f"{where}.study: expected one of {study_names()}, got {name!r}")
     spec = get_study(name)
-    Str(tuple(spec.sizes)).check(checked["size"], f"{where}.size")
+    text(tuple(spec.sizes))(checked["size"], f"{where}.size")
     if not isinstance(sizes, dict):
         raise ValueError(f"{where}.sizes: expected an object, got {sizes!r}")
-    recs = spec.records.check(records, f"{where}.records")
+    recs = spec.records(records, f"{where}.records")
     return ResultsFile(study=name, size=checked["size"], seed=checked["seed"], sizes=sizes,
                        wall_time_s=checked["wall_time_s"], workers=checked["workers"],
                        code_version=checked["code_version"], records=recs,
                        note=checked["note"])
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in its folder and os.replace."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-
-
-def _check_writable(path: Path) -> None:
-    """Refuse an output ``path`` that is a folder or whose folder is missing or read-only."""
-    if path.is_dir():
-        raise ValueError(f"{path} is a folder; expected a results file name")
-    if not path.parent.is_dir():
-        raise ValueError(f"{path}: folder {path.parent} does not exist")
-    if not os.access(path.parent, os.W_OK):
-        raise ValueError(f"{path}: folder {path.parent} is not writable")
 
 
 def save_results(results: ResultsFile, path: str | Path) -> Path:
@@ -468,45 +368,15 @@ def save_results(results: ResultsFile, path: str | Path) -> Path:
         If the records do not match the schema (nothing is written) or ``path``
         cannot be written (a folder, a missing or read-only folder).
     """
-    path = Path(path)
-    _check_writable(path)
+    path = check_writable(path, what=_WHAT)
     data = _json_values(results.to_json())
     _check(data, path, results.study)  # never write a file load_results would refuse
-    text = json.dumps(data, indent=1, allow_nan=False) + "\n"
-    _atomic_write_text(path, text)
+    with atomic_write(path, "w") as fh:
+        fh.write(json.dumps(data, indent=1, allow_nan=False) + "\n")
     return path
 
 
 # -- reading -------------------------------------------------------------------------------------
-def _read_capped(path: Path, cap: int) -> bytes:
-    """The bytes of a regular file of at most ``cap`` bytes (a FIFO never blocks the read)."""
-    try:
-        st = os.stat(path)
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    if not stat.S_ISREG(st.st_mode):
-        raise ValueError(f"{path}: not a regular file (a folder, FIFO or device); expected a "
-                         "results file")
-    if st.st_size > cap:
-        raise ValueError(f"{path}: {st.st_size} bytes, larger than the {cap}-byte cap of a "
-                         "results file")
-    try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    with os.fdopen(fd, "rb") as f:
-        if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):  # swapped since the stat
-            raise ValueError(f"{path}: not a regular file; expected a results file")
-        data = f.read(cap + 1)
-    if len(data) > cap:
-        raise ValueError(f"{path}: larger than the {cap}-byte cap of a results file")
-    return data
-
-
-def _refuse_constant(token: str):
-    raise ValueError(f"{token} is not a JSON number")
-
-
 def load_results(path: str | Path, study: str | None = None, *,
                  max_bytes: int = MAX_RESULTS_BYTES) -> ResultsFile:
     """Read and validate a results file.
@@ -526,14 +396,7 @@ def load_results(path: str | Path, study: str | None = None, *,
         UTF-8 JSON (``NaN`` and ``Infinity`` are not JSON), or a key missing, extra
         or of the wrong type or range (named by its path, ``records.trials``).
     """
-    path = Path(path)
-    raw = _read_capped(path, max_bytes)
-    try:
-        data = json.loads(raw.decode("utf-8"), parse_constant=_refuse_constant)
-    except UnicodeDecodeError:
-        raise ValueError(f"{path}: not UTF-8 text; expected a JSON results file") from None
-    except ValueError as exc:
-        raise ValueError(f"{path}: not valid JSON ({exc}); expected a results file") from None
+    data = read_json(path, max_bytes=max_bytes, what=_WHAT)
     return _check(data, path, study)
 
 
@@ -592,8 +455,7 @@ def recompute(name: str, size: str = "full", *, workers: int | None = None, exec
     first, not after minutes of work) and written atomically after it. See
     :func:`run_study` for the arguments; ``data_dir`` defaults to :data:`DATA_DIR`.
     """
-    path = results_path(name, data_dir)
-    _check_writable(path)
+    path = check_writable(results_path(name, data_dir), what=_WHAT)
     res = run_study(name, size, workers=workers, executor=executor, progress=progress)
     return save_results(res, path)
 
@@ -611,16 +473,16 @@ def _method_chart(size, *, workers, executor, progress):
     return method_results(size, workers=workers, progress=progress, **kw)
 
 
-_CELL = Record({"leg_m": Num(0.0), "n": Int(1), "acquired": Int(0), "low": _SHARE,
+_CELL = record({"leg_m": num(0.0), "n": whole(1), "acquired": whole(0), "low": _SHARE,
                 "high": _SHARE})
-_SWEEP_ROW = Record({"n": Int(1), "acquired": Int(0), "low": _SHARE, "high": _SHARE,
-                     "cross_track_rms_m": Num(0.0), "time_s": Num(0.0, nullable=True),
-                     "wheel_travel_m": Num(0.0, nullable=True)})
-_METHOD_RECORDS = Record({
-    "size": Str(), "trials": Int(1), "sweep_trials": Int(1), "sweep_leg_m": Num(0.0),
+_SWEEP_ROW = record({"n": whole(1), "acquired": whole(0), "low": _SHARE, "high": _SHARE,
+                     "cross_track_rms_m": num(0.0), "time_s": num(0.0, nullable=True),
+                     "wheel_travel_m": num(0.0, nullable=True)})
+_METHOD_RECORDS = record({
+    "size": text(), "trials": whole(1), "sweep_trials": whole(1), "sweep_leg_m": num(0.0),
     "required": _SHARE,
-    "chart": MapOf(MapOf(Record({"cells": ListOf(_CELL, 1), "max_spacing_m": Num(0.0)}))),
-    "sweeps": MapOf(MapOf(MapOf(_SWEEP_ROW))),
+    "chart": map_of(map_of(record({"cells": list_of(_CELL, 1), "max_spacing_m": num(0.0)}))),
+    "sweeps": map_of(map_of(map_of(_SWEEP_ROW))),
 })
 
 
@@ -642,9 +504,9 @@ def _spacing_chart(size, *, workers, executor, progress):
             "cells": [dataclasses.asdict(c) for c in acquisition_table(records)]}
 
 
-_SPACING_RECORDS = Record({"required": _SHARE, "cells": ListOf(Record({
-    "floor": Str(), "imperfection": Str(), "level": Num(), "profile": Str(), "leg_m": Num(0.0),
-    "n": Int(1), "acquired": Int(0), "low": _SHARE, "high": _SHARE}), 1)})
+_SPACING_RECORDS = record({"required": _SHARE, "cells": list_of(record({
+    "floor": text(), "imperfection": text(), "level": num(), "profile": text(), "leg_m": num(0.0),
+    "n": whole(1), "acquired": whole(0), "low": _SHARE, "high": _SHARE}), 1)})
 
 
 # the recognition sweeps and the rejection experiment (ceilnav.experiments)
@@ -664,9 +526,9 @@ def _recognition_size(size: str) -> dict:
     return dict(RECOGNITION_SIZES[size])
 
 
-_COUNTS = Record({"n": ListOf(Int(0), 1), "correct": ListOf(Int(0), 1),
-                  "rejected": ListOf(Int(0), 1), "misnamed": ListOf(Int(0), 1)})
-_SWEEP_RECORDS = Record({"kind": Str(), "levels": ListOf(Num(), 1), "methods": MapOf(_COUNTS)})
+_COUNTS = record({"n": list_of(whole(0), 1), "correct": list_of(whole(0), 1),
+                  "rejected": list_of(whole(0), 1), "misnamed": list_of(whole(0), 1)})
+_SWEEP_RECORDS = record({"kind": text(), "levels": list_of(num(), 1), "methods": map_of(_COUNTS)})
 
 
 def _rejection(size, *, workers, executor, progress):
@@ -677,18 +539,18 @@ def _rejection(size, *, workers, executor, progress):
                             progress=progress)
 
 
-_REJECTION_RECORDS = Record({
-    "non_landmarks": MapOf(Record({"n": Int(1), "detected": Int(0), "rejected": Int(0),
-                                   "misnamed": Int(0)})),
-    "damage_levels": ListOf(Num(0.0), 1),
-    "damaged": Record({"n": ListOf(Int(0), 1), "correct": ListOf(Int(0), 1),
-                       "rejected": ListOf(Int(0), 1), "misnamed": ListOf(Int(0), 1),
-                       "ink_fraction": ListOf(Num(0.0, 1.0), 1)}),
+_REJECTION_RECORDS = record({
+    "non_landmarks": map_of(record({"n": whole(1), "detected": whole(0), "rejected": whole(0),
+                                   "misnamed": whole(0)})),
+    "damage_levels": list_of(num(0.0), 1),
+    "damaged": record({"n": list_of(whole(0), 1), "correct": list_of(whole(0), 1),
+                       "rejected": list_of(whole(0), 1), "misnamed": list_of(whole(0), 1),
+                       "ink_fraction": list_of(num(0.0, 1.0), 1)}),
 })
 
 
 def _register_all() -> None:
-    from .experiments.ekf_chart import METHOD_STUDY
+    from .experiments.ekf_chart import METHOD_STUDY, method_results
     from .experiments.physics import SPACING_STUDY
     from .experiments.settings import (
         RECOGNITION_SIZES,
@@ -701,12 +563,12 @@ def _register_all() -> None:
         "estimation_method_chart", _method_chart, METHOD_STUDY["sizes"], METHOD_STUDY["seed"],
         _METHOD_RECORDS, ("estimation_method_chart",),
         "legs of the paper's and the EKF-aided guidance methods (batched physics; ~18 min full)",
-        takes_executor=_accepts(_method_chart_target(), "executor")))
+        takes_executor=_accepts(method_results, "executor")))
     _register(Study(
         "physics_spacing_chart", _spacing_chart, SPACING_STUDY["sizes"], SPACING_STUDY["seed"],
         _SPACING_RECORDS, ("physics_spacing_chart",),
-        "open-loop legs per floor, imperfection and start profile (batched physics; ~15 min "
-        "full)"))
+        "open-loop legs per floor, imperfection and start profile (batched physics; ~5 min "
+        "full on 2 workers)"))
     for kind in ("noise", "blur", "gain", "scale", "offset", "partial"):
         _register(Study(
             f"recognition_{kind}", _sweep_study(kind), RECOGNITION_SIZES, SWEEP_SEED,
@@ -716,10 +578,3 @@ def _register_all() -> None:
         "recognition_rejection", _rejection, REJECTION_SIZES, REJECTION_SEED,
         _REJECTION_RECORDS, ("recognition_rejection",),
         "non-landmarks and damaged cards shown to the vision"))
-
-
-def _method_chart_target():
-    from .experiments.ekf_chart import method_results
-
-    return method_results
-
