@@ -198,3 +198,32 @@ def test_bench_vision_runs_both_methods_on_matching_frames():
     assert "ratio aruco / ours" in ex.format_bench(res) and "floor:" in ex.format_bench(res)
     with pytest.raises(ValueError, match="n_frames"):
         ex.bench_vision(n_frames=0)
+
+
+def test_sweep_counts_keep_the_rates_and_survive_a_results_file():
+    from ceilnav.experiments.sweeps import SweepCounts, sweep_counts, sweeps_from_records
+
+    res = ex.degradation_sweep("noise", (0.0, 64.0), rng=np.random.default_rng(3),
+                               n_orientations=2, symbols="8B")
+    counts = SweepCounts.of(res)
+    for name in ("correct_rate", "rejected_rate", "misnamed_rate", "n_per_level", "levels"):
+        assert np.array_equal(getattr(counts, name), getattr(res, name)), name
+    assert ex.format_sweep(counts) == ex.format_sweep(res)
+    records = sweep_counts("scale", n_orientations=1, symbols="8")
+    per = sweeps_from_records(records)
+    assert set(per) == {"ceilnav", "aruco", "ceilnav, scale-invariant templates"}
+    assert per["aruco"].method == "aruco" and per["ceilnav"].kind == "scale"
+    assert all(c.to_record() == records["methods"][m] for m, c in per.items())
+
+
+def test_rejection_counts_keep_what_the_figure_draws():
+    from ceilnav.experiments.rejection import RejectionCounts
+
+    res = ex.rejection_experiment(np.random.default_rng(4), n_per_kind=2, damage_levels=(0.3, 0.6),
+                                  symbols="7K")
+    counts = RejectionCounts.of(res)
+    assert counts.n_non_landmarks == res.non_landmarks.n and counts.n_damaged == res.damaged.n
+    for name, rate in res.damaged_rates().items():
+        assert np.allclose(counts.damaged_rates()[name], rate)
+    back = RejectionCounts.from_record(counts.to_record())
+    assert back.to_record() == counts.to_record() and back.kinds == counts.kinds
