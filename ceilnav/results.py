@@ -301,21 +301,32 @@ def results_path(name: str, data_dir: str | Path | None = None) -> Path:
 def code_version() -> dict:
     """``{"package": ceilnav.__version__, "git": git describe of the source, or None}``.
 
-    ``git describe --always --dirty`` is tried in the package's checkout only; no git,
-    no checkout or any failure gives None (it is never required).
+    ``git describe --always`` of the package's checkout, with ``-dirty`` appended when
+    the package's own source (``ceilnav/``) differs from that commit; results files and
+    figures being rewritten do not count. No git, no checkout or any failure gives None
+    (it is never required).
     """
     from . import __version__
 
     root = Path(__file__).resolve().parents[1]
-    git = None
-    if (root / ".git").exists():
+    if not (root / ".git").exists():
+        return {"package": __version__, "git": None}
+
+    def git(*argv: str) -> str | None:
         try:
-            out = subprocess.run(["git", "-C", str(root), "describe", "--always", "--dirty"],
-                                 capture_output=True, text=True, timeout=10, check=False)
-            git = out.stdout.strip() or None if out.returncode == 0 else None
+            out = subprocess.run(["git", "-C", str(root), *argv], capture_output=True,
+                                 text=True, timeout=10, check=False)
         except (OSError, subprocess.SubprocessError):
-            git = None
-    return {"package": __version__, "git": git}
+            return None
+        return out.stdout.strip() if out.returncode == 0 else None
+
+    described = git("describe", "--always")
+    changed = git("status", "--porcelain", "--", "ceilnav")
+    if described and changed is None:
+        described = None
+    elif described and changed:
+        described += "-dirty"
+    return {"package": __version__, "git": described or None}
 
 
 def _json_values(obj):

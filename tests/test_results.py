@@ -192,3 +192,12 @@ def test_cli_a_bad_results_file_is_one_clear_error(tmp_path, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "recognition_gain.json" in err[0] and "missing key" in err[0]
+
+
+def test_code_version_names_the_package_and_never_needs_git(monkeypatch, tmp_path):
+    from ceilnav import __version__
+
+    v = results.code_version()
+    assert v["package"] == __version__ and (v["git"] is None or isinstance(v["git"], str))
+    monkeypatch.setenv("PATH", str(tmp_path))  # no git on the PATH: still a version
+    assert results.code_version() == {"package": __version__, "git": None}
