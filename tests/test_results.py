@@ -201,3 +201,19 @@ def test_code_version_names_the_package_and_never_needs_git(monkeypatch, tmp_pat
     assert v["package"] == __version__ and (v["git"] is None or isinstance(v["git"], str))
     monkeypatch.setenv("PATH", str(tmp_path))  # no git on the PATH: still a version
     assert results.code_version() == {"package": __version__, "git": None}
+
+
+def test_console_refuses_list_with_only_in_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    fifo = tmp_path / "recognition_gain.json"
+    os.mkfifo(fifo)
+    for argv in (["--list", "--only", "x"],
+                 ["--only", "recognition_gain", "--data", str(tmp_path), "--out", str(tmp_path)]):
+        res = subprocess.run([sys.executable, "-m", "ceilnav", "figures", *argv],
+                             capture_output=True, text=True, timeout=120)
+        lines = res.stderr.strip().splitlines()
+        assert res.returncode == 2 and len(lines) == 1, res.stderr
+        assert lines[0].startswith("ceilnav figures: error:") and "Traceback" not in res.stderr
+    assert "FIFO" in lines[0] and not list(tmp_path.glob("*.png"))
