@@ -56,6 +56,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..fileio import atomic_write
+
 __all__ = [
     "FigureSpec",
     "Tolerance",
@@ -279,22 +281,6 @@ def render_png(name: str, data_dir=None) -> bytes:
     return buf.getvalue()
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path``, then rename it over ``path``."""
-    import os
-    import tempfile
-
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def generate(out_dir: str | Path = "figures", only: list[str] | None = None,
              tolerance: Tolerance = TOLERANCE, data_dir=None) -> list[Written]:
     """Render registered figures and write those that changed into ``out_dir``.
@@ -338,6 +324,7 @@ def generate(out_dir: str | Path = "figures", only: list[str] | None = None,
         else:
             status = "updated"
         if status != "unchanged":
-            _write_atomic(path, png)
+            with atomic_write(path) as fh:  # an interrupted run leaves the old file whole
+                fh.write(png)
         done.append(Written(name, path, status))
     return done
