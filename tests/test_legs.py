@@ -68,9 +68,6 @@ def test_the_trapezoidal_start_is_one_profile():
     ramp = L.start_ramp(v)
     assert len(ramp) == math.ceil(v / L.TRAPEZOIDAL.accel_m_s2 / L.RAMP_STEP_S)
     assert ramp[-1] == 1.0 and np.all(np.diff(ramp) > 0)
-    from ceilnav.experiments import physics
-
-    assert physics.TRAPEZOIDAL is L.TRAPEZOIDAL
 
 
 # -- the spec and the cases ---------------------------------------------------------------

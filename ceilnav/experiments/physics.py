@@ -3,8 +3,7 @@ mission and one move under both profiles.
 
 Settings live here; :mod:`ceilnav.figures.physics` only draws. The landmark-spacing design
 chart's study is a leg study (:mod:`ceilnav.experiments.legs`: :data:`SPACING_STUDY`,
-:func:`spacing_cells`, :func:`panel_cells`, :func:`profile_pairs`); its names are importable
-from here too, as notebook 05 and :mod:`ceilnav.figures.physics` use them with the sandbox's.
+:func:`spacing_cells`, :func:`panel_cells`, :func:`profile_pairs`).
 
 References
 ----------
@@ -21,19 +20,9 @@ from .. import kinematics as kin
 from ..motors import MotionProfile
 from ..sim.floor import SURFACES, Floor, FloorZone
 from ..sim.physics import PhysicsSimulator
-from .legs import (
-    SPACING_STUDY,
-    TRAPEZOIDAL,
-    ProfilePairs,
-    panel_cells,
-    profile_pairs,
-    spacing_cells,
-    spacing_series,
-)
+from .legs import TRAPEZOIDAL
 
-__all__ = ["TRAPEZOIDAL", "WET_PATCH", "paper_floors", "slip_profiles", "mission_on_floors",
-           "SPACING_STUDY", "spacing_series", "spacing_cells", "panel_cells", "ProfilePairs",
-           "profile_pairs"]
+__all__ = ["WET_PATCH", "paper_floors", "slip_profiles", "mission_on_floors"]
 
 #: A 0.6 m wet square under the paper's card 1, where the mission stops, centres and starts
 #: again (world frame, metres): slip needs a change of speed, and a patch crossed at
