@@ -19,6 +19,7 @@ the key or without ``"magnetic"``, stay valid.
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 
@@ -27,7 +28,8 @@ import numpy as np
 from ..validate import in_range
 from .sensors import MagneticDisturbance
 
-__all__ = ["Surface", "FloorZone", "Floor", "SURFACES", "floor_from_map", "magnetic_from_map"]
+__all__ = ["Surface", "FloorZone", "Floor", "SURFACES", "MAX_ZONE_VERTICES", "floor_from_map",
+           "magnetic_from_map"]
 
 
 @dataclass(frozen=True)
@@ -110,14 +112,32 @@ def _surface(value, where: str) -> Surface:
     raise ValueError(f"{where}: a surface is a preset name or an object, got {value!r}")
 
 
+#: Most vertices a floor zone may have. A zone is a patch of floor (a wet strip, a rug,
+#: a room's carpet): a thousand vertices trace one to centimetres along 10 m of outline.
+MAX_ZONE_VERTICES = 1000
+
+
 @dataclass(frozen=True)
 class FloorZone:
-    """A convex or concave polygon (world frame, metres) with its own surface."""
+    """A convex or concave polygon (world frame, metres) with its own surface.
+
+    At most :data:`MAX_ZONE_VERTICES` vertices. :meth:`contains` is the
+    even-odd rule; its cost does not grow with the vertex count for ordinary
+    outlines: the polygon is cut once into horizontal slabs at its vertices'
+    y, and a query tests only the edges that span its point's slab.
+    """
 
     polygon_m: tuple[tuple[float, float], ...]
     surface: Surface
 
     def __post_init__(self) -> None:
+        try:
+            n = len(self.polygon_m)
+        except TypeError:
+            n = None
+        if n is not None and n > MAX_ZONE_VERTICES:
+            raise ValueError(f"FloorZone.polygon_m has {n} vertices; at most "
+                             f"{MAX_ZONE_VERTICES} are allowed (a zone is a patch of floor)")
         try:
             pts = np.asarray(self.polygon_m, dtype=float)
         except (TypeError, ValueError):
@@ -134,24 +154,45 @@ class FloorZone:
         object.__setattr__(self, "polygon_m", tuple(map(tuple, pts.tolist())))
         if not isinstance(self.surface, Surface):
             raise ValueError(f"FloorZone.surface must be a Surface, got {self.surface!r}")
+        object.__setattr__(self, "_bbox", (*pts.min(axis=0).tolist(), *pts.max(axis=0).tolist()))
+        object.__setattr__(self, "_slabs", _slabs(self.polygon_m))
 
     @property
     def bbox(self) -> tuple[float, float, float, float]:
         """(x_min, y_min, x_max, y_max)."""
-        pts = np.asarray(self.polygon_m)
-        return (*pts.min(axis=0), *pts.max(axis=0))
+        return self._bbox
 
     def contains(self, x: float, y: float) -> bool:
-        """Even-odd rule point-in-polygon."""
+        """Even-odd rule point-in-polygon (a point on the top edge is outside)."""
+        ys, edges = self._slabs
+        k = bisect.bisect_right(ys, y) - 1
+        if k < 0 or k >= len(edges):
+            return False
         inside = False
-        pts = self.polygon_m
-        n = len(pts)
-        for i in range(n):
-            x1, y1 = pts[i]
-            x2, y2 = pts[(i + 1) % n]
-            if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
+        for x1, y1, x2, y2 in edges[k]:
+            if x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
                 inside = not inside
         return inside
+
+
+def _slabs(polygon) -> tuple[list[float], list[tuple]]:
+    """The polygon cut at its vertices' y: the slab bounds and, per slab, the edges spanning it.
+
+    Slab k is ``ys[k] <= y < ys[k + 1]``; an edge spans it when one end is at or
+    below ``ys[k]`` and the other at or above ``ys[k + 1]`` (horizontal edges span none).
+    """
+    ys = sorted({y for _, y in polygon})
+    edges: list[list] = [[] for _ in range(len(ys) - 1)]
+    n = len(polygon)
+    for i in range(n):
+        x1, y1 = polygon[i]
+        x2, y2 = polygon[(i + 1) % n]
+        if y1 == y2:
+            continue
+        lo, hi = bisect.bisect_left(ys, min(y1, y2)), bisect.bisect_left(ys, max(y1, y2))
+        for k in range(lo, hi):
+            edges[k].append((x1, y1, x2, y2))
+    return ys, [tuple(e) for e in edges]
 
 
 @dataclass(frozen=True)
