@@ -1,4 +1,4 @@
-"""The vectorised twin of the sandbox agrees with the pymunk one on the same commands."""
+"""The two integrators of the one wheel model: pymunk (one robot) and numpy (N robots)."""
 
 import numpy as np
 import pytest
@@ -6,7 +6,9 @@ import pytest
 from ceilnav import kinematics as kin
 from ceilnav.robot import RobotParams
 from ceilnav.sim.batch import BatchOmni
-from ceilnav.sim.physics import SURFACES, BodyParams, Floor, PhysicsSimulator, Surface
+from ceilnav.sim.drive import FrameClock
+from ceilnav.sim.physics import SURFACES, BodyParams, Floor, OmniBody, PhysicsSimulator, Surface
+from ceilnav.sim.substep import SUBSTEP_CYCLES
 
 P = RobotParams()
 CASES = [
@@ -18,6 +20,48 @@ CASES = [
 ]
 POSES = np.array([[0.0, 0.0, 0.3], [1.0, 2.0, -1.0], [0.5, -1.0, 2.0]])
 HEADINGS = [0.1, 2.0, -2.5]
+
+
+def _pymunk_leg(pose, body, surface, rates, duration_s):
+    """:meth:`BatchOmni.drive_rates`' commands on its substep grid, given to one pymunk body."""
+    omni = OmniBody(P, pose, body=body, floor=Floor(base=surface))
+    f_in = 2 * P.max_step_rate_hz
+    clock = FrameClock(P.frame_rate_hz, f_in)
+    per_cycle = np.asarray(rates) * P.steps_per_wheel_rad / f_in
+    command, cycle, end, k, frames = np.zeros(3), 0, int(round(duration_s * f_in)), 1, []
+    while cycle < end:
+        stop = min((cycle // SUBSTEP_CYCLES + 1) * SUBSTEP_CYCLES, end, clock.cycle_of(k))
+        command = command + per_cycle * (stop - cycle)
+        omni.advance(list(command), (stop - cycle) / f_in)
+        cycle = stop
+        if stop == clock.cycle_of(k):
+            frames.append(omni.pose_world)
+            k += 1
+    return np.array(frames), omni
+
+
+def test_the_two_integrators_agree_on_the_same_commands_over_a_leg():
+    # a 4 m leg from standstill (the rectangular start slips) on tile, wet tile with a payload
+    # and load transfer, a drifting pile with mounting errors, and a floor too slick to grip
+    cases = [*CASES, (BodyParams(), Surface("slick", mu=0.05, roller_mu=0.01))]
+    poses = np.vstack([POSES, [0.0, 0.0, 0.0]])
+    rates = np.array([kin.heading_wheel_rates(a, poses[i, 2], P)
+                      for i, a in enumerate([*HEADINGS, 1.0])])
+    duration = 4.0 / P.max_linear_speed_m_s
+    batch = BatchOmni(P, poses, [c[0] for c in cases], [c[1] for c in cases])
+    batch.drive_rates(rates, duration)
+    for i, (body, surface) in enumerate(cases):
+        frames, omni = _pymunk_leg(poses[i], body, surface, rates[i], duration)
+        assert frames.shape == batch.frames()[:, i].shape
+        # the same model on the same numbers; the integrators are the same operations
+        # (Chipmunk's position-then-velocity step), so only rounding may differ (the
+        # pose read-out's transform, libm's against numpy's sine): 1e-9 m is a millionth of
+        # a millimetre, and a thousand times what either has been seen to differ by
+        np.testing.assert_allclose(frames, batch.frames()[:, i], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(omni.slip_m, batch.slip_m[i], rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(omni.lost_steps, batch.lost_steps[i])
+        assert np.hypot(*(frames[-1, :2] - poses[i, :2])) > 3.5
+        assert omni.slip_m.sum() > 1e-3                  # the comparison includes slip
 
 
 def test_batch_matches_the_pymunk_sandbox_frame_by_frame():

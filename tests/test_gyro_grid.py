@@ -1,10 +1,9 @@
 """The physics sandbox samples its gyro without cutting its fixed substep grid."""
 
 import numpy as np
-import pytest
 
 from ceilnav.sim.drive import SteppedSimulator
-from ceilnav.sim.physics import PhysicsSimulator
+from ceilnav.sim.physics import SURFACES, Floor, FloorZone, PhysicsSimulator
 from ceilnav.sim.sensors import Gyro
 
 QUIET = Gyro(noise_density_rad_s_rthz=0.0, bias_rad_s=0.0, bias_walk_rad_s_rts=0.0)
@@ -63,29 +62,20 @@ def test_the_grid_is_not_cut_by_the_gyro():
 
 
 
-class OwnStep(PhysicsSimulator):
-    """The body's own ``OmniBody._advance`` each substep (what floor zones take)."""
+class ZonedFloor(PhysicsSimulator):
+    """The same tile floor, looked up zone by zone at every substep (a zone far away)."""
 
     def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
-        self._omni._has_zones = True          # a plain floor: the forces ignore the position
+        far = FloorZone(((40.0, 40.0), (41.0, 40.0), (41.0, 41.0)), SURFACES["ice"])
+        super().__init__(*args, floor=Floor(zones=(far,)), **kwargs)
 
 
-class PymunkAccessors(PhysicsSimulator):
-    """A pymunk without Chipmunk's raw accessors: every read through pymunk's properties."""
-
-    def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
-        self._omni._cb = None
-
-
-@pytest.mark.parametrize("factory", [OwnStep, PymunkAccessors])
-def test_every_way_of_stepping_the_body_gives_the_same_run(factory):
-    fast, ff = _drive(PhysicsSimulator, Gyro())
-    slow, fs = _drive(factory, Gyro())
-    np.testing.assert_array_equal(fast.log.pose_world, slow.log.pose_world)
-    np.testing.assert_array_equal(fast.physics_log.slip_m, slow.physics_log.slip_m)
-    assert len(ff) == len(fs)
-    for a, b in zip(ff, fs, strict=True):
+def test_the_zone_lookup_gives_the_same_run():
+    plain, fp = _drive(PhysicsSimulator, Gyro())
+    zoned, fz = _drive(ZonedFloor, Gyro())
+    np.testing.assert_array_equal(plain.log.pose_world, zoned.log.pose_world)
+    np.testing.assert_array_equal(plain.physics_log.slip_m, zoned.physics_log.slip_m)
+    assert len(fp) == len(fz)
+    for a, b in zip(fp, fz, strict=True):
         for key in ("gyro_rad_s", "gyro_dt_s", "gyro_t_s"):
             np.testing.assert_array_equal(a.readings[key], b.readings[key])

@@ -15,6 +15,7 @@ from ceilnav.sim.physics import (
     DriveParams,
     Floor,
     FloorZone,
+    OmniBody,
     PhysicsSimulator,
     Surface,
 )
@@ -244,7 +245,7 @@ def test_mission_json_reports_slip_and_lost_steps():
     assert kinematic["slip_m"] is None and kinematic["lost_steps"] is None
 
 
-# -- the substep's implementations agree bit for bit ----------------------------------------
+# -- one model whatever the floor's layout ------------------------------------------------
 
 def _drive_a_while(sim):
     sim.move(kin.move_increments(np.array([0.3, -0.2])))
@@ -255,30 +256,34 @@ def _drive_a_while(sim):
             sim.body.wheel_angle_rad.tolist(), sim.body.wheel_rate_rad_s.tolist())
 
 
-@pytest.mark.parametrize("kw", [
-    {}, {"floor": Floor.uniform(0.15)}, {"drive": DriveParams(holding_torque_n_m=0.02)},
-    {"profile": TRAP, "floor": Floor.uniform(0.3)},
-])
-def test_the_unrolled_substep_is_the_general_one_and_both_accessor_paths_agree(kw):
-    fast = PhysicsSimulator(None, pose_world=(0.2, -0.1, 0.7), **kw)
-    assert fast.body.forces == fast.body._forces_plain            # the common case is unrolled
-    general = PhysicsSimulator(None, pose_world=(0.2, -0.1, 0.7), **kw)
-    general.body.forces = general.body._forces_general
-    public = PhysicsSimulator(None, pose_world=(0.2, -0.1, 0.7), **kw)
-    public.body._cb = public.body._cs = None                      # pymunk's public properties
-    runs = [_drive_a_while(s) for s in (fast, general, public)]
-    assert runs[0] == runs[1] == runs[2]                          # identical floats
-    assert fast.slip_m.sum() > 0
+@pytest.mark.parametrize("surface", ["wet", "carpet"])
+def test_a_zone_under_the_whole_run_is_that_floor(surface):
+    # the zone lookup feeds the same contact model the same coefficients, to the last bit
+    everywhere = FloorZone(((-5, -5), (5, -5), (5, 5), (-5, 5)), SURFACES[surface])
+    far_away = FloorZone(((50, 50), (51, 50), (51, 51)), SURFACES["ice"])
+    zoned = PhysicsSimulator(None, pose_world=(0.2, -0.1, 0.7),
+                             floor=Floor(zones=(far_away, everywhere)))
+    plain = PhysicsSimulator(None, pose_world=(0.2, -0.1, 0.7), floor=Floor.preset(surface))
+    assert _drive_a_while(zoned) == _drive_a_while(plain)
+    assert plain.slip_m.sum() > 0
 
 
-@pytest.mark.parametrize("kw", [
-    {"floor": Floor.preset("carpet")}, {"drive": DriveParams(powered=False)},
-    {"body": BodyParams(com_height_m=0.1)},
-    {"floor": Floor(zones=(FloorZone(((-1, -1), (1, -1), (1, 1), (-1, 1)), SURFACES["wet"]),))},
-])
-def test_the_cases_the_unrolled_substep_leaves_to_the_general_one(kw):
-    sim = PhysicsSimulator(None, **kw)
-    assert sim.body.forces == sim.body._forces_general
-    public = PhysicsSimulator(None, **kw)
-    public.body._cb = public.body._cs = None
-    assert _drive_a_while(sim) == _drive_a_while(public)
+def test_load_transfer_moves_load_while_accelerating_only():
+    p = PhysicsSimulator(None).params
+    rates = kin.heading_wheel_rates(0.0, 0.0, p)          # full speed along x, from standstill
+    dt = 31 / (2 * p.max_step_rate_hz)
+    static = None
+    for height in (0.2, 0.0):
+        body = OmniBody(p, (0.0, 0.0, 0.0), body=BodyParams(com_height_m=height))
+        static = body.normal_loads_n
+        loads = []
+        for k in range(1, 400):
+            body.advance(list(rates * p.steps_per_wheel_rad * k * dt), dt)
+            loads.append(body.normal_loads_n)
+        loads = np.array(loads)
+        np.testing.assert_allclose(loads.sum(axis=1), 6 * 9.80665, rtol=1e-9)  # the weight
+        if height:
+            assert np.abs(loads[:20] - static).max() > 0.05 * static.max()     # the hard start
+            np.testing.assert_allclose(loads[-1], static, atol=1e-6)           # then cruising
+        else:
+            np.testing.assert_array_equal(loads, np.tile(static, (len(loads), 1)))

@@ -1,16 +1,13 @@
-"""Many robots of the physics sandbox at once: the same substep, vectorised in numpy.
+"""Many robots of the physics sandbox at once: the same wheel model, the body integrated in numpy.
 
-:class:`ceilnav.sim.physics.PhysicsSimulator` integrates one robot in plain
-floats around a pymunk body (about 5 us a substep). A Monte Carlo of
-thousands of legs needs the same physics for many independent robots:
-:class:`BatchOmni` runs N of them in lockstep, each substep a few dozen numpy
-operations on (N, 3) arrays, and integrates the bodies exactly as pymunk does
-(Chipmunk's step about the centre of mass: positions from the velocities,
-then velocities from the forces). The substep equations are
-those of :meth:`ceilnav.sim.physics.OmniBody.step`
-(:class:`ceilnav.sim.substep.OmniSubstep`), term by term; the
-contacts come from the same :func:`ceilnav.sim.physics_params.contact_model`,
-and ``tests/test_batch.py`` pins the two engines together on the same commands.
+:class:`ceilnav.sim.physics.PhysicsSimulator` gives one robot's wheels
+(:func:`ceilnav.sim.substep.wheel_forces`, Python floats) to a pymunk body. A
+Monte Carlo of thousands of legs needs the same physics for many independent
+robots: :class:`BatchOmni` runs N of them in lockstep, giving the same
+function numpy arrays of N robots, and integrates the bodies exactly as
+pymunk does (Chipmunk's step about the centre of mass: positions from the
+velocities, then velocities from the forces). ``tests/test_batch.py`` pins
+the two integrators together on the same commands.
 
 What the batch does not do: floor zones (each robot has one surface), frames
 with images, and command sequences other than wheel rates held for a duration
@@ -32,12 +29,11 @@ from ..motors import input_clock_hz
 from ..robot import RobotParams
 from .drive import FrameClock
 from .floor import Surface
-from .physics_params import G_M_S2, BodyParams, DriveParams, contact_model
+from .motor import Stepper
+from .physics_params import BodyParams, DriveParams, contact_model
+from .substep import MIN_SUBSTEP_HZ, SUBSTEP_CYCLES, Wheels, wheel_forces
 
 __all__ = ["BatchOmni"]
-
-_EYE3 = np.eye(3)
-
 
 class BatchOmni:
     """N independent omni-wheel robots on the sandbox's physics, integrated together.
@@ -53,13 +49,14 @@ class BatchOmni:
     drive : DriveParams, optional
         The motors, shared.
     substep_cycles : int
-        Substep in motor-clock cycles (31 = 508 Hz, the sandbox's default); a
-        substep is cut short at every camera frame, as in the sandbox.
+        Substep in motor-clock cycles
+        (:data:`ceilnav.sim.substep.SUBSTEP_CYCLES`: 31 = 508 Hz); a substep
+        is cut short at every camera frame, as in the sandbox.
     """
 
     def __init__(self, params: RobotParams, poses_world, bodies: Sequence[BodyParams],
                  surfaces: Sequence[Surface], drive: DriveParams | None = None,
-                 substep_cycles: int = 31) -> None:
+                 substep_cycles: int = SUBSTEP_CYCLES) -> None:
         poses = np.asarray(poses_world, dtype=float)
         if poses.ndim != 2 or poses.shape[1] != 3 or not np.all(np.isfinite(poses)):
             raise ValueError("poses_world must be an (N, 3) array of finite poses")
@@ -71,46 +68,28 @@ class BatchOmni:
         self.drive = drive = drive or DriveParams()
         self.f_in_hz = input_clock_hz(params)
         if not (isinstance(substep_cycles, int) and
-                1 <= substep_cycles <= self.f_in_hz / 500.0):
+                1 <= substep_cycles <= self.f_in_hz / MIN_SUBSTEP_HZ):
             raise ValueError("substep_cycles must be an integer giving a substep rate >= 500 Hz, "
                              f"got {substep_cycles!r}")
         self._ticks = substep_cycles
         self._clock = FrameClock(params.frame_rate_hz, self.f_in_hz)   # the seam's frame clock
         models = [contact_model(params, b) for b in bodies]
-        st = np.stack
-        self._d = st([m.directions for m in models])          # (N, 3, 2)
-        self._n = st([m.normals for m in models])
-        self._k = st([m.k for m in models])                   # (N, 3)
-        self._kn = st([m.kn for m in models])
-        self._rad = st([m.radius_m for m in models])
-        self._com = st([m.com_robot for m in models])         # (N, 2)
+        self._wheels = Wheels.of_many(models, [b.com_height_m for b in bodies],
+                                      Stepper.from_params(drive, params))
+        self._com = np.stack([m.com_robot for m in models])        # (N, 2)
         self._m = np.array([m.mass_kg for m in models])
         self._i = np.array([m.inertia_kg_m2 for m in models])
-        self._loads0 = st([m.static_loads_n for m in models])
-        self._load_inv = st([m.load_matrix_inv for m in models])
-        self._h = np.array([b.com_height_m for b in bodies])
-        d, k = self._d, self._k
-        self._b = (np.einsum("nia,nja->nij", d, d) / self._m[:, None, None]
-                   + k[:, :, None] * k[:, None, :] / self._i[:, None, None])
-        self._mu = np.array([s.mu for s in surfaces])[:, None]
-        self._roller = np.array([s.roller_mu for s in surfaces])[:, None]
-        self._drift = np.array([s.drift for s in surfaces])[:, None]
-        self._drift_dir = np.array([s.drift_direction_rad for s in surfaces])[:, None]
-        self._j = drive.wheel_inertia_total_kg_m2(params)
-        self._s = params.steps_per_wheel_rad
-        # state: centre of mass (world), angle, velocities, wheels, commands
+        coefficients = np.array([s.coefficients for s in surfaces])  # (N, 4)
+        self._surfaces = [tuple(coefficients.T)] * 3                 # the same under all wheels
+        self._drifting = bool(np.any(coefficients[:, 2] > 0.0))
+        # state: centre of mass (world), angle, velocities; commands
         c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
         cx, cy = self._com[:, 0], self._com[:, 1]
         self._p = np.column_stack([poses[:, 0] + c * cx - s * cy, poses[:, 1] + s * cx + c * cy])
         self._th = poses[:, 2].copy()
         self._v = np.zeros((n, 2))
         self._om = np.zeros(n)
-        self._q = np.zeros((n, 3))
-        self._w = np.zeros((n, 3))
-        self._lost = np.zeros((n, 3))
-        self._slip = np.zeros((n, 3))
         self._cmd = np.zeros((n, 3))
-        self._acc = np.zeros((n, 2))
         self.cycle = 0
         self._next_frame = 1
         self.frame_times_s: list[float] = []
@@ -138,12 +117,17 @@ class BatchOmni:
     @property
     def slip_m(self) -> np.ndarray:
         """(N, 3) rim travel that did not become motion."""
-        return self._slip.copy()
+        return np.column_stack(self._wheels.slip_m)
 
     @property
     def lost_steps(self) -> np.ndarray:
         """(N, 3) steps lost per wheel."""
-        return self._lost.astype(np.int64)
+        return np.column_stack(self._wheels.lost_steps).astype(np.int64)
+
+    @property
+    def wheel_rate_rad_s(self) -> np.ndarray:
+        """(N, 3) wheel rates."""
+        return np.column_stack(self._wheels.rate_rad_s)
 
     def frames(self) -> np.ndarray:
         """(frames, N, 3) poses at the camera frames so far (frame k at k / frame rate)."""
@@ -179,14 +163,14 @@ class BatchOmni:
         if not (math.isfinite(duration_s) and 0.0 <= duration_s <= 3600.0):
             raise ValueError(f"duration_s must be in [0, 3600] s, got {duration_s!r}")
         end = self.cycle + int(round(duration_s * self.f_in_hz))
-        steps_per_cycle = rates * self._s / self.f_in_hz
+        steps_per_cycle = rates * self.params.steps_per_wheel_rad / self.f_in_hz
         shortcut = steady
         quiet, prev = 0, None
         while self.cycle < end:
             frame_cycle = self._clock.cycle_of(self._next_frame)
             stop = min((self.cycle // self._ticks + 1) * self._ticks, end, frame_cycle)
             cmd = self._cmd + steps_per_cycle * (stop - self.cycle)
-            slip0 = self._slip.copy() if shortcut else None
+            slip0 = self.slip_m if shortcut else None
             self._step(cmd, (stop - self.cycle) / self.f_in_hz)
             dt = (stop - self.cycle) / self.f_in_hz
             self.cycle = stop
@@ -195,7 +179,7 @@ class BatchOmni:
                 self.frame_poses.append(self.pose_world)
                 self._next_frame += 1
             if shortcut:
-                now = np.column_stack([self._velocity_robot(), self._w])
+                now = np.column_stack([self._velocity_robot(), self.wheel_rate_rad_s])
                 if prev is not None and (np.abs(now[:, :3] - prev[:, :3]).max() < 1e-9
                                          and np.abs(now[:, 3:] - prev[:, 3:]).max() < 1e-8):
                     quiet += 1
@@ -203,7 +187,7 @@ class BatchOmni:
                     quiet = 0
                 prev = now
                 if quiet >= 20 and self.cycle < end:
-                    self._coast(end, steps_per_cycle, (self._slip - slip0) / dt)
+                    self._coast(end, steps_per_cycle, (self.slip_m - slip0) / dt)
                     return
 
     def _velocity_robot(self) -> np.ndarray:
@@ -240,109 +224,25 @@ class BatchOmni:
         self._p, self._th = com_at(t)
         c, s = np.cos(self._th), np.sin(self._th)
         self._v = np.column_stack([c * u[:, 0] - s * u[:, 1], s * u[:, 0] + c * u[:, 1]])
-        self._q = self._q + self._w * t
+        wheels = self._wheels
         self._cmd = self._cmd + steps_per_cycle * (end - self.cycle)
-        self._slip = self._slip + slip_rate * t
+        for i in range(3):
+            wheels.angle_rad[i] = wheels.angle_rad[i] + wheels.rate_rad_s[i] * t
+            wheels.slip_m[i] = wheels.slip_m[i] + slip_rate[:, i] * t
+            wheels.command_steps[i] = self._cmd[:, i]
         self.cycle = end
 
-    # -- the substep (OmniBody.step, vectorised) -----------------------------------------
-    def _step(self, pos_new: np.ndarray, dt: float) -> None:
-        drive = self.drive
-        th = self._th
-        c, s = np.cos(th), np.sin(th)
-        vwx, vwy = self._v[:, 0], self._v[:, 1]
-        om = self._om
-        vx, vy = c * vwx + s * vwy, -s * vwx + c * vwy
-        m, inertia, j, steps = self._m, self._i, self._j, self._s
-        loads = self._loads0
-        if np.any(self._h > 0):
-            ax, ay = self._acc[:, 0], self._acc[:, 1]
-            rhs = np.column_stack([m * G_M_S2, m * (G_M_S2 * self._com[:, 0] - self._h * ax),
-                                   m * (G_M_S2 * self._com[:, 1] - self._h * ay)])
-            moved = np.maximum(np.einsum("nij,nj->ni", self._load_inv, rhs), 0.0)
-            loads = np.where((self._h > 0)[:, None], moved, loads)
-        visc_j = dt * drive.gearbox_viscous_n_m_s / j
-        if drive.powered:
-            rate = (pos_new - self._cmd) / dt / drive.corner_rate_hz
-            t_po = (drive.gear_efficiency * self.params.gear_ratio * drive.holding_torque_n_m
-                    / np.sqrt(1.0 + rate * rate))
-            k1 = t_po * (math.pi / 2)
-            lag = pos_new - self._lost - self._q * steps
-            w1 = (self._w + dt / j * k1 * lag) / (1.0 + dt * dt * steps * k1 / j + visc_j)
-            torque = k1 * (lag - steps * w1 * dt)
-            sat = np.abs(torque) > t_po
-            w_sat = (self._w + dt / j * np.copysign(t_po, torque)) / (1.0 + visc_j)
-            w1 = np.where(sat, w_sat, w1)
-            jeff = np.where(sat, j, j + dt * dt * steps * k1)
-        else:
-            w1 = self._w / (1.0 + visc_j)
-            jeff = np.full_like(w1, j)
-        dw = drive.gearbox_coulomb_n_m * dt / jeff
-        w1 = np.where(np.abs(w1) <= dw, 0.0, w1 - np.copysign(dw, w1))
-        g = self._drift * np.abs(self._rad * w1)
-        gx = g * np.cos(self._drift_dir - th[:, None])
-        gy = g * np.sin(self._drift_dir - th[:, None])
-        nx, ny = self._n[:, :, 0], self._n[:, :, 1]
-        lat = np.clip((nx * (vx[:, None] - gx) + ny * (vy[:, None] - gy)
-                       + om[:, None] * self._kn) * 1e3, -1.0, 1.0)
-        f_lat = -self._roller * loads * lat
-        fx = (nx * f_lat).sum(axis=1)
-        fy = (ny * f_lat).sum(axis=1)
-        tq = (self._kn * f_lat).sum(axis=1)
-        vxs, vys, oms = vx + fx * dt / m, vy + fy * dt / m, om + tq * dt / inertia
-        dx, dy = self._d[:, :, 0], self._d[:, :, 1]
-        sigma = self._rad * w1 - (dx * (vxs[:, None] - gx) + dy * (vys[:, None] - gy)
-                                  + self._k * oms[:, None])
-        a = self._b + (self._rad ** 2 / jeff)[:, :, None] * _EYE3
-        lam = np.linalg.solve(a, sigma[:, :, None])[:, :, 0]
-        limit = self._mu * loads * dt
-        if np.any(np.abs(lam) > limit):
-            lam = _clamped_impulses(sigma, limit, lam, a)
-        fx = fx + (dx * lam).sum(axis=1) / dt
-        fy = fy + (dy * lam).sum(axis=1) / dt
-        tq = tq + (self._k * lam).sum(axis=1) / dt
-        w = w1 - self._rad * lam / jeff
-        self._w = w
-        self._q = self._q + w * dt
-        self._slip += np.abs(sigma - np.einsum("nij,nj->ni", a, lam)) * dt
-        if drive.powered:
-            lag = pos_new - self._lost - self._q * steps
-            up = lag > 2.0
-            down = lag < -2.0
-            self._lost = (self._lost + 4 * np.ceil((lag - 2.0) / 4.0) * up
-                          - 4 * np.ceil((-lag - 2.0) / 4.0) * down)
-        else:
-            self._lost = np.round(pos_new) - np.round(self._q * steps)
-        self._cmd = pos_new
-        self._acc = np.column_stack([fx / m, fy / m])
-        # Chipmunk's step about the centre of mass: positions from the old velocities, then
-        # velocities from the forces (cpSpaceStep: cpBodyUpdatePosition, cpBodyUpdateVelocity)
-        self._p = self._p + self._v * dt
-        self._th = th + om * dt
-        self._v = self._v + np.column_stack([c * fx - s * fy, s * fx + c * fy]) * (dt / m)[:, None]
-        self._om = om + tq * dt / inertia
-
-
-def _clamped_impulses(sigma, limit, lam, a):
-    """Vectorised active set of :func:`ceilnav.sim.physics_params.clamped_impulses`.
-
-    Per robot: clamp the wheels over their limit, solve the free ones exactly
-    (clamped rows replaced by identity rows), at most 3 rounds, then clip.
-    """
-    out = lam.copy()
-    clamped = np.zeros(lam.shape, bool)
-    for _ in range(3):
-        over = (np.abs(out) > limit) & ~clamped
-        rows = over.any(axis=1)
-        if not rows.any():
-            break
-        clamped |= over
-        cl = clamped[rows]
-        fixed = np.clip(out[rows], -limit[rows], limit[rows])
-        ar = a[rows]
-        rhs = sigma[rows] - np.einsum("nij,nj->ni", ar, np.where(cl, fixed, 0.0))
-        m = np.where(cl[:, None, :], 0.0, ar)                  # clamped columns move right
-        m = np.where(cl[:, :, None], _EYE3, m)                 # clamped rows: identity
-        rhs = np.where(cl, fixed, rhs)
-        out[rows] = np.linalg.solve(m, rhs[:, :, None])[:, :, 0]
-    return np.clip(out, -limit, limit)
+    # -- the substep ----------------------------------------------------------------------
+    def _step(self, command_steps: np.ndarray, dt_s: float) -> None:
+        """One substep of every robot towards ``command_steps`` (N, 3)."""
+        th, om = self._th, self._om
+        fx, fy, tq = wheel_forces(self._wheels, self._surfaces, th, (self._v[:, 0], self._v[:, 1]),
+                                  om, list(command_steps.T), dt_s, drifting=self._drifting)
+        self._cmd = command_steps
+        # Chipmunk's step about the centre of mass, in its order of operations: positions
+        # from the old velocities, then velocities from the forces (cpSpaceStep:
+        # cpBodyUpdatePosition, then cpBodyUpdateVelocity with no gravity and no damping)
+        self._p = self._p + self._v * dt_s
+        self._th = th + om * dt_s
+        self._v = self._v + np.column_stack([fx, fy]) * (1.0 / self._m)[:, None] * dt_s
+        self._om = om + tq * (1.0 / self._i) * dt_s

@@ -1,45 +1,36 @@
 """The omni-wheel robot as a rigid body in pymunk: wheel slip, roller resistance, lost steps.
 
-Model (one top-down pymunk body, no gravity; everything else in plain floats)
---------------------------------------------------------------------------------
+Model (one top-down pymunk body, no gravity)
+--------------------------------------------
 Each substep of fixed length ``dt`` (>= 500 Hz) does, in this order:
 
-1. **Motors.** Wheel i has angle q_i and rate w_i (wheel side of the 246:1 gear) and
-   a commanded angle c_i (the drive's smooth pulse progress / steps per wheel radian).
-   The motor is a synchronous (stepper-like) drive resolved at the substep: the
-   rotor follows the command as a spring of the two-phase stepper's stiffness at
-   zero lag (``T = T_po(f) sin(pi e / 2)`` for a lag of e steps, linearised),
-   its torque capped at the pull-out torque ``T_po`` that falls with the commanded
-   step rate f (:meth:`DriveParams.pull_out_torque_n_m`). A lag past 2 steps is a
-   pole slip: 4 steps lost. Reflected inertia J = J_rotor G^2 + J_wheel; the motor
-   and the gearbox friction (Coulomb + viscous) are integrated implicitly
-   (linearised backward Euler), so the stiff drive is stable at any substep rate.
-2. **Traction.** The rim speed R w_i minus the contact point's speed along the
-   wheel's drive direction is the slip. The traction impulses that would make all
-   three slips zero at the end of the substep solve one 3 x 3 system (body mass,
-   inertia about the centre of mass, the wheels' effective inertia); each is clamped
-   to ``mu N_i dt`` (Coulomb), so a wheel asked for more slips.
-   This is the pymunk tank example's idea (a velocity constraint with a
-   ``max_force``) written for three directional contacts.
-3. **Rollers.** Across the drive direction the rollers roll freely against a
-   small Coulomb resistance ``roller_mu N_i``, regularised below 1 mm/s.
-   A carpet's pile carries each contact along the pile direction at ``drift``
-   times the wheel's rim speed, as if the ground moved under the wheel (the
+1. **Normal loads** (:func:`ceilnav.sim.contact.normal_loads`): the static
+   distribution over the three contacts that puts the centre of mass (chassis +
+   payload) where it is; with ``com_height_m > 0`` the previous substep's
+   acceleration shifts load (load transfer).
+2. **Motors** (:mod:`ceilnav.sim.motor`): each wheel's stepper follows the
+   drive's smooth pulse progress as a stiff spring whose torque saturates at the
+   pull-out torque ``T_po`` (falling with the step rate,
+   :meth:`DriveParams.pull_out_torque_n_m`); a lag past 2 steps loses 4 steps.
+   Integrated implicitly with the gearbox friction, so stable at any substep.
+3. **Rollers** (:func:`ceilnav.sim.contact.roller_force`): across its drive
+   direction a wheel rolls freely against ``roller_mu N``; a carpet's pile
+   carries the contact along the pile at ``drift`` times the rim speed (the
    observed "carpet drift" of wheeled robots: a few per cent of the distance
-   rolled, sideways, whatever the traction); slip and roller speeds are taken
-   relative to that moving ground.
-4. **Body.** The sum of contact forces and their moment about the centre of mass
-   are given to the pymunk body, and ``space.step(dt)`` integrates it.
+   rolled, sideways, whatever the traction).
+4. **Traction** (:func:`ceilnav.sim.contact.traction_impulses`): the impulses
+   along the drive directions that make all three slips zero at the end of the
+   substep, each clamped to ``mu N_i dt`` (Coulomb), so a wheel asked for more
+   slips -- the pymunk tank example's idea (a velocity constraint with a
+   ``max_force``) for three directional contacts.
+5. **Body.** The sum of contact forces and their moment about the centre of
+   mass are given to the pymunk body, and ``space.step(dt)`` integrates it.
 
-Normal loads: the static distribution over the three contacts that puts the
-centre of mass (chassis + payload) where it is; with ``com_height_m > 0`` the
-previous substep's acceleration shifts load (load transfer).
-
-Steps 1-3 are :class:`ceilnav.sim.substep.OmniSubstep`'s (plain floats, no
-pymunk); :class:`OmniBody` adds step 4. Per substep the body's state is read
-and its force and torque are set once, through the Chipmunk functions that
-pymunk's own properties call (without building a ``Vec2d`` for each), which
-with the unrolled common case halves the cost of a substep (about 5 us).
+Steps 1-4 are written once (:func:`ceilnav.sim.substep.wheel_forces`, over one
+robot's floats or N robots' arrays); :class:`OmniBody` adds step 5 with a
+pymunk body, read and driven through pymunk's public ``Body`` and ``Space``
+API, and :class:`ceilnav.sim.batch.BatchOmni` the same step in numpy for N
+robots at once.
 """
 
 from __future__ import annotations
@@ -55,8 +46,9 @@ from ..motors import MotionProfile
 from ..robot import RobotParams
 from .drive import DriveSegment, SteppedSimulator
 from .floor import SURFACES, Floor, FloorZone, Surface
-from .physics_params import G_M_S2, BodyParams, DriveParams
-from .substep import OmniSubstep
+from .motor import Stepper
+from .physics_params import G_M_S2, BodyParams, DriveParams, contact_model
+from .substep import MIN_SUBSTEP_HZ, SANDBOX_SUBSTEP_HZ, Wheels, substep_cycles, wheel_forces
 
 __all__ = [
     "PhysicsSimulator",
@@ -71,26 +63,12 @@ __all__ = [
     "G_M_S2",
 ]
 
-_SET_FORCE, _SET_TORQUE = pymunk.Body.force.fset, pymunk.Body.torque.fset
-try:  # Chipmunk's accessors, as pymunk's own properties call them (without their Vec2d wrapping)
-    from pymunk._chipmunk_cffi import lib as _CP
-
-    _GET_ANGLE, _GET_VEL, _GET_ANGVEL, _GET_POS = (
-        _CP.cpBodyGetAngle, _CP.cpBodyGetVelocity, _CP.cpBodyGetAngularVelocity,
-        _CP.cpBodyGetPosition)
-    _SET_FORCE_CP, _SET_TORQUE_CP, _SPACE_STEP = (
-        _CP.cpBodySetForce, _CP.cpBodySetTorque, _CP.cpSpaceStep)
-except (ImportError, AttributeError):  # pragma: no cover - another pymunk layout
-    _CP = None
-#: Smallest substep rate the sandbox accepts (the rotor/traction model needs it).
-MIN_SUBSTEP_HZ = 500.0
-
-
-class OmniBody(OmniSubstep):
+class OmniBody:
     """The robot's body, wheels and motors, integrated at a fixed substep.
 
-    The wheels, motors and contacts (:class:`ceilnav.sim.substep.OmniSubstep`)
-    in plain floats, the body a pymunk rigid body.
+    The wheels, motors and contacts (:class:`ceilnav.sim.substep.Wheels`, one
+    robot's floats) give the force and torque of each substep; a pymunk rigid
+    body integrates them.
 
     Parameters
     ----------
@@ -112,41 +90,48 @@ class OmniBody(OmniSubstep):
     def __init__(self, params: RobotParams, pose_world, *, body: BodyParams | None = None,
                  drive: DriveParams | None = None, floor: Floor | None = None,
                  initial_steps=(0, 0, 0)) -> None:
-        super().__init__(params, pose_world, body=body, drive=drive, floor=floor,
-                         initial_steps=initial_steps)
-        pose, com = self._start_pose, self._com
+        self.params = params
+        self.body_params = body = body or BodyParams()
+        self.drive = drive = drive or DriveParams()
+        self.floor = floor = floor or Floor()
+        pose = np.asarray(pose_world, dtype=float)
+        if pose.shape != (3,) or not np.all(np.isfinite(pose)):
+            raise ValueError("pose_world must be three finite numbers (x_m, y_m, theta_rad), "
+                             f"got {pose_world!r}")
+        self.model = model = contact_model(params, body)
+        self.wheels = Wheels.of_one(model, body.com_height_m, Stepper.from_params(drive, params),
+                                    initial_steps)
+        #: every whole pulse sent so far; None while ``_count_source`` stands for it
+        self._pulses: list[int] | None = [int(x) for x in np.asarray(initial_steps, np.int64)]
+        self._count_source = None
+        self._contacts_robot = [tuple(map(float, p)) for p in model.positions]
+        self._surfaces = [floor.base.coefficients] * 3
+        self._zoned = bool(floor.zones)
+        self._drifting = floor.base.drift > 0.0 or any(z.surface.drift > 0.0
+                                                        for z in floor.zones)
         self.time_s = 0.0
         self.space = pymunk.Space()
-        self.body = pymunk.Body(self._mass, self._inertia)
+        self.body = pymunk.Body(model.mass_kg, model.inertia_kg_m2)
+        com = model.com_robot
         self.body.center_of_gravity = (float(com[0]), float(com[1]))
         self.body.angle = float(pose[2])         # before the position: pymunk turns about the COM
         self.body.position = (float(pose[0]), float(pose[1]))
         self.space.add(self.body)
-        self.space.step(0.0)                     # pymunk's own checks of the body, once
-        # the raw Chipmunk handles of body and space (None: pymunk's public properties)
-        self._cb = None if _CP is None else self.body._body
-        self._cs = None if _CP is None else self.space._space
 
+    # -- state --------------------------------------------------------------------
     @property
     def pose_world(self) -> np.ndarray:
         """(x_m, y_m, theta_rad) of the robot frame origin."""
-        p = self.body.position
-        return np.array([p.x, p.y, self.body.angle])
+        return np.array(self.pose_tuple())
 
     def angle_rad(self) -> float:
-        """The body's (unwrapped) heading, read without building a pymunk ``Vec2d``."""
-        cb = self._cb
-        return float(self.body.angle) if cb is None else _GET_ANGLE(cb)
+        """The body's (unwrapped) heading."""
+        return self.body.angle
 
     def pose_tuple(self) -> tuple[float, float, float]:
-        """:attr:`pose_world` as a tuple of floats, read through Chipmunk's accessors."""
-        cb = self._cb
-        if cb is None:
-            b = self.body
-            p = b.position
-            return (float(p.x), float(p.y), float(b.angle))
-        p = _GET_POS(cb)
-        return (p.x, p.y, _GET_ANGLE(cb))
+        """:attr:`pose_world` as a tuple of floats."""
+        x, y = self.body.position
+        return (x, y, self.body.angle)
 
     @property
     def velocity_robot(self) -> np.ndarray:
@@ -157,8 +142,52 @@ class OmniBody(OmniSubstep):
         v = self.body.velocity
         vx, vy = c * v.x + s * v.y, -s * v.x + c * v.y               # COM velocity, robot frame
         # origin = COM - c:  v_o = v_com + omega x (-c)
-        return np.array([vx + om * self._com[1], vy - om * self._com[0], om])
+        com = self.model.com_robot
+        return np.array([vx + om * com[1], vy - om * com[0], om])
 
+    @property
+    def wheel_angle_rad(self) -> np.ndarray:
+        """What each wheel has turned (the encoders' truth), radians."""
+        return np.array(self.wheels.angle_rad)
+
+    @property
+    def wheel_rate_rad_s(self) -> np.ndarray:
+        """Wheel rates, rad/s."""
+        return np.array(self.wheels.rate_rad_s)
+
+    def _counts(self) -> list[int]:
+        """The whole-pulse count now (resolving a deferred one)."""
+        if self._count_source is not None:
+            self._pulses = self._count_source()
+            self._count_source = None
+        return self._pulses
+
+    @property
+    def commanded_steps(self) -> np.ndarray:
+        """Every pulse sent so far, per motor."""
+        return np.array(self._counts(), dtype=np.int64)
+
+    @property
+    def lag_steps(self) -> np.ndarray:
+        """Commanded minus actual wheel angle, in motor steps (lost steps included)."""
+        return np.array(self._counts()) - self.wheel_angle_rad * self.params.steps_per_wheel_rad
+
+    @property
+    def lost_steps(self) -> np.ndarray:
+        """Steps lost so far per wheel (pole slips, 4 steps each; signed like the command)."""
+        return np.array(self.wheels.lost_steps).astype(np.int64)
+
+    @property
+    def slip_m(self) -> np.ndarray:
+        """Rim travel that did not become motion of the contact point, per wheel, metres."""
+        return np.array(self.wheels.slip_m)
+
+    @property
+    def normal_loads_n(self) -> np.ndarray:
+        """Normal load on each wheel, newtons."""
+        return np.array(self.wheels.loads_n)
+
+    # -- the substep --------------------------------------------------------------
     def step(self, commanded_steps, dt_s: float, command_steps=None) -> None:
         """Advance one substep of ``dt_s`` seconds.
 
@@ -184,37 +213,36 @@ class OmniBody(OmniSubstep):
         The rotor is resolved at the substep, not at each step: within a substep
         it follows the command as a stiff spring (the sinusoid's stiffness at zero
         lag) whose torque saturates at the pull-out torque; a lag beyond 2 steps
-        is a pole slip (4 steps lost). The body's state is read and its force
-        and torque set once per substep, through Chipmunk's own accessors (the
-        functions pymunk's properties call) where pymunk exposes them.
+        is a pole slip (4 steps lost).
         """
-        cmd_new, pos_new = self.commands(commanded_steps, command_steps)
-        self._advance(cmd_new, pos_new, dt_s)
+        if commanded_steps is not None:
+            self._pulses = [int(x) for x in commanded_steps]
+            self._count_source = None
+        target = self._counts() if command_steps is None else command_steps
+        self.advance([float(x) for x in target], dt_s)
 
-    def _advance(self, cmd_new: list, pos_new: list, dt_s: float) -> None:
-        """:meth:`step` with the commands already lists (int pulses, float progress)."""
-        cb = self._cb
-        if cb is not None:
-            vel = _GET_VEL(cb)
-            if self._has_zones:
-                p = _GET_POS(cb)
-                px, py = p.x, p.y
-            else:
-                px = py = 0.0
-            fx, fy, tq = self.forces(_GET_ANGLE(cb), vel.x, vel.y, _GET_ANGVEL(cb), px, py,
-                                     cmd_new, pos_new, dt_s)
-            _SET_FORCE_CP(cb, (fx, fy))
-            _SET_TORQUE_CP(cb, tq)
-            _SPACE_STEP(self._cs, dt_s)
-        else:
-            b = self.body
-            (vx, vy), (px, py) = b.velocity, b.position
-            fx, fy, tq = self.forces(b.angle, vx, vy, b.angular_velocity, px, py,
-                                     cmd_new, pos_new, dt_s)
-            _SET_FORCE(b, (fx, fy))   # the property setters, without pymunk's
-            _SET_TORQUE(b, tq)        # attribute-name check
-            self.space.step(dt_s)
+    def advance(self, command_steps: list[float], dt_s: float) -> None:
+        """One substep towards ``command_steps`` (three floats: the drive's progress, in steps).
+
+        The wheels' force and torque from the body's state now
+        (:func:`ceilnav.sim.substep.wheel_forces`), then ``space.step``.
+        """
+        b = self.body
+        theta = b.angle
+        surfaces = self._surfaces_under(b, theta) if self._zoned else self._surfaces
+        fx, fy, tq = wheel_forces(self.wheels, surfaces, theta, b.velocity, b.angular_velocity,
+                                  command_steps, dt_s, drifting=self._drifting)
+        b.force = (fx, fy)
+        b.torque = tq
+        self.space.step(dt_s)
         self.time_s += dt_s
+
+    def _surfaces_under(self, b: pymunk.Body, theta: float) -> list[tuple]:
+        """The floor's coefficients under each wheel's contact now."""
+        px, py = b.position
+        c, s = math.cos(theta), math.sin(theta)
+        return [self.floor.surface_at(px + c * x - s * y, py + s * x + c * y).coefficients
+                for x, y in self._contacts_robot]
 
     def push(self, impulse_world, point_robot=(0.0, 0.0)) -> None:
         """Give the body an impulse (N s, world frame) at a robot-frame point (tests, studies)."""
@@ -276,9 +304,13 @@ class PhysicsSimulator(SteppedSimulator):
         Motors (default: strong enough for the paper's rectangular profile).
     substep_hz : float
         Substep rate, >= 500 Hz. The substep is a whole number of motor-clock
-        cycles (``f_in = 2 f_max``), ``floor(f_in / substep_hz)``: 31 cycles =
-        508 Hz by default. A substep is cut short where a frame or a command
-        change falls, so the body is exactly where it is at every frame.
+        cycles (``f_in = 2 f_max``), ``floor(f_in / substep_hz)``
+        (:func:`ceilnav.sim.substep.substep_cycles`); the default
+        :data:`ceilnav.sim.substep.SANDBOX_SUBSTEP_HZ` gives 30 cycles = 525 Hz
+        for the paper's robot (the Monte Carlo's
+        :class:`ceilnav.sim.batch.BatchOmni` uses 31 = 508 Hz). A substep is
+        cut short where a frame or a command change falls, so the body is
+        exactly where it is at every frame.
     profile : MotionProfile, optional
         Default profile of :meth:`move` (the paper's rectangular one).
     encoder_ticks_per_rev : int or None
@@ -303,7 +335,7 @@ class PhysicsSimulator(SteppedSimulator):
         body: BodyParams | None = None,
         floor: Floor | None = None,
         drive: DriveParams | None = None,
-        substep_hz: float = 508.0,
+        substep_hz: float = SANDBOX_SUBSTEP_HZ,
         profile: MotionProfile | None = None,
         encoder_ticks_per_rev: int | None = None,
         sensors=None,
@@ -324,9 +356,7 @@ class PhysicsSimulator(SteppedSimulator):
             raise ValueError(
                 f"substep_hz must be between {MIN_SUBSTEP_HZ:g} Hz and the motor clock "
                 f"{f_in:g} Hz, got {substep_hz!r}")
-        self._ticks = int(f_in // hz)
-        if f_in / self._ticks < MIN_SUBSTEP_HZ:
-            self._ticks -= 1
+        self._ticks = substep_cycles(hz, self._params)
         if encoder_ticks_per_rev is not None:
             if isinstance(encoder_ticks_per_rev, bool) or not isinstance(
                     encoder_ticks_per_rev, (int, np.integer)) or not (
@@ -384,9 +414,9 @@ class PhysicsSimulator(SteppedSimulator):
 
     def _record(self, frame_index: int) -> None:
         super()._record(frame_index)
-        o = self._omni
-        self._phys_rows.append((self._drive.cycle, tuple(o._slip_list), tuple(o._lost_list),
-                                tuple(o._q_list), tuple(o._loads)))
+        w = self._omni.wheels
+        self._phys_rows.append((self._drive.cycle, tuple(w.slip_m), tuple(w.lost_steps),
+                                tuple(w.angle_rad), tuple(w.loads_n)))
 
     def _frame_readings(self):
         base = super()._frame_readings()
@@ -415,47 +445,25 @@ class PhysicsSimulator(SteppedSimulator):
         a0, a1, a2 = segment.start_steps
         t0, t1, t2 = segment.total_steps
         n = segment.cycles
-        progress = segment.progress
         omni = self._omni
-        cmd = omni._cmd_list          # the dynamics follow the progress, not the whole pulses
-        # OmniBody._advance, inlined below for the common case (Chipmunk's accessors, no zones)
-        cb, cs, forces = omni._cb, omni._cs, omni.forces
-        inline = cb is not None and not omni._has_zones
         local = self._local
         angles: list[float] = []
-        n_marks, k = len(marks), 0
-        mark = marks[0] if n_marks else -1
-        t_s = omni.time_s
+        k = 0
         while local < local_cycle:
-            end_local = ((start + local) // ticks + 1) * ticks - start
-            if end_local > local_cycle:
-                end_local = local_cycle
-            u = progress(end_local) if end_local < n else 1.0
-            pos = [a0 + u * t0, a1 + u * t1, a2 + u * t2]
-            dt_s = (end_local - local) / f_in
-            if inline:
-                vel = _GET_VEL(cb)
-                fx, fy, tq = forces(_GET_ANGLE(cb), vel.x, vel.y, _GET_ANGVEL(cb), 0.0, 0.0,
-                                    cmd, pos, dt_s)
-                _SET_FORCE_CP(cb, (fx, fy))
-                _SET_TORQUE_CP(cb, tq)
-                _SPACE_STEP(cs, dt_s)
-                t_s += dt_s
-            else:
-                omni._advance(cmd, pos, dt_s)
-                t_s = omni.time_s
+            end_local = min(((start + local) // ticks + 1) * ticks - start, local_cycle)
+            u = segment.progress(end_local) if end_local < n else 1.0
+            # the dynamics follow the drive's smooth progress, not the whole pulses
+            omni.advance([a0 + u * t0, a1 + u * t1, a2 + u * t2], (end_local - local) / f_in)
             local = end_local
-            if local == mark:
-                angles.append(_GET_ANGLE(cb) if inline else omni.angle_rad())
+            if k < len(marks) and local == marks[k]:
+                angles.append(omni.angle_rad())
                 k += 1
-                mark = marks[k] if k < n_marks else -1
-        omni.time_s = t_s
         if local == n:
-            omni._cmd_list, omni._count_source = [a0 + t0, a1 + t1, a2 + t2], None
+            omni._pulses, omni._count_source = [a0 + t0, a1 + t1, a2 + t2], None
         elif local == local_cycle:    # the whole-pulse count here, worked out if it is read
             omni._count_source = functools.partial(_count_after, segment, local)
         self._local = local
-        if k != n_marks:
+        if k != len(marks):
             raise RuntimeError(f"substep marks {marks!r} are not on the grid up to {local_cycle}")
         return angles
 

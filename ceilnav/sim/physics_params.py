@@ -1,8 +1,7 @@
 """Parameters of the physics sandbox's robot: mass properties, imperfections, motors.
 
-Also its contact model (:func:`contact_model`) and the Coulomb-limited traction
-impulses of a substep (:func:`clamped_impulses`), in plain floats: the pymunk
-body that uses them is in :mod:`ceilnav.sim.physics`.
+Also the geometry of its contacts (:func:`contact_model`), which the wheel
+model (:mod:`ceilnav.sim.substep`) reads.
 
 Defaults are the ideal robot (no imperfection) with documented estimates of
 the paper's hardware; see :class:`BodyParams` and :class:`DriveParams`.
@@ -17,7 +16,7 @@ import numpy as np
 from ..robot import RobotParams
 from ..validate import in_range
 
-__all__ = ["BodyParams", "DriveParams", "ContactModel", "contact_model", "clamped_impulses"]
+__all__ = ["BodyParams", "DriveParams", "ContactModel", "contact_model", "G_M_S2"]
 
 
 def _triple(name, v, lo, hi):
@@ -285,42 +284,3 @@ def contact_model(params: RobotParams, body: BodyParams) -> ContactModel:
         com_robot=com, mass_kg=m, inertia_kg_m2=body.inertia_about_com(params),
         static_loads_n=loads, load_matrix_inv=load_inv,
     )
-
-
-def clamped_impulses(sigma, limit, lam, a) -> list[float]:
-    """Traction impulses of one substep under the wheels' Coulomb limits.
-
-    ``lam`` solves ``A lam = sigma`` (:meth:`ContactModel.traction_matrix`: the
-    impulses that stop every rim slipping); ``limit`` is mu times each normal
-    load times the substep.
-
-    Clamp the wheels whose impulse exceeds ``limit`` and solve the rest exactly
-    (a 2 x 2 or 1 x 1 system), until no free wheel exceeds its limit (at most 3 rounds).
-    """
-    out = list(lam)
-    clamped = [False, False, False]
-    for _ in range(3):
-        changed = False
-        for i in range(3):
-            if not clamped[i] and abs(out[i]) > limit[i]:
-                clamped[i] = True
-                changed = True
-        if not changed:
-            break
-        for i in range(3):
-            if clamped[i]:
-                out[i] = max(-limit[i], min(limit[i], out[i]))
-        free = [i for i in range(3) if not clamped[i]]
-        rhs = [sigma[i] - sum(a[i][c] * out[c] for c in range(3) if clamped[c]) for i in free]
-        if len(free) == 2:
-            i0, i1 = free
-            a00, a01, a10, a11 = a[i0][i0], a[i0][i1], a[i1][i0], a[i1][i1]
-            det = a00 * a11 - a01 * a10
-            out[i0] = (a11 * rhs[0] - a01 * rhs[1]) / det
-            out[i1] = (a00 * rhs[1] - a10 * rhs[0]) / det
-        elif len(free) == 1:
-            i0 = free[0]
-            out[i0] = rhs[0] / a[i0][i0]
-        else:
-            break
-    return [max(-limit[i], min(limit[i], out[i])) for i in range(3)]

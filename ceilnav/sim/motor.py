@@ -1,0 +1,141 @@
+"""The sandbox's motors: a stepper behind each wheel's gear, resolved once per substep.
+
+Wheel i has angle q and rate w (wheel side of the gear) and is commanded to
+the drive's smooth pulse progress c (in steps). The motor is a synchronous,
+stepper-like drive: the rotor follows the command as a spring of the
+two-phase stepper's stiffness at zero lag (``T = T_po(f) sin(pi e / 2)`` for
+a lag of e steps, linearised: ``k1 = T_po pi / 2`` per step), its torque
+capped at the pull-out torque ``T_po`` that falls with the commanded step
+rate f. A lag past 2 steps is a pole slip: 4 steps lost. The reflected
+inertia is ``J = J_rotor G^2 + J_wheel``; the spring and the gearbox
+friction (Coulomb + viscous) are integrated implicitly (linearised backward
+Euler), so the stiff drive is stable at any substep.
+
+Every function is elementwise (:mod:`ceilnav.sim.elementwise`): one robot's
+floats, or numpy arrays of N robots.
+
+References
+----------
+.. [1] Shih & Ku (2016), section 5.2 (the motors follow a pulse train).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..robot import RobotParams
+from .elementwise import any_true, ceil, clip, rint, sqrt, where
+from .physics_params import DriveParams
+
+__all__ = ["Stepper", "pull_out_torque", "rotor_step", "free_rotor_step", "gearbox_friction",
+           "pole_slips", "free_rotor_lost_steps"]
+
+#: A lag beyond this many steps is a pole slip.
+POLE_SLIP_LAG_STEPS = 2.0
+#: Steps lost at a pole slip (one electrical period of a two-phase stepper).
+STEPS_PER_POLE_SLIP = 4.0
+
+
+@dataclass(frozen=True)
+class Stepper:
+    """The motor model's constants, wheel side of the gear.
+
+    Attributes
+    ----------
+    inertia_kg_m2 : float
+        Reflected inertia ``J = J_rotor G^2 + J_wheel``.
+    steps_per_rad : float
+        Motor steps per radian of the wheel.
+    holding_torque_n_m : float
+        Pull-out torque at low step rates at the wheel (gear efficiency x G x T_0).
+    corner_rate_hz : float
+        Step rate at which the pull-out torque has fallen by 1/sqrt(2).
+    coulomb_n_m, viscous_n_m_s : float
+        Gearbox friction referred to the wheel.
+    powered : bool
+        False: rotors free (no torque; friction and inertia stay).
+    """
+
+    inertia_kg_m2: float
+    steps_per_rad: float
+    holding_torque_n_m: float
+    corner_rate_hz: float
+    coulomb_n_m: float
+    viscous_n_m_s: float
+    powered: bool
+
+    @classmethod
+    def from_params(cls, drive: DriveParams, params: RobotParams) -> Stepper:
+        """The constants of ``drive``'s motors behind ``params``' gears."""
+        return cls(
+            inertia_kg_m2=drive.wheel_inertia_total_kg_m2(params),
+            steps_per_rad=params.steps_per_wheel_rad,
+            holding_torque_n_m=drive.gear_efficiency * params.gear_ratio
+            * drive.holding_torque_n_m,
+            corner_rate_hz=drive.corner_rate_hz,
+            coulomb_n_m=drive.gearbox_coulomb_n_m,
+            viscous_n_m_s=drive.gearbox_viscous_n_m_s,
+            powered=bool(drive.powered),
+        )
+
+
+def pull_out_torque(motor: Stepper, step_rate_hz):
+    """Pull-out torque at the wheel at a commanded step rate: ``T_0 / sqrt(1 + (f / f_c)^2)``."""
+    rate = step_rate_hz / motor.corner_rate_hz
+    return motor.holding_torque_n_m / sqrt(1.0 + rate * rate)
+
+
+def rotor_step(motor: Stepper, w_rad_s, lag_steps, t_po_n_m, dt_s: float):
+    """One implicit step of a powered rotor: the wheel rate it leaves and its effective inertia.
+
+    The spring ``k1 lag`` (``k1 = T_po pi / 2``) and the viscous friction are
+    integrated by linearised backward Euler; where that torque would exceed
+    the pull-out torque, the rotor gets exactly ``T_po`` (explicitly) and the
+    wheel keeps its bare inertia J, otherwise the spring stiffens it to
+    ``J + dt^2 s k1`` (what a traction impulse then has to move).
+
+    Returns
+    -------
+    (w_rad_s, j_eff_kg_m2)
+    """
+    j, s = motor.inertia_kg_m2, motor.steps_per_rad
+    k1 = t_po_n_m * (math.pi / 2)                       # N m per step of lag
+    visc = dt_s * motor.viscous_n_m_s / j
+    w_spring = (w_rad_s + dt_s / j * k1 * lag_steps) / (1.0 + dt_s * dt_s * s * k1 / j + visc)
+    torque = k1 * (lag_steps - s * w_spring * dt_s)
+    saturated = abs(torque) > t_po_n_m
+    w_pulled = (w_rad_s + dt_s / j * clip(torque, -t_po_n_m, t_po_n_m)) / (1.0 + visc)
+    return (where(saturated, w_pulled, w_spring),
+            where(saturated, j, j + dt_s * dt_s * s * k1))
+
+
+def free_rotor_step(motor: Stepper, w_rad_s, dt_s: float):
+    """One implicit step of an unpowered rotor (viscous friction only): ``(w_rad_s, J)``."""
+    return w_rad_s / (1.0 + dt_s * motor.viscous_n_m_s / motor.inertia_kg_m2), motor.inertia_kg_m2
+
+
+def gearbox_friction(motor: Stepper, w_rad_s, j_eff_kg_m2, dt_s: float):
+    """The wheel rate after the gearbox's Coulomb friction (it stops a wheel, never reverses it)."""
+    dw = motor.coulomb_n_m * dt_s / j_eff_kg_m2
+    return w_rad_s - clip(w_rad_s, -dw, dw)
+
+
+def pole_slips(lag_steps):
+    """Steps lost now by a rotor lagging ``lag_steps`` (signed like the lag; 0 within 2 steps).
+
+    A lag past 2 steps drops the rotor into the next stable position of the
+    same phase: whole electrical periods of 4 steps, as many as bring the
+    lag back within 2 steps.
+    """
+    if not any_true(abs(lag_steps) > POLE_SLIP_LAG_STEPS):
+        return 0.0 * lag_steps
+    n, p = STEPS_PER_POLE_SLIP, POLE_SLIP_LAG_STEPS
+    ahead = where(lag_steps > p, n * ceil((lag_steps - p) / n), 0.0)
+    behind = where(lag_steps < -p, n * ceil((-lag_steps - p) / n), 0.0)
+    return ahead - behind
+
+
+def free_rotor_lost_steps(command_steps, wheel_angle_rad, motor: Stepper):
+    """Lost steps of an unpowered motor: a free rotor holds no position, all lag is lost."""
+    return rint(command_steps) - rint(wheel_angle_rad * motor.steps_per_rad)
