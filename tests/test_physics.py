@@ -287,3 +287,21 @@ def test_load_transfer_moves_load_while_accelerating_only():
             np.testing.assert_allclose(loads[-1], static, atol=1e-6)           # then cruising
         else:
             np.testing.assert_array_equal(loads, np.tile(static, (len(loads), 1)))
+
+
+def test_the_sandbox_uses_only_pymunks_public_api():
+    import ast
+    import pathlib
+
+    import ceilnav.sim
+
+    for path in pathlib.Path(ceilnav.sim.__file__).parent.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                     else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            for name in names:
+                parts = name.split(".")
+                assert not (parts[0] == "pymunk" and any(p.startswith("_") for p in parts)), (
+                    f"{path.name} imports {name}")
+            if isinstance(node, ast.Attribute) and node.attr in ("_body", "_space"):
+                raise AssertionError(f"{path.name} reads pymunk's private {node.attr}")

@@ -77,7 +77,7 @@ def traction_matrix(body_matrix, radius_m, j_eff_kg_m2):
     """A of the slip equations ``sigma_after = sigma - A lam`` (impulses ``lam`` along d).
 
     ``A = diag(R_i^2 / J_i) + B`` with the body's part ``B = D D^T / m + k k^T / I``
-    (:meth:`ceilnav.sim.physics_params.ContactModel.traction_matrix`): an
+    (:meth:`ceilnav.sim.physics_params.ContactModel.body_matrix`): an
     impulse at wheel i slows its rim by ``R_i^2 lam_i / J_i`` and speeds up
     every contact through the body's translation and rotation.
     """

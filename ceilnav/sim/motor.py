@@ -25,8 +25,9 @@ import math
 from dataclasses import dataclass
 
 from ..robot import RobotParams
-from .elementwise import any_true, ceil, clip, rint, sqrt, where
+from .elementwise import any_true, ceil, clip, rint, where
 from .physics_params import DriveParams
+from .physics_params import pull_out_torque as pull_out_curve
 
 __all__ = ["Stepper", "pull_out_torque", "rotor_step", "free_rotor_step", "gearbox_friction",
            "pole_slips", "free_rotor_lost_steps"]
@@ -69,21 +70,20 @@ class Stepper:
     def from_params(cls, drive: DriveParams, params: RobotParams) -> Stepper:
         """The constants of ``drive``'s motors behind ``params``' gears."""
         return cls(
-            inertia_kg_m2=drive.wheel_inertia_total_kg_m2(params),
-            steps_per_rad=params.steps_per_wheel_rad,
-            holding_torque_n_m=drive.gear_efficiency * params.gear_ratio
-            * drive.holding_torque_n_m,
-            corner_rate_hz=drive.corner_rate_hz,
-            coulomb_n_m=drive.gearbox_coulomb_n_m,
-            viscous_n_m_s=drive.gearbox_viscous_n_m_s,
+            inertia_kg_m2=float(drive.wheel_inertia_total_kg_m2(params)),
+            steps_per_rad=float(params.steps_per_wheel_rad),
+            holding_torque_n_m=float(drive.gear_efficiency * params.gear_ratio
+                                     * drive.holding_torque_n_m),
+            corner_rate_hz=float(drive.corner_rate_hz),
+            coulomb_n_m=float(drive.gearbox_coulomb_n_m),
+            viscous_n_m_s=float(drive.gearbox_viscous_n_m_s),
             powered=bool(drive.powered),
         )
 
 
 def pull_out_torque(motor: Stepper, step_rate_hz):
-    """Pull-out torque at the wheel at a commanded step rate: ``T_0 / sqrt(1 + (f / f_c)^2)``."""
-    rate = step_rate_hz / motor.corner_rate_hz
-    return motor.holding_torque_n_m / sqrt(1.0 + rate * rate)
+    """Pull-out torque at the wheel at a commanded step rate (the curve of :class:`DriveParams`)."""
+    return pull_out_curve(motor.holding_torque_n_m, step_rate_hz, motor.corner_rate_hz)
 
 
 def rotor_step(motor: Stepper, w_rad_s, lag_steps, t_po_n_m, dt_s: float):

@@ -15,8 +15,10 @@ import numpy as np
 
 from ..robot import RobotParams
 from ..validate import in_range
+from .elementwise import sqrt
 
-__all__ = ["BodyParams", "DriveParams", "ContactModel", "contact_model", "G_M_S2"]
+__all__ = ["BodyParams", "DriveParams", "ContactModel", "contact_model", "pull_out_torque",
+           "G_M_S2"]
 
 
 def _triple(name, v, lo, hi):
@@ -188,8 +190,8 @@ class DriveParams:
 
     def pull_out_torque_n_m(self, step_rate_hz) -> np.ndarray | float:
         """Pull-out torque (motor side) at a step rate: ``T_0 / sqrt(1 + (f / f_c)^2)``."""
-        f = np.abs(np.asarray(step_rate_hz, dtype=float)) / self.corner_rate_hz
-        out = self.holding_torque_n_m / np.sqrt(1.0 + f * f)
+        out = pull_out_torque(self.holding_torque_n_m, np.asarray(step_rate_hz, dtype=float),
+                              self.corner_rate_hz)
         return float(out) if out.ndim == 0 else out
 
     def wheel_inertia_total_kg_m2(self, params: RobotParams) -> float:
@@ -200,6 +202,17 @@ class DriveParams:
 
 
 G_M_S2 = 9.80665
+
+
+def pull_out_torque(holding_torque_n_m, step_rate_hz, corner_rate_hz):
+    """The stepper's pull-out torque curve ``T_0 / sqrt(1 + (f / f_c)^2)`` (elementwise).
+
+    The holding torque ``T_0`` falls with the step rate ``f`` as the winding's
+    inductance limits the current; ``f_c`` is the rate where it has fallen by
+    1/sqrt(2). Motor side or wheel side as ``holding_torque_n_m`` is.
+    """
+    rate = step_rate_hz / corner_rate_hz
+    return holding_torque_n_m / sqrt(1.0 + rate * rate)
 
 
 @dataclass(frozen=True, eq=False)
@@ -236,16 +249,16 @@ class ContactModel:
     static_loads_n: np.ndarray
     load_matrix_inv: np.ndarray
 
-    def traction_matrix(self, wheel_inertia_kg_m2) -> np.ndarray:
-        """A of the slip equations ``sigma_after = sigma - A lam`` (impulses ``lam`` along d).
+    def body_matrix(self) -> np.ndarray:
+        """The body's part ``B = D D^T / m + k k^T / I`` of the slip equations (3 x 3).
 
-        ``A = diag(R_i^2 / J_i) + D D^T / m + k k^T / I``: an impulse at wheel i
-        slows its rim by ``R_i^2 lam_i / J_i`` and speeds up every contact
-        through the body's translation and rotation.
+        An impulse ``lam_j`` along wheel j's drive direction changes the speed of
+        contact i along its drive direction by ``B_ij lam_j`` through the
+        body's translation and rotation (:func:`ceilnav.sim.contact.traction_matrix`
+        adds the wheels' own inertia).
         """
         d, k = self.directions, self.k
-        return (np.diag(self.radius_m ** 2 / np.asarray(wheel_inertia_kg_m2, dtype=float))
-                + d @ d.T / self.mass_kg + np.outer(k, k) / self.inertia_kg_m2)
+        return d @ d.T / self.mass_kg + np.outer(k, k) / self.inertia_kg_m2
 
 
 def contact_model(params: RobotParams, body: BodyParams) -> ContactModel:

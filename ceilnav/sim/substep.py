@@ -88,32 +88,35 @@ class Wheels:
 
     def __init__(self, models: Sequence[ContactModel], com_heights_m: Sequence[float],
                  motor: Stepper, initial_steps, value) -> None:
-        def xy(name, i):
-            return (value([getattr(m, name)[i, 0] for m in models]),
-                    value([getattr(m, name)[i, 1] for m in models]))
+        # every constant stacked over the robots first: (N, ...) arrays; ``value`` turns a
+        # column of N numbers into what the model computes with (a float or an (N,) array)
+        def stacked(name):
+            return np.stack([np.asarray(getattr(m, name), dtype=float) for m in models])
 
+        d, n = stacked("directions"), stacked("normals")             # (N, 3, 2)
+        k, kn, radius = stacked("k"), stacked("kn"), stacked("radius_m")  # (N, 3)
+        com = stacked("com_robot")                                    # (N, 2)
+        body = np.stack([m.body_matrix() for m in models])             # (N, 3, 3)
+        load_inv, loads = stacked("load_matrix_inv"), stacked("static_loads_n")
         self.motor = motor
-        self.directions = [xy("directions", i) for i in range(3)]
-        self.normals = [xy("normals", i) for i in range(3)]
-        self.k = [value([m.k[i] for m in models]) for i in range(3)]
-        self.kn = [value([m.kn[i] for m in models]) for i in range(3)]
-        self.radius_m = [value([m.radius_m[i] for m in models]) for i in range(3)]
-        self.mass_kg = value([m.mass_kg for m in models])
-        self.inertia_kg_m2 = value([m.inertia_kg_m2 for m in models])
-        self.com_robot = (value([m.com_robot[0] for m in models]),
-                          value([m.com_robot[1] for m in models]))
-        self.com_height_m = value(list(com_heights_m))
+        self.directions = [(value(d[:, i, 0]), value(d[:, i, 1])) for i in range(3)]
+        self.normals = [(value(n[:, i, 0]), value(n[:, i, 1])) for i in range(3)]
+        self.k = [value(k[:, i]) for i in range(3)]
+        self.kn = [value(kn[:, i]) for i in range(3)]
+        self.radius_m = [value(radius[:, i]) for i in range(3)]
+        self.mass_kg = value(np.array([m.mass_kg for m in models]))
+        self.inertia_kg_m2 = value(np.array([m.inertia_kg_m2 for m in models]))
+        self.com_robot = (value(com[:, 0]), value(com[:, 1]))
+        self.com_height_m = value(np.asarray(com_heights_m, dtype=float))
         self.load_transfer = any(h > 0.0 for h in com_heights_m)
-        body = [m.traction_matrix((np.inf,) * 3) for m in models]
-        self.body_matrix = tuple(tuple(value([b[i, j] for b in body]) for j in range(3))
-                                 for i in range(3))
-        self.load_matrix_inv = tuple(tuple(value([m.load_matrix_inv[i, j] for m in models])
-                                           for j in range(3)) for i in range(3))
-        self.static_loads_n = [value([m.static_loads_n[i] for m in models]) for i in range(3)]
+        self.body_matrix = tuple(tuple(value(body[:, i, j]) for j in range(3)) for i in range(3))
+        self.load_matrix_inv = tuple(tuple(value(load_inv[:, i, j]) for j in range(3))
+                                     for i in range(3))
+        self.static_loads_n = [value(loads[:, i]) for i in range(3)]
         steps = np.asarray(initial_steps, dtype=float).reshape(-1, 3)
         self.command_steps = [value(steps[:, i]) for i in range(3)]
         self.angle_rad = [c / motor.steps_per_rad for c in self.command_steps]
-        zero = value([0.0] * len(models))
+        zero = value(np.zeros(len(models)))
         self.rate_rad_s = [zero] * 3
         self.lost_steps = [zero] * 3
         self.slip_m = [zero] * 3
@@ -124,14 +127,14 @@ class Wheels:
     def of_one(cls, model: ContactModel, com_height_m: float, motor: Stepper,
                initial_steps=(0, 0, 0)) -> Wheels:
         """One robot's wheels, every value a Python float."""
-        return cls([model], [com_height_m], motor, initial_steps, lambda v: float(v[0]))
+        return cls([model], [com_height_m], motor, initial_steps, lambda column: float(column[0]))
 
     @classmethod
     def of_many(cls, models: Sequence[ContactModel], com_heights_m: Sequence[float],
                 motor: Stepper) -> Wheels:
         """N robots' wheels, every value a numpy array of shape (N,); commands start at 0."""
         return cls(models, com_heights_m, motor, np.zeros((len(models), 3)),
-                   lambda v: np.array(v, dtype=float))
+                   lambda column: np.array(column))
 
 
 def wheel_forces(wheels: Wheels, surfaces, theta_rad, velocity_world, omega_rad_s,
