@@ -101,10 +101,13 @@ def inverse3(a):
 
 def _times(a, x):
     """The matrix ``a`` times the vector ``x``."""
-    return [row[0] * x[0] + row[1] * x[1] + row[2] * x[2] for row in a]
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
+    x0, x1, x2 = x
+    return [a00 * x0 + a01 * x1 + a02 * x2, a10 * x0 + a11 * x1 + a12 * x2,
+            a20 * x0 + a21 * x1 + a22 * x2]
 
 
-def traction_impulses(a, sigma, limit):
+def traction_impulses(a, a_inv, sigma, limit):
     """Traction impulses of one substep under the wheels' Coulomb limits (N s, along d).
 
     ``lam = A^-1 sigma`` stops every rim slipping; where a wheel's impulse
@@ -114,19 +117,17 @@ def traction_impulses(a, sigma, limit):
 
     Parameters
     ----------
-    a : 3 x 3 matrix
-        :func:`traction_matrix`.
+    a, a_inv : 3 x 3 matrices
+        :func:`traction_matrix` and its inverse (:func:`inverse3`).
     sigma, limit : sequences of three values
         Slip speed before the impulses (m/s) and Coulomb limits (N s).
     """
-    lam = _times(inverse3(a), sigma)
-    clamped = [False, False, False]
+    lam = _times(a_inv, sigma)
+    over = [abs(lam[0]) > limit[0], abs(lam[1]) > limit[1], abs(lam[2]) > limit[2]]
+    if not any_true(over[0] | over[1] | over[2]):
+        return lam                    # every wheel grips
+    clamped = over
     for _ in range(3):
-        # a clamped wheel sits at its limit: only free wheels can be over it
-        over = [abs(lam[i]) > limit[i] for i in range(3)]
-        if not any_true(over[0] | over[1] | over[2]):
-            break
-        clamped = [clamped[i] | over[i] for i in range(3)]
         fixed = [where(clamped[i], clip(lam[i], -limit[i], limit[i]), 0.0) for i in range(3)]
         # clamped wheels: identity rows with their fixed impulse; free wheels: their slip
         # equation with the clamped impulses moved to the right-hand side
@@ -135,8 +136,9 @@ def traction_impulses(a, sigma, limit):
         m = tuple(tuple(where(clamped[i], float(i == j), where(clamped[j], 0.0, a[i][j]))
                         for j in range(3)) for i in range(3))
         lam = _times(inverse3(m), rhs)
-    else:
-        return [clip(lam[i], -limit[i], limit[i]) for i in range(3)]
-    if clamped[0] is False and clamped[1] is False and clamped[2] is False:
-        return lam                    # no wheel reached its limit
+        # a clamped wheel sits at its limit: only free wheels can be over it now
+        over = [abs(lam[i]) > limit[i] for i in range(3)]
+        if not any_true(over[0] | over[1] | over[2]):
+            break
+        clamped = [clamped[i] | over[i] for i in range(3)]
     return [clip(lam[i], -limit[i], limit[i]) for i in range(3)]

@@ -23,13 +23,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from ..robot import RobotParams
 from .elementwise import any_true, ceil, clip, rint, where
 from .physics_params import DriveParams
 from .physics_params import pull_out_torque as pull_out_curve
 
-__all__ = ["Stepper", "pull_out_torque", "rotor_step", "free_rotor_step", "gearbox_friction",
+__all__ = ["Stepper", "pull_out_torque", "RotorSpring", "rotor_spring", "rotor_step",
+           "free_rotor_step", "gearbox_friction",
            "pole_slips", "free_rotor_lost_steps"]
 
 #: A lag beyond this many steps is a pole slip.
@@ -86,28 +88,53 @@ def pull_out_torque(motor: Stepper, step_rate_hz):
     return pull_out_curve(motor.holding_torque_n_m, step_rate_hz, motor.corner_rate_hz)
 
 
-def rotor_step(motor: Stepper, w_rad_s, lag_steps, t_po_n_m, dt_s: float):
+class RotorSpring(NamedTuple):
+    """A powered rotor's spring over one substep at one commanded step rate (elementwise).
+
+    ``t_po`` the pull-out torque, ``k1 = T_po pi / 2`` the stiffness per step of
+    lag, and the implicit step's coefficients: ``gain = dt k1 / J``,
+    ``denominator = 1 + dt^2 s k1 / J + dt c_v / J``, the stiffened inertia
+    ``j_spring = J + dt^2 s k1``, ``dt_j = dt / J`` and ``viscous = 1 + dt c_v / J``.
+    """
+
+    t_po: float
+    k1: float
+    gain: float
+    denominator: float
+    j_spring: float
+    dt_j: float
+    viscous: float
+
+
+def rotor_spring(motor: Stepper, step_rate_hz, dt_s: float) -> RotorSpring:
+    """The rotor's spring over a substep of ``dt_s`` at a commanded step rate."""
+    j, s = motor.inertia_kg_m2, motor.steps_per_rad
+    t_po = pull_out_torque(motor, step_rate_hz)
+    k1 = t_po * (math.pi / 2)                           # N m per step of lag
+    visc = dt_s * motor.viscous_n_m_s / j
+    return RotorSpring(t_po, k1, dt_s / j * k1, 1.0 + dt_s * dt_s * s * k1 / j + visc,
+                       j + dt_s * dt_s * s * k1, dt_s / j, 1.0 + visc)
+
+
+def rotor_step(motor: Stepper, spring: RotorSpring, w_rad_s, lag_steps, dt_s: float):
     """One implicit step of a powered rotor: the wheel rate it leaves and its effective inertia.
 
-    The spring ``k1 lag`` (``k1 = T_po pi / 2``) and the viscous friction are
-    integrated by linearised backward Euler; where that torque would exceed
-    the pull-out torque, the rotor gets exactly ``T_po`` (explicitly) and the
-    wheel keeps its bare inertia J, otherwise the spring stiffens it to
-    ``J + dt^2 s k1`` (what a traction impulse then has to move).
+    The spring ``k1 lag`` and the viscous friction are integrated by
+    linearised backward Euler; where that torque would exceed the pull-out
+    torque, the rotor gets exactly ``T_po`` (explicitly) and the wheel keeps its
+    bare inertia J, otherwise the spring stiffens it to ``J + dt^2 s k1`` (what
+    a traction impulse then has to move).
 
     Returns
     -------
     (w_rad_s, j_eff_kg_m2)
     """
-    j, s = motor.inertia_kg_m2, motor.steps_per_rad
-    k1 = t_po_n_m * (math.pi / 2)                       # N m per step of lag
-    visc = dt_s * motor.viscous_n_m_s / j
-    w_spring = (w_rad_s + dt_s / j * k1 * lag_steps) / (1.0 + dt_s * dt_s * s * k1 / j + visc)
-    torque = k1 * (lag_steps - s * w_spring * dt_s)
-    saturated = abs(torque) > t_po_n_m
-    w_pulled = (w_rad_s + dt_s / j * clip(torque, -t_po_n_m, t_po_n_m)) / (1.0 + visc)
-    return (where(saturated, w_pulled, w_spring),
-            where(saturated, j, j + dt_s * dt_s * s * k1))
+    t_po, k1, gain, denominator, j_spring, dt_j, viscous = spring
+    w_spring = (w_rad_s + gain * lag_steps) / denominator
+    torque = k1 * (lag_steps - motor.steps_per_rad * w_spring * dt_s)
+    saturated = abs(torque) > t_po
+    w_pulled = (w_rad_s + dt_j * clip(torque, -t_po, t_po)) / viscous
+    return where(saturated, w_pulled, w_spring), where(saturated, motor.inertia_kg_m2, j_spring)
 
 
 def free_rotor_step(motor: Stepper, w_rad_s, dt_s: float):

@@ -50,6 +50,11 @@ from .motor import Stepper
 from .physics_params import G_M_S2, BodyParams, DriveParams, contact_model
 from .substep import MIN_SUBSTEP_HZ, SANDBOX_SUBSTEP_HZ, Wheels, substep_cycles, wheel_forces
 
+#: ``Body.force`` and ``Body.torque`` set through their property setters, skipping the
+#: attribute-name check of pymunk's ``Body.__setattr__`` (a third of the cost of
+#: stepping the body)
+_SET_FORCE, _SET_TORQUE = pymunk.Body.force.fset, pymunk.Body.torque.fset
+
 __all__ = [
     "PhysicsSimulator",
     "OmniBody",
@@ -218,22 +223,23 @@ class OmniBody:
         if commanded_steps is not None:
             self._pulses = [int(x) for x in commanded_steps]
             self._count_source = None
-        target = self._counts() if command_steps is None else command_steps
-        self.advance([float(x) for x in target], dt_s)
+        self.advance(self._counts() if command_steps is None else command_steps, dt_s)
 
-    def advance(self, command_steps: list[float], dt_s: float) -> None:
-        """One substep towards ``command_steps`` (three floats: the drive's progress, in steps).
+    def advance(self, command_steps, dt_s: float) -> None:
+        """One substep towards ``command_steps`` (three numbers: the drive's progress, in steps).
 
         The wheels' force and torque from the body's state now
         (:func:`ceilnav.sim.substep.wheel_forces`), then ``space.step``.
         """
+        c0, c1, c2 = command_steps
+        command_steps = [float(c0), float(c1), float(c2)]     # the model's floats path
         b = self.body
         theta = b.angle
         surfaces = self._surfaces_under(b, theta) if self._zoned else self._surfaces
         fx, fy, tq = wheel_forces(self.wheels, surfaces, theta, b.velocity, b.angular_velocity,
                                   command_steps, dt_s, drifting=self._drifting)
-        b.force = (fx, fy)
-        b.torque = tq
+        _SET_FORCE(b, (fx, fy))
+        _SET_TORQUE(b, tq)
         self.space.step(dt_s)
         self.time_s += dt_s
 
@@ -445,17 +451,17 @@ class PhysicsSimulator(SteppedSimulator):
         a0, a1, a2 = segment.start_steps
         t0, t1, t2 = segment.total_steps
         n = segment.cycles
-        omni = self._omni
+        omni, progress = self._omni, segment.progress
         local = self._local
         angles: list[float] = []
-        k = 0
+        k, n_marks = 0, len(marks)
         while local < local_cycle:
             end_local = min(((start + local) // ticks + 1) * ticks - start, local_cycle)
-            u = segment.progress(end_local) if end_local < n else 1.0
+            u = progress(end_local) if end_local < n else 1.0
             # the dynamics follow the drive's smooth progress, not the whole pulses
             omni.advance([a0 + u * t0, a1 + u * t1, a2 + u * t2], (end_local - local) / f_in)
             local = end_local
-            if k < len(marks) and local == marks[k]:
+            if k < n_marks and local == marks[k]:
                 angles.append(omni.angle_rad())
                 k += 1
         if local == n:
@@ -463,7 +469,7 @@ class PhysicsSimulator(SteppedSimulator):
         elif local == local_cycle:    # the whole-pulse count here, worked out if it is read
             omni._count_source = functools.partial(_count_after, segment, local)
         self._local = local
-        if k != len(marks):
+        if k != n_marks:
             raise RuntimeError(f"substep marks {marks!r} are not on the grid up to {local_cycle}")
         return angles
 

@@ -24,7 +24,14 @@ import numpy as np
 
 from ..motors import input_clock_hz
 from ..robot import RobotParams
-from .contact import ground_velocity, normal_loads, roller_force, traction_impulses, traction_matrix
+from .contact import (
+    ground_velocity,
+    inverse3,
+    normal_loads,
+    roller_force,
+    traction_impulses,
+    traction_matrix,
+)
 from .elementwise import cos_sin
 from .motor import (
     Stepper,
@@ -32,7 +39,7 @@ from .motor import (
     free_rotor_step,
     gearbox_friction,
     pole_slips,
-    pull_out_torque,
+    rotor_spring,
     rotor_step,
 )
 from .physics_params import ContactModel
@@ -74,6 +81,8 @@ class Wheels:
     Attributes
     ----------
     motor : Stepper
+    geometry : list of 3 tuples
+        Per wheel ``(dx, dy, nx, ny, k, kn, R)`` (robot frame, about the centre of mass).
     angle_rad, rate_rad_s : list of 3
         Wheel angles and rates (wheel side of the gear).
     lost_steps, slip_m : list of 3
@@ -99,11 +108,12 @@ class Wheels:
         body = np.stack([m.body_matrix() for m in models])             # (N, 3, 3)
         load_inv, loads = stacked("load_matrix_inv"), stacked("static_loads_n")
         self.motor = motor
-        self.directions = [(value(d[:, i, 0]), value(d[:, i, 1])) for i in range(3)]
-        self.normals = [(value(n[:, i, 0]), value(n[:, i, 1])) for i in range(3)]
-        self.k = [value(k[:, i]) for i in range(3)]
-        self.kn = [value(kn[:, i]) for i in range(3)]
-        self.radius_m = [value(radius[:, i]) for i in range(3)]
+        #: per wheel: drive direction (dx, dy), roller direction (nx, ny), their moments
+        #: k = r x d and kn = r x n about the centre of mass, and the true radius R
+        self.geometry = [(value(d[:, i, 0]), value(d[:, i, 1]), value(n[:, i, 0]),
+                          value(n[:, i, 1]), value(k[:, i]), value(kn[:, i]),
+                          value(radius[:, i])) for i in range(3)]
+        self.radius_m = [g[6] for g in self.geometry]
         self.mass_kg = value(np.array([m.mass_kg for m in models]))
         self.inertia_kg_m2 = value(np.array([m.inertia_kg_m2 for m in models]))
         self.com_robot = (value(com[:, 0]), value(com[:, 1]))
@@ -122,6 +132,49 @@ class Wheels:
         self.slip_m = [zero] * 3
         self.loads_n = list(self.static_loads_n)
         self.acc_robot = (zero, zero)
+        # one robot's springs and traction systems, remembered (None: N robots, computed)
+        single = not isinstance(zero, np.ndarray)
+        self._springs: dict | None = {} if single else None
+        self._systems: dict | None = {} if single else None
+
+    # One robot's motors see the same commanded increment at every full substep of a
+    # command, so the same spring constants and effective inertias, and the same
+    # traction system: computing them once per command and looking them up after
+    # (up to 1024 of each) halves what a substep of the pymunk sandbox costs beyond
+    # pymunk. N robots' arrays are computed every substep.
+
+    def rotor_springs(self, command_steps, dt_s: float) -> list:
+        """The three rotors' :func:`ceilnav.sim.motor.rotor_spring` towards ``command_steps``."""
+        last = self.command_steps
+        increments = (command_steps[0] - last[0], command_steps[1] - last[1],
+                      command_steps[2] - last[2])
+        if self._springs is None:
+            return [rotor_spring(self.motor, d / dt_s, dt_s) for d in increments]
+        key = (*increments, dt_s)
+        hit = self._springs.get(key)
+        if hit is None:
+            if len(self._springs) >= 1024:
+                self._springs.clear()
+            hit = self._springs[key] = [rotor_spring(self.motor, d / dt_s, dt_s)
+                                        for d in increments]
+        return hit
+
+    def traction_system(self, j_eff_kg_m2) -> tuple:
+        """``(A, A^-1)`` of the slip equations for these effective wheel inertias.
+
+        A is :func:`ceilnav.sim.contact.traction_matrix`.
+        """
+        if self._systems is None:
+            a = traction_matrix(self.body_matrix, self.radius_m, j_eff_kg_m2)
+            return a, inverse3(a)
+        key = tuple(j_eff_kg_m2)
+        hit = self._systems.get(key)
+        if hit is None:
+            if len(self._systems) >= 1024:
+                self._systems.clear()
+            a = traction_matrix(self.body_matrix, self.radius_m, j_eff_kg_m2)
+            hit = self._systems[key] = (a, inverse3(a))
+        return hit
 
     @classmethod
     def of_one(cls, model: ContactModel, com_height_m: float, motor: Stepper,
@@ -177,16 +230,16 @@ def wheel_forces(wheels: Wheels, surfaces, theta_rad, velocity_world, omega_rad_
     if wheels.load_transfer:
         wheels.loads_n = normal_loads(wheels.load_matrix_inv, wheels.mass_kg, wheels.com_robot,
                                       wheels.com_height_m, wheels.acc_robot)
-    loads, radius, angle = wheels.loads_n, wheels.radius_m, wheels.angle_rad
-    lost, rate = wheels.lost_steps, wheels.rate_rad_s
+    loads, angle = wheels.loads_n, wheels.angle_rad
+    lost, rate, last_command = wheels.lost_steps, wheels.rate_rad_s, wheels.command_steps
+    springs = wheels.rotor_springs(command_steps, dt_s) if motor.powered else None
     w_free, j_eff, ground = [], [], []
     fx = fy = tq = 0.0
-    for i in range(3):
+    for i, (_, _, nx, ny, _, kn, radius) in enumerate(wheels.geometry):
         # 1. the motor, then the gearbox's Coulomb friction
         if motor.powered:
-            t_po = pull_out_torque(motor, (command_steps[i] - wheels.command_steps[i]) / dt_s)
             lag = command_steps[i] - lost[i] - angle[i] * steps_per_rad
-            w, j = rotor_step(motor, rate[i], lag, t_po, dt_s)
+            w, j = rotor_step(motor, springs[i], rate[i], lag, dt_s)
         else:
             w, j = free_rotor_step(motor, rate[i], dt_s)
         w = gearbox_friction(motor, w, j, dt_s)
@@ -194,10 +247,9 @@ def wheel_forces(wheels: Wheels, surfaces, theta_rad, velocity_world, omega_rad_
         j_eff.append(j)
         # 2. the rollers, against the (drifting) ground
         _, roller_mu, drift, drift_direction = surfaces[i]
-        gx, gy = (ground_velocity(drift, drift_direction, radius[i] * w, theta_rad, cos_sin)
+        gx, gy = (ground_velocity(drift, drift_direction, radius * w, theta_rad, cos_sin)
                   if drifting else (0.0, 0.0))
         ground.append((gx, gy))
-        (nx, ny), kn = wheels.normals[i], wheels.kn[i]
         f_lat = roller_force(roller_mu, loads[i],
                              nx * (vx - gx) + ny * (vy - gy) + omega_rad_s * kn)
         fx, fy, tq = fx + nx * f_lat, fy + ny * f_lat, tq + kn * f_lat
@@ -206,24 +258,25 @@ def wheel_forces(wheels: Wheels, surfaces, theta_rad, velocity_world, omega_rad_
     vxs, vys = vx + fx * dt_m, vy + fy * dt_m
     oms = omega_rad_s + tq * dt_s / wheels.inertia_kg_m2
     sigma = []
-    for i in range(3):
-        (dx, dy), (gx, gy) = wheels.directions[i], ground[i]
-        sigma.append(radius[i] * w_free[i]
-                     - (dx * (vxs - gx) + dy * (vys - gy) + wheels.k[i] * oms))
-    a = traction_matrix(wheels.body_matrix, radius, j_eff)
-    lam = traction_impulses(a, sigma, [surfaces[i][0] * loads[i] * dt_s for i in range(3)])
+    for i, (dx, dy, _, _, k, _, radius) in enumerate(wheels.geometry):
+        gx, gy = ground[i]
+        sigma.append(radius * w_free[i] - (dx * (vxs - gx) + dy * (vys - gy) + k * oms))
+    a, a_inv = wheels.traction_system(j_eff)
+    lam = traction_impulses(a, a_inv, sigma,
+                            [surfaces[i][0] * loads[i] * dt_s for i in range(3)])
     # the wheels' new state; the impulses' force and torque on the body
-    for i in range(3):
-        (dx, dy), li = wheels.directions[i], lam[i]
-        fx, fy, tq = fx + dx * li / dt_s, fy + dy * li / dt_s, tq + wheels.k[i] * li / dt_s
-        w = rate[i] = w_free[i] - radius[i] * li / j_eff[i]
+    slip = wheels.slip_m
+    for i, (dx, dy, _, _, k, _, radius) in enumerate(wheels.geometry):
+        li = lam[i]
+        fx, fy, tq = fx + dx * li / dt_s, fy + dy * li / dt_s, tq + k * li / dt_s
+        w = rate[i] = w_free[i] - radius * li / j_eff[i]
         q = angle[i] = angle[i] + w * dt_s
         left = sigma[i] - (a[i][0] * lam[0] + a[i][1] * lam[1] + a[i][2] * lam[2])
-        wheels.slip_m[i] = wheels.slip_m[i] + abs(left) * dt_s
+        slip[i] = slip[i] + abs(left) * dt_s            # the slip speed the impulses left
         if motor.powered:
             lost[i] = lost[i] + pole_slips(command_steps[i] - lost[i] - q * steps_per_rad)
         else:
             lost[i] = free_rotor_lost_steps(command_steps[i], q, motor)
-        wheels.command_steps[i] = command_steps[i]
+        last_command[i] = command_steps[i]
     wheels.acc_robot = (fx / wheels.mass_kg, fy / wheels.mass_kg)
     return c * fx - s * fy, s * fx + c * fy, tq
