@@ -29,12 +29,12 @@ References
 
 from __future__ import annotations
 
-from .elementwise import any_true, clip, where
-from .physics_params import G_M_S2
+from .elementwise import any_true, clip, cos_sin, where
 
-__all__ = ["normal_loads", "ground_velocity", "roller_force", "traction_matrix",
+__all__ = ["G_M_S2", "normal_loads", "ground_velocity", "roller_force", "traction_matrix",
            "inverse3", "traction_impulses"]
 
+G_M_S2 = 9.80665
 #: Lateral speed below which the rollers' Coulomb resistance is proportional to it.
 ROLLER_REGULARISATION_M_S = 1e-3
 
@@ -58,11 +58,8 @@ def normal_loads(load_matrix_inv, mass_kg, com_robot, com_height_m, acc_robot):
     return out
 
 
-def ground_velocity(drift, drift_direction_rad, rim_speed_m_s, theta_rad, cos_sin):
-    """Robot-frame velocity of the ground under a wheel on a drifting pile: ``(gx, gy)``.
-
-    ``cos_sin`` is :func:`ceilnav.sim.elementwise.cos_sin`.
-    """
+def ground_velocity(drift, drift_direction_rad, rim_speed_m_s, theta_rad):
+    """Robot-frame velocity of the ground under a wheel on a drifting pile: ``(gx, gy)``."""
     g = drift * abs(rim_speed_m_s)
     c, s = cos_sin(drift_direction_rad - theta_rad)
     return g * c, g * s

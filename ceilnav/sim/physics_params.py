@@ -15,6 +15,7 @@ import numpy as np
 
 from ..robot import RobotParams
 from ..validate import in_range
+from .contact import G_M_S2, normal_loads
 from .elementwise import sqrt
 
 __all__ = ["BodyParams", "DriveParams", "ContactModel", "contact_model", "pull_out_torque",
@@ -201,9 +202,6 @@ class DriveParams:
 
 
 
-G_M_S2 = 9.80665
-
-
 def pull_out_torque(holding_torque_n_m, step_rate_hz, corner_rate_hz):
     """The stepper's pull-out torque curve ``T_0 / sqrt(1 + (f / f_c)^2)`` (elementwise).
 
@@ -284,8 +282,8 @@ def contact_model(params: RobotParams, body: BodyParams) -> ContactModel:
     r = pos - com
     m = body.total_mass_kg
     load_inv = np.linalg.inv(np.vstack([np.ones(3), pos[:, 0], pos[:, 1]]))
-    loads = load_inv @ np.array([m * G_M_S2, m * G_M_S2 * com[0], m * G_M_S2 * com[1]])
-    if np.any(loads <= 0):
+    loads = np.array(normal_loads(load_inv, m, com, 0.0, (0.0, 0.0)), dtype=float)  # at rest
+    if np.any(loads <= 0):                  # (a wheel that would have to pull: held at 0)
         raise ValueError(
             f"the centre of mass {com.round(3).tolist()} m lies outside the wheels' "
             "triangle: the robot would tip over; move the payload inwards")

@@ -13,7 +13,8 @@ rollers, traction); :mod:`ceilnav.sim.physics` describes the whole.
 
 References
 ----------
-.. [1] Shih & Ku (2016), eqs. (3)-(5), section 5.2.
+.. [1] Shih & Ku (2016), eq. (4) (where the wheels sit and drive), section 5.2
+   (the motors follow a pulse train).
 """
 
 from __future__ import annotations
@@ -194,7 +195,7 @@ def wheel_forces(wheels: Wheels, surfaces, theta_rad, velocity_world, omega_rad_
                  command_steps, dt_s: float, *, drifting: bool = True):
     """Advance the wheels one substep; the force (world frame) and torque they put on the body.
 
-    Model steps 1-3 of :mod:`ceilnav.sim.physics`, in this order: the normal
+    Model steps 1-4 of :mod:`ceilnav.sim.physics`, in this order: the normal
     loads (load transfer from the last substep's acceleration), the motors
     (:mod:`ceilnav.sim.motor`), the rollers' resistance, the traction impulses
     (:mod:`ceilnav.sim.contact`), then the wheels' new angles, slip and lost
@@ -247,7 +248,7 @@ def wheel_forces(wheels: Wheels, surfaces, theta_rad, velocity_world, omega_rad_
         j_eff.append(j)
         # 2. the rollers, against the (drifting) ground
         _, roller_mu, drift, drift_direction = surfaces[i]
-        gx, gy = (ground_velocity(drift, drift_direction, radius * w, theta_rad, cos_sin)
+        gx, gy = (ground_velocity(drift, drift_direction, radius * w, theta_rad)
                   if drifting else (0.0, 0.0))
         ground.append((gx, gy))
         f_lat = roller_force(roller_mu, loads[i],
