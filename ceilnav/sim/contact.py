@@ -112,6 +112,13 @@ def traction_impulses(a, a_inv, sigma, limit):
     solved again with it fixed, until no free wheel exceeds its limit (at most
     three rounds: a wheel once clamped stays clamped).
 
+    A clamped wheel is never released: when clamping another lowers the
+    impulse it needs below its limit, it keeps the limit and its slip is
+    driven past zero (left slip opposite to its impulse), which Coulomb
+    friction would not do. On a wet floor's rectangular start about a quarter
+    of the clamped wheel-substeps end so, by up to 0.08 m/s; an exact
+    solution of the three-wheel friction problem would release such wheels.
+
     Parameters
     ----------
     a, a_inv : 3 x 3 matrices

@@ -1,0 +1,88 @@
+"""The wheel model's pieces: one robot's floats and N robots' arrays give the same numbers,
+the Coulomb-limited traction is a proper friction law, pole slips come in whole periods."""
+
+import numpy as np
+import pytest
+
+from ceilnav.robot import RobotParams
+from ceilnav.sim.contact import inverse3, traction_impulses, traction_matrix
+from ceilnav.sim.motor import Stepper, gearbox_friction, pole_slips, rotor_spring, rotor_step
+from ceilnav.sim.physics_params import BodyParams, DriveParams, contact_model
+
+P = RobotParams()
+MOTOR = Stepper.from_params(DriveParams(), P)
+RNG = np.random.default_rng(11)
+
+
+def _systems(n):
+    """N traction systems of real robots (payloads, mounting errors) and wheel inertias."""
+    out = []
+    for _ in range(n):
+        body = BodyParams(payload_kg=float(RNG.uniform(0, 8)),
+                          payload_offset_m=tuple(RNG.uniform(-0.08, 0.08, 2)),
+                          mounting_angle_error_rad=tuple(RNG.uniform(-0.05, 0.05, 3)))
+        b = contact_model(P, body).body_matrix()
+        j_eff = RNG.uniform(0.5, 3.0, 3) * MOTOR.inertia_kg_m2
+        out.append(traction_matrix(b.tolist(), [P.wheel_radius_m] * 3, j_eff.tolist()))
+    return out
+
+
+def test_traction_grips_within_the_coulomb_limits_and_slides_at_them():
+    n = 400
+    systems = _systems(n)
+    sigma = RNG.normal(0.0, 0.01, (n, 3))                 # slip speeds, m/s
+    limit = RNG.uniform(0.0, 0.03, (n, 3))                # mu N dt, N s (tile: 0.023)
+    clamped_seen = free_seen = exact_seen = 0
+    for a, s, lim in zip(systems, sigma, limit, strict=True):
+        lam = np.array(traction_impulses(a, inverse3(a), list(s), list(lim)))
+        left = s - np.array(a) @ lam                       # the slip the impulses leave
+        assert np.all(np.abs(lam) <= lim * (1 + 1e-12))
+        unlimited = np.linalg.solve(np.array(a), s)
+        if np.all(np.abs(unlimited) <= lim):               # nothing to limit: the exact impulses
+            np.testing.assert_allclose(lam, unlimited, rtol=1e-9, atol=1e-15)
+            exact_seen += 1
+        for i in range(3):
+            if abs(lam[i]) < lim[i] * (1 - 1e-9):          # gripping: no slip left
+                assert abs(left[i]) < 1e-9
+                free_seen += 1
+            else:                                          # sliding: at its limit
+                assert abs(lam[i]) == pytest.approx(lim[i], rel=1e-12)
+                clamped_seen += 1
+    assert clamped_seen > 100 and free_seen > 100 and exact_seen > 10   # every regime
+
+
+def test_one_robot_and_n_robots_compute_the_same_numbers():
+    n = 300
+    systems = _systems(n)
+    sigma = RNG.normal(0.0, 0.05, (n, 3))
+    limit = RNG.uniform(0.0, 2e-3, (n, 3))
+    stacked = tuple(tuple(np.array([a[i][j] for a in systems]) for j in range(3))
+                    for i in range(3))
+    lam_n = traction_impulses(stacked, inverse3(stacked), list(sigma.T), list(limit.T))
+    for k, a in enumerate(systems):
+        lam_1 = traction_impulses(a, inverse3(a), [float(x) for x in sigma[k]],
+                                  [float(x) for x in limit[k]])
+        np.testing.assert_allclose(lam_1, [lam_n[i][k] for i in range(3)], rtol=1e-12,
+                                   atol=1e-18)
+    # the motor, on rates and lags that saturate some rotors and not others
+    dt = 31 / (2 * P.max_step_rate_hz)
+    w, lag = RNG.normal(0.0, 30.0, n), RNG.normal(0.0, 1.5, n)
+    rate = RNG.uniform(-P.max_step_rate_hz, P.max_step_rate_hz, n)
+    spring_n = rotor_spring(MOTOR, rate, dt)
+    w_n, j_n = rotor_step(MOTOR, spring_n, w, lag, dt)
+    g_n = gearbox_friction(MOTOR, w_n, j_n, dt)
+    assert 0 < np.count_nonzero(j_n == MOTOR.inertia_kg_m2) < n   # both regimes
+    for k in range(n):
+        w_1, j_1 = rotor_step(MOTOR, rotor_spring(MOTOR, float(rate[k]), dt), float(w[k]),
+                              float(lag[k]), dt)
+        assert (w_1, j_1) == (w_n[k], j_n[k])
+        assert gearbox_friction(MOTOR, w_1, j_1, dt) == g_n[k]
+
+
+@pytest.mark.parametrize("lag", [0.0, 1.99, -1.99, 2.01, -2.01, 5.9, 6.1, -9.5, 37.0])
+def test_pole_slips_are_whole_periods_that_bring_the_lag_back(lag):
+    lost = pole_slips(lag)
+    assert lost % 4 == 0
+    assert abs(lag - lost) <= 2.0
+    assert (lost == 0) == (abs(lag) <= 2.0)
+    np.testing.assert_array_equal(pole_slips(np.array([lag])), [lost])
