@@ -10,7 +10,13 @@
   moves), the 7 frames/s frame clock, and :class:`SteppedSimulator`, the
   commands over both, so that a simulator only integrates its body;
 - :mod:`ceilnav.sim.kinematic` -- :class:`KinematicSimulator`, the exact
-  no-slip body of eqs. (3) and (5).
+  no-slip body of eqs. (3) and (5);
+- the physics sandbox, imported on demand (pymunk): one wheel model
+  (:mod:`ceilnav.sim.motor` the steppers, :mod:`ceilnav.sim.contact` loads,
+  rollers and Coulomb traction, composed by :mod:`ceilnav.sim.substep`; its
+  parameters in :mod:`ceilnav.sim.physics_params` and :mod:`ceilnav.sim.floor`)
+  and its two integrators, :mod:`ceilnav.sim.physics` (one robot, a pymunk body)
+  and :mod:`ceilnav.sim.batch` (N robots in numpy, for the Monte Carlo).
 
 Adding a simulator: subclass :class:`SteppedSimulator`, implement
 ``_begin_segment``, ``_advance_body`` and ``_body_pose``, take ``(camera,
