@@ -232,7 +232,10 @@ class OmniBody:
         (:func:`ceilnav.sim.substep.wheel_forces`), then ``space.step``.
         """
         c0, c1, c2 = command_steps
-        command_steps = [float(c0), float(c1), float(c2)]     # the model's floats path
+        self._advance([float(c0), float(c1), float(c2)], dt_s)
+
+    def _advance(self, command_steps: list[float], dt_s: float) -> None:
+        """:meth:`advance` for three Python floats (the model's one-robot path)."""
         b = self.body
         theta = b.angle
         surfaces = self._surfaces_under(b, theta) if self._zoned else self._surfaces
@@ -459,7 +462,7 @@ class PhysicsSimulator(SteppedSimulator):
             end_local = min(((start + local) // ticks + 1) * ticks - start, local_cycle)
             u = progress(end_local) if end_local < n else 1.0
             # the dynamics follow the drive's smooth progress, not the whole pulses
-            omni.advance([a0 + u * t0, a1 + u * t1, a2 + u * t2], (end_local - local) / f_in)
+            omni._advance([a0 + u * t0, a1 + u * t1, a2 + u * t2], (end_local - local) / f_in)
             local = end_local
             if k < n_marks and local == marks[k]:
                 angles.append(omni.angle_rad())
