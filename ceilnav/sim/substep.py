@@ -147,17 +147,16 @@ class Wheels:
     def rotor_springs(self, command_steps, dt_s: float) -> list:
         """The three rotors' :func:`ceilnav.sim.motor.rotor_spring` towards ``command_steps``."""
         last = self.command_steps
-        increments = (command_steps[0] - last[0], command_steps[1] - last[1],
-                      command_steps[2] - last[2])
+        key = (command_steps[0] - last[0], command_steps[1] - last[1],
+               command_steps[2] - last[2], dt_s)              # the increments and the substep
         if self._springs is None:
-            return [rotor_spring(self.motor, d / dt_s, dt_s) for d in increments]
-        key = (*increments, dt_s)
+            return [rotor_spring(self.motor, d / dt_s, dt_s) for d in key[:3]]
         hit = self._springs.get(key)
         if hit is None:
             if len(self._springs) >= 1024:
                 self._springs.clear()
             hit = self._springs[key] = [rotor_spring(self.motor, d / dt_s, dt_s)
-                                        for d in increments]
+                                        for d in key[:3]]
         return hit
 
     def traction_system(self, j_eff_kg_m2) -> tuple:
@@ -224,7 +223,7 @@ def wheel_forces(wheels: Wheels, surfaces, theta_rad, velocity_world, omega_rad_
         Constant over the substep; the torque is about the centre of mass.
     """
     motor = wheels.motor
-    steps_per_rad = motor.steps_per_rad
+    steps_per_rad, powered = motor.steps_per_rad, motor.powered
     c, s = cos_sin(theta_rad)
     vwx, vwy = velocity_world
     vx, vy = c * vwx + s * vwy, -s * vwx + c * vwy          # robot frame
@@ -233,12 +232,12 @@ def wheel_forces(wheels: Wheels, surfaces, theta_rad, velocity_world, omega_rad_
                                       wheels.com_height_m, wheels.acc_robot)
     loads, angle = wheels.loads_n, wheels.angle_rad
     lost, rate, last_command = wheels.lost_steps, wheels.rate_rad_s, wheels.command_steps
-    springs = wheels.rotor_springs(command_steps, dt_s) if motor.powered else None
-    w_free, j_eff, ground = [], [], []
+    springs = wheels.rotor_springs(command_steps, dt_s) if powered else None
+    w_free, j_eff, ground, limit = [], [], [], []
     fx = fy = tq = 0.0
     for i, (_, _, nx, ny, _, kn, radius) in enumerate(wheels.geometry):
         # 1. the motor, then the gearbox's Coulomb friction
-        if motor.powered:
+        if powered:
             lag = command_steps[i] - lost[i] - angle[i] * steps_per_rad
             w, j = rotor_step(motor, springs[i], rate[i], lag, dt_s)
         else:
@@ -247,7 +246,8 @@ def wheel_forces(wheels: Wheels, surfaces, theta_rad, velocity_world, omega_rad_
         w_free.append(w)
         j_eff.append(j)
         # 2. the rollers, against the (drifting) ground
-        _, roller_mu, drift, drift_direction = surfaces[i]
+        mu, roller_mu, drift, drift_direction = surfaces[i]
+        limit.append(mu * loads[i] * dt_s)                  # Coulomb: at most mu N dt
         gx, gy = (ground_velocity(drift, drift_direction, radius * w, theta_rad)
                   if drifting else (0.0, 0.0))
         ground.append((gx, gy))
@@ -263,8 +263,7 @@ def wheel_forces(wheels: Wheels, surfaces, theta_rad, velocity_world, omega_rad_
         gx, gy = ground[i]
         sigma.append(radius * w_free[i] - (dx * (vxs - gx) + dy * (vys - gy) + k * oms))
     a, a_inv = wheels.traction_system(j_eff)
-    lam = traction_impulses(a, a_inv, sigma,
-                            [surfaces[i][0] * loads[i] * dt_s for i in range(3)])
+    lam = traction_impulses(a, a_inv, sigma, limit)
     # the wheels' new state; the impulses' force and torque on the body
     slip = wheels.slip_m
     for i, (dx, dy, _, _, k, _, radius) in enumerate(wheels.geometry):
@@ -272,9 +271,10 @@ def wheel_forces(wheels: Wheels, surfaces, theta_rad, velocity_world, omega_rad_
         fx, fy, tq = fx + dx * li / dt_s, fy + dy * li / dt_s, tq + k * li / dt_s
         w = rate[i] = w_free[i] - radius * li / j_eff[i]
         q = angle[i] = angle[i] + w * dt_s
-        left = sigma[i] - (a[i][0] * lam[0] + a[i][1] * lam[1] + a[i][2] * lam[2])
+        row = a[i]
+        left = sigma[i] - (row[0] * lam[0] + row[1] * lam[1] + row[2] * lam[2])
         slip[i] = slip[i] + abs(left) * dt_s            # the slip speed the impulses left
-        if motor.powered:
+        if powered:
             lost[i] = lost[i] + pole_slips(command_steps[i] - lost[i] - q * steps_per_rad)
         else:
             lost[i] = free_rotor_lost_steps(command_steps[i], q, motor)
