@@ -31,8 +31,7 @@ from .physics_params import DriveParams
 from .physics_params import pull_out_torque as pull_out_curve
 
 __all__ = ["Stepper", "pull_out_torque", "RotorSpring", "rotor_spring", "rotor_step",
-           "free_rotor_step", "gearbox_friction",
-           "pole_slips", "free_rotor_lost_steps"]
+           "free_rotor_step", "gearbox_friction", "pole_slips", "free_rotor_lost_steps"]
 
 #: A lag beyond this many steps is a pole slip.
 POLE_SLIP_LAG_STEPS = 2.0
