@@ -1,8 +1,7 @@
 """Parameters of the physics sandbox's robot: mass properties, imperfections, motors.
 
-Also its contact model (:func:`contact_model`) and the Coulomb-limited traction
-impulses of a substep (:func:`clamped_impulses`), in plain floats: the pymunk
-body that uses them is in :mod:`ceilnav.sim.physics`.
+Also the geometry of its contacts (:func:`contact_model`), which the wheel
+model (:mod:`ceilnav.sim.substep`) reads.
 
 Defaults are the ideal robot (no imperfection) with documented estimates of
 the paper's hardware; see :class:`BodyParams` and :class:`DriveParams`.
@@ -16,8 +15,11 @@ import numpy as np
 
 from ..robot import RobotParams
 from ..validate import in_range
+from .contact import G_M_S2, normal_loads
+from .elementwise import sqrt
 
-__all__ = ["BodyParams", "DriveParams", "ContactModel", "contact_model", "clamped_impulses"]
+__all__ = ["BodyParams", "DriveParams", "ContactModel", "contact_model", "pull_out_torque",
+           "G_M_S2"]
 
 
 def _triple(name, v, lo, hi):
@@ -189,8 +191,8 @@ class DriveParams:
 
     def pull_out_torque_n_m(self, step_rate_hz) -> np.ndarray | float:
         """Pull-out torque (motor side) at a step rate: ``T_0 / sqrt(1 + (f / f_c)^2)``."""
-        f = np.abs(np.asarray(step_rate_hz, dtype=float)) / self.corner_rate_hz
-        out = self.holding_torque_n_m / np.sqrt(1.0 + f * f)
+        out = pull_out_torque(self.holding_torque_n_m, np.asarray(step_rate_hz, dtype=float),
+                              self.corner_rate_hz)
         return float(out) if out.ndim == 0 else out
 
     def wheel_inertia_total_kg_m2(self, params: RobotParams) -> float:
@@ -200,7 +202,15 @@ class DriveParams:
 
 
 
-G_M_S2 = 9.80665
+def pull_out_torque(holding_torque_n_m, step_rate_hz, corner_rate_hz):
+    """The stepper's pull-out torque curve ``T_0 / sqrt(1 + (f / f_c)^2)`` (elementwise).
+
+    The holding torque ``T_0`` falls with the step rate ``f`` as the winding's
+    inductance limits the current; ``f_c`` is the rate where it has fallen by
+    1/sqrt(2). Motor side or wheel side as ``holding_torque_n_m`` is.
+    """
+    rate = step_rate_hz / corner_rate_hz
+    return holding_torque_n_m / sqrt(1.0 + rate * rate)
 
 
 @dataclass(frozen=True, eq=False)
@@ -237,16 +247,16 @@ class ContactModel:
     static_loads_n: np.ndarray
     load_matrix_inv: np.ndarray
 
-    def traction_matrix(self, wheel_inertia_kg_m2) -> np.ndarray:
-        """A of the slip equations ``sigma_after = sigma - A lam`` (impulses ``lam`` along d).
+    def body_matrix(self) -> np.ndarray:
+        """The body's part ``B = D D^T / m + k k^T / I`` of the slip equations (3 x 3).
 
-        ``A = diag(R_i^2 / J_i) + D D^T / m + k k^T / I``: an impulse at wheel i
-        slows its rim by ``R_i^2 lam_i / J_i`` and speeds up every contact
-        through the body's translation and rotation.
+        An impulse ``lam_j`` along wheel j's drive direction changes the speed of
+        contact i along its drive direction by ``B_ij lam_j`` through the
+        body's translation and rotation (:func:`ceilnav.sim.contact.traction_matrix`
+        adds the wheels' own inertia).
         """
         d, k = self.directions, self.k
-        return (np.diag(self.radius_m ** 2 / np.asarray(wheel_inertia_kg_m2, dtype=float))
-                + d @ d.T / self.mass_kg + np.outer(k, k) / self.inertia_kg_m2)
+        return d @ d.T / self.mass_kg + np.outer(k, k) / self.inertia_kg_m2
 
 
 def contact_model(params: RobotParams, body: BodyParams) -> ContactModel:
@@ -272,8 +282,8 @@ def contact_model(params: RobotParams, body: BodyParams) -> ContactModel:
     r = pos - com
     m = body.total_mass_kg
     load_inv = np.linalg.inv(np.vstack([np.ones(3), pos[:, 0], pos[:, 1]]))
-    loads = load_inv @ np.array([m * G_M_S2, m * G_M_S2 * com[0], m * G_M_S2 * com[1]])
-    if np.any(loads <= 0):
+    loads = np.array(normal_loads(load_inv, m, com, 0.0, (0.0, 0.0)), dtype=float)  # at rest
+    if np.any(loads <= 0):                  # (a wheel that would have to pull: held at 0)
         raise ValueError(
             f"the centre of mass {com.round(3).tolist()} m lies outside the wheels' "
             "triangle: the robot would tip over; move the payload inwards")
@@ -285,42 +295,3 @@ def contact_model(params: RobotParams, body: BodyParams) -> ContactModel:
         com_robot=com, mass_kg=m, inertia_kg_m2=body.inertia_about_com(params),
         static_loads_n=loads, load_matrix_inv=load_inv,
     )
-
-
-def clamped_impulses(sigma, limit, lam, a) -> list[float]:
-    """Traction impulses of one substep under the wheels' Coulomb limits.
-
-    ``lam`` solves ``A lam = sigma`` (:meth:`ContactModel.traction_matrix`: the
-    impulses that stop every rim slipping); ``limit`` is mu times each normal
-    load times the substep.
-
-    Clamp the wheels whose impulse exceeds ``limit`` and solve the rest exactly
-    (a 2 x 2 or 1 x 1 system), until no free wheel exceeds its limit (at most 3 rounds).
-    """
-    out = list(lam)
-    clamped = [False, False, False]
-    for _ in range(3):
-        changed = False
-        for i in range(3):
-            if not clamped[i] and abs(out[i]) > limit[i]:
-                clamped[i] = True
-                changed = True
-        if not changed:
-            break
-        for i in range(3):
-            if clamped[i]:
-                out[i] = max(-limit[i], min(limit[i], out[i]))
-        free = [i for i in range(3) if not clamped[i]]
-        rhs = [sigma[i] - sum(a[i][c] * out[c] for c in range(3) if clamped[c]) for i in free]
-        if len(free) == 2:
-            i0, i1 = free
-            a00, a01, a10, a11 = a[i0][i0], a[i0][i1], a[i1][i0], a[i1][i1]
-            det = a00 * a11 - a01 * a10
-            out[i0] = (a11 * rhs[0] - a01 * rhs[1]) / det
-            out[i1] = (a00 * rhs[1] - a10 * rhs[0]) / det
-        elif len(free) == 1:
-            i0 = free[0]
-            out[i0] = rhs[0] / a[i0][i0]
-        else:
-            break
-    return [max(-limit[i], min(limit[i], out[i])) for i in range(3)]

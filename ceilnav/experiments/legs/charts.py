@@ -81,7 +81,8 @@ def spacing_series(size: str = "full") -> tuple[tuple, ...]:
     return st["series"]
 
 
-def spacing_cells(size: str = "full", workers: int | None = None, progress: bool = False):
+def spacing_cells(size: str = "full", workers: int | None = None, progress: bool = False,
+                  executor=None):
     """Run the design-chart study (:data:`SPACING_STUDY`) at ``size``; its acquisition cells.
 
     Each cell's ``profile`` and ``(floor, imperfection, level)`` say which series
@@ -95,7 +96,8 @@ def spacing_cells(size: str = "full", workers: int | None = None, progress: bool
         legs += leg_specs(sz["legs_m"], floors=(floor,), imperfections=((kind, level),),
                           trials=sz["trials"], profile=profile)
     records = run_legs(legs, ("paper",), seed=st["seed"], batch=st["batch"], model=st["cases"],
-                       shared_cases=False, workers=workers, progress=progress)["paper"]
+                       shared_cases=False, workers=workers, executor=executor,
+                       progress=progress)["paper"]
     return acquisition_table(records)
 
 
@@ -189,7 +191,7 @@ METHOD_STUDY = {
 
 
 def method_results(size: str = "full", workers: int | None = None,
-                   progress: bool = False) -> dict:
+                   progress: bool = False, executor=None) -> dict:
     """Run :data:`METHOD_STUDY` at ``size``; a JSON-able summary.
 
     ``{"size", "trials", "required", "chart": {series: {method: {"cells": [...],
@@ -199,7 +201,8 @@ def method_results(size: str = "full", workers: int | None = None,
     if size not in st["sizes"]:
         raise ValueError(f"size must be one of {sorted(st['sizes'])}, got {size!r}")
     sz = st["sizes"][size]
-    run = dict(seed=st["seed"], batch=st["batch"], workers=workers, progress=progress)
+    run = dict(seed=st["seed"], batch=st["batch"], workers=workers, executor=executor,
+               progress=progress)
     legs = []
     for floor, kind, level in st["series"]:
         legs += leg_specs(sz["legs_m"], floors=(floor,), imperfections=((kind, level),),
