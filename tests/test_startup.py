@@ -270,8 +270,11 @@ print(kept, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
 def _faults(mode: str, **env) -> tuple[str, int]:
     import os
 
+    # without the allocator variables an earlier test may have left (dask's workers set
+    # MALLOC_TRIM_THRESHOLD_ in the process that starts them)
+    clean = {k: v for k, v in os.environ.items() if not k.startswith("MALLOC_")}
     res = subprocess.run([sys.executable, "-c", _FAULTS, mode], capture_output=True, text=True,
-                         cwd=ROOT, check=True, timeout=600, env={**os.environ, **env})
+                         cwd=ROOT, check=True, timeout=600, env={**clean, **env})
     kept, faults = res.stdout.split()
     return kept, int(faults)
 

@@ -602,14 +602,17 @@ def _check_zone_polygons(value) -> None:
     :class:`ceilnav.sim.floor.FloorZone` judges the area: the same message for every bow tie).
     Malformed zones are left to :meth:`ceilnav.sim.floor.Floor.from_dict`'s messages.
     """
+    from ..sim.floor import MAX_ZONE_VERTICES
+
     zones = value.get("zones") if isinstance(value, dict) else None
     for i, zone in enumerate(zones if isinstance(zones, list) else []):
         try:
             pts = np.asarray(zone["polygon_m"], dtype=float)
         except (TypeError, ValueError, KeyError, IndexError):
             continue
-        if pts.ndim != 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
-            continue
+        if (pts.ndim != 2 or pts.shape[1] != 2 or len(pts) > MAX_ZONE_VERTICES
+                or not np.all(np.isfinite(pts))):
+            continue  # FloorZone's own message (the vertex cap, finite points)
         try:
             crossing = polygon_crossing(pts)
         except ValueError as exc:
