@@ -393,3 +393,11 @@ def test_a_self_intersecting_floor_zone_is_refused_alike(tmp_path, polygon):
     one_error(ceilnav("route-table", "--map", path, timeout=60), 2, str(path),
               "floor.zones[0].polygon_m: edges", "expected a simple polygon",
               command="route-table")
+
+
+def test_a_corrupt_figure_already_in_out_is_replaced(tmp_path):
+    (tmp_path / "kinematics_wheels.png").write_bytes(b"\x89PNG not really")
+    res = ceilnav("figures", "--out", tmp_path, "--only", "kinematics_wheels", "--no-progress")
+    assert res.returncode == 0 and res.stderr == "", res.stderr
+    assert res.stdout.split()[0] == "updated"
+    assert (tmp_path / "kinematics_wheels.png").read_bytes().startswith(b"\x89PNG\r\n\x1a\n")

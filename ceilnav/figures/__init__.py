@@ -281,6 +281,16 @@ def render_png(name: str, data_dir=None) -> bytes:
     return buf.getvalue()
 
 
+def _same_image(png: bytes, path: Path, tolerance: Tolerance) -> bool:
+    """``image_difference(png, path).identical``; False for a file that is no image (a
+    corrupt or truncated PNG is replaced, not reported as a write error).
+    """
+    try:
+        return image_difference(png, path, tolerance).identical
+    except (OSError, ValueError, SyntaxError):  # PIL: UnidentifiedImageError, truncated data
+        return False
+
+
 def generate(out_dir: str | Path = "figures", only: list[str] | None = None,
              tolerance: Tolerance = TOLERANCE, data_dir=None) -> list[Written]:
     """Render registered figures and write those that changed into ``out_dir``.
@@ -319,7 +329,7 @@ def generate(out_dir: str | Path = "figures", only: list[str] | None = None,
         path = out / f"{name}.png"
         if not path.exists():
             status = "new"
-        elif path.read_bytes() == png or image_difference(png, path, tolerance).identical:
+        elif path.read_bytes() == png or _same_image(png, path, tolerance):
             status = "unchanged"
         else:
             status = "updated"
