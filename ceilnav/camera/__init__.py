@@ -33,12 +33,13 @@ References
 from __future__ import annotations
 
 from .core import CeilingCamera, DegradedCamera, card_whole_in_view
-from .degrade import Degradation, bayer_mosaic, degrade
+from .degrade import REALISTIC_CAMERA, Degradation, bayer_mosaic, degrade
 from .scene import Disc, Rectangle, SceneColours, Stripe
 
 __all__ = [
     "SceneColours",
     "Degradation",
+    "REALISTIC_CAMERA",
     "Rectangle",
     "Disc",
     "Stripe",

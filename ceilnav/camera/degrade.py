@@ -12,7 +12,7 @@ import numpy as np
 
 from ..validate import flag, in_range, non_negative, positive
 
-__all__ = ["Degradation", "degrade", "bayer_mosaic"]
+__all__ = ["Degradation", "REALISTIC_CAMERA", "degrade", "bayer_mosaic"]
 
 #:    ``--blur 1e9`` would hang a mission).
 #:  - ``motion_blur_px`` 200 px: more than a card's width in the image (~160 px).
@@ -108,6 +108,13 @@ class Degradation:
     def needs_rng(self) -> bool:
         """True if this degradation draws random numbers (sensor noise)."""
         return self.noise_sigma > 0
+
+
+#: What a good real camera adds to every frame: sensor noise of 3 grey levels on the raw
+#: mosaic, a slightly dim exposure (gain 0.9), a mild warm cast and the Bayer mosaic with
+#: demosaicing. The bench times the vision on these frames beside noise-free ones.
+REALISTIC_CAMERA = Degradation(noise_sigma=3.0, gain=0.9, colour_cast=(0.95, 1.0, 1.06),
+                               bayer=True)
 
 
 def _image_ramp(shape, angle_rad: float) -> np.ndarray:
