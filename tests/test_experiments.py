@@ -171,19 +171,18 @@ def test_unknown_landmarks_with_a_uniform_radius_are_rejected():
                                        base_table=uniform(base.templates[:3]))
 
 
-def test_bench_floor_does_the_essential_work_of_a_card_reader():
-    # the floor the bench prints is a real, if bare, measurement: on clean frames of the
-    # plain ceiling it finds the card and puts F and B within 0.05 px of the pipeline's
-    from ceilnav.experiments.bench import _floor_pass, _floor_unmix, _frames
+def test_bench_reference_pass_does_the_essential_work_of_a_card_reader():
+    # the reference pass the bench prints is a real, if bare, measurement: on clean frames of
+    # the plain ceiling it finds the card and puts F and B within 0.05 px of the pipeline's
+    from ceilnav.experiments.bench import _frames, reference_pass
     from ceilnav.robot import RobotParams
     from ceilnav.vision import observe
 
     p = RobotParams()
     frames = _frames(6, np.random.default_rng(2), p, None, None)[0]
-    unmix = _floor_unmix()
     for frame in frames:
         (o,) = observe(frame, p)
-        n_blobs, f_px, b_px = _floor_pass(frame, o.box_px, unmix)
+        n_blobs, f_px, b_px = reference_pass(frame, o.box_px)
         assert n_blobs >= 1
         assert np.hypot(*(f_px - o.F_px)) < 0.05 and np.hypot(*(b_px - o.B_px)) < 0.05
 
@@ -193,8 +192,10 @@ def test_bench_vision_runs_both_methods_on_matching_frames():
     res = ex.bench_vision(n_frames=3, repeats=1, rng=np.random.default_rng(4))
     assert res["recognised"] == 1.0 and res["aruco_detected"] == 1.0
     for key in ("observe_classify_ms", "tracked_ms", "aruco_ms", "ratio", "tracked_ratio",
-                "carried_ms", "carried_ratio", "floor_ms"):
+                "carried_ms", "carried_ratio", "reference_ms"):
         assert np.isfinite(res[key]) and res[key] > 0
-    assert "ratio aruco / ours" in ex.format_bench(res) and "floor:" in ex.format_bench(res)
+    text = ex.format_bench(res)
+    assert "ratio aruco / ours" in text and "reference pass, not a bound" in text
+    assert res["frames"] == "noise-free" and "noise-free" in text
     with pytest.raises(ValueError, match="n_frames"):
         ex.bench_vision(n_frames=0)

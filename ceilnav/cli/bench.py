@@ -100,14 +100,18 @@ def run(args: argparse.Namespace) -> int:
     """Time vision, then (unless ``--no-mission``) the paper's mission."""
     import numpy as np
 
+    from ..camera import REALISTIC_CAMERA
     from ..ceilings import tile_grid
     from ..experiments import bench_vision, format_bench
     from ..mission import bench_mission
 
     print("vision: observe + classify against cv2.aruco on the same frames, on the plain "
-          "ceiling and on a suspended tile grid", flush=True)
+          "ceiling and on a suspended tile grid; frames as a real camera gives them (sensor "
+          "noise 3 grey levels, gain 0.9, a warm cast, the Bayer mosaic: REALISTIC_CAMERA) "
+          "and noise-free", flush=True)
     results = [bench_vision(n_frames=args.frames, rng=np.random.default_rng(args.seed),
-                            repeats=args.repeats, ceiling=ceiling)
+                            repeats=args.repeats, ceiling=ceiling, degradation=degradation)
+               for degradation in (REALISTIC_CAMERA, None)
                for ceiling in (None, tile_grid(np.random.default_rng(args.seed)))]
     print(format_bench(results), flush=True)
     from ..experiments.ekf import bench_ekf

@@ -10,7 +10,7 @@ import time
 import cv2
 import numpy as np
 
-from ..camera import CeilingCamera, SceneColours
+from ..camera import REALISTIC_CAMERA, CeilingCamera, SceneColours
 from ..landmarks import SYMBOLS, Landmark
 from ..recognition import default_table
 from ..robot import RobotParams
@@ -18,10 +18,25 @@ from ..vision import Tracker, VisionParams, observe
 from .aruco import ARUCO_COLOURS, _aruco_detector, aruco_design
 from .trials import _check_count
 
-__all__ = ["bench_vision", "format_bench", "BENCH_TARGETS"]
+__all__ = ["bench_vision", "format_bench", "BENCH_TARGETS", "reference_pass", "frames_label"]
 
-#: The targets of issue 11 (ms, and the ArUco / ours ratio on full frames).
-BENCH_TARGETS = {"full_ms": 0.35, "tracked_ms": 0.2, "ratio": 3.0}
+#: The vision's targets per kind of frame: observe + classify on a full frame (ms, and at
+#: least ``ratio`` times faster than ArUco on the same frames) and a tracked frame (ms).
+BENCH_TARGETS = {
+    "realistic camera": {"full_ms": 0.45, "tracked_ms": 0.25, "ratio": 3.0},
+    "noise-free": {"full_ms": 0.35, "tracked_ms": 0.2, "ratio": 3.0},
+}
+
+
+def frames_label(degradation) -> str:
+    """The kind of frames a bench result was timed on, from its ``degradation``.
+
+    ``"noise-free"`` (None), ``"realistic camera"``
+    (:data:`ceilnav.camera.REALISTIC_CAMERA`) or ``"degraded"`` (any other).
+    """
+    if degradation is None:
+        return "noise-free"
+    return "realistic camera" if degradation == REALISTIC_CAMERA else "degraded"
 
 
 def _frames(n_frames, rng, params, degradation, ceiling):
@@ -69,10 +84,10 @@ def _frames(n_frames, rng, params, degradation, ceiling):
     return ours, theirs, truth, seq
 
 
-def _floor_unmix() -> np.ndarray:
-    """The unmixing of the default scene colours (:class:`SceneColours`) for :func:`_floor_pass`.
+def _reference_unmix() -> np.ndarray:
+    """The unmixing of the default scene colours (:class:`SceneColours`) for :func:`reference_pass`.
 
-    On another ceiling its weights are wrong but cost the same: the floor is a timing.
+    On another ceiling its weights are wrong but cost the same: the pass is a timing.
     """
     from ..vision.fine import _unmix_matrix
 
@@ -81,16 +96,18 @@ def _floor_unmix() -> np.ndarray:
     return _unmix_matrix(refs, VisionParams().ramp)
 
 
-def _floor_pass(frame: np.ndarray, box, unmix: np.ndarray, f: int = 4):
-    """The calls no coarse-to-fine card reader can do without, on one frame: the cost floor.
+def reference_pass(frame: np.ndarray, box, unmix: np.ndarray | None = None, f: int = 4):
+    """A bare coarse-to-fine card reader in 16 OpenCV calls, timed as a reference, not a bound.
 
     Find: the 1/f-scale image, its HSV, the blue and yellow masks, their union and
     its blobs (6 OpenCV calls). Measure, in the card's box at full resolution: a
     copy, the unmixing transform, the column sums, the planes, the blue and yellow
     row sums, the outline's threshold, its contour, hull and rectangle (10 calls).
     No blob checks, no reference colours, no gating, no half-plane split, no
-    classification: what the pipeline adds to this is the price of reading cards
-    on real ceilings.
+    classification. It was once printed as a floor under the vision's cost; a
+    reader that does more in other ways can be faster than it, so the bench
+    prints it only for reference. ``unmix`` defaults to the default scene
+    colours' unmixing.
 
     Returns
     -------
@@ -99,6 +116,8 @@ def _floor_pass(frame: np.ndarray, box, unmix: np.ndarray, f: int = 4):
     F_px, B_px : numpy.ndarray
         The blue and yellow centroids (col, row) from the box's weights.
     """
+    if unmix is None:
+        unmix = _reference_unmix()
     h, w = frame.shape[:2]
     small = cv2.resize(frame, (w // f, h // f), interpolation=cv2.INTER_NEAREST)
     hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
@@ -166,7 +185,8 @@ def bench_vision(
     repeats : int
         Timing passes over the frames.
     degradation : ceilnav.camera.Degradation, optional
-        Applied to every frame (both kinds); clean frames if None.
+        Applied to every frame (both kinds); noise-free frames if None.
+        :data:`ceilnav.camera.REALISTIC_CAMERA` is what a good camera gives.
     ceiling : ceilnav.ceilings.Ceiling, optional
         The ceiling under the cards and markers (its texture tiles the world);
         the plain ceiling of :class:`~ceilnav.camera.SceneColours` if None.
@@ -178,10 +198,11 @@ def bench_vision(
         (aruco / ours, full frames), ``tracked_ratio`` (aruco / tracked),
         ``carried_ms`` and ``carried_ratio`` (the same sequence through
         ``Tracker(carry=True)``),
-        ``cold_observe_classify_ms``, ``cold_aruco_ms``, ``cold_ratio``, ``floor_ms``
-        (:func:`_floor_pass` on the same frames: the cost floor of the design),
+        ``cold_observe_classify_ms``, ``cold_aruco_ms``, ``cold_ratio``, ``reference_ms``
+        (:func:`reference_pass` on the same frames, for reference),
         ``recognised`` and ``aruco_detected`` (fractions of frames), ``ceiling``
-        (its name), ``n_frames``, ``repeats``.
+        (its name), ``frames`` (:func:`frames_label` of ``degradation``), ``n_frames``,
+        ``repeats``.
     """
     params = params if params is not None else RobotParams()
     rng = rng if rng is not None else np.random.default_rng(0)
@@ -194,12 +215,12 @@ def bench_vision(
     cv2.setNumThreads(1)
     clock = time.perf_counter
     t = {k: np.full((repeats, n_frames), np.inf)
-         for k in ("ours", "aruco", "track", "carry", "cold_ours", "cold_aruco", "floor")}
-    # the floor's boxes: each frame's card as the pipeline boxes it (the centre if none)
+         for k in ("ours", "aruco", "track", "carry", "cold_ours", "cold_aruco", "reference")}
+    # the reference pass's boxes: each frame's card as the pipeline boxes it (the centre if none)
     h, w = ours[0].shape[:2]
     centre = (w // 2 - 100, h // 2 - 100, w // 2 + 100, h // 2 + 100)
     boxes = [next((o.box_px for o in observe(frame, params)), centre) for frame in ours]
-    unmix = _floor_unmix()
+    unmix = _reference_unmix()
     recognised = detected = 0
     try:
         for rep in range(repeats):
@@ -211,8 +232,8 @@ def bench_vision(
                     recognised += any(m is not None and m.symbol == truth[k] for m in matches)
             for k, frame in enumerate(ours):
                 t0 = clock()
-                _floor_pass(frame, boxes[k], unmix)
-                t["floor"][rep, k] = clock() - t0
+                reference_pass(frame, boxes[k], unmix)
+                t["reference"][rep, k] = clock() - t0
             for k, frame in enumerate(theirs):
                 t0 = clock()
                 _, ids, _ = detector.detectMarkers(frame)
@@ -248,48 +269,68 @@ def bench_vision(
         "cold_observe_classify_ms": ms["cold_ours"],
         "cold_aruco_ms": ms["cold_aruco"],
         "cold_ratio": ms["cold_aruco"] / ms["cold_ours"],
-        "floor_ms": ms["floor"],
+        "reference_ms": ms["reference"],
         "recognised": recognised / n_frames,
         "aruco_detected": detected / n_frames,
         "ceiling": "plain" if ceiling is None else ceiling.name,
+        "frames": frames_label(degradation),
         "n_frames": n_frames,
         "repeats": repeats,
     }
 
 
+def _verdict(r) -> str:
+    """Whether a result meets the targets of its kind of frames (:data:`BENCH_TARGETS`)."""
+    tg = BENCH_TARGETS.get(r["frames"])
+    if tg is None:
+        return ""
+    misses = []
+    if r["observe_classify_ms"] > tg["full_ms"]:
+        misses.append(f"full > {tg['full_ms']:g} ms")
+    if r["ratio"] < tg["ratio"]:
+        misses.append(f"< {tg['ratio']:g}x")
+    if r["carried_ms"] > tg["tracked_ms"]:
+        misses.append(f"tracked > {tg['tracked_ms']:g} ms")
+    return "meets" if not misses else "misses: " + ", ".join(misses)
+
+
 def format_bench(results) -> str:
-    """Text report of :func:`bench_vision`: one result or a list of them (one per ceiling).
+    """Text report of :func:`bench_vision`: one result or a list of them (frames x ceilings).
 
     The table's tracked column is the default :class:`~ceilnav.vision.Tracker` (``carried_ms``,
-    what guidance runs); the region search (``tracked_ms``) follows on its own line.
+    what guidance runs); the region search (``tracked_ms``) follows on its own line. Each
+    row says whether it meets the targets of its kind of frames (:data:`BENCH_TARGETS`).
     """
     results = [results] if isinstance(results, dict) else list(results)
     r0 = results[0]
-    tg = BENCH_TARGETS
     lines = [
         f"{r0['n_frames']} frames x {r0['repeats']} passes, 800 x 480, one OpenCV thread; "
         "ms per frame, median over the frames of each frame's fastest pass",
-        f"{'ceiling':24s} {'full':>6s} {'tracked':>8s} {'aruco':>7s}  "
-        f"{'ratio aruco / ours':>18s}  {'named':>5s} {'aruco':>5s}",
+        f"{'frames':17s} {'ceiling':22s} {'full':>6s} {'tracked':>8s} {'aruco':>7s}  "
+        f"{'ratio aruco / ours':>18s}  {'named':>5s} {'aruco':>5s}  targets",
     ]
     for r in results:
         lines.append(
-            f"{r['ceiling']:24s} {r['observe_classify_ms']:6.3f} {r['carried_ms']:8.3f} "
-            f"{r['aruco_ms']:7.3f}  {r['ratio']:8.2f} full {r['carried_ratio']:4.1f} tr  "
-            f"{100 * r['recognised']:4.0f}% {100 * r['aruco_detected']:4.0f}%"
+            f"{r['frames']:17s} {r['ceiling']:22s} {r['observe_classify_ms']:6.3f} "
+            f"{r['carried_ms']:8.3f} {r['aruco_ms']:7.3f}  {r['ratio']:8.2f} full "
+            f"{r['carried_ratio']:4.1f} tr  {100 * r['recognised']:4.0f}% "
+            f"{100 * r['aruco_detected']:4.0f}%  {_verdict(r)}"
         )
     lines.append("tracked: the default Tracker(), as guidance uses it (a quiet card skips the "
                  "coarse stage); with the region search on every tracked frame "
                  "(Tracker(carry=False)): "
-                 + "; ".join(f"{r['ceiling']} {r['tracked_ms']:.3f} ms ({r['tracked_ratio']:.1f}x)"
-                             for r in results))
-    lines.append(f"targets: full <= {tg['full_ms']} ms and >= {tg['ratio']:g}x aruco, "
-                 f"tracked <= {tg['tracked_ms']} ms")
-    lines.append("floor: the 16 OpenCV calls any coarse-to-fine reader makes (find on 1/4 scale, "
-                 "unmix and outline in the box; no checks, no gating, no classification): "
-                 + "; ".join(f"{r['ceiling']} {r['floor_ms']:.3f} ms" for r in results))
+                 + "; ".join(f"{r['frames']}, {r['ceiling']} {r['tracked_ms']:.3f} ms "
+                             f"({r['tracked_ratio']:.1f}x)" for r in results))
+    lines.append("targets (one OpenCV thread): " + "; ".join(
+        f"{kind}: full <= {tg['full_ms']:g} ms and >= {tg['ratio']:g}x aruco, tracked <= "
+        f"{tg['tracked_ms']:g} ms" for kind, tg in BENCH_TARGETS.items()))
+    lines.append("reference pass, not a bound (a bare reader in 16 OpenCV calls: find on 1/4 "
+                 "scale, unmix and outline in the box; no checks, no gating, no "
+                 "classification): " + "; ".join(
+                     f"{r['frames']}, {r['ceiling']} {r['reference_ms']:.3f} ms"
+                     for r in results))
     lines.append("interleaved frame by frame with aruco (each call's code and data evicted by "
                  "the other's): " + "; ".join(
-                     f"{r['ceiling']} {r['cold_observe_classify_ms']:.3f} vs "
+                     f"{r['frames']}, {r['ceiling']} {r['cold_observe_classify_ms']:.3f} vs "
                      f"{r['cold_aruco_ms']:.3f} ms ({r['cold_ratio']:.2f}x)" for r in results))
     return "\n".join(lines)
