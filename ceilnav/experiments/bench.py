@@ -89,11 +89,11 @@ def _reference_unmix() -> np.ndarray:
 
     On another ceiling its weights are wrong but cost the same: the pass is a timing.
     """
-    from ..vision.fine import _unmix_matrix
+    from ..vision.unmix import unmix_matrix
 
     sc = SceneColours()
     refs = np.array([sc.blue_bgr, sc.yellow_bgr, sc.ceiling_bgr], dtype=float).T
-    return _unmix_matrix(refs, VisionParams().ramp)
+    return unmix_matrix(refs, VisionParams().ramp)
 
 
 def reference_pass(frame: np.ndarray, box, unmix: np.ndarray | None = None, f: int = 4):

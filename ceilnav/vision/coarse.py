@@ -10,6 +10,7 @@ import numpy as np
 
 from ..robot import RobotParams
 from .params import VisionParams
+from .unmix import noise_shift_px, unmix_matrix
 
 
 @dataclass(frozen=True, eq=False)
@@ -27,6 +28,8 @@ class _Candidate:
     saturation_lo: int  # the saturation bound of the colour masks (0-255)
     card_noise: float  # largest channel standard deviation of the card's yellow (coarse)
     touched: bool  # something other than quiet ceiling lies around the card: gate its weights
+    unmix: np.ndarray | None  # unmix_matrix of ref_bgr (None: the colours cannot be told apart)
+    noise_shift_px: float  # how far the sensor noise would move F or B without the noise measures
 
 
 def _fit_gain_plane(grey, ring, origin_px, f: int, min_change: float = 0.02):
@@ -209,11 +212,9 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
         # the ring's spread (noise, texture, illumination) against the ramp's noise floor
         contrast = max(abs(a - b) for a, b in zip(ref_y, ref_c, strict=True))
         floor = 0.08 * vp.ramp * contrast
-        busy = spread > floor
-        # sensor noise (or a steep illumination gradient) shows on the card's own yellow
-        # field too; a textured ceiling (speckle, tiles, bars) around a clean card does not
-        # need the noise measures, only the gate (touched, below)
-        noisy = busy and card_noise > floor
+        # the ring varies more than the card's own yellow field (its sensor noise and light):
+        # texture, a bar or a seam around the card, which the gate keeps out of its weights
+        textured = spread > max(floor, 1.2 * card_noise)
         refs = np.array([ref_b, ref_y, ref_c], dtype=float).T
         # illumination: a gain plane fitted to the ceiling ring (when the ring is not
         # flat); the references are brought to the ring's mean gain (blue and yellow
@@ -230,6 +231,14 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
             cx, cy = region[0] + f * (x + 0.5 * w), region[1] + f * (y + 0.5 * h)
             g = gain_plane[0] + gain_plane[1] * cx + gain_plane[2] * cy
             refs[:, :2] /= min(max(g, 0.2), 5.0)
+        unmix = unmix_matrix(refs, vp.ramp)
+        # the noise measures only where the noise would move F or B by more than a set
+        # fraction of a pixel (sensor noise or a steep illumination gradient shows on the
+        # card's own yellow field; a textured ceiling around a clean card does not)
+        shift = 0.0 if unmix is None else noise_shift_px(
+            unmix, card_noise, vp.ramp, area * f * f, nb / (nb + ny),
+            (w * f + 2 * vp.box_margin_px) * (h * f + 2 * vp.box_margin_px))
+        noisy = shift > vp.max_noise_shift_px
         out.append(
             _Candidate(
                 box_coarse=(xa, ya, xb - xa, yb - ya),
@@ -244,7 +253,9 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
                 plausible_shape=plausible,
                 saturation_lo=s_lo,
                 card_noise=card_noise,
-                touched=busy or n_ring < n_all or n_ring < 3,
+                touched=textured or n_ring < n_all or n_ring < 3,
+                unmix=unmix,
+                noise_shift_px=shift,
             )
         )
     if keep_rejected:

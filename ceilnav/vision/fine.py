@@ -13,49 +13,6 @@ from .coarse import _K3, _K5, _K9, _Candidate, _colour_union
 from .params import Observation, VisionParams, _straight_edge_share
 
 
-def _unmix_matrix(ref_bgr: np.ndarray, ramp: float) -> np.ndarray | None:
-    """3x4 affine map from BGR to soft weights (0-255) of blue, yellow and the whole card.
-
-    Each pixel is modelled as the ceiling colour C plus fractions a, b of the
-    differences (blue - C) and (yellow - C), i.e. a mixture whose fractions sum
-    to one; (a, b) is the least-squares solution. (A free-gain model, fractions
-    not summing to one, is ill-conditioned: blue and yellow are complementary,
-    their mixture is grey like the ceiling; the gain is removed beforehand.)
-    The fractions are then mapped from ``[ramp, 1 - ramp]`` to 0-255. None if
-    the colours are too close to tell apart.
-    """
-    (b0, y0, c0), (b1, y1, c1), (b2, y2, c2) = ref_bgr.tolist()
-    u = (b0 - c0, b1 - c1, b2 - c2)  # blue - ceiling
-    v = (y0 - c0, y1 - c1, y2 - c2)  # yellow - ceiling
-    uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
-    vv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
-    uv = u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
-    det = uu * vv - uv * uv
-    # well conditioned: both colours differ from the ceiling and from each other
-    if min(uu, vv) < 100.0 or det < (0.05 * max(uu, vv)) ** 2:
-        return None
-    gain = 255.0 / (1.0 - 2.0 * ramp)
-    off = gain * ramp
-    # rows of the pseudo-inverse (written out: this runs once per card and frame)
-    pa0 = gain * (vv * u[0] - uv * v[0]) / det
-    pa1 = gain * (vv * u[1] - uv * v[1]) / det
-    pa2 = gain * (vv * u[2] - uv * v[2]) / det
-    pb0 = gain * (uu * v[0] - uv * u[0]) / det
-    pb1 = gain * (uu * v[1] - uv * u[1]) / det
-    pb2 = gain * (uu * v[2] - uv * u[2]) / det
-    oa = -sum((pa0 * c0, pa1 * c1, pa2 * c2)) - off
-    ob = -sum((pb0 * c0, pb1 * c1, pb2 * c2)) - off
-    # card = blue + yellow fractions
-    return np.array(
-        [
-            [pa0, pa1, pa2, oa],
-            [pb0, pb1, pb2, ob],
-            [pa0 + pb0, pa1 + pb1, pa2 + pb2, oa + ob + off],
-        ],
-        np.float32,
-    )
-
-
 def _flatten_gain(roi: np.ndarray, cand: _Candidate, c0: int, r0: int, f: int) -> np.ndarray:
     """Divide a box of the frame by the fitted relative illumination gain (a plane).
 
@@ -201,7 +158,7 @@ def _rim_weights(roi: np.ndarray, gate: np.ndarray, cand: _Candidate, vp: Vision
     rim : numpy.ndarray of uint8
         255 on the rim pixels of ``gate``'s region that fit the model.
     yellow : numpy.ndarray of uint8
-        Their yellow weight (0-255, the ramp of :func:`_unmix_matrix` applied).
+        Their yellow weight (0-255, the ramp of :func:`~ceilnav.vision.unmix.unmix_matrix` applied).
     """
     y_ref, c_ref = cand.ref_bgr[:, 1], cand.ref_bgr[:, 2]
     c_hat = c_ref / max(math.sqrt(float(c_ref @ c_ref)), 1e-9)
@@ -235,7 +192,7 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     None if the card's colours cannot be unmixed, a colour has (almost) no weight,
     or F and B coincide. ``box`` (c0, r0, c1, r1) replaces the box of the
     candidate's blob (a carried card's predicted box) and ``unmix`` the
-    :func:`_unmix_matrix` of its reference colours, when the caller has them.
+    :func:`~ceilnav.vision.unmix.unmix_matrix` of its reference colours, when the caller has them.
     """
     f = vp.coarse_factor
     hf, wf = frame.shape[:2]
@@ -252,7 +209,7 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     else:
         c0, r0, c1, r1 = box
     if unmix is None:
-        unmix = _unmix_matrix(cand.ref_bgr, vp.ramp)
+        unmix = cand.unmix
         if unmix is None:
             return None
     roi = frame[r0:r1, c0:c1]

@@ -65,6 +65,13 @@ class VisionParams:
         The same filter's side for a card whose ceiling ring and own yellow
         show noise (the larger of the two applies); 3 divides the noise by 3, so a frame at
         sigma = 36 grey levels is measured like one at 12.
+    max_noise_shift_px : float
+        The noise measures (``noisy_smooth_px``, ``outline_smooth_px`` and the
+        edge band) run for a card when the sensor noise would move its F or B
+        by more than this, in pixels (predicted from the noise of its own
+        yellow field, its colours and size by
+        :func:`ceilnav.vision.unmix.noise_shift_px`); a good camera's noise
+        (3 grey levels) stays under it and costs nothing.
     outline_smooth_px : int
         For a card whose ceiling ring and own yellow show noise, the outline behind
         ``complete`` is the 50 % contour of the card weight box-filtered over
@@ -92,6 +99,7 @@ class VisionParams:
     smooth_px: int = 1
     noisy_smooth_px: int = 3
     outline_smooth_px: int = 3
+    max_noise_shift_px: float = 0.02
 
     def __post_init__(self) -> None:
         if not (isinstance(self.coarse_factor, int) and 1 <= self.coarse_factor <= 8):
@@ -106,6 +114,10 @@ class VisionParams:
                 raise ValueError(
                     f"{name} must be (low, high) with 0 <= low < high, got {(lo, hi)!r}"
                 )
+        if not (isinstance(self.max_noise_shift_px, (int, float))
+                and 0.0 <= self.max_noise_shift_px < 10.0):
+            raise ValueError("max_noise_shift_px must be a number of pixels in [0, 10), got "
+                             f"{self.max_noise_shift_px!r}")
         if not 0 <= self.ramp < 0.5:
             raise ValueError(f"ramp must be in [0, 0.5), got {self.ramp!r}")
         smoothing = ("smooth_px", "noisy_smooth_px", "outline_smooth_px")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -12,7 +13,7 @@ from ..features import feature_points, landmark_to_robot
 from ..frames import robot_to_pixel
 from ..robot import RobotParams
 from .coarse import _K3, _Candidate, _candidates
-from .fine import _measure, _unmix_matrix
+from .fine import _measure
 from .params import _DEFAULT_ROBOT, _DEFAULT_VISION, Observation, VisionParams, validate_frame
 
 __all__ = ["observe", "Tracker", "stages", "BlobVerdict", "blob_verdicts"]
@@ -128,11 +129,33 @@ def _observe(frame, params: RobotParams, vp: VisionParams, prior_boxes):
             cands.extend(found)
     if cands is None:
         cands = _candidates(frame, full, params, vp)
-    obs = [(o, c) for o, c in ((_measure(frame, c, params, vp), c) for c in cands)
+    obs = [(o, c) for o, c in (_measure_card(frame, c, params, vp) for c in cands)
            if o is not None]
     if len(obs) > 1:
         obs.sort(key=lambda oc: float(np.hypot(*oc[0].origin_robot)))
     return obs
+
+
+def _measure_card(frame, cand: _Candidate, params: RobotParams, vp: VisionParams,
+                  weights_out=None):
+    """Measure a candidate, gating its weights when something turns out to touch it.
+
+    A card whose ceiling ring looked quiet is measured without the colour gate
+    and the rim model; if it then does not come out whole (and is not cut by
+    the image border), something its ring did not show touches it (a stain's
+    edge or a crack under sensor noise), so it is measured again with them.
+    Returns (observation or None, the candidate as measured).
+    """
+    weights = [] if weights_out is not None else None
+    o = _measure(frame, cand, params, vp, weights)
+    if (o is not None and not o.complete and not cand.touched and cand.plausible_shape
+            and not o.touches_border):
+        cand = dataclasses.replace(cand, touched=True)
+        weights = [] if weights_out is not None else None
+        o = _measure(frame, cand, params, vp, weights)
+    if weights_out is not None:
+        weights_out.extend(weights)
+    return o, cand
 
 
 def _touches_inner_edge(c: _Candidate, region, shape, vp: VisionParams) -> bool:
@@ -252,7 +275,7 @@ class Tracker:
                 float(step[0]), float(step[1]))
             unmix = unmixes.get(id(c))
             if unmix is None:
-                unmix = _unmix_matrix(c.ref_bgr, self.vision.ramp)
+                unmix = c.unmix
             carried.append((c, o, ext, motion, unmix))
         self._carried = carried
 
@@ -395,7 +418,7 @@ def blob_verdicts(
     out = [BlobVerdict((x * f, y * f, (x + bw) * f, (y + bh) * f), reason)
            for (x, y, bw, bh), reason in rejected]
     for c in cands:
-        o = _measure(frame, c, params, vp)
+        o, _ = _measure_card(frame, c, params, vp)
         if o is not None:
             out.append(BlobVerdict(tuple(int(v) for v in o.box_px),
                                    "card" if o.complete else "incomplete"))
@@ -445,7 +468,8 @@ def stages(
     filled = np.zeros_like(card)
     cv2.drawContours(filled, contours, -1, 255, -1)
     weights = []
-    obs = [o for o in (_measure(frame, c, params, vp, weights) for c in cands) if o is not None]
+    obs = [o for o, _ in (_measure_card(frame, c, params, vp, weights) for c in cands)
+           if o is not None]
     equalised = frame.copy()
     wb_full = np.zeros((h, w), np.uint8)
     wy_full = np.zeros((h, w), np.uint8)
