@@ -32,15 +32,19 @@ class _Candidate:
     noise_shift_px: float  # how far the sensor noise would move F or B without the noise measures
 
 
-def _fit_gain_plane(grey, ring, origin_px, f: int, min_change: float = 0.02):
+def _fit_gain_plane(grey, ring, origin_px, f: int, noise: float = 0.0,
+                    min_change: float = 0.02):
     """Relative illumination gain ``k0 + k1 c + k2 r`` around a card, or None if flat.
 
     A least-squares plane through the brightness of the ceiling pixels in
     ``ring`` (coarse image, pixel pitch ``f`` full-resolution pixels, pixel
     (0, 0) at full-resolution ``origin_px``), normalised to mean 1 there; the
     sums come from two image-moment calls. None when there are too few ring
-    pixels, they are saturated or dark, or the gain changes by less than
-    ``min_change`` across the box.
+    pixels, they are saturated or dark, or the gain changes across the box by
+    less than ``min_change`` or than three standard errors of the fit (``noise``:
+    the spread of the pixels' brightness about the plane, grey levels; the
+    texture of a speckled tile tilts a plane through a few dozen pixels by
+    chance, not the light).
     """
     mr = cv2.moments(ring, True)
     n = mr["m00"]
@@ -60,7 +64,10 @@ def _fit_gain_plane(grey, ring, origin_px, f: int, min_change: float = 0.02):
     k1 = (srr * bc - scr * br) / det / f  # per full-resolution pixel
     k2 = (scc * br - scr * bc) / det / f
     h, w = grey.shape
-    if (abs(k1) * w + abs(k2) * h) * f < min_change:
+    change = (abs(k1) * w + abs(k2) * h) * f
+    # standard error of the change: the slopes' errors (noise / mean) / sqrt(second moment)
+    se = noise / mean * (w / math.sqrt(max(scc, 1e-9)) + h / math.sqrt(max(srr, 1e-9)))
+    if change < max(min_change, 3.0 * se):
         return None
     c_m = origin_px[0] + f * xm
     r_m = origin_px[1] + f * ym
@@ -224,9 +231,10 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
         if n_inner >= 12 and card_noise > 1.0:
             # the card's own yellow field is one colour: its brightness is the illumination,
             # whatever the ceiling around it (a vent, a lamp, a bar) looks like
-            gain_plane = _fit_gain_plane(grey, inner_y, (ox, oy), f)
-        elif n_ring >= 12 and spread > 1.0:
-            gain_plane = _fit_gain_plane(grey, ring, (ox, oy), f)
+            gain_plane = _fit_gain_plane(grey, inner_y, (ox, oy), f, card_noise)
+        elif n_inner < 12 and n_ring >= 12 and spread > 1.0:
+            # too little yellow field to fit (a flat one, sd <= 1, needs no plane): the ring
+            gain_plane = _fit_gain_plane(grey, ring, (ox, oy), f, spread)
         if gain_plane is not None:
             cx, cy = region[0] + f * (x + 0.5 * w), region[1] + f * (y + 0.5 * h)
             g = gain_plane[0] + gain_plane[1] * cx + gain_plane[2] * cy
