@@ -10,7 +10,7 @@ import numpy as np
 
 from ..robot import RobotParams
 from .params import VisionParams
-from .unmix import noise_shift_px, unmix_matrix
+from .unmix import noise_shift_px, unmix_matrix, weight_noise
 
 
 @dataclass(frozen=True, eq=False)
@@ -23,7 +23,8 @@ class _Candidate:
     region_origin: tuple[int, int]  # full-res (col, row) of the coarse image's (0, 0)
     touches_region: bool
     gate_needed: bool  # another blob lies near: restrict the weights to this blob
-    noisy: bool  # sensor noise high enough to need the edge band
+    noisy: bool  # sensor noise that would move F or B: box-filter the box before unmixing
+    leaky: bool  # noise that passes the ramp even after the box filter: edge band, smooth outline
     plausible_shape: bool
     saturation_lo: int  # the saturation bound of the colour masks (0-255)
     card_noise: float  # largest channel standard deviation of the card's yellow (coarse)
@@ -247,6 +248,11 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
             unmix, card_noise, vp.ramp, area * f * f, nb / (nb + ny),
             (w * f + 2 * vp.box_margin_px) * (h * f + 2 * vp.box_margin_px))
         noisy = shift > vp.max_noise_shift_px
+        # past the box filter, noise still reaches the ramp (5 sigma) and leaks into the weights
+        # far from the card's edges and speckles its outline: the edge band and the smoothed
+        # outline are needed too
+        leaky = noisy and unmix is not None and 5.0 * weight_noise(unmix, card_noise) * (
+            1.0 - 2.0 * vp.ramp) / max(vp.smooth_px, vp.noisy_smooth_px) > vp.ramp
         out.append(
             _Candidate(
                 box_coarse=(xa, ya, xb - xa, yb - ya),
@@ -258,6 +264,7 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
                 touches_region=touches,
                 gate_needed=gate_needed,
                 noisy=noisy,
+                leaky=leaky,
                 plausible_shape=plausible,
                 saturation_lo=s_lo,
                 card_noise=card_noise,

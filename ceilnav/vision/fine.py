@@ -245,7 +245,7 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         blob[gy + sy0 : gy + sy1, gx + sx0 : gx + sx1] = gate_full[sy0:sy1, sx0:sx1]
     # blue, yellow, card (blue + yellow); splitting into given planes is faster than into new ones
     planes = np.empty((3,) + weights.shape[:2], np.uint8)
-    if cand.noisy:
+    if cand.leaky:
         # on the three channels at once: the band dilates each alike
         if keep is not None:
             weights = cv2.bitwise_and(weights, weights, mask=keep)
@@ -332,7 +332,7 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     # outline of the card at full resolution: convex and rectangular when seen whole; under
     # noise, the 50 % contour of the smoothed card weight (no specks on the rim) and its area
     k = vp.outline_smooth_px
-    clean_outline = cand.noisy and k > 1
+    clean_outline = cand.leaky and k > 1
     card = cv2.threshold(cv2.blur(wc, (k, k)) if clean_outline else wc, 127, 255,
                          cv2.THRESH_BINARY)[1]
     if clean_outline:

@@ -92,9 +92,7 @@ def noise_shift_px(unmix: np.ndarray, noise: float, ramp: float, area_px: float,
     """
     if noise <= 0.0 or area_px <= 0.0:
         return 0.0
-    row = max(float(np.sqrt(unmix[0, :3] @ unmix[0, :3])), float(np.sqrt(unmix[1, :3] @
-                                                                          unmix[1, :3])))
-    s = noise * row / 255.0
+    s = weight_noise(unmix, noise)
     s_a = max(s * (1.0 - 2.0 * ramp), 1e-12)
     t = ramp / s_a
     tail = 0.5 * math.erfc(t / math.sqrt(2.0))
@@ -106,3 +104,14 @@ def noise_shift_px(unmix: np.ndarray, noise: float, ramp: float, area_px: float,
     mass = max(min(blue_share, 1.0 - blue_share), 0.05) * area_px
     rms_radius = side / math.sqrt(6.0)  # a square of side L: rms distance L / sqrt(6)
     return math.sqrt(variance) * rms_radius / mass
+
+
+def weight_noise(unmix: np.ndarray, noise: float) -> float:
+    """Standard deviation of a pixel's blue or yellow weight (0-1, before the ramp's clip).
+
+    ``noise`` grey levels of white noise times the larger norm of the blue and
+    yellow rows of :func:`unmix_matrix` (which map grey levels to 0-255).
+    """
+    row = max(float(np.sqrt(unmix[0, :3] @ unmix[0, :3])),
+              float(np.sqrt(unmix[1, :3] @ unmix[1, :3])))
+    return noise * row / 255.0
