@@ -479,6 +479,11 @@ def test_colour_union_is_the_union_of_the_colour_masks():
         hsv = cv2.cvtColor(rng.integers(0, 256, (61, 83, 3), dtype=np.uint8),
                            cv2.COLOR_BGR2HSV)
         blue, yellow = _colour_masks(hsv, vp, s_lo)
+        # the masks are the hue, saturation and value boxes of the two colours
+        for mask, (h0, h1) in ((blue, vp.blue_hue_deg), (yellow, vp.yellow_hue_deg)):
+            box = cv2.inRange(hsv, (math.floor(h0 / 2), s_lo, round(vp.min_value * 255)),
+                              (min(math.ceil(h1 / 2), 180), 255, 255))
+            np.testing.assert_array_equal(mask, box)
         union = _colour_union(hsv, vp, s_lo)
         assert union.any() or s_lo == 255
         np.testing.assert_array_equal(union, cv2.bitwise_or(blue, yellow))

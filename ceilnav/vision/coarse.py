@@ -97,8 +97,14 @@ def _colour_masks(hsv: np.ndarray, vp: VisionParams, s_lo: int | None = None
     v_lo = int(round(vp.min_value * 255))
     b0, b1 = _hue_bounds(vp.blue_hue_deg)
     y0, y1 = _hue_bounds(vp.yellow_hue_deg)
-    blue = cv2.inRange(hsv, (b0, s_lo, v_lo), (b1, 255, 255))
-    yellow = cv2.inRange(hsv, (y0, s_lo, v_lo), (y1, 255, 255))
+    # on the planes: the saturation and value bounds once for both colours (the same pixels
+    # as an inRange of each colour on the three channels, in half the time)
+    planes = np.empty((3,) + hsv.shape[:2], np.uint8)
+    h, s, v = cv2.split(hsv, [planes[0], planes[1], planes[2]])
+    sv = cv2.bitwise_and(cv2.threshold(s, s_lo - 1, 255, cv2.THRESH_BINARY)[1],
+                         cv2.threshold(v, v_lo - 1, 255, cv2.THRESH_BINARY)[1])
+    blue = cv2.bitwise_and(cv2.inRange(h, b0, b1), sv)
+    yellow = cv2.bitwise_and(cv2.inRange(h, y0, y1), sv)
     return blue, yellow
 
 
