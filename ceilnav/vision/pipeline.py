@@ -177,9 +177,10 @@ class Tracker:
     """Carry the cards' boxes from frame to frame (the paper's tracking stage).
 
     With ``carry=True``, a card seen whole on a quiet ceiling (nothing touching
-    it, no noise, no other blob near) is carried with what the coarse stage measured: the next
-    frame measures it at full resolution straight away, in its box moved as it
-    moved last frame, with the same reference colours and illumination plane.
+    it, no more sensor noise than the box filter tames, no other blob near) is
+    carried with what the coarse stage measured: the next frame measures it at
+    full resolution straight away, in its box moved as it moved last frame,
+    with the same reference colours and illumination plane.
     That measurement is kept only if the card comes out whole, inside the box
     and with its blue and yellow masses within 3 % of the last frame's;
     otherwise, and for every other card, the frame is searched around the
@@ -263,7 +264,7 @@ class Tracker:
         unmixes = {id(c): u for c, _, _, _, u in self._carried}  # a card carried on: its own
         carried = []
         for o, c, ext in pairs:
-            if (c.touched or c.noisy or c.gate_needed or not o.complete or o.touches_border):
+            if (c.touched or c.leaky or c.gate_needed or not o.complete or o.touches_border):
                 self._carried = []
                 return
             if ext is None:  # measured by the whole coarse stage: the card's extent is its box
