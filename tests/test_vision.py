@@ -339,17 +339,23 @@ def test_tracker_carries_a_quiet_card_and_falls_back_when_it_changes():
         np.testing.assert_allclose(tracked[0].F_px, full[0].F_px, atol=0.02)
         np.testing.assert_allclose(tracked[0].B_px, full[0].B_px, atol=0.02)
     assert carried == 6
-    # a light or dark seam laid across the card: no longer quiet, so searched again (and not
-    # carried on)
+    # a light or dark seam laid across the card: no longer quiet, so searched again; the card
+    # is then carried on with the colour gate that reads it beside the seam, and measured
+    # like a whole-frame search on the next frames, with the seam or without it
     for shade in (200.0, 30.0):
         seam = [Stripe(-0.6, 0.0, 0.6, 0.0, 0.012, (shade, shade, shade))]
-        frame = CeilingCamera([Landmark("K", 0.0, 0.0, -0.4)], colours=grey,
-                              distractors=seam).capture((-0.03, -0.005, 0.15))
-        tracked, full = tracker.update(frame), observe(frame)
-        assert len(tracked) == len(full) == 1 and not tracker._carried
-        np.testing.assert_allclose(tracked[0].F_px, full[0].F_px, atol=0.02)
-        tracker.update(cam.capture((-0.03, -0.005, 0.15)))  # quiet again: carried
-        assert tracker._carried
+        seamed = CeilingCamera([Landmark("K", 0.0, 0.0, -0.4)], colours=grey, distractors=seam)
+        for frame in (seamed.capture((-0.03, -0.005, 0.15)), seamed.capture((-0.025, 0.0, 0.16)),
+                      cam.capture((-0.03, -0.005, 0.15))):
+            tracked, full = tracker.update(frame), observe(frame)
+            assert len(tracked) == len(full) == 1 and tracked[0].complete
+            np.testing.assert_allclose(tracked[0].F_px, full[0].F_px, atol=0.02)
+            np.testing.assert_allclose(tracked[0].B_px, full[0].B_px, atol=0.02)
+            assert tracker._carried and tracker._carried[0][0].touched
+        tracker.reset()
+        for k in range(2):  # quiet again: carried without the gate
+            tracker.update(cam.capture((-0.03 + 0.005 * k, -0.005, 0.15)))
+        assert tracker._carried and not tracker._carried[0][0].touched
     # a card half out of view is never carried
     frame = cam.capture((0.0, 0.2, 0.0))
     assert all(not o.complete for o in tracker.update(frame))
@@ -523,3 +529,25 @@ def test_edge_share_is_reported_also_when_complete_did_not_need_it():
     cut = observe(CeilingCamera([lm], occluders=[hide]).capture((0.0, 0.0, 0.0)))
     assert cut and not any(o.complete for o in cut)
     assert max(o.edge_share for o in cut) < whole.edge_share - 0.05
+
+
+def test_a_carried_card_on_a_textured_ceiling_is_searched_again_when_colour_comes_near():
+    # on a tile grid the card is carried with the colour gate; a yellow patch (a sign's
+    # corner) appearing beside it is no part of the card: the tracker searches again, reads
+    # the card as a whole-frame search does, and does not carry a card with a neighbour
+    from ceilnav.ceilings import tile_grid
+
+    ceiling = tile_grid(np.random.default_rng(0))
+    scene = {"ceiling_image": ceiling.image_bgr,
+             "ceiling_metres_per_pixel": ceiling.metres_per_pixel}
+    lm = Landmark("P", 0.0, 0.0, 0.2)
+    tracker = Tracker(redetect_every=100)
+    for k in range(3):
+        tracker.update(CeilingCamera([lm], **scene).capture((-0.02 + 0.005 * k, 0.0, 0.1)))
+    assert tracker._carried and tracker._carried[0][0].touched
+    patch = Rectangle(0.133, 0.0, 0.04, 0.04, 0.0, YELLOW)  # 5 mm right of the card
+    frame = CeilingCamera([lm], distractors=[patch], **scene).capture((-0.005, 0.0, 0.1))
+    tracked, full = tracker.update(frame), observe(frame)
+    assert len(tracked) == len(full) and not tracker._carried
+    for a, b in zip(tracked, full, strict=True):
+        np.testing.assert_allclose(a.F_px, b.F_px, atol=0.02)

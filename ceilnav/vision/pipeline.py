@@ -12,7 +12,7 @@ import numpy as np
 from ..features import feature_points, landmark_to_robot
 from ..frames import robot_to_pixel
 from ..robot import RobotParams
-from .coarse import _K3, _Candidate, _candidates
+from .coarse import _K3, _Candidate, _candidates, _colour_union
 from .fine import _measure
 from .params import _DEFAULT_ROBOT, _DEFAULT_VISION, Observation, VisionParams, validate_frame
 
@@ -176,13 +176,15 @@ def _touches_inner_edge(c: _Candidate, region, shape, vp: VisionParams) -> bool:
 class Tracker:
     """Carry the cards' boxes from frame to frame (the paper's tracking stage).
 
-    With ``carry=True``, a card seen whole on a quiet ceiling (nothing touching
-    it, no more sensor noise than the box filter tames, no other blob near) is
-    carried with what the coarse stage measured: the next frame measures it at
+    With ``carry=True``, a card seen whole (no more sensor noise than the box
+    filter tames, no other blob near) is carried with what the coarse stage
+    measured: the next frame measures it at
     full resolution straight away, in its box moved as it moved last frame,
     with the same reference colours and illumination plane.
     That measurement is kept only if the card comes out whole, inside the box
-    and with its blue and yellow masses within 3 % of the last frame's;
+    and with its blue and yellow masses within 3 % of the last frame's, and
+    nothing new around it (on a quiet ceiling only the ceiling's colour; on a
+    textured one, which the colour gate reads, no other blue or yellow);
     otherwise, and for every other card, the frame is searched around the
     previous boxes as :func:`observe` does with ``prior_boxes`` (F and B agree
     with a whole-frame search to a few thousandths of a pixel either way).
@@ -259,12 +261,12 @@ class Tracker:
         return obs
 
     def _remember(self, pairs) -> None:
-        """Keep what the next frame may reuse: only cards seen whole on a quiet ceiling."""
+        """Keep what the next frame may reuse: only cards seen whole, alone, under mild noise."""
         previous = [o.F_px for _, o, _, _, _ in self._carried]
         unmixes = {id(c): u for c, _, _, _, u in self._carried}  # a card carried on: its own
         carried = []
         for o, c, ext in pairs:
-            if (c.touched or c.leaky or c.gate_needed or not o.complete or o.touches_border):
+            if c.leaky or c.gate_needed or not o.complete or o.touches_border:
                 self._carried = []
                 return
             if ext is None:  # measured by the whole coarse stage: the card's extent is its box
@@ -316,7 +318,10 @@ class Tracker:
             card = cv2.bitwise_or(wb, wy)
             if max(card[:2].max(), card[-2:].max(), card[:, :2].max(), card[:, -2:].max()) > 0:
                 return None  # the card reaches the box's rim: it may be cut
-            if not _quiet_around(frame, (bc0, br0), card, c.ref_bgr[:, 2], f):
+            if c.touched:  # the gate keeps bars and seams out; no other colour may come near
+                if not _no_other_colour(frame, (bc0, br0), card, c, vp):
+                    return None
+            elif not _quiet_around(frame, (bc0, br0), card, c.ref_bgr[:, 2], f):
                 return None  # something other than the ceiling came near the card
             x, y, bwx, bhx = cv2.boundingRect(card)
             out.append((o, c, (bc0 + x, br0 + y, bc0 + x + bwx, br0 + y + bhx)))
@@ -341,6 +346,23 @@ def _quiet_around(frame, lo, card, ceiling_bgr, f: int) -> bool:
                           tuple(min(1.2 * v + 8.0, 255.0) for v in ref))
     near_card = cv2.dilate(np.ascontiguousarray(card[::f, ::f]), _K3)
     return cv2.countNonZero(cv2.bitwise_or(ceiling, near_card)) == ceiling.size
+
+
+def _no_other_colour(frame, lo, card, cand: _Candidate, vp: VisionParams) -> bool:
+    """True if the box around a carried, gated card holds no blue or yellow but the card's.
+
+    For a card on a textured ceiling, which the colour gate reads whatever bar,
+    seam or speckle touches it: sampled every ``coarse_factor`` pixels like the
+    coarse stage, with its colour masks and saturation bound, outside the
+    card's weight grown by one sample.
+    """
+    h, w = card.shape
+    c0, r0 = lo
+    f = vp.coarse_factor
+    sub = np.ascontiguousarray(frame[r0:r0 + h:f, c0:c0 + w:f])
+    colour = _colour_union(cv2.cvtColor(sub, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo)
+    near_card = cv2.dilate(np.ascontiguousarray(card[::f, ::f]), _K3)
+    return cv2.countNonZero(cv2.subtract(colour, near_card)) == 0
 
 
 #: Margin (px) around a carried card's predicted extent: what a turn of the robot moves its
