@@ -27,7 +27,7 @@ HEAVY_ALLOWED = {
         "ceilnav/camera.py", "ceilnav/camera/*.py",
         "ceilnav/vision.py", "ceilnav/vision/*.py",
         "ceilnav/landmarks.py", "ceilnav/landmarks/*.py",
-        "ceilnav/ceilings/textures.py", "ceilnav/ceiling_photos.py",
+        "ceilnav/ceilings/textures.py", "ceilnav/ceilings/clutter.py", "ceilnav/ceiling_photos.py",
         "ceilnav/experiments/aruco.py", "ceilnav/experiments/bench.py",
         # one OpenCV thread per worker / per timed run (cv2.setNumThreads only)
         "ceilnav/studies.py", "ceilnav/mission.py",

@@ -3,9 +3,12 @@
 :mod:`.textures` draws the ceilings as seeded, repeating textures at the
 camera's scale (:data:`GENERATORS`); :mod:`.survey` places cards on them at
 random poses and scores a recogniser (:func:`survey`, :func:`views`,
-:func:`score`). Every public name is importable from ``ceilnav.ceilings``.
+:func:`score`); :mod:`.clutter` draws ceilings with coloured clutter
+(:data:`CLUTTER_GENERATORS`) and places cards that it touches
+(:func:`touching_views`). Every public name is importable from ``ceilnav.ceilings``.
 """
 
+from .clutter import CLUTTER_GENERATORS, ducts, posters, touching_views, warm_lights, warm_wood
 from .survey import Survey, View, recogniser, score, survey, views
 from .textures import (
     GENERATORS,
@@ -43,4 +46,10 @@ __all__ = [
     "score",
     "recogniser",
     "survey",
+    "warm_wood",
+    "posters",
+    "warm_lights",
+    "ducts",
+    "CLUTTER_GENERATORS",
+    "touching_views",
 ]

@@ -19,13 +19,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..camera import Degradation
-from ..ceilings import GENERATORS, Survey, recogniser, score, views
+from ..ceilings import (
+    CLUTTER_GENERATORS,
+    GENERATORS,
+    Survey,
+    recogniser,
+    score,
+    touching_views,
+    views,
+)
 from ..landmarks import DEFAULT_DESIGN, SYMBOLS
 from .aruco import ARUCO_COLOURS, _aruco_detector, aruco_design, detect_aruco
 from .invariance import DEMO_DEGRADATION
 
 __all__ = ["CEILING_DEGRADATION", "CEILING_SEED", "CEILING_VIEWS", "CeilingRates",
-           "ceiling_rates", "aruco_recogniser"]
+           "ceiling_rates", "aruco_recogniser", "clutter_rates"]
 
 #: Notebook 03's degradations at their moderate levels (its demonstration frame: dim,
 #: uneven light, a colour cast, defocus, the Bayer mosaic and sensor noise).
@@ -152,3 +160,50 @@ def ceiling_rates(seed: int = CEILING_SEED, n_views: int = CEILING_VIEWS, *,
             aru.append(score(ceiling, vs, aru_rec, design_index=1, degradation=degradation,
                              colours=ARUCO_COLOURS))
     return CeilingRates(names, tuple(ours), tuple(aru), degradation)
+
+
+def clutter_rates(seed: int = CEILING_SEED, n_views: int = CEILING_VIEWS, *,
+                  degradation: Degradation | None = CEILING_DEGRADATION, generators=None,
+                  n_bare: int | None = None, table=None) -> CeilingRates:
+    """Cards that coloured clutter touches, on every clutter generator.
+
+    Ceiling ``k`` (in the order of ``generators``) is drawn from
+    ``default_rng([seed, k, 2])`` and its views (:func:`ceilnav.ceilings.touching_views`:
+    whole cards the clutter touches, and the bare ceiling) from
+    ``default_rng([seed, k, 3])``.
+
+    Parameters
+    ----------
+    seed : int
+    n_views : int
+        Whole-card views per ceiling.
+    degradation : Degradation or None
+        Moderate by default (:data:`CEILING_DEGRADATION`).
+    generators : sequence of str, optional
+        Names in :data:`ceilnav.ceilings.CLUTTER_GENERATORS` (all, in its order, by default).
+    n_bare : int, optional
+        Bare views per ceiling (``n_views // 4`` by default).
+    table : TemplateTable, optional
+
+    Returns
+    -------
+    CeilingRates
+        Without ArUco (``aruco == ()``) and without half-seen cards.
+    """
+    if not (isinstance(seed, (int, np.integer)) and seed >= 0):
+        raise ValueError(f"seed must be a non-negative int, got {seed!r}")
+    if not (isinstance(n_views, (int, np.integer)) and n_views >= 1):
+        raise ValueError(f"n_views must be an int >= 1, got {n_views!r}")
+    names = tuple(CLUTTER_GENERATORS if generators is None else generators)
+    unknown = [n for n in names if n not in CLUTTER_GENERATORS]
+    if unknown:
+        raise ValueError(f"unknown clutter generators {unknown}; expected some of "
+                         f"{list(CLUTTER_GENERATORS)}")
+    rec = recogniser(table)
+    ours = []
+    for k, name in enumerate(names):
+        ceiling = CLUTTER_GENERATORS[name](np.random.default_rng([int(seed), k, 2]))
+        vs = touching_views(ceiling, np.random.default_rng([int(seed), k, 3]), int(n_views),
+                            n_bare=n_bare)
+        ours.append(score(ceiling, vs, rec, degradation=degradation))
+    return CeilingRates(names, tuple(ours), (), degradation)

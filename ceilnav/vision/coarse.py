@@ -29,6 +29,7 @@ class _Candidate:
     saturation_lo: int  # the saturation bound of the colour masks (0-255)
     card_noise: float  # largest channel standard deviation of the card's yellow (coarse)
     touched: bool  # something other than quiet ceiling lies around the card: gate its weights
+    hues: tuple | None  # the card's own hue windows when clutter joined its blob, else None
     unmix: np.ndarray | None  # unmix_matrix of ref_bgr (None: the colours cannot be told apart)
     noise_shift_px: float  # how far the sensor noise would move F or B without the noise measures
 
@@ -108,14 +109,19 @@ def _colour_masks(hsv: np.ndarray, vp: VisionParams, s_lo: int | None = None
     return blue, yellow
 
 
-def _colour_union(hsv: np.ndarray, vp: VisionParams, s_lo: int) -> np.ndarray:
+def _colour_union(hsv: np.ndarray, vp: VisionParams, s_lo: int, hues=None) -> np.ndarray:
     """``blue | yellow`` of :func:`_colour_masks`, the same pixels with half the work.
 
     On the planes: either hue range, and the saturation and value bounds once.
+    ``hues`` ((blue low, high), (yellow low, high), OpenCV units) narrows the
+    hue ranges to a card's own (:func:`_card_hues`).
     """
     v_lo = int(round(vp.min_value * 255))
     b0, b1 = _hue_bounds(vp.blue_hue_deg)
     y0, y1 = _hue_bounds(vp.yellow_hue_deg)
+    if hues is not None:
+        (bl, bh), (yl, yh) = hues
+        b0, b1, y0, y1 = max(b0, bl), min(b1, bh), max(y0, yl), min(y1, yh)
     planes = np.empty((3,) + hsv.shape[:2], np.uint8)
     h, s, v = cv2.split(hsv, [planes[0], planes[1], planes[2]])
     hue = cv2.bitwise_or(cv2.inRange(h, b0, b1), cv2.inRange(h, y0, y1))
@@ -129,8 +135,11 @@ _K5 = np.ones((5, 5), np.uint8)
 _K9 = np.ones((9, 9), np.uint8)
 
 
-def _coarse(frame: np.ndarray, region, vp: VisionParams):
-    """Coarse image of a region, its colour masks and the card mask (blue | yellow)."""
+def _coarse(frame: np.ndarray, region, vp: VisionParams, s_lo: int | None = None):
+    """Coarse image of a region, its colour masks and the card mask (blue | yellow).
+
+    ``s_lo``: the masks' saturation bound (the region's own if None).
+    """
     x0, y0, x1, y1 = region
     f = vp.coarse_factor
     wc, hc = (x1 - x0) // f, (y1 - y0) // f
@@ -139,7 +148,8 @@ def _coarse(frame: np.ndarray, region, vp: VisionParams):
     rows = np.ascontiguousarray(frame[y0:y0 + hc * f:f, x0:x1])
     small = cv2.resize(rows, (wc, hc), interpolation=cv2.INTER_NEAREST)
     hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
-    s_lo = _saturation_bound(hsv, vp)
+    if s_lo is None:
+        s_lo = _saturation_bound(hsv, vp)
     blue, yellow = _colour_masks(hsv, vp, s_lo)
     return small, hsv, blue, yellow, cv2.bitwise_or(blue, yellow), s_lo
 
@@ -149,9 +159,30 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
 
     The blobs are the external contours of blue | yellow, filled (so a glyph
     separated from its background by mixed, grey-looking edge pixels stays
-    inside its card).
+    inside its card). A blob that fails as a whole for its size, its blue
+    fraction or blue on its rim may be a card joined to clutter of a nearby
+    colour (warm wood, an amber lamp, a cyan poster): it is analysed again
+    with the card's own hues (:func:`_card_hues`).
     """
     small, hsv, blue, yellow, card, s_lo = _coarse(frame, region, vp)
+    out, rejected = _blobs(small, hsv, blue, yellow, card, s_lo, region, params, vp)
+    if keep_rejected:
+        return out, rejected, (small, hsv, blue, yellow, card)
+    return out
+
+
+#: Reasons for which a blob is analysed again in its card's own hues.
+_SPLIT_REASONS = ("area", "blue fraction", "blue on rim")
+
+
+def _blobs(small, hsv, blue, yellow, card, s_lo, region, params: RobotParams, vp: VisionParams,
+           hues=None, within=None):
+    """The per-blob checks of :func:`_candidates`: (candidates, rejected (box, reason) pairs).
+
+    ``hues`` ((blue low, high), (yellow low, high), OpenCV units) are the hue
+    windows the masks were made with, None for ``vp``'s; ``within`` (x0, y0,
+    x1, y1, coarse) keeps only the blobs inside it.
+    """
     f = vp.coarse_factor
     hc, wc = card.shape
     contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
@@ -164,6 +195,9 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
     for i, cnt in enumerate(contours):
         x, y, w, h = boxes[i]
         if w * h < min_partial:
+            continue
+        if within is not None and not (within[0] <= x and within[1] <= y
+                                       and x + w <= within[2] and y + h <= within[3]):
             continue
         # the blob's pixels, in its box with a 3-pixel frame for the rim and the ring
         xa, ya = max(x - 3, 0), max(y - 3, 0)
@@ -189,7 +223,14 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
                 if n_blue_rim > vp.max_blue_on_rim * len(rim):
                     reason = "blue on rim"
         if reason is not None:
-            if keep_rejected:
+            split = []
+            if hues is None and reason in _SPLIT_REASONS and (reason != "area" or
+                                                              area > max_full):
+                split = _split_by_card_hues(small, hsv, blue, yellow, s_lo, lab, (xa, ya),
+                                            region, params, vp)
+            if split:
+                out.extend(split)
+            else:
                 rejected.append(((x, y, w, h), reason))
             continue
         touches = x == 0 or y == 0 or x + w == wc or y + h == hc
@@ -273,15 +314,100 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
                 leaky=leaky,
                 plausible_shape=plausible,
                 saturation_lo=s_lo,
+                hues=hues,
                 card_noise=card_noise,
                 touched=textured or n_ring < n_all or n_ring < 3,
                 unmix=unmix,
                 noise_shift_px=shift,
             )
         )
-    if keep_rejected:
-        return out, rejected, (small, hsv, blue, yellow, card)
-    return out
+    return out, rejected
+
+
+def _median_hue(h_plane: np.ndarray, mask: np.ndarray) -> float | None:
+    """The median hue (OpenCV units, 0-179) of the pixels of ``mask``, None if under 4."""
+    cum = np.cumsum(cv2.calcHist([h_plane], [0], mask, [180], (0, 180)).ravel())
+    n = int(cum[-1])
+    if n < 4:
+        return None
+    return float(np.searchsorted(cum, (n - 1) // 2, side="right"))
+
+
+def _card_hues(hsv, blue, yellow, lab, lo):
+    """The hue windows of the card in a blob, from where its blue and its yellow meet.
+
+    A card's glyph lies inside its yellow field, so the yellow next to blue is
+    the card's yellow and the blue next to yellow its blue (clutter joined to a
+    card meets it along one edge; the glyph's outline is longer). The windows
+    are +-4 (yellow) and +-8 (blue) OpenCV hue units (8 and 16 deg) around
+    their medians: an amber lamp's rim, 10 deg from the card's yellow, falls
+    outside. None when either colour has too few such pixels.
+    """
+    xa, ya = lo
+    hb, wb = lab.shape
+    h = np.ascontiguousarray(hsv[ya:ya + hb, xa:xa + wb, 0])
+    bl = cv2.bitwise_and(blue[ya:ya + hb, xa:xa + wb], lab)
+    yl = cv2.bitwise_and(yellow[ya:ya + hb, xa:xa + wb], lab)
+    y_med = _median_hue(h, cv2.bitwise_and(yl, cv2.dilate(bl, _K3)))
+    b_med = _median_hue(h, cv2.bitwise_and(bl, cv2.dilate(yl, _K3)))
+    if y_med is None or b_med is None:
+        return None
+    return ((b_med - 8.0, b_med + 8.0), (y_med - 4.0, y_med + 4.0))
+
+
+def split_candidate(frame, cand: _Candidate, params: RobotParams, vp: VisionParams
+                    ) -> list[_Candidate]:
+    """A candidate that did not come out whole, analysed again in its card's own hues.
+
+    Clutter of a nearby colour (an amber lamp next to the yellow) can join a
+    card's blob without failing the coarse checks; when the card then is not
+    whole, its box is masked again as :func:`_split_by_card_hues` does. [] if
+    that finds nothing, or the candidate was made in its card's hues already.
+    """
+    if cand.hues is not None:
+        return []
+    f = vp.coarse_factor
+    xa, ya, wa, ha = cand.box_coarse
+    ox, oy = cand.region_origin
+    region = (ox + xa * f, oy + ya * f, ox + (xa + wa) * f, oy + (ya + ha) * f)
+    small, hsv, blue, yellow, _, s_lo = _coarse(frame, region, vp, cand.saturation_lo)
+    return _split_by_card_hues(small, hsv, blue, yellow, s_lo, cand.label_mask, (0, 0), region,
+                               params, vp)
+
+
+def _split_by_card_hues(small, hsv, blue, yellow, s_lo, lab, lo, region, params, vp):
+    """Candidates in a rejected blob's box, found again with the card's own hues.
+
+    The blob's box is masked again with :func:`_card_hues`'s windows (inside
+    the wide hue ranges; saturation and value bounds as before) and its blobs
+    analysed as :func:`_blobs` does; [] when that finds no card-like blob.
+    """
+    hues = _card_hues(hsv, blue, yellow, lab, lo)
+    if hues is None:
+        return []
+    xa, ya = lo
+    hb, wb = lab.shape
+    box = (slice(ya, ya + hb), slice(xa, xa + wb))
+    planes = np.empty((3, hb, wb), np.uint8)
+    hp, sp, vp_ = cv2.split(np.ascontiguousarray(hsv[box]), [planes[0], planes[1], planes[2]])
+    sv = cv2.bitwise_and(cv2.threshold(sp, s_lo - 1, 255, cv2.THRESH_BINARY)[1],
+                         cv2.threshold(vp_, int(round(vp.min_value * 255)) - 1, 255,
+                                       cv2.THRESH_BINARY)[1])
+    blue2, yellow2 = np.zeros_like(blue), np.zeros_like(yellow)
+    for mask, src, (lo_h, hi_h) in ((blue2, blue, hues[0]), (yellow2, yellow, hues[1])):
+        tight = cv2.inRange(hp, max(lo_h, 0.0), min(hi_h, 180.0))
+        mask[box] = cv2.bitwise_and(cv2.bitwise_and(tight, sv), src[box])
+    # the card's blue lies inside its yellow field: blue outside every filled yellow blob (a
+    # blue duct or poster along the card's edge) is no part of a card
+    inside = np.zeros((hb, wb), np.uint8)
+    contours, _ = cv2.findContours(np.ascontiguousarray(yellow2[box]), cv2.RETR_EXTERNAL,
+                                   cv2.CHAIN_APPROX_SIMPLE)
+    cv2.drawContours(inside, contours, -1, 255, -1)
+    blue2[box] = cv2.bitwise_and(blue2[box], inside)
+    card2 = cv2.bitwise_or(blue2, yellow2)
+    found, _ = _blobs(small, hsv, blue2, yellow2, card2, s_lo, region, params, vp,
+                      hues=hues, within=(xa, ya, xa + wb, ya + hb))
+    return found
 
 
 def _ceiling_ring(ssub: np.ndarray, ring: np.ndarray, grey: np.ndarray | None = None

@@ -95,7 +95,12 @@ def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: in
     ink"). A bar, seam, lamp or dark fixture touching the card fails one or
     the other, so it adds no weight to the card and does not bend its outline.
     """
-    colour = _colour_union(cv2.cvtColor(roi, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo)
+    hues = cand.hues
+    if hues is not None:
+        # a card split from clutter: its region is its yellow field (in its own hue), holes
+        # and glyph filled; blue outside it (a blue duct or poster at its edge) is not its ink
+        hues = ((0.0, -1.0), hues[1])
+    colour = _colour_union(cv2.cvtColor(roi, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo, hues)
     near = cv2.dilate(colour, _K5)
     contours, _ = cv2.findContours(near, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     gate = np.zeros_like(near)

@@ -12,7 +12,7 @@ import numpy as np
 from ..features import feature_points, landmark_to_robot
 from ..frames import robot_to_pixel
 from ..robot import RobotParams
-from .coarse import _K3, _Candidate, _candidates, _colour_union
+from .coarse import _K3, _Candidate, _candidates, _colour_union, split_candidate
 from .fine import _measure
 from .params import _DEFAULT_ROBOT, _DEFAULT_VISION, Observation, VisionParams, validate_frame
 
@@ -144,6 +144,10 @@ def _measure_card(frame, cand: _Candidate, params: RobotParams, vp: VisionParams
     and the rim model; if it then does not come out whole (and is not cut by
     the image border), something its ring did not show touches it (a stain's
     edge or a crack under sensor noise), so it is measured again with them.
+    If it is still not whole, clutter of a nearby colour may have joined its
+    blob: the blob is analysed again in the card's own hues
+    (:func:`~ceilnav.vision.coarse.split_candidate`) and a whole card found
+    there is kept.
     Returns (observation or None, the candidate as measured).
     """
     weights = [] if weights_out is not None else None
@@ -153,6 +157,15 @@ def _measure_card(frame, cand: _Candidate, params: RobotParams, vp: VisionParams
         cand = dataclasses.replace(cand, touched=True)
         weights = [] if weights_out is not None else None
         o = _measure(frame, cand, params, vp, weights)
+    if o is not None and not o.complete:
+        # clutter of a nearby colour may have joined the card's blob (and may run on to the
+        # image border): its own hues split it; a part is kept only if it is whole
+        for part in split_candidate(frame, cand, params, vp):
+            w_part = [] if weights_out is not None else None
+            o_part = _measure(frame, part, params, vp, w_part)
+            if o_part is not None and o_part.complete:
+                o, cand, weights = o_part, part, w_part
+                break
     if weights_out is not None:
         weights_out.extend(weights)
     return o, cand
