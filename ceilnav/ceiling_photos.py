@@ -10,25 +10,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .ceilings.textures import METRES_PER_PIXEL, Ceiling
+from .ceilings.textures import METRES_PER_PIXEL, Ceiling, card_coloured
 
 __all__ = ["MAX_PHOTO_PIXELS", "card_coloured", "read_photo", "from_photo", "write_check_plot"]
-
-
-def card_coloured(image_bgr: np.ndarray, vision=None) -> np.ndarray:
-    """0/255 mask of the pixels a card's blue or yellow could be taken for (the vision's masks).
-
-    The hue and saturation tests of :mod:`ceilnav.vision` (colour detection,
-    Figure 8), opened by 3 x 3 so single noisy pixels do not count.
-    """
-    from .vision import VisionParams
-    from .vision.coarse import _colour_masks
-
-    vp = vision if vision is not None else VisionParams()
-    hsv = cv2.cvtColor(image_bgr, cv2.COLOR_BGR2HSV)
-    blue, yellow = _colour_masks(hsv, vp)
-    return cv2.morphologyEx(cv2.bitwise_or(blue, yellow), cv2.MORPH_OPEN,
-                            np.ones((3, 3), np.uint8))
 
 
 #: Largest photo check-ceiling reads (pixels): a 50-megapixel camera frame.

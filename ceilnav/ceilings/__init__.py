@@ -5,10 +5,12 @@ camera's scale (:data:`GENERATORS`); :mod:`.survey` places cards on them at
 random poses and scores a recogniser (:func:`survey`, :func:`views`,
 :func:`score`); :mod:`.clutter` draws ceilings with coloured clutter
 (:data:`CLUTTER_GENERATORS`) and places cards that it touches
-(:func:`touching_views`). Every public name is importable from ``ceilnav.ceilings``.
+(:func:`touching_views`); :mod:`.diagnosis` says why a ceiling defeats
+the vision (:func:`diagnose`). Every public name is importable from ``ceilnav.ceilings``.
 """
 
 from .clutter import CLUTTER_GENERATORS, ducts, posters, touching_views, warm_lights, warm_wood
+from .diagnosis import Diagnosis, LostCard, diagnose, recognition_margin_m
 from .survey import Survey, View, recogniser, score, survey, views
 from .textures import (
     GENERATORS,
@@ -52,4 +54,8 @@ __all__ = [
     "ducts",
     "CLUTTER_GENERATORS",
     "touching_views",
+    "Diagnosis",
+    "LostCard",
+    "diagnose",
+    "recognition_margin_m",
 ]

@@ -1,4 +1,4 @@
-"""Cards placed on a ceiling at random poses, read by a method, and scored (issue 11).
+"""Cards placed on a ceiling at random poses, read by a method, and scored.
 
 :func:`views` draws the scenes (whole cards anywhere on the ceiling's
 pattern, half-seen cards, the bare ceiling), for one or several card designs

@@ -43,6 +43,7 @@ __all__ = [
     "signs",
     "GENERATORS",
     "card_clear_of_colour",
+    "card_coloured",
 ]
 
 #: The camera's scale (1.225 mm/px, section 2 of the paper): the textures are drawn at it.
@@ -364,3 +365,19 @@ def card_clear_of_colour(ceiling: Ceiling, corners_world: np.ndarray, margin_m: 
     cols = np.arange(int(np.floor(lo[0] / s)), int(np.ceil(hi[0] / s)) + 1) % w
     rows = np.arange(int(np.floor(-hi[1] / s)), int(np.ceil(-lo[1] / s)) + 1) % h
     return not ceiling.coloured[np.ix_(rows, cols)].any()
+
+
+def card_coloured(image_bgr: np.ndarray, vision=None) -> np.ndarray:
+    """0/255 mask of the pixels a card's blue or yellow could be taken for (the vision's masks).
+
+    The hue and saturation tests of :mod:`ceilnav.vision` (colour detection,
+    Figure 8), opened by 3 x 3 so single noisy pixels do not count.
+    """
+    from ..vision import VisionParams
+    from ..vision.coarse import _colour_masks
+
+    vp = vision if vision is not None else VisionParams()
+    hsv = cv2.cvtColor(image_bgr, cv2.COLOR_BGR2HSV)
+    blue, yellow = _colour_masks(hsv, vp)
+    return cv2.morphologyEx(cv2.bitwise_or(blue, yellow), cv2.MORPH_OPEN,
+                            np.ones((3, 3), np.uint8))

@@ -73,8 +73,9 @@ def run(args: argparse.Namespace) -> int:
         mpp = 2.0 * height * math.tan(math.radians(PHONE_HFOV_DEG / 2)) / photo.shape[1]
     try:
         ceiling = ceiling_photos.from_photo(photo, mpp, name=args.photo.name)
-        s = ceilings.survey(ceiling, np.random.default_rng(args.seed), args.views,
-                            symbols=symbols)
+        d = ceilings.diagnose(ceiling, np.random.default_rng(args.seed), args.views,
+                              symbols=symbols, photo_shape=photo.shape)
+        s = d.survey
     except ValueError as exc:
         raise UserError(str(exc)) from None
     coloured = float(np.count_nonzero(ceiling_photos.card_coloured(photo))) / photo[..., 0].size
@@ -84,8 +85,12 @@ def run(args: argparse.Namespace) -> int:
           f"misnamed {s.misnamed}")
     print(f"half-seen cards named {s.half_named}/{s.half}, "
           f"bare views with a detection {s.bare_named}/{s.bare}")
-    print(f"card-coloured share of the photo {100 * coloured:.2f} %, "
-          f"smallest recognition margin {s.min_margin_m * 1e3:.1f} mm")
+    print(f"card-coloured share of the photo {100 * coloured:.2f} %")
+    print(f"recognition margin {d.margin_m * 1e3:.2f} mm (the smallest distance between two "
+          f"templates); in these views the true template was nearest by at least "
+          f"{s.min_margin_m * 1e3:.1f} mm")
+    for line in d.sentences():
+        print(line)
     if plot is not None:
         ceiling_photos.write_check_plot(plot, photo, f"named {s.named}/{s.whole}, misnamed "
                                   f"{s.misnamed}, false {s.bare_named}/{s.bare}")
