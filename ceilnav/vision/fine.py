@@ -125,14 +125,16 @@ def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: in
     rows = np.array([[*normal, 128.0 - sum(n * ci for n, ci in zip(normal, c, strict=True))],
                      [*pa, 128.0 - sum(a * ci for a, ci in zip(pa, c, strict=True))],
                      [0.0, 0.0, 0.0, 0.0]], np.float32)
-    check = cv2.transform(roi, rows)
+    planes = np.empty((3,) + roi.shape[:2], np.uint8)
+    resid, frac_a, _ = cv2.split(cv2.transform(roi, rows), [planes[0], planes[1], planes[2]])
     noise = cand.card_noise / smooth  # the box filter divides the noise
     tol = k * (10.0 + 3.0 * noise)
     # the fraction's bound widens with the noise (3 sigma of a fraction: 3 noise / |Y - C|)
     frac = 100.0 * (0.15 + 3.0 * noise / max(math.sqrt(vv), 1.0))
-    # on the plane of the three colours, with blue fraction |a| <= 0.15 (no ink at the rim)
-    ok = cv2.inRange(check, (max(128.0 - tol, 0.0), 128.0 - frac, 0.0),
-                     (min(128.0 + tol, 255.0), 128.0 + frac, 255.0))
+    # on the plane of the three colours, with blue fraction |a| <= 0.15 (no ink at the rim);
+    # on the planes (the same pixels as a box on the three channels, in fewer passes)
+    ok = cv2.bitwise_and(cv2.inRange(resid, max(128.0 - tol, 0.0), min(128.0 + tol, 255.0)),
+                         cv2.inRange(frac_a, 128.0 - frac, 128.0 + frac))
     # the card's interior (more than 2 px inside its colours) is kept as it is: uneven light
     # moves its colours off the plane, but only its rim can meet something else
     return cv2.bitwise_and(gate, cv2.bitwise_or(ok, cv2.erode(gate, _K9)))
