@@ -2,14 +2,15 @@
 
 The paper's FPGA pipeline is colour space transformation, histogram
 equalisation, colour detection (blue and yellow), filtering, blob analysis and
-tracking. Here it runs coarse to fine, on one core: a whole 800 x 480 frame in
-about 0.56-0.57 ms on the plain ceiling (2.1x faster than ``cv2.aruco``
-marker detection on the same frames) and 1.1 ms on a tile grid (2.0-2.1x); a
-tracked frame with the default ``Tracker()`` in 0.32-0.33 ms on the plain
-ceiling, where it carries the quiet card (3.6-3.7x), and 0.89-0.90 ms on the
-tile grid (2.5-2.7x), where it searches the region around the last box on
-every frame, as ``Tracker(carry=False)`` does everywhere (0.43 ms on the plain
-ceiling) (see :func:`ceilnav.experiments.bench_vision`, ``python -m ceilnav bench``):
+tracking. Here it runs coarse to fine, on one core; ``python -m ceilnav bench``
+times it beside ``cv2.aruco`` marker detection on the same frames, noise-free
+and as a good camera gives them (:data:`ceilnav.camera.REALISTIC_CAMERA`), on a
+plain ceiling and a tile grid (see :func:`ceilnav.experiments.bench_vision`).
+The expensive stages run only when a frame needs them: the colour gate and
+rim model when something touches the card (its ceiling ring varies more than
+its own yellow field, or the card does not come out whole without them), the
+noise measures when the noise would move F or B by more than
+``VisionParams.max_noise_shift_px``:
 
 1. **Colour space transformation** -- a 1/4-scale copy of the frame
    (nearest-neighbour, so colours are not mixed) is converted to HSV.
@@ -24,7 +25,11 @@ ceiling) (see :func:`ceilnav.experiments.bench_vision`, ``python -m ceilnav benc
    pixels and drops isolated specks (blobs smaller than a partial card).
 4. **Blob analysis** -- a blob must hold both colours, a plausible blue
    fraction and almost no blue on its rim (a landmark is a yellow card
-   *containing* blue). To be ``complete`` it must also have a plausible card
+   *containing* blue). A blob that fails (or a card that does not come out
+   whole) may be a card joined to clutter of a nearby colour -- warm wood, an
+   amber lamp, a cyan poster, a blue duct: it is analysed again in the card's
+   own hues (its yellow where it meets its blue, +-8 deg) with its blue kept
+   inside its yellow field. To be ``complete`` it must also have a plausible card
    area, a convex (solidity) and rectangular (fill of the minimum-area
    rectangle) outline at full resolution -- or an outline lying on four
    straight edges (``edge_share``) -- and no contact with the image border.
@@ -44,15 +49,15 @@ ceiling) (see :func:`ceilnav.experiments.bench_vision`, ``python -m ceilnav benc
    the coarse image. This normalises gain, gradient and colour cast the way the
    paper's equalisation does, and gives soft (fractional) weights at edges,
    hence sub-pixel centroids (a few hundredths of a pixel on a clean frame).
-   When the ceiling around the card and the card's own yellow field show
-   noise (sensor noise does both; a textured ceiling around a clean card only
-   the first, and only the gate below runs for it), the box is box-filtered
-   before unmixing (``noisy_smooth_px``; linear and symmetric, it moves no
-   centroid and divides the noise) and soft weights are kept only within 2 px
-   of each colour's 50 % contour, so noise far from an edge adds nothing. Where the
-   ring is quiet (a clean frame) neither step runs; a steep illumination
-   gradient also counts as noise here (the filters then run too; being
-   symmetric they move no centroid).
+   When the noise of the card's own yellow field would move F or B by more
+   than ``max_noise_shift_px`` (a model of the soft weights and the ramp,
+   :func:`ceilnav.vision.unmix.noise_shift_px`; a good camera's noise is
+   enough), the box is box-filtered before unmixing (``noisy_smooth_px``;
+   linear and symmetric, it moves no centroid and divides the noise); only when
+   the filtered noise still reaches the ramp are the soft weights also kept
+   within 2 px of each colour's 50 % contour and the outline smoothed. A clean
+   frame runs neither step; a steep illumination gradient also counts as noise
+   here (being symmetric, the filters move no centroid).
    :func:`stages` shows the paper's V equalisation inside each box for comparison.
 6. **Centroids and feature moments** -- moments of the soft weights give F and
    B (robot frame, metres, eq. 2) and, with the half-plane of the bisector of F
@@ -61,11 +66,11 @@ ceiling) (see :func:`ceilnav.experiments.bench_vision`, ``python -m ceilnav benc
 7. **Tracking** -- :class:`Tracker` (or ``observe(frame, prior_boxes=...)``)
    searches only around the boxes of the previous frame and re-detects on the
    whole frame every ``redetect_every`` frames or when a track is lost. With
-   ``Tracker(carry=True)`` a card seen whole on a quiet ceiling is carried: the
-   next frame skips the coarse
-   stage and measures it straight away in the box its motion predicts, with
-   its reference colours, while it stays whole, inside the box, of the same
-   masses and on its ceiling colour.
+   ``Tracker(carry=True)`` a card seen whole and alone is carried: the next
+   frame skips the coarse stage and measures it straight away in the box its
+   motion predicts, with its reference colours (and its colour gate on a
+   textured ceiling), while it stays whole, inside the box, of the same masses
+   and with nothing new beside it.
 
 Pixel coordinates follow OpenCV: integer (c, r) is the centre of pixel column c,
 row r (as :mod:`ceilnav.camera` renders).
