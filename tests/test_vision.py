@@ -551,3 +551,33 @@ def test_a_carried_card_on_a_textured_ceiling_is_searched_again_when_colour_come
     assert len(tracked) == len(full) and not tracker._carried
     for a, b in zip(tracked, full, strict=True):
         np.testing.assert_allclose(a.F_px, b.F_px, atol=0.02)
+
+
+def test_the_noise_measures_follow_how_far_the_noise_would_move_f_and_b():
+    # the box filter runs when the predicted shift of F or B exceeds max_noise_shift_px (a
+    # good camera's noise does), the edge band and the smoothed outline only when the noise
+    # still reaches the ramp after the filter (heavy noise); a clean frame needs neither
+    from ceilnav.camera import REALISTIC_CAMERA
+    from ceilnav.vision.coarse import _candidates
+    from ceilnav.vision.unmix import noise_shift_px
+
+    lm = Landmark("Q", 0.0, 0.0, 0.5)
+    cam, pose, full = CeilingCamera([lm]), (0.01, 0.0, 0.2), (0, 0, 800, 480)
+    flags = {}
+    for name, deg in (("clean", None), ("realistic", REALISTIC_CAMERA),
+                      ("heavy", Degradation(noise_sigma=24.0))):
+        frame = cam.capture(pose, deg, rng=np.random.default_rng(1))
+        (c,) = _candidates(frame, full, RobotParams(), VisionParams())
+        flags[name] = (c.noisy, c.leaky, c.noise_shift_px)
+    assert flags["clean"] == (False, False, 0.0)
+    assert flags["realistic"][:2] == (True, False)
+    assert flags["heavy"][:2] == (True, True)
+    assert 0.02 < flags["realistic"][2] < flags["heavy"][2]
+    # the model grows with the noise and shrinks with the card's size
+    unmix = c.unmix
+    a = [noise_shift_px(unmix, s, 0.12, 20000.0, 0.25, 40000.0) for s in (1.0, 3.0, 12.0)]
+    assert a[0] < a[1] < a[2]
+    assert noise_shift_px(unmix, 3.0, 0.12, 40000.0, 0.25, 80000.0) < a[1]
+    assert noise_shift_px(unmix, 0.0, 0.12, 20000.0, 0.25, 40000.0) == 0.0
+    with pytest.raises(ValueError, match="max_noise_shift_px"):
+        VisionParams(max_noise_shift_px=-1.0)
