@@ -1,4 +1,4 @@
-"""Ceiling generators and the vision on them (issue 11): cards named on every ceiling."""
+"""Ceiling generators and the vision on them: cards named on every ceiling."""
 
 import cv2
 import numpy as np
@@ -68,7 +68,7 @@ def test_ceiling_image_errors_say_what_was_wrong(tmp_path):
 
 @pytest.mark.parametrize("ceiling_grey, seam_grey", [(95.0, 200.0), (200.0, 60.0)])
 def test_cards_touching_seams_are_named(table, ceiling_grey, seam_grey):
-    # the issue's reproduction: seams of 12 mm through every card gave 0/36
+    # the reported case: seams of 12 mm through every card gave 0/36
     g = (seam_grey,) * 3
     seams = [Stripe(0.03, -0.5, 0.03, 0.5, 0.012, g), Stripe(-0.6, -0.02, 0.6, -0.02, 0.012, g)]
     named = 0
@@ -87,7 +87,7 @@ SAMPLE = 18
 
 @pytest.mark.parametrize("name", sorted(ceilings.GENERATORS))
 def test_cards_are_named_on_every_ceiling_and_nothing_else(table, name):
-    # issue 11: on every ceiling, under the moderate degradations, >= 99 % of whole cards
+    # on every ceiling, under the moderate degradations, >= 99 % of whole cards
     # named, none misnamed, no half-seen card and no bare ceiling named
     k = sorted(ceilings.GENERATORS).index(name)
     r = ceiling_rates(seed=3, n_views=SAMPLE, generators=[name], n_half=3, n_bare=3,
@@ -143,7 +143,7 @@ def test_same_views_hold_for_every_design():
 
 @pytest.mark.parametrize("bar_grey", [40.0, 250.0])
 def test_a_bar_along_the_card_edge_does_not_move_its_feature_points(table, bar_grey):
-    # the issue's misses: a dark T-bar lying along the card's edge, under the Bayer mosaic,
+    # the earlier misses: a dark T-bar lying along the card's edge, under the Bayer mosaic,
     # took the mixed rim pixels' weight (up to 12 mm from the true template, unnamed); the
     # rim is now unmixed as yellow plus any shade of the ceiling
     worst = 0.0

@@ -11,7 +11,7 @@ from ._common import EXIT_OK, count_arg, seed_arg
 __all__ = ["add_parser", "run", "format_mission_bench", "bench_mission_process",
            "format_process_bench"]
 
-#: Issue 11: the whole default mission process, imports included, in at most this (s wall).
+#: The target: the whole default mission process, imports included, in at most this (s wall).
 PROCESS_TARGET_S = 1.0
 
 

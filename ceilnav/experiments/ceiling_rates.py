@@ -1,4 +1,4 @@
-"""Cards and ArUco markers read on the ceilings people have (issue 11).
+"""Cards and ArUco markers read on the ceilings people have.
 
 For every generator of :data:`ceilnav.ceilings.GENERATORS`,
 :func:`ceiling_rates` draws one ceiling and a set of views

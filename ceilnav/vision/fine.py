@@ -154,7 +154,7 @@ def _rim_weights(roi: np.ndarray, gate: np.ndarray, cand: _Candidate, vp: Vision
     the affine unmixing. The affine model (fractions of blue, yellow and C
     summing to one) reads a mixture of yellow and a dark bar partly as ink,
     since blue and yellow mix to grey: blue weight where the card has none,
-    which put the issue-11 misses (dark T-bars and vent slots along a card's
+    which put the earlier misses (dark T-bars and vent slots along a card's
     edge, under the Bayer mosaic) 6-12 mm from their templates; with this
     model they are 0.4-1.6 mm from them. Pixels off the model (residual
     over the tolerance of :func:`_colour_gate`: a red cable, a coloured sign)
