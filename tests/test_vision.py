@@ -339,17 +339,23 @@ def test_tracker_carries_a_quiet_card_and_falls_back_when_it_changes():
         np.testing.assert_allclose(tracked[0].F_px, full[0].F_px, atol=0.02)
         np.testing.assert_allclose(tracked[0].B_px, full[0].B_px, atol=0.02)
     assert carried == 6
-    # a light or dark seam laid across the card: no longer quiet, so searched again (and not
-    # carried on)
+    # a light or dark seam laid across the card: no longer quiet, so searched again; the card
+    # is then carried on with the colour gate that reads it beside the seam, and measured
+    # like a whole-frame search on the next frames, with the seam or without it
     for shade in (200.0, 30.0):
         seam = [Stripe(-0.6, 0.0, 0.6, 0.0, 0.012, (shade, shade, shade))]
-        frame = CeilingCamera([Landmark("K", 0.0, 0.0, -0.4)], colours=grey,
-                              distractors=seam).capture((-0.03, -0.005, 0.15))
-        tracked, full = tracker.update(frame), observe(frame)
-        assert len(tracked) == len(full) == 1 and not tracker._carried
-        np.testing.assert_allclose(tracked[0].F_px, full[0].F_px, atol=0.02)
-        tracker.update(cam.capture((-0.03, -0.005, 0.15)))  # quiet again: carried
-        assert tracker._carried
+        seamed = CeilingCamera([Landmark("K", 0.0, 0.0, -0.4)], colours=grey, distractors=seam)
+        for frame in (seamed.capture((-0.03, -0.005, 0.15)), seamed.capture((-0.025, 0.0, 0.16)),
+                      cam.capture((-0.03, -0.005, 0.15))):
+            tracked, full = tracker.update(frame), observe(frame)
+            assert len(tracked) == len(full) == 1 and tracked[0].complete
+            np.testing.assert_allclose(tracked[0].F_px, full[0].F_px, atol=0.02)
+            np.testing.assert_allclose(tracked[0].B_px, full[0].B_px, atol=0.02)
+            assert tracker._carried and tracker._carried[0][0].touched
+        tracker.reset()
+        for k in range(2):  # quiet again: carried without the gate
+            tracker.update(cam.capture((-0.03 + 0.005 * k, -0.005, 0.15)))
+        assert tracker._carried and not tracker._carried[0][0].touched
     # a card half out of view is never carried
     frame = cam.capture((0.0, 0.2, 0.0))
     assert all(not o.complete for o in tracker.update(frame))
@@ -479,6 +485,11 @@ def test_colour_union_is_the_union_of_the_colour_masks():
         hsv = cv2.cvtColor(rng.integers(0, 256, (61, 83, 3), dtype=np.uint8),
                            cv2.COLOR_BGR2HSV)
         blue, yellow = _colour_masks(hsv, vp, s_lo)
+        # the masks are the hue, saturation and value boxes of the two colours
+        for mask, (h0, h1) in ((blue, vp.blue_hue_deg), (yellow, vp.yellow_hue_deg)):
+            box = cv2.inRange(hsv, (math.floor(h0 / 2), s_lo, round(vp.min_value * 255)),
+                              (min(math.ceil(h1 / 2), 180), 255, 255))
+            np.testing.assert_array_equal(mask, box)
         union = _colour_union(hsv, vp, s_lo)
         assert union.any() or s_lo == 255
         np.testing.assert_array_equal(union, cv2.bitwise_or(blue, yellow))
@@ -518,3 +529,55 @@ def test_edge_share_is_reported_also_when_complete_did_not_need_it():
     cut = observe(CeilingCamera([lm], occluders=[hide]).capture((0.0, 0.0, 0.0)))
     assert cut and not any(o.complete for o in cut)
     assert max(o.edge_share for o in cut) < whole.edge_share - 0.05
+
+
+def test_a_carried_card_on_a_textured_ceiling_is_searched_again_when_colour_comes_near():
+    # on a tile grid the card is carried with the colour gate; a yellow patch (a sign's
+    # corner) appearing beside it is no part of the card: the tracker searches again, reads
+    # the card as a whole-frame search does, and does not carry a card with a neighbour
+    from ceilnav.ceilings import tile_grid
+
+    ceiling = tile_grid(np.random.default_rng(0))
+    scene = {"ceiling_image": ceiling.image_bgr,
+             "ceiling_metres_per_pixel": ceiling.metres_per_pixel}
+    lm = Landmark("P", 0.0, 0.0, 0.2)
+    tracker = Tracker(redetect_every=100)
+    for k in range(3):
+        tracker.update(CeilingCamera([lm], **scene).capture((-0.02 + 0.005 * k, 0.0, 0.1)))
+    assert tracker._carried and tracker._carried[0][0].touched
+    patch = Rectangle(0.133, 0.0, 0.04, 0.04, 0.0, YELLOW)  # 5 mm right of the card
+    frame = CeilingCamera([lm], distractors=[patch], **scene).capture((-0.005, 0.0, 0.1))
+    tracked, full = tracker.update(frame), observe(frame)
+    assert len(tracked) == len(full) and not tracker._carried
+    for a, b in zip(tracked, full, strict=True):
+        np.testing.assert_allclose(a.F_px, b.F_px, atol=0.02)
+
+
+def test_the_noise_measures_follow_how_far_the_noise_would_move_f_and_b():
+    # the box filter runs when the predicted shift of F or B exceeds max_noise_shift_px (a
+    # good camera's noise does), the edge band and the smoothed outline only when the noise
+    # still reaches the ramp after the filter (heavy noise); a clean frame needs neither
+    from ceilnav.camera import REALISTIC_CAMERA
+    from ceilnav.vision.coarse import _candidates
+    from ceilnav.vision.unmix import noise_shift_px
+
+    lm = Landmark("Q", 0.0, 0.0, 0.5)
+    cam, pose, full = CeilingCamera([lm]), (0.01, 0.0, 0.2), (0, 0, 800, 480)
+    flags = {}
+    for name, deg in (("clean", None), ("realistic", REALISTIC_CAMERA),
+                      ("heavy", Degradation(noise_sigma=24.0))):
+        frame = cam.capture(pose, deg, rng=np.random.default_rng(1))
+        (c,) = _candidates(frame, full, RobotParams(), VisionParams())
+        flags[name] = (c.noisy, c.leaky, c.noise_shift_px)
+    assert flags["clean"] == (False, False, 0.0)
+    assert flags["realistic"][:2] == (True, False)
+    assert flags["heavy"][:2] == (True, True)
+    assert 0.02 < flags["realistic"][2] < flags["heavy"][2]
+    # the model grows with the noise and shrinks with the card's size
+    unmix = c.unmix
+    a = [noise_shift_px(unmix, s, 0.12, 20000.0, 0.25, 40000.0) for s in (1.0, 3.0, 12.0)]
+    assert a[0] < a[1] < a[2]
+    assert noise_shift_px(unmix, 3.0, 0.12, 40000.0, 0.25, 80000.0) < a[1]
+    assert noise_shift_px(unmix, 0.0, 0.12, 20000.0, 0.25, 40000.0) == 0.0
+    with pytest.raises(ValueError, match="max_noise_shift_px"):
+        VisionParams(max_noise_shift_px=-1.0)

@@ -13,49 +13,6 @@ from .coarse import _K3, _K5, _K9, _Candidate, _colour_union
 from .params import Observation, VisionParams, _straight_edge_share
 
 
-def _unmix_matrix(ref_bgr: np.ndarray, ramp: float) -> np.ndarray | None:
-    """3x4 affine map from BGR to soft weights (0-255) of blue, yellow and the whole card.
-
-    Each pixel is modelled as the ceiling colour C plus fractions a, b of the
-    differences (blue - C) and (yellow - C), i.e. a mixture whose fractions sum
-    to one; (a, b) is the least-squares solution. (A free-gain model, fractions
-    not summing to one, is ill-conditioned: blue and yellow are complementary,
-    their mixture is grey like the ceiling; the gain is removed beforehand.)
-    The fractions are then mapped from ``[ramp, 1 - ramp]`` to 0-255. None if
-    the colours are too close to tell apart.
-    """
-    (b0, y0, c0), (b1, y1, c1), (b2, y2, c2) = ref_bgr.tolist()
-    u = (b0 - c0, b1 - c1, b2 - c2)  # blue - ceiling
-    v = (y0 - c0, y1 - c1, y2 - c2)  # yellow - ceiling
-    uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
-    vv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
-    uv = u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
-    det = uu * vv - uv * uv
-    # well conditioned: both colours differ from the ceiling and from each other
-    if min(uu, vv) < 100.0 or det < (0.05 * max(uu, vv)) ** 2:
-        return None
-    gain = 255.0 / (1.0 - 2.0 * ramp)
-    off = gain * ramp
-    # rows of the pseudo-inverse (written out: this runs once per card and frame)
-    pa0 = gain * (vv * u[0] - uv * v[0]) / det
-    pa1 = gain * (vv * u[1] - uv * v[1]) / det
-    pa2 = gain * (vv * u[2] - uv * v[2]) / det
-    pb0 = gain * (uu * v[0] - uv * u[0]) / det
-    pb1 = gain * (uu * v[1] - uv * u[1]) / det
-    pb2 = gain * (uu * v[2] - uv * u[2]) / det
-    oa = -sum((pa0 * c0, pa1 * c1, pa2 * c2)) - off
-    ob = -sum((pb0 * c0, pb1 * c1, pb2 * c2)) - off
-    # card = blue + yellow fractions
-    return np.array(
-        [
-            [pa0, pa1, pa2, oa],
-            [pb0, pb1, pb2, ob],
-            [pa0 + pb0, pa1 + pb1, pa2 + pb2, oa + ob + off],
-        ],
-        np.float32,
-    )
-
-
 def _flatten_gain(roi: np.ndarray, cand: _Candidate, c0: int, r0: int, f: int) -> np.ndarray:
     """Divide a box of the frame by the fitted relative illumination gain (a plane).
 
@@ -138,7 +95,12 @@ def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: in
     ink"). A bar, seam, lamp or dark fixture touching the card fails one or
     the other, so it adds no weight to the card and does not bend its outline.
     """
-    colour = _colour_union(cv2.cvtColor(roi, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo)
+    hues = cand.hues
+    if hues is not None:
+        # a card split from clutter: its region is its yellow field (in its own hue), holes
+        # and glyph filled; blue outside it (a blue duct or poster at its edge) is not its ink
+        hues = ((0.0, -1.0), hues[1])
+    colour = _colour_union(cv2.cvtColor(roi, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo, hues)
     near = cv2.dilate(colour, _K5)
     contours, _ = cv2.findContours(near, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     gate = np.zeros_like(near)
@@ -163,14 +125,16 @@ def _colour_gate(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: in
     rows = np.array([[*normal, 128.0 - sum(n * ci for n, ci in zip(normal, c, strict=True))],
                      [*pa, 128.0 - sum(a * ci for a, ci in zip(pa, c, strict=True))],
                      [0.0, 0.0, 0.0, 0.0]], np.float32)
-    check = cv2.transform(roi, rows)
+    planes = np.empty((3,) + roi.shape[:2], np.uint8)
+    resid, frac_a, _ = cv2.split(cv2.transform(roi, rows), [planes[0], planes[1], planes[2]])
     noise = cand.card_noise / smooth  # the box filter divides the noise
     tol = k * (10.0 + 3.0 * noise)
     # the fraction's bound widens with the noise (3 sigma of a fraction: 3 noise / |Y - C|)
     frac = 100.0 * (0.15 + 3.0 * noise / max(math.sqrt(vv), 1.0))
-    # on the plane of the three colours, with blue fraction |a| <= 0.15 (no ink at the rim)
-    ok = cv2.inRange(check, (max(128.0 - tol, 0.0), 128.0 - frac, 0.0),
-                     (min(128.0 + tol, 255.0), 128.0 + frac, 255.0))
+    # on the plane of the three colours, with blue fraction |a| <= 0.15 (no ink at the rim);
+    # on the planes (the same pixels as a box on the three channels, in fewer passes)
+    ok = cv2.bitwise_and(cv2.inRange(resid, max(128.0 - tol, 0.0), min(128.0 + tol, 255.0)),
+                         cv2.inRange(frac_a, 128.0 - frac, 128.0 + frac))
     # the card's interior (more than 2 px inside its colours) is kept as it is: uneven light
     # moves its colours off the plane, but only its rim can meet something else
     return cv2.bitwise_and(gate, cv2.bitwise_or(ok, cv2.erode(gate, _K9)))
@@ -190,7 +154,7 @@ def _rim_weights(roi: np.ndarray, gate: np.ndarray, cand: _Candidate, vp: Vision
     the affine unmixing. The affine model (fractions of blue, yellow and C
     summing to one) reads a mixture of yellow and a dark bar partly as ink,
     since blue and yellow mix to grey: blue weight where the card has none,
-    which put the issue-11 misses (dark T-bars and vent slots along a card's
+    which put the earlier misses (dark T-bars and vent slots along a card's
     edge, under the Bayer mosaic) 6-12 mm from their templates; with this
     model they are 0.4-1.6 mm from them. Pixels off the model (residual
     over the tolerance of :func:`_colour_gate`: a red cable, a coloured sign)
@@ -201,7 +165,7 @@ def _rim_weights(roi: np.ndarray, gate: np.ndarray, cand: _Candidate, vp: Vision
     rim : numpy.ndarray of uint8
         255 on the rim pixels of ``gate``'s region that fit the model.
     yellow : numpy.ndarray of uint8
-        Their yellow weight (0-255, the ramp of :func:`_unmix_matrix` applied).
+        Their yellow weight (0-255, the ramp of :func:`~ceilnav.vision.unmix.unmix_matrix` applied).
     """
     y_ref, c_ref = cand.ref_bgr[:, 1], cand.ref_bgr[:, 2]
     c_hat = c_ref / max(math.sqrt(float(c_ref @ c_ref)), 1e-9)
@@ -235,7 +199,7 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     None if the card's colours cannot be unmixed, a colour has (almost) no weight,
     or F and B coincide. ``box`` (c0, r0, c1, r1) replaces the box of the
     candidate's blob (a carried card's predicted box) and ``unmix`` the
-    :func:`_unmix_matrix` of its reference colours, when the caller has them.
+    :func:`~ceilnav.vision.unmix.unmix_matrix` of its reference colours, when the caller has them.
     """
     f = vp.coarse_factor
     hf, wf = frame.shape[:2]
@@ -252,7 +216,7 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     else:
         c0, r0, c1, r1 = box
     if unmix is None:
-        unmix = _unmix_matrix(cand.ref_bgr, vp.ramp)
+        unmix = cand.unmix
         if unmix is None:
             return None
     roi = frame[r0:r1, c0:c1]
@@ -288,7 +252,7 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         blob[gy + sy0 : gy + sy1, gx + sx0 : gx + sx1] = gate_full[sy0:sy1, sx0:sx1]
     # blue, yellow, card (blue + yellow); splitting into given planes is faster than into new ones
     planes = np.empty((3,) + weights.shape[:2], np.uint8)
-    if cand.noisy:
+    if cand.leaky:
         # on the three channels at once: the band dilates each alike
         if keep is not None:
             weights = cv2.bitwise_and(weights, weights, mask=keep)
@@ -375,7 +339,7 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     # outline of the card at full resolution: convex and rectangular when seen whole; under
     # noise, the 50 % contour of the smoothed card weight (no specks on the rim) and its area
     k = vp.outline_smooth_px
-    clean_outline = cand.noisy and k > 1
+    clean_outline = cand.leaky and k > 1
     card = cv2.threshold(cv2.blur(wc, (k, k)) if clean_outline else wc, 127, 255,
                          cv2.THRESH_BINARY)[1]
     if clean_outline:

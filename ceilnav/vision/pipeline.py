@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -11,8 +12,8 @@ import numpy as np
 from ..features import feature_points, landmark_to_robot
 from ..frames import robot_to_pixel
 from ..robot import RobotParams
-from .coarse import _K3, _Candidate, _candidates
-from .fine import _measure, _unmix_matrix
+from .coarse import _K3, _Candidate, _candidates, _colour_union, split_candidate
+from .fine import _measure
 from .params import _DEFAULT_ROBOT, _DEFAULT_VISION, Observation, VisionParams, validate_frame
 
 __all__ = ["observe", "Tracker", "stages", "BlobVerdict", "blob_verdicts"]
@@ -128,11 +129,46 @@ def _observe(frame, params: RobotParams, vp: VisionParams, prior_boxes):
             cands.extend(found)
     if cands is None:
         cands = _candidates(frame, full, params, vp)
-    obs = [(o, c) for o, c in ((_measure(frame, c, params, vp), c) for c in cands)
+    obs = [(o, c) for o, c in (_measure_card(frame, c, params, vp) for c in cands)
            if o is not None]
     if len(obs) > 1:
         obs.sort(key=lambda oc: float(np.hypot(*oc[0].origin_robot)))
     return obs
+
+
+def _measure_card(frame, cand: _Candidate, params: RobotParams, vp: VisionParams,
+                  weights_out=None):
+    """Measure a candidate, gating its weights when something turns out to touch it.
+
+    A card whose ceiling ring looked quiet is measured without the colour gate
+    and the rim model; if it then does not come out whole (and is not cut by
+    the image border), something its ring did not show touches it (a stain's
+    edge or a crack under sensor noise), so it is measured again with them.
+    If it is still not whole, clutter of a nearby colour may have joined its
+    blob: the blob is analysed again in the card's own hues
+    (:func:`~ceilnav.vision.coarse.split_candidate`) and a whole card found
+    there is kept.
+    Returns (observation or None, the candidate as measured).
+    """
+    weights = [] if weights_out is not None else None
+    o = _measure(frame, cand, params, vp, weights)
+    if (o is not None and not o.complete and not cand.touched and cand.plausible_shape
+            and not o.touches_border):
+        cand = dataclasses.replace(cand, touched=True)
+        weights = [] if weights_out is not None else None
+        o = _measure(frame, cand, params, vp, weights)
+    if o is not None and not o.complete:
+        # clutter of a nearby colour may have joined the card's blob (and may run on to the
+        # image border): its own hues split it; a part is kept only if it is whole
+        for part in split_candidate(frame, cand, params, vp):
+            w_part = [] if weights_out is not None else None
+            o_part = _measure(frame, part, params, vp, w_part)
+            if o_part is not None and o_part.complete:
+                o, cand, weights = o_part, part, w_part
+                break
+    if weights_out is not None:
+        weights_out.extend(weights)
+    return o, cand
 
 
 def _touches_inner_edge(c: _Candidate, region, shape, vp: VisionParams) -> bool:
@@ -153,12 +189,15 @@ def _touches_inner_edge(c: _Candidate, region, shape, vp: VisionParams) -> bool:
 class Tracker:
     """Carry the cards' boxes from frame to frame (the paper's tracking stage).
 
-    With ``carry=True``, a card seen whole on a quiet ceiling (nothing touching
-    it, no noise, no other blob near) is carried with what the coarse stage measured: the next
-    frame measures it at full resolution straight away, in its box moved as it
-    moved last frame, with the same reference colours and illumination plane.
+    With ``carry=True``, a card seen whole (no more sensor noise than the box
+    filter tames, no other blob near) is carried with what the coarse stage
+    measured: the next frame measures it at
+    full resolution straight away, in its box moved as it moved last frame,
+    with the same reference colours and illumination plane.
     That measurement is kept only if the card comes out whole, inside the box
-    and with its blue and yellow masses within 3 % of the last frame's;
+    and with its blue and yellow masses within 3 % of the last frame's, and
+    nothing new around it (on a quiet ceiling only the ceiling's colour; on a
+    textured one, which the colour gate reads, no other blue or yellow);
     otherwise, and for every other card, the frame is searched around the
     previous boxes as :func:`observe` does with ``prior_boxes`` (F and B agree
     with a whole-frame search to a few thousandths of a pixel either way).
@@ -235,12 +274,12 @@ class Tracker:
         return obs
 
     def _remember(self, pairs) -> None:
-        """Keep what the next frame may reuse: only cards seen whole on a quiet ceiling."""
+        """Keep what the next frame may reuse: only cards seen whole, alone, under mild noise."""
         previous = [o.F_px for _, o, _, _, _ in self._carried]
         unmixes = {id(c): u for c, _, _, _, u in self._carried}  # a card carried on: its own
         carried = []
         for o, c, ext in pairs:
-            if (c.touched or c.noisy or c.gate_needed or not o.complete or o.touches_border):
+            if c.leaky or c.gate_needed or not o.complete or o.touches_border:
                 self._carried = []
                 return
             if ext is None:  # measured by the whole coarse stage: the card's extent is its box
@@ -252,7 +291,7 @@ class Tracker:
                 float(step[0]), float(step[1]))
             unmix = unmixes.get(id(c))
             if unmix is None:
-                unmix = _unmix_matrix(c.ref_bgr, self.vision.ramp)
+                unmix = c.unmix
             carried.append((c, o, ext, motion, unmix))
         self._carried = carried
 
@@ -292,7 +331,10 @@ class Tracker:
             card = cv2.bitwise_or(wb, wy)
             if max(card[:2].max(), card[-2:].max(), card[:, :2].max(), card[:, -2:].max()) > 0:
                 return None  # the card reaches the box's rim: it may be cut
-            if not _quiet_around(frame, (bc0, br0), card, c.ref_bgr[:, 2], f):
+            if c.touched:  # the gate keeps bars and seams out; no other colour may come near
+                if not _no_other_colour(frame, (bc0, br0), card, c, vp):
+                    return None
+            elif not _quiet_around(frame, (bc0, br0), card, c.ref_bgr[:, 2], f):
                 return None  # something other than the ceiling came near the card
             x, y, bwx, bhx = cv2.boundingRect(card)
             out.append((o, c, (bc0 + x, br0 + y, bc0 + x + bwx, br0 + y + bhx)))
@@ -317,6 +359,23 @@ def _quiet_around(frame, lo, card, ceiling_bgr, f: int) -> bool:
                           tuple(min(1.2 * v + 8.0, 255.0) for v in ref))
     near_card = cv2.dilate(np.ascontiguousarray(card[::f, ::f]), _K3)
     return cv2.countNonZero(cv2.bitwise_or(ceiling, near_card)) == ceiling.size
+
+
+def _no_other_colour(frame, lo, card, cand: _Candidate, vp: VisionParams) -> bool:
+    """True if the box around a carried, gated card holds no blue or yellow but the card's.
+
+    For a card on a textured ceiling, which the colour gate reads whatever bar,
+    seam or speckle touches it: sampled every ``coarse_factor`` pixels like the
+    coarse stage, with its colour masks and saturation bound, outside the
+    card's weight grown by one sample.
+    """
+    h, w = card.shape
+    c0, r0 = lo
+    f = vp.coarse_factor
+    sub = np.ascontiguousarray(frame[r0:r0 + h:f, c0:c0 + w:f])
+    colour = _colour_union(cv2.cvtColor(sub, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo)
+    near_card = cv2.dilate(np.ascontiguousarray(card[::f, ::f]), _K3)
+    return cv2.countNonZero(cv2.subtract(colour, near_card)) == 0
 
 
 #: Margin (px) around a carried card's predicted extent: what a turn of the robot moves its
@@ -395,7 +454,7 @@ def blob_verdicts(
     out = [BlobVerdict((x * f, y * f, (x + bw) * f, (y + bh) * f), reason)
            for (x, y, bw, bh), reason in rejected]
     for c in cands:
-        o = _measure(frame, c, params, vp)
+        o, _ = _measure_card(frame, c, params, vp)
         if o is not None:
             out.append(BlobVerdict(tuple(int(v) for v in o.box_px),
                                    "card" if o.complete else "incomplete"))
@@ -445,7 +504,8 @@ def stages(
     filled = np.zeros_like(card)
     cv2.drawContours(filled, contours, -1, 255, -1)
     weights = []
-    obs = [o for o in (_measure(frame, c, params, vp, weights) for c in cands) if o is not None]
+    obs = [o for o, _ in (_measure_card(frame, c, params, vp, weights) for c in cands)
+           if o is not None]
     equalised = frame.copy()
     wb_full = np.zeros((h, w), np.uint8)
     wy_full = np.zeros((h, w), np.uint8)
