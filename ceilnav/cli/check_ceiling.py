@@ -91,27 +91,21 @@ def _read_photo(path: Path, ceiling_photos):
     return photo
 
 
-def _survey(args, ceiling, symbols):
-    """:func:`ceilnav.ceilings.survey` with a progress bar over its views (after 2 s)."""
+def _diagnose(args, ceiling, symbols, photo_shape):
+    """:func:`ceilnav.ceilings.diagnose` with a progress bar over its views (after 2 s)."""
     import numpy as np
 
     from .. import ceilings
 
-    vs = ceilings.views(ceiling, np.random.default_rng(args.seed), args.views, symbols=symbols)
-    recognise = ceilings.recogniser()
-    bar = progress_bar(args, len(vs), f"check-ceiling {args.photo.name}", "views")
-    if bar is None:
-        return ceilings.score(ceiling, vs, recognise)
-
-    def counted(frame, symbol):
-        out = recognise(frame, symbol)
-        bar.update(1)
-        return out
-
+    n_views = args.views + 2 * (args.views // 4)  # whole, half-seen and bare views
+    bar = progress_bar(args, n_views, f"check-ceiling {args.photo.name}", "views")
     try:
-        return ceilings.score(ceiling, vs, counted)
+        return ceilings.diagnose(ceiling, np.random.default_rng(args.seed), args.views,
+                                 symbols=symbols, photo_shape=photo_shape,
+                                 progress=None if bar is None else lambda: bar.update(1))
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -142,7 +136,8 @@ def run(args: argparse.Namespace) -> int:
         mpp = 2.0 * height * math.tan(math.radians(PHONE_HFOV_DEG / 2)) / photo.shape[1]
     try:
         ceiling = ceiling_photos.from_photo(photo, mpp, name=args.photo.name)
-        s = _survey(args, ceiling, symbols)
+        d = _diagnose(args, ceiling, symbols, photo.shape)
+        s = d.survey
     except ValueError as exc:
         raise UserError(str(exc)) from None
     coloured = float(np.count_nonzero(ceiling_photos.card_coloured(photo))) / photo[..., 0].size
@@ -152,8 +147,12 @@ def run(args: argparse.Namespace) -> int:
           f"misnamed {s.misnamed}")
     print(f"half-seen cards named {s.half_named}/{s.half}, "
           f"bare views with a detection {s.bare_named}/{s.bare}")
-    print(f"card-coloured share of the photo {100 * coloured:.2f} %, "
-          f"smallest recognition margin {s.min_margin_m * 1e3:.1f} mm")
+    print(f"card-coloured share of the photo {100 * coloured:.2f} %")
+    print(f"recognition margin {d.margin_m * 1e3:.2f} mm (the smallest distance between two "
+          f"templates); in these views the true template was nearest by at least "
+          f"{s.min_margin_m * 1e3:.1f} mm")
+    for line in d.sentences():
+        print(line)
     if plot is not None:
         title = f"named {s.named}/{s.whole}, misnamed {s.misnamed}, false {s.bare_named}/{s.bare}"
         try:  # whole or not at all; a full disk is a message, not libpng's line
