@@ -69,7 +69,11 @@ def read_only(tmp_path):
     def make(path: Path) -> Path:
         path.write_bytes(b"earlier")
         if os.geteuid() == 0:
-            subprocess.run(["chattr", "+i", str(path)], check=True, capture_output=True)
+            try:
+                subprocess.run(["chattr", "+i", str(path)], check=True, capture_output=True)
+            except (OSError, subprocess.CalledProcessError):
+                pytest.skip("running as root on a file system without immutable files: "
+                            "no file is read-only for root here")
             made.append(path)
         else:
             path.chmod(0o444)
