@@ -477,14 +477,14 @@ def test_noise_measures_leave_clean_frames_unchanged():
 
 def test_colour_union_is_the_union_of_the_colour_masks():
     # the gate's colours: the same pixels as blue | yellow of the two masks, for any bound
-    from ceilnav.vision.coarse import _colour_masks, _colour_union
+    from ceilnav.vision.coarse import _colour_union, colour_masks
 
     vp = VisionParams()
     rng = np.random.default_rng(8)
     for s_lo in (0, 1, 77, 153, 255):
         hsv = cv2.cvtColor(rng.integers(0, 256, (61, 83, 3), dtype=np.uint8),
                            cv2.COLOR_BGR2HSV)
-        blue, yellow = _colour_masks(hsv, vp, s_lo)
+        blue, yellow = colour_masks(hsv, vp, s_lo)
         # the masks are the hue, saturation and value boxes of the two colours
         for mask, (h0, h1) in ((blue, vp.blue_hue_deg), (yellow, vp.yellow_hue_deg)):
             box = cv2.inRange(hsv, (math.floor(h0 / 2), s_lo, round(vp.min_value * 255)),

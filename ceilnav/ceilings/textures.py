@@ -374,10 +374,10 @@ def card_coloured(image_bgr: np.ndarray, vision=None) -> np.ndarray:
     Figure 8), opened by 3 x 3 so single noisy pixels do not count.
     """
     from ..vision import VisionParams
-    from ..vision.coarse import _colour_masks
+    from ..vision.coarse import colour_masks
 
     vp = vision if vision is not None else VisionParams()
     hsv = cv2.cvtColor(image_bgr, cv2.COLOR_BGR2HSV)
-    blue, yellow = _colour_masks(hsv, vp)
+    blue, yellow = colour_masks(hsv, vp)
     return cv2.morphologyEx(cv2.bitwise_or(blue, yellow), cv2.MORPH_OPEN,
                             np.ones((3, 3), np.uint8))

@@ -81,11 +81,11 @@ def _hue_bounds(deg: tuple[float, float]) -> tuple[int, int]:
 
 
 def _saturation_bound(hsv: np.ndarray, vp: VisionParams) -> int:
-    """The adaptive saturation bound of :func:`_colour_masks`, 0-255."""
+    """The adaptive saturation bound of :func:`colour_masks`, 0-255."""
     return max(int(round(vp.min_saturation * 255)), min(int(cv2.mean(hsv)[1]) + 38, 153))
 
 
-def _colour_masks(hsv: np.ndarray, vp: VisionParams, s_lo: int | None = None
+def colour_masks(hsv: np.ndarray, vp: VisionParams, s_lo: int | None = None
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Blue and yellow masks by hue and saturation.
 
@@ -110,7 +110,7 @@ def _colour_masks(hsv: np.ndarray, vp: VisionParams, s_lo: int | None = None
 
 
 def _colour_union(hsv: np.ndarray, vp: VisionParams, s_lo: int, hues=None) -> np.ndarray:
-    """``blue | yellow`` of :func:`_colour_masks`, the same pixels with half the work.
+    """``blue | yellow`` of :func:`colour_masks`, the same pixels with half the work.
 
     On the planes: either hue range, and the saturation and value bounds once.
     ``hues`` ((blue low, high), (yellow low, high), OpenCV units) narrows the
@@ -150,7 +150,7 @@ def _coarse(frame: np.ndarray, region, vp: VisionParams, s_lo: int | None = None
     hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
     if s_lo is None:
         s_lo = _saturation_bound(hsv, vp)
-    blue, yellow = _colour_masks(hsv, vp, s_lo)
+    blue, yellow = colour_masks(hsv, vp, s_lo)
     return small, hsv, blue, yellow, cv2.bitwise_or(blue, yellow), s_lo
 
 
