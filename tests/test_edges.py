@@ -20,7 +20,6 @@ from pathlib import Path
 
 import pytest
 
-from ceilnav.experiments.legs import METHOD_STUDY, METHODS
 from ceilnav.routemap import MAX_MAP_BYTES, shipped_map_path
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX files (FIFOs, devices)")
@@ -119,7 +118,7 @@ def test_a_device_is_refused(args, command):
     ("--from", "ekf-chart", None),
 ])
 def test_a_file_over_its_cap_is_refused(tmp_path, flag, command, cap):
-    from ceilnav.cli.ekf_chart import MAX_RESULTS_BYTES
+    from ceilnav.results import MAX_RESULTS_BYTES
 
     big = tmp_path / "big.json"
     with open(big, "wb") as fh:  # sparse: the size is what counts, not the disk used
@@ -128,17 +127,12 @@ def test_a_file_over_its_cap_is_refused(tmp_path, flag, command, cap):
 
 
 # -- ekf-chart: results files and outputs ----------------------------------------------------------
+DATA = Path(__file__).resolve().parents[1] / "figures" / "data"
+
+
 def results():
-    """A results file's content in the shape ``ekf-chart --write`` writes (an input)."""
-    cells = [{"leg_m": 2.0, "n": 4, "acquired": 4, "low": 0.5, "high": 1.0}]
-    row = {"n": 2, "acquired": 2, "low": 0.3, "high": 1.0, "cross_track_rms_m": 0.01,
-           "time_s": 5.0, "wheel_travel_m": 2.0}
-    return {"size": "smoke", "trials": 4, "sweep_trials": 2, "sweep_leg_m": 2.0,
-            "required": 0.5,
-            "chart": {"tile/none/0": {m: {"cells": cells, "max_spacing_m": 2.0}
-                                      for m in METHODS}},
-            "sweeps": {kind: {"0.1": {m: dict(row) for m in METHODS}}
-                       for kind in METHOD_STUDY["sweeps"]}}
+    """The committed results file of the per-method design chart (an input to ``--from``)."""
+    return json.loads((DATA / "estimation_method_chart.json").read_text())
 
 
 def test_ekf_chart_reads_a_good_results_file(tmp_path):
@@ -148,16 +142,23 @@ def test_ekf_chart_reads_a_good_results_file(tmp_path):
     assert res.returncode == 0 and res.stderr == "" and "| paper |" in res.stdout
 
 
+def _without(key):
+    data = results()
+    del data["records"][key]
+    return data
+
+
 @pytest.mark.parametrize("text, needle", [
     ("[1, 2]", "got list"),
-    ("{}", "missing key 'size'"),
-    ("null", "got null"),
-    (json.dumps({k: v for k, v in results().items() if k != "sweeps"}), "missing key 'sweeps'"),
-    (json.dumps({**results(), "trials": "many"}), '"trials" must be a whole number'),
-    (json.dumps(results()).replace('"required": 0.5', '"required": NaN'), "NaN"),
-    (json.dumps({**results(), "required": None}), '"required" must be a finite number'),
+    ("{}", "missing key 'sizes'"),
+    ("null", "got NoneType"),
+    (json.dumps(_without("sweeps")), "records: missing key 'sweeps'"),
+    (json.dumps({**results(), "records": {**results()["records"], "trials": "many"}}),
+     "records.trials: expected a whole number"),
+    (json.dumps(results()).replace('"required": 0.99', '"required": NaN'), "NaN"),
+    (json.dumps({**results(), "study": "recognition_blur"}), "expected 'estimation_method_chart'"),
     ("{\n  \"size\": \n}", "line 3 column 1"),
-], ids=["list", "empty", "null", "no-sweeps", "trials-many", "required-NaN", "required-null",
+], ids=["list", "empty", "null", "no-sweeps", "trials-many", "required-NaN", "other-study",
         "malformed"])
 def test_ekf_chart_refuses_a_bad_results_file(tmp_path, text, needle):
     bad = tmp_path / "bad.json"

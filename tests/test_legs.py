@@ -3,7 +3,6 @@ camera-in-the-loop checks, cells and Wilson intervals, the two studies' settings
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
@@ -327,10 +326,12 @@ def test_headline_table_and_the_cli_reading_saved_results(tmp_path, capsys):
     text = L.headline_table(_fake_results())
     assert "| longest spacing, 99 % (95 % lower bound), tile, radius +-1 % | 2 m |" in text
     assert "| 4 m legs, drift 2 %: acquired (rms cross-track) | 99.0 % (21 mm) |" in text
-    p = tmp_path / "r.json"
-    p.write_text(json.dumps(_fake_results()))
-    assert main(["ekf-chart", "--from", str(p)]) == 0
-    assert capsys.readouterr().out.strip() == text.strip()
+    from ceilnav.results import load_study, results_path
+
+    committed = results_path("estimation_method_chart")
+    assert main(["ekf-chart", "--from", str(committed)]) == 0
+    table = L.headline_table(load_study("estimation_method_chart").records)
+    assert capsys.readouterr().out.strip() == table.strip()
     assert main(["ekf-chart", "--from", str(tmp_path / "missing.json")]) == 2
     assert "missing.json: cannot read" in capsys.readouterr().err
 

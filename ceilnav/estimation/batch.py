@@ -1,6 +1,6 @@
 """Many EKFs at once: :class:`ceilnav.estimation.EkfEstimator`'s models over N robots in numpy.
 
-A Monte Carlo of EKF-aided legs (:mod:`ceilnav.experiments.ekf_chart`) runs
+A Monte Carlo of EKF-aided legs (:mod:`ceilnav.experiments.legs`) runs
 hundreds of robots in lockstep on :class:`ceilnav.sim.batch.BatchOmni`; one
 :class:`EkfEstimator` per robot would cost about 0.15 ms a frame each (filterpy
 and Python floats). :class:`BatchEkf` calls the same model functions

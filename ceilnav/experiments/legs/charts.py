@@ -2,7 +2,7 @@
 
 :data:`SPACING_STUDY` (notebook 05, ``figures/physics_spacing_chart.png``): the
 paper's guidance over leg lengths, per floor, imperfection and start profile.
-:data:`METHOD_STUDY` (notebook 06, ``figures/estimation_method_chart.json``): the
+:data:`METHOD_STUDY` (notebook 06, ``figures/data/estimation_method_chart.json``): the
 paper's guidance against the EKF-aided methods on the same legs. Every setting
 (sizes, seeds, batch sizes, the case model) is a value of these dicts, so that a
 re-run with other settings changes a parameter, not the code; the figures only draw.
@@ -166,8 +166,9 @@ def profile_pairs(mu: float, leg_m: float = 6.0, n: int = 200, seed: int = 0) ->
 #: "compass" is a magnetic disturbance over the whole floor (rad) on an ideal robot.
 #: The smaller sizes drive only the first level of each sweep. n legs all acquired give a
 #: Wilson 95 % lower bound of n / (n + 3.84): 99 % needs 380.
-#: "full" is the committed figure and the README's table (``python -m ceilnav ekf-chart
-#: --size full``), "ci" notebook 06 under CI, "smoke" the figure test. Batch j of the
+#: "full" is the committed results file behind the figure and the docs' table
+#: (``python -m ceilnav figures --recompute estimation_method_chart``), "ci" notebook 06
+#: under CI, "smoke" the figure test. Batch j of the
 #: legs draws its cases (``"cases"``) from the j-th child of ``"seed"`` for every method;
 #: the compass sweep's legs from ``"seed" + 1``.
 METHOD_STUDY = {
