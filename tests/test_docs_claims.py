@@ -28,3 +28,52 @@ def test_every_page_is_linked_from_the_readme():
     readme = (DOCS.parent / "README.md").read_text(encoding="utf-8")
     for page in sorted(DOCS.glob("*.md")):
         assert f"(docs/{page.name})" in readme, page.name
+
+
+def _bench_block() -> list[str]:
+    text = (DOCS / "performance.md").read_text(encoding="utf-8")
+    begin, end = "<!-- bench --markdown: begin -->", "<!-- bench --markdown: end -->"
+    assert text.count(begin) == 1 and text.count(end) == 1
+    return text[text.index(begin) + len(begin):text.index(end)].strip().splitlines()
+
+
+def _fake_report() -> dict:
+    vision = [{"frames": f, "ceiling": c, "observe_classify_ms": 0.3, "ratio": 2.0,
+               "carried_ms": 0.2, "carried_ratio": 3.0, "tracked_ms": 0.25,
+               "tracked_ratio": 2.5, "aruco_ms": 0.6}
+              for f in ("realistic camera", "noise-free")
+              for c in ("plain", "tile grid, light bars")]
+    from ceilnav.cli.bench import MARKDOWN_ROWS
+
+    mission = {"real_time_factor": 100.0, "median_real_time_factor": 90.0}
+    return {"header": "`python -m ceilnav bench --markdown` ...", "vision": vision,
+            "ekf": {"predict_us": 80.0, "update_us": 70.0},
+            "missions": {label: mission for label in MARKDOWN_ROWS[1:5]},
+            "process": {"min_s": 0.4, "median_s": 0.5},
+            "legs": {"geometric_legs_per_s": 900.0, "workers": 2}}
+
+
+def test_the_performance_page_is_the_bench_commands_markdown():
+    from ceilnav.cli.bench import markdown_report
+
+    block = _bench_block()
+    assert block[0].startswith("`python -m ceilnav bench --markdown`")
+    want = markdown_report(_fake_report()).splitlines()
+
+    def labels(lines):  # each table row's first cell, the headers, the targets line
+        return [ln.split("|")[1].strip() if ln.startswith("|") else ln.split(":")[0]
+                for ln in lines[1:]]
+
+    assert labels(block) == labels(want)
+    assert [ln.count("|") for ln in block[1:]] == [ln.count("|") for ln in want[1:]]
+    assert block[2] == want[2]  # the vision table's columns: the same frames and ceilings
+
+
+def test_bench_markdown_prints_the_tables_and_nothing_else(capsys):
+    from ceilnav.cli import main
+
+    assert main(["bench", "--markdown", "--frames", "2", "--repeats", "1", "--no-mission"]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert out[0].startswith("`python -m ceilnav bench --markdown` (2 frames, 1 repeats")
+    assert out[2].startswith("| vision, ms per frame") and out[-1].startswith("| EKF per frame")
+    assert all(ln.startswith("|") or ln.startswith("Targets:") or not ln for ln in out[1:])

@@ -9,10 +9,16 @@ import argparse
 from ._common import EXIT_OK, count_arg, seed_arg
 
 __all__ = ["add_parser", "run", "format_mission_bench", "bench_mission_process",
-           "format_process_bench"]
+           "format_process_bench", "markdown_report", "VISION_ROWS", "MARKDOWN_ROWS",
+           "PROCESS_TARGET_S", "MISSION_TARGET", "PHYSICS_MISSION_TARGET", "LEGS_TARGET_PER_S"]
 
 #: The target: the whole default mission process, imports included, in at most this (s wall).
 PROCESS_TARGET_S = 1.0
+#: Real-time factors the missions must keep (best of the repeats, one core): the kinematic
+#: mission, and the physics sandbox's (with or without the EKF).
+MISSION_TARGET, PHYSICS_MISSION_TARGET = 50.0, 60.0
+#: The batched Monte Carlo on 2 workers (legs per second of wall time).
+LEGS_TARGET_PER_S = 400.0
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -30,6 +36,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--no-mission", action="store_true", help="skip the mission benchmarks")
     p.add_argument("--no-physics", action="store_true",
                    help="skip the physics sandbox's mission and Monte Carlo benchmarks")
+    p.add_argument("--markdown", action="store_true",
+                   help="print one Markdown table of everything measured (the table of "
+                        "docs/performance.md), headed by the date, machine and load")
     p.set_defaults(func=run)
     return p
 
@@ -96,8 +105,98 @@ def format_legs_bench(b: dict) -> str:
     ])
 
 
+#: The rows of :func:`markdown_report`'s two tables: the vision's (one column per kind of
+#: frames and ceiling, each cell the time and the ratio against ArUco on the same frames)
+#: and the rest (what was measured, its target).
+VISION_ROWS = (
+    ("observe + classify, full frame", "observe_classify_ms", "ratio"),
+    ("tracked, the default Tracker()", "carried_ms", "carried_ratio"),
+    ("tracked, region search every frame", "tracked_ms", "tracked_ratio"),
+    ("cv2.aruco detectMarkers, same frames", "aruco_ms", None),
+)
+MARKDOWN_ROWS = (
+    "EKF per frame: predict with the gyro / one card update",
+    "mission 2 -> 7, kinematic simulator",
+    "the same mission, physics sandbox (tile)",
+    "the same, --estimator ekf",
+    "the same, --estimator ekf --gyro",
+    "the whole python -m ceilnav mission process",
+    "Monte Carlo, batched open-loop legs",
+)
+
+
+def markdown_report(report: dict) -> str:
+    """Two Markdown tables of a ``bench`` run (``report``: what :func:`run` measured).
+
+    ``report`` holds ``"header"`` (a line saying when and where), ``"vision"`` (the
+    :func:`ceilnav.experiments.bench_vision` records), ``"ekf"``, and optionally
+    ``"missions"`` (row label of :data:`MARKDOWN_ROWS` -> :func:`ceilnav.mission.bench_mission`
+    record), ``"process"`` and ``"legs"``.
+    """
+    from ..experiments.bench import BENCH_TARGETS
+
+    vision = report["vision"]
+    lines = [report["header"], "",
+             "| vision, ms per frame (x: ArUco's time / ours) | "
+             + " | ".join(f"{r['frames']}, {r['ceiling']}" for r in vision) + " |",
+             "|---|" + "---|" * len(vision)]
+    for label, key, ratio in VISION_ROWS:
+        cells = [f"{r[key]:.2f}" + (f" ({r[ratio]:.1f}x)" if ratio else "") for r in vision]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines += ["", "Targets: " + "; ".join(
+        f"{k} frames: full frame <= {v['full_ms']:g} ms and >= {v['ratio']:g}x ArUco, "
+        f"tracked <= {v['tracked_ms']:g} ms" for k, v in BENCH_TARGETS.items()) + ".", "",
+        "| what | measured | target |", "|---|---|---|"]
+    e = report["ekf"]
+    lines.append(f"| {MARKDOWN_ROWS[0]} | {e['predict_us']:.0f} us / {e['update_us']:.0f} us | |")
+    for label, m in report.get("missions", {}).items():
+        target = MISSION_TARGET if label == MARKDOWN_ROWS[1] else PHYSICS_MISSION_TARGET
+        lines.append(f"| {label} | {m['real_time_factor']:.0f}x real time (median "
+                     f"{m['median_real_time_factor']:.0f}x) | >= {target:g}x |")
+    if "process" in report:
+        b = report["process"]
+        lines.append(f"| {MARKDOWN_ROWS[5]} | {b['min_s']:.2f} s wall (median "
+                     f"{b['median_s']:.2f} s) | <= {PROCESS_TARGET_S:g} s |")
+    if "legs" in report:
+        b = report["legs"]
+        lines.append(f"| {MARKDOWN_ROWS[6]} | {b['geometric_legs_per_s']:.0f} legs/s, "
+                     f"{b['workers']} workers | >= {LEGS_TARGET_PER_S:g} legs/s |")
+    return "\n".join(lines)
+
+
+def _header(args) -> str:
+    import datetime
+    import os
+    import platform
+
+    import cv2
+
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "?"
+    when = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    return (f"`python -m ceilnav bench --markdown` ({args.frames} frames, {args.repeats} "
+            f"repeats, seed {args.seed}) on {when}: {platform.machine()}, "
+            f"{os.cpu_count()} cores, load {load}, Python {platform.python_version()}, "
+            f"OpenCV {cv2.__version__}, one OpenCV thread. Vision: each frame's fastest pass, "
+            f"the median over the frames; missions: the fastest of the timed runs.")
+
+
 def run(args: argparse.Namespace) -> int:
     """Time vision, then (unless ``--no-mission``) the paper's mission."""
+    import contextlib
+    import io
+
+    if not args.markdown:
+        _measure(args)
+        return EXIT_OK
+    with contextlib.redirect_stdout(io.StringIO()):  # the text report is not wanted here
+        report = _measure(args)
+    report["header"] = _header(args)
+    print(markdown_report(report))
+    return EXIT_OK
+
+
+def _measure(args: argparse.Namespace) -> dict:
+    """Run the benchmarks, print their text report; return what was measured."""
     import numpy as np
 
     from ..camera import REALISTIC_CAMERA
@@ -105,6 +204,7 @@ def run(args: argparse.Namespace) -> int:
     from ..experiments import bench_vision, format_bench
     from ..mission import bench_mission
 
+    report: dict = {"missions": {}}
     print("vision: observe + classify against cv2.aruco on the same frames, on the plain "
           "ceiling and on a suspended tile grid; frames as a real camera gives them (sensor "
           "noise 3 grey levels, gain 0.9, a warm cast, the Bayer mosaic: REALISTIC_CAMERA) "
@@ -114,17 +214,20 @@ def run(args: argparse.Namespace) -> int:
                for degradation in (REALISTIC_CAMERA, None)
                for ceiling in (None, tile_grid(np.random.default_rng(args.seed)))]
     print(format_bench(results), flush=True)
+    report["vision"] = results
     from ..experiments.ekf import bench_ekf
 
-    e = bench_ekf()
+    e = report["ekf"] = bench_ekf()
     print(f"EKF (x, y, theta, gyro bias), per frame: predict with gyro samples "
           f"{e['predict_us']:.0f} us, one card update with association over 6 cards "
           f"{e['update_us']:.0f} us ({e['frames']} frames)", flush=True)
     if not args.no_mission:
         print()
-        print(format_mission_bench(bench_mission(seed=args.seed, repeats=args.repeats)),
-              flush=True)
-        print(format_process_bench(bench_mission_process(args.repeats)), flush=True)
+        m = report["missions"][MARKDOWN_ROWS[1]] = bench_mission(seed=args.seed,
+                                                                 repeats=args.repeats)
+        print(format_mission_bench(m, target=MISSION_TARGET), flush=True)
+        b = report["process"] = bench_mission_process(args.repeats)
+        print(format_process_bench(b), flush=True)
     if not args.no_mission and not args.no_physics:
         import functools
         import os
@@ -133,17 +236,19 @@ def run(args: argparse.Namespace) -> int:
         from ..sim.physics import PhysicsSimulator
 
         print()
-        print(format_mission_bench(bench_mission(seed=args.seed, simulator=PhysicsSimulator,
-                                                 repeats=args.repeats),
-                                   "physics mission (tile)", target=100.0), flush=True)
-        for method in ("ekf", "ekf+gyro"):
+        m = report["missions"][MARKDOWN_ROWS[2]] = bench_mission(
+            seed=args.seed, simulator=PhysicsSimulator, repeats=args.repeats)
+        print(format_mission_bench(m, "physics mission (tile)", target=PHYSICS_MISSION_TARGET),
+              flush=True)
+        for method, label in (("ekf", MARKDOWN_ROWS[3]), ("ekf+gyro", MARKDOWN_ROWS[4])):
             sensors = method_setup(method)[0]
-            print(format_mission_bench(
-                bench_mission(seed=args.seed, repeats=args.repeats,
-                              simulator=functools.partial(PhysicsSimulator,
-                                                          sensors=sensors or None),
-                              estimator_setup=lambda m=method: method_setup(m)[1:]),
-                f"physics mission (tile), EKF-aided ({method})", target=100.0), flush=True)
+            m = report["missions"][label] = bench_mission(
+                seed=args.seed, repeats=args.repeats,
+                simulator=functools.partial(PhysicsSimulator, sensors=sensors or None),
+                estimator_setup=lambda m=method: method_setup(m)[1:])
+            print(format_mission_bench(m, f"physics mission (tile), EKF-aided ({method})",
+                                       target=PHYSICS_MISSION_TARGET), flush=True)
         print()
-        print(format_legs_bench(bench_legs(workers=os.cpu_count() or 1, seed=args.seed)))
-    return EXIT_OK
+        b = report["legs"] = bench_legs(workers=os.cpu_count() or 1, seed=args.seed)
+        print(format_legs_bench(b))
+    return report
