@@ -19,8 +19,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from .. import validate
 from .survey import View
-from .textures import METRES_PER_PIXEL, Ceiling, _canvas, _check_rng, _done, _smooth_field
+from .textures import METRES_PER_PIXEL, Ceiling, _canvas, _done, _smooth_field
 
 __all__ = [
     "warm_wood",
@@ -48,7 +49,7 @@ def warm_wood(rng, *, period_m: float = 1.2,
     by painted strips; its grain runs along the panel, and its knots are
     dark-ringed ellipses 10-40 mm across.
     """
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     shape = _canvas(period_m, metres_per_pixel)
     h, w = shape
     s = metres_per_pixel
@@ -89,7 +90,7 @@ def posters(rng, *, period_m: float = 1.2,
     Each carries blocks of white or black print; none is a blue glyph inside a
     yellow field.
     """
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     shape = _canvas(period_m, metres_per_pixel)
     h, w = shape
     s = metres_per_pixel
@@ -116,7 +117,7 @@ def warm_lights(rng, *, period_m: float = 1.2,
     deg, saturation 0.4-0.6, the card's yellow range) towards their rims; a
     halo warms the ceiling around them over about 40 mm.
     """
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     shape = _canvas(period_m, metres_per_pixel)
     h, w = shape
     s = metres_per_pixel
@@ -150,7 +151,7 @@ def ducts(rng, *, period_m: float = 1.2,
     Two or three runs 0.1-0.3 m wide along either axis, painted blue or safety
     orange, darker towards their sides.
     """
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     shape = _canvas(period_m, metres_per_pixel)
     h, w = shape
     s = metres_per_pixel
@@ -238,7 +239,7 @@ def touching_views(ceiling: Ceiling, rng, n_views: int = 36, *, gap_m: float = 0
     from ..landmarks import SYMBOLS, Landmark
     from ..robot import RobotParams
 
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     if not ceiling.coloured.any():
         raise ValueError(f"ceiling {ceiling.name!r} has no clutter marked in its coloured mask")
     syms = tuple(SYMBOLS if symbols is None else symbols)

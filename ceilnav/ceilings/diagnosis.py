@@ -16,8 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import validate
 from .survey import Survey, View, views
-from .textures import Ceiling, _check_rng, card_coloured
+from .textures import Ceiling, card_coloured
 
 __all__ = ["LostCard", "Diagnosis", "diagnose", "recognition_margin_m"]
 
@@ -238,7 +239,7 @@ def diagnose(ceiling: Ceiling, rng, n_views: int = 36, *, symbols=None, degradat
     from ..robot import RobotParams
     from ..vision import blob_verdicts, observe
 
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     t = table if table is not None else TemplateTable.default()
     params = RobotParams() if params is None else params
     shape = ceiling.image_bgr.shape if photo_shape is None else photo_shape

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .textures import Ceiling, _check_rng, card_clear_of_colour
+from .. import validate
+from .textures import Ceiling, card_clear_of_colour
 
 __all__ = ["Survey", "View", "views", "score", "recogniser", "survey"]
 
@@ -143,7 +144,7 @@ def views(ceiling: Ceiling, rng, n_views: int = 36, *, symbols=None, n_half: int
     from ..landmarks import DEFAULT_DESIGN, SYMBOLS
     from ..robot import RobotParams
 
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     syms = tuple(SYMBOLS if symbols is None else symbols)
     designs = (DEFAULT_DESIGN,) if designs is None else tuple(designs)
     params = RobotParams() if params is None else params

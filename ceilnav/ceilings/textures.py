@@ -31,6 +31,8 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from .. import validate
+
 __all__ = [
     "Ceiling",
     "tile_grid",
@@ -72,12 +74,6 @@ class Ceiling:
     image_bgr: np.ndarray = field(repr=False)
     metres_per_pixel: float
     coloured: np.ndarray = field(repr=False)
-
-
-def _check_rng(rng) -> np.random.Generator:
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError(f"rng must be a numpy.random.Generator, got {rng!r}")
-    return rng
 
 
 def _canvas(period_m: float, mpp: float) -> tuple[int, int]:
@@ -129,7 +125,7 @@ def _grid(img: np.ndarray, mpp: float, bar_bgr, bar_m: float = 0.024) -> None:
 
 def _drawn_over(generator, rng, period_m: float, mpp: float):
     """The checked ``rng`` and a float32 copy of ``generator``'s ceiling, to draw more on."""
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     base = generator(rng, period_m=period_m, metres_per_pixel=mpp)
     return rng, base.image_bgr.astype(np.float32)
 
@@ -150,7 +146,7 @@ def tile_grid(rng, *, dark_bars: bool = False, period_m: float = 1.2,
     Tiles are off-white with fine fissures and a slight tile-to-tile shade;
     the bars are white enamel (``dark_bars=False``) or black (``True``).
     """
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     shape = _canvas(period_m, metres_per_pixel)
     img = _base(shape, (205.0, 208.0, 210.0), rng, 3.0)
     _speckle(img, rng, 0.05, 14.0)
@@ -167,7 +163,7 @@ def tile_grid(rng, *, dark_bars: bool = False, period_m: float = 1.2,
 def acoustic_tiles(rng, *, period_m: float = 1.2,
                    metres_per_pixel: float = METRES_PER_PIXEL) -> Ceiling:
     """Speckled acoustic tiles: dense dark pits (1-3 mm) on grey-white, light T-bars."""
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     shape = _canvas(period_m, metres_per_pixel)
     img = _base(shape, (190.0, 192.0, 194.0), rng, 4.0)
     n = int(0.004 * shape[0] * shape[1])
@@ -185,7 +181,7 @@ def acoustic_tiles(rng, *, period_m: float = 1.2,
 def plaster(rng, *, period_m: float = 1.2,
             metres_per_pixel: float = METRES_PER_PIXEL) -> Ceiling:
     """Painted plaster: uneven shade, brownish water stains with darker rims, thin cracks."""
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     shape = _canvas(period_m, metres_per_pixel)
     img = _base(shape, (200.0, 204.0, 208.0), rng, 6.0)
     for _ in range(int(rng.integers(2, 5))):
@@ -219,7 +215,7 @@ def panels(rng, *, metal: bool = False, period_m: float = 1.2,
     yellow range of 30-80 deg); a pale pine ceiling is yellow to the camera
     and is what ``check-ceiling`` is for.
     """
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     shape = _canvas(period_m, metres_per_pixel)
     h, w = shape
     width = int(round(0.15 / metres_per_pixel))

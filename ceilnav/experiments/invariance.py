@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import validate
 from ..camera import CeilingCamera, Degradation, Disc, Rectangle, Stripe
 from ..features import feature_points
 from ..frames import wrap_angle
@@ -20,7 +21,7 @@ from ..landmarks import DEFAULT_DESIGN, CardDesign, Landmark
 from ..robot import RobotParams
 from ..vision import observe
 from .scenes import _card_corners_robot, _free_travel, _pose_showing
-from .trials import _check_count, _check_rng
+from .trials import _check_count
 
 __all__ = ["InvarianceResult", "pose_invariance", "demo_camera", "DEMO_DEGRADATION",
            "demo_frame"]
@@ -108,7 +109,7 @@ def pose_invariance(
     ----------
     Shih & Ku (2016), section 3: the features are invariant to rotation and translation.
     """
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     design.check_symbol(symbol)
     _check_count("n_poses", n_poses)
     if not 0 <= max_offset < 1:

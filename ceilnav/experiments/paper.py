@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import validate
 from ..camera import Degradation, SceneColours
 from ..frames import wrap_angle
 from ..landmarks import DEFAULT_DESIGN, SYMBOLS, CardDesign, Landmark
@@ -18,7 +19,7 @@ from ..recognition import default_table
 from ..robot import RobotParams
 from ..vision import VisionParams
 from .scenes import _CameraSpec, _run, _scene_under
-from .trials import Trials, _check_count, _check_rng, _check_symbols, confusion_matrix
+from .trials import Trials, _check_count, _check_symbols, confusion_matrix
 
 __all__ = ["PaperResult", "paper_experiment"]
 
@@ -115,7 +116,7 @@ def paper_experiment(
     ----------
     Shih & Ku (2016), section 5.1; section 4.1, theta = phi_i - alpha.
     """
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     _check_count("n_orientations", n_orientations)
     symbols = _check_symbols(symbols, design)
     params = params or RobotParams()

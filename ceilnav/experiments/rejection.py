@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import validate
 from ..camera import Disc, Rectangle, SceneColours, Stripe
 from ..frames import rotation_matrix
 from ..landmarks import DEFAULT_DESIGN, SYMBOLS, CardDesign, Landmark
@@ -27,7 +28,6 @@ from .trials import (
     REJECTED,
     Trials,
     _check_count,
-    _check_rng,
     _check_symbols,
     _per_level,
 )
@@ -184,7 +184,7 @@ def rejection_experiment(
     ValueError
         For a bad count, level, symbol or rng.
     """
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     symbols = _check_symbols(symbols, design)
     _check_count("n_per_kind", n_per_kind)
     _check_count("n_damaged_per_symbol", n_damaged_per_symbol)
@@ -286,7 +286,7 @@ def unknown_landmark_experiment(
     ValueError
         For a bad count or rng, or a symbol without a template.
     """
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     symbols = _check_symbols(symbols, design)
     _check_count("n_per_symbol", n_per_symbol)
     base = default_table() if base_table is None else base_table

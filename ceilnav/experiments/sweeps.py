@@ -17,6 +17,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from .. import validate
 from ..camera import Degradation, SceneColours
 from ..frames import wrap_angle
 from ..landmarks import DEFAULT_DESIGN, SYMBOLS, CardDesign, Landmark
@@ -36,7 +37,7 @@ from .scenes import (
     _Scene,
 )
 from .settings import SWEEP_ORIENTATIONS, SWEEP_SEED
-from .trials import Trials, _check_count, _check_rng, _check_symbols, _per_level
+from .trials import Trials, _check_count, _check_symbols, _per_level
 
 __all__ = ["SweepSpec", "SWEEPS", "SweepResult", "degradation_sweep", "aruco_sweep",
            "sweep_pair", "sweep_frames", "format_sweep", "scale_invariant_sweep", "SweepCounts",
@@ -281,7 +282,7 @@ def degradation_sweep(
     ValueError
         For an unknown kind, levels out of range, a bad count, symbol or rng.
     """
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     symbols = _check_symbols(symbols, design)
     params = params or RobotParams()
     table = default_table() if table is None else table
@@ -326,7 +327,7 @@ def aruco_sweep(
     SweepResult
         ``method == "aruco"``.
     """
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     design = aruco_design(footprint_m)
     symbols = _check_symbols(symbols, design)
     params = params or RobotParams()
@@ -365,7 +366,7 @@ def sweep_frames(
     -------
     numpy.ndarray of uint8, shape (len(levels), rows, cols, 3)
     """
-    rng = _check_rng(rng)
+    rng = validate.rng("rng", rng)
     if method not in ("ceilnav", "aruco"):
         raise ValueError(f"method must be 'ceilnav' or 'aruco', got {method!r}")
     design = DEFAULT_DESIGN if method == "ceilnav" else aruco_design()

@@ -8,7 +8,6 @@ arrays.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -173,7 +172,6 @@ def _match_fields(match) -> tuple[str, float]:
 
 # -- argument checks shared by the experiments --------------------------------------------
 #: :mod:`ceilnav.validate`'s checks under the names the experiments import.
-_check_rng = functools.partial(validate.rng, "rng")
 _check_count = validate.count
 
 

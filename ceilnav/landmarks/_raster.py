@@ -17,7 +17,6 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from .. import validate
 from ..features import HalfPlaneSums, feature_points_from_sums
 from ..strokefont import glyph_paths, stroke_mask
 
@@ -43,8 +42,6 @@ def _check_symbol(symbol) -> str:
 
 
 #: The checks of :mod:`ceilnav.validate`, under the names :mod:`.design` imports.
-_finite = validate.finite
-_positive = validate.positive
 
 
 def _affine_card_to_raster(src_c, src_r, dst_c, dst_r, rot_rad) -> np.ndarray:

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from .. import validate
 from ..frames import as_points, robot_to_world, rotation_matrix
 from ..strokefont import STROKE_FONTS
 from ._raster import (
@@ -26,10 +27,8 @@ from ._raster import (
     _check_symbol,
     _design_features,
     _draw_labels,
-    _finite,
     _glyph_card,
     _pixel_sets,
-    _positive,
     _resample_fine,
 )
 
@@ -90,7 +89,7 @@ class CardDesign:
 
     def __post_init__(self) -> None:
         for name in ("width_m", "height_m", "stroke_m"):
-            v = _finite(f"CardDesign.{name}", getattr(self, name))
+            v = validate.finite(f"CardDesign.{name}", getattr(self, name))
             if v <= 0:
                 raise ValueError(f"CardDesign.{name} must be > 0, got {v!r}")
             object.__setattr__(self, name, v)
@@ -101,7 +100,7 @@ class CardDesign:
             if not (isinstance(val, Sequence) and len(val) == 2):
                 raise ValueError(f"CardDesign.{name} must be a pair of numbers, got {val!r}")
             object.__setattr__(
-                self, name, tuple(_finite(f"CardDesign.{name}", x) for x in val)
+                self, name, tuple(validate.finite(f"CardDesign.{name}", x) for x in val)
             )
         bw, bh = self.glyph_box_m
         gx, gy = self.glyph_centre_m
@@ -182,8 +181,8 @@ class CardDesign:
             For an unknown symbol or a non-positive or non-finite scale.
         """
         self.check_symbol(symbol)
-        k = _positive("px_per_m", px_per_m)
-        rot = _finite("rotation_rad", rotation_rad)
+        k = validate.positive("px_per_m", px_per_m)
+        rot = validate.finite("rotation_rad", rotation_rad)
         pad = int(pad_px)
         if pad < 0:
             raise ValueError(f"pad_px must be >= 0, got {pad_px!r}")
@@ -227,7 +226,7 @@ class CardDesign:
             :meth:`render_labels` (card centre at the geometric centre).
         """
         self.check_symbol(symbol)
-        k = _positive("px_per_m", px_per_m)
+        k = validate.positive("px_per_m", px_per_m)
         ss = int(supersample)
         if ss < 1:
             raise ValueError(f"supersample must be an integer >= 1, got {supersample!r}")
@@ -269,7 +268,7 @@ class CardDesign:
         -------
         blue, yellow : numpy.ndarray, shapes (N, 2) and (M, 2)
         """
-        return _pixel_sets(self, self.check_symbol(symbol), _positive("px_per_m", px_per_m))
+        return _pixel_sets(self, self.check_symbol(symbol), validate.positive("px_per_m", px_per_m))
 
     def centres(self, symbol: str) -> tuple[np.ndarray, np.ndarray]:
         """Blue centre F and yellow centre B in the card frame (metres), from a 0.25 mm raster."""
@@ -389,7 +388,7 @@ class Landmark:
             raise ValueError(f"Landmark.design must be a CardDesign, got {self.design!r}")
         self.design.check_symbol(self.symbol)
         for name in ("x_m", "y_m", "phi_rad"):
-            object.__setattr__(self, name, _finite(f"Landmark.{name}", getattr(self, name)))
+            object.__setattr__(self, name, validate.finite(f"Landmark.{name}", getattr(self, name)))
 
     @property
     def origin(self) -> np.ndarray:
