@@ -169,14 +169,14 @@ def _header(args) -> str:
     import os
     import platform
 
-    import cv2
+    from ..experiments.bench import opencv_version
 
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "?"
     when = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     return (f"`python -m ceilnav bench --markdown` ({args.frames} frames, {args.repeats} "
             f"repeats, seed {args.seed}) on {when}: {platform.machine()}, "
             f"{os.cpu_count()} cores, load {load}, Python {platform.python_version()}, "
-            f"OpenCV {cv2.__version__}, one OpenCV thread. Vision: each frame's fastest pass, "
+            f"OpenCV {opencv_version()}, one OpenCV thread. Vision: each frame's fastest pass, "
             f"the median over the frames; missions: the fastest of the timed runs.")
 
 

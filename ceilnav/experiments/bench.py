@@ -18,7 +18,8 @@ from ..vision import Tracker, VisionParams, observe
 from .aruco import ARUCO_COLOURS, _aruco_detector, aruco_design
 from .trials import _check_count
 
-__all__ = ["bench_vision", "format_bench", "BENCH_TARGETS", "reference_pass", "frames_label"]
+__all__ = ["bench_vision", "format_bench", "BENCH_TARGETS", "reference_pass", "frames_label",
+           "opencv_version"]
 
 #: The vision's targets per kind of frame: observe + classify on a full frame (ms, and at
 #: least ``ratio`` times faster than ArUco on the same frames) and a tracked frame (ms).
@@ -26,6 +27,11 @@ BENCH_TARGETS = {
     "realistic camera": {"full_ms": 0.45, "tracked_ms": 0.25, "ratio": 3.0},
     "noise-free": {"full_ms": 0.35, "tracked_ms": 0.2, "ratio": 3.0},
 }
+
+
+def opencv_version() -> str:
+    """The version of the OpenCV the vision runs on (for a benchmark's header)."""
+    return cv2.__version__
 
 
 def frames_label(degradation) -> str:
