@@ -27,8 +27,7 @@ from typing import NamedTuple
 
 from ..robot import RobotParams
 from .elementwise import any_true, ceil, clip, rint, where
-from .physics_params import DriveParams
-from .physics_params import pull_out_torque as pull_out_curve
+from .physics_params import DriveParams, pull_out_curve
 
 __all__ = ["Stepper", "pull_out_torque", "RotorSpring", "rotor_spring", "rotor_step",
            "free_rotor_step", "gearbox_friction", "pole_slips", "free_rotor_lost_steps"]

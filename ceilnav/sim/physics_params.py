@@ -18,7 +18,7 @@ from ..validate import in_range
 from .contact import G_M_S2, normal_loads
 from .elementwise import sqrt
 
-__all__ = ["BodyParams", "DriveParams", "ContactModel", "contact_model", "pull_out_torque",
+__all__ = ["BodyParams", "DriveParams", "ContactModel", "contact_model", "pull_out_curve",
            "G_M_S2"]
 
 
@@ -191,7 +191,7 @@ class DriveParams:
 
     def pull_out_torque_n_m(self, step_rate_hz) -> np.ndarray | float:
         """Pull-out torque (motor side) at a step rate: ``T_0 / sqrt(1 + (f / f_c)^2)``."""
-        out = pull_out_torque(self.holding_torque_n_m, np.asarray(step_rate_hz, dtype=float),
+        out = pull_out_curve(self.holding_torque_n_m, np.asarray(step_rate_hz, dtype=float),
                               self.corner_rate_hz)
         return float(out) if out.ndim == 0 else out
 
@@ -202,7 +202,7 @@ class DriveParams:
 
 
 
-def pull_out_torque(holding_torque_n_m, step_rate_hz, corner_rate_hz):
+def pull_out_curve(holding_torque_n_m, step_rate_hz, corner_rate_hz):
     """The stepper's pull-out torque curve ``T_0 / sqrt(1 + (f / f_c)^2)`` (elementwise).
 
     The holding torque ``T_0`` falls with the step rate ``f`` as the winding's
