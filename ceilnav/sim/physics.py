@@ -35,7 +35,6 @@ robots at once.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
@@ -88,8 +87,10 @@ class OmniBody:
 
     Notes
     -----
-    Call :meth:`step` with the cumulative commanded steps at the END of each
-    substep (whole steps, as the seam's stepper drive emits them).
+    Call :meth:`advance` with where the drive is asked to be at the END of
+    each substep: the smooth progress of the pulse train, in steps (the whole
+    pulse count follows it to within one step; following the count would jerk
+    the rotor by one step in sixteen at f_max, a sampling artefact).
     """
 
     def __init__(self, params: RobotParams, pose_world, *, body: BodyParams | None = None,
@@ -106,9 +107,6 @@ class OmniBody:
         self.model = model = contact_model(params, body)
         self.wheels = Wheels.of_one(model, body.com_height_m, Stepper.from_params(drive, params),
                                     initial_steps)
-        #: every whole pulse sent so far; None while ``_count_source`` stands for it
-        self._pulses: list[int] | None = [int(x) for x in np.asarray(initial_steps, np.int64)]
-        self._count_source = None
         self._contacts_robot = [tuple(map(float, p)) for p in model.positions]
         self._surfaces = [floor.base.coefficients] * 3
         self._zoned = bool(floor.zones)
@@ -160,23 +158,6 @@ class OmniBody:
         """Wheel rates, rad/s."""
         return np.array(self.wheels.rate_rad_s)
 
-    def _counts(self) -> list[int]:
-        """The whole-pulse count now (resolving a deferred one)."""
-        if self._count_source is not None:
-            self._pulses = self._count_source()
-            self._count_source = None
-        return self._pulses
-
-    @property
-    def commanded_steps(self) -> np.ndarray:
-        """Every pulse sent so far, per motor."""
-        return np.array(self._counts(), dtype=np.int64)
-
-    @property
-    def lag_steps(self) -> np.ndarray:
-        """Commanded minus actual wheel angle, in motor steps (lost steps included)."""
-        return np.array(self._counts()) - self.wheel_angle_rad * self.params.steps_per_wheel_rad
-
     @property
     def lost_steps(self) -> np.ndarray:
         """Steps lost so far per wheel (pole slips, 4 steps each; signed like the command)."""
@@ -193,38 +174,6 @@ class OmniBody:
         return np.array(self.wheels.loads_n)
 
     # -- the substep --------------------------------------------------------------
-    def step(self, commanded_steps, dt_s: float, command_steps=None) -> None:
-        """Advance one substep of ``dt_s`` seconds.
-
-        Parameters
-        ----------
-        commanded_steps : array_like of int, (3,), or None
-            Every pulse sent so far, per motor, at the end of the substep; None
-            keeps the last count (the simulator passes the count only at frames
-            and segment ends, where it is read: the dynamics use ``command_steps``).
-        dt_s : float
-            Substep length.
-        command_steps : array_like of float, (3,), optional
-            Where the drive is asked to be at the end of the substep, in
-            steps: the smooth progress of the pulse train (which the whole
-            pulse count follows to within one step). The count itself
-            advances 15 or 16 steps per 31-cycle substep at f_max; following
-            it would jerk the rotor by one step in sixteen, a sampling
-            artefact (the rotor filters the pulse train at its own resonance).
-            Default: ``commanded_steps``.
-
-        Notes
-        -----
-        The rotor is resolved at the substep, not at each step: within a substep
-        it follows the command as a stiff spring (the sinusoid's stiffness at zero
-        lag) whose torque saturates at the pull-out torque; a lag beyond 2 steps
-        is a pole slip (4 steps lost).
-        """
-        if commanded_steps is not None:
-            self._pulses = [int(x) for x in commanded_steps]
-            self._count_source = None
-        self.advance(self._counts() if command_steps is None else command_steps, dt_s)
-
     def advance(self, command_steps, dt_s: float) -> None:
         """One substep towards ``command_steps`` (three numbers: the drive's progress, in steps).
 
@@ -467,10 +416,6 @@ class PhysicsSimulator(SteppedSimulator):
             if k < n_marks and local == marks[k]:
                 angles.append(omni.angle_rad())
                 k += 1
-        if local == n:
-            omni._pulses, omni._count_source = [a0 + t0, a1 + t1, a2 + t2], None
-        elif local == local_cycle:    # the whole-pulse count here, worked out if it is read
-            omni._count_source = functools.partial(_count_after, segment, local)
         self._local = local
         if k != n_marks:
             raise RuntimeError(f"substep marks {marks!r} are not on the grid up to {local_cycle}")
@@ -520,9 +465,3 @@ class PhysicsSimulator(SteppedSimulator):
                 headings.append(th0 + (th1 - th0) * (c_local - c0) / (c1 - c0))
         g.sample_many(cycles, headings)
 
-
-def _count_after(segment: DriveSegment, local_cycle: int) -> list[int]:
-    """Cumulative whole pulses ``local_cycle`` cycles into ``segment``."""
-    a0, a1, a2 = segment.start_steps
-    done = segment.steps_after(local_cycle)
-    return [int(a0 + done[0]), int(a1 + done[1]), int(a2 + done[2])]
