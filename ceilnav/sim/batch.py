@@ -74,22 +74,19 @@ class BatchOmni:
         self._ticks = substep_cycles
         self._clock = FrameClock(params.frame_rate_hz, self.f_in_hz)   # the seam's frame clock
         models = [contact_model(params, b) for b in bodies]
+        # the wheels hold the bodies' constants too: masses, inertias, centres of mass
         self._wheels = Wheels.of_many(models, [b.com_height_m for b in bodies],
                                       Stepper.from_params(drive, params))
-        self._com = np.stack([m.com_robot for m in models])        # (N, 2)
-        self._m = np.array([m.mass_kg for m in models])
-        self._i = np.array([m.inertia_kg_m2 for m in models])
         coefficients = np.array([s.coefficients for s in surfaces])  # (N, 4)
         self._surfaces = [tuple(coefficients.T)] * 3                 # the same under all wheels
         self._drifting = bool(np.any(coefficients[:, 2] > 0.0))
-        # state: centre of mass (world), angle, velocities; commands
+        # state: centre of mass (world), angle, velocities (the commands are the wheels')
         c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-        cx, cy = self._com[:, 0], self._com[:, 1]
+        cx, cy = self._wheels.com_robot
         self._p = np.column_stack([poses[:, 0] + c * cx - s * cy, poses[:, 1] + s * cx + c * cy])
         self._th = poses[:, 2].copy()
         self._v = np.zeros((n, 2))
         self._om = np.zeros(n)
-        self._cmd = np.zeros((n, 3))
         self.cycle = 0
         self._next_frame = 1
         self.frame_times_s: list[float] = []
@@ -110,7 +107,7 @@ class BatchOmni:
     def pose_world(self) -> np.ndarray:
         """(N, 3) poses (x_m, y_m, theta_rad) of the robot frames (theta unwrapped)."""
         c, s = np.cos(self._th), np.sin(self._th)
-        cx, cy = self._com[:, 0], self._com[:, 1]
+        cx, cy = self._wheels.com_robot
         return np.column_stack([self._p[:, 0] - c * cx + s * cy,
                                 self._p[:, 1] - s * cx - c * cy, self._th])
 
@@ -169,10 +166,10 @@ class BatchOmni:
         while self.cycle < end:
             frame_cycle = self._clock.cycle_of(self._next_frame)
             stop = min((self.cycle // self._ticks + 1) * self._ticks, end, frame_cycle)
-            cmd = self._cmd + steps_per_cycle * (stop - self.cycle)
+            cmd = self._command_steps() + steps_per_cycle * (stop - self.cycle)
             slip0 = self.slip_m if shortcut else None
-            self._step(cmd, (stop - self.cycle) / self.f_in_hz)
             dt = (stop - self.cycle) / self.f_in_hz
+            self._step(cmd, dt)
             self.cycle = stop
             if stop == frame_cycle:
                 self.frame_times_s.append(stop / self.f_in_hz)
@@ -189,6 +186,10 @@ class BatchOmni:
                 if quiet >= 20 and self.cycle < end:
                     self._coast(end, steps_per_cycle, (self.slip_m - slip0) / dt)
                     return
+
+    def _command_steps(self) -> np.ndarray:
+        """(N, 3): where the drive has asked each motor to be (the wheels' last command)."""
+        return np.column_stack(self._wheels.command_steps)
 
     def _velocity_robot(self) -> np.ndarray:
         """(N, 3): the centre of mass's velocity in the robot frame and the turn rate."""
@@ -225,24 +226,23 @@ class BatchOmni:
         c, s = np.cos(self._th), np.sin(self._th)
         self._v = np.column_stack([c * u[:, 0] - s * u[:, 1], s * u[:, 0] + c * u[:, 1]])
         wheels = self._wheels
-        self._cmd = self._cmd + steps_per_cycle * (end - self.cycle)
+        cmd = self._command_steps() + steps_per_cycle * (end - self.cycle)
         for i in range(3):
             wheels.angle_rad[i] = wheels.angle_rad[i] + wheels.rate_rad_s[i] * t
             wheels.slip_m[i] = wheels.slip_m[i] + slip_rate[:, i] * t
-            wheels.command_steps[i] = self._cmd[:, i]
+            wheels.command_steps[i] = cmd[:, i]
         self.cycle = end
 
     # -- the substep ----------------------------------------------------------------------
     def _step(self, command_steps: np.ndarray, dt_s: float) -> None:
         """One substep of every robot towards ``command_steps`` (N, 3)."""
-        th, om = self._th, self._om
-        fx, fy, tq = wheel_forces(self._wheels, self._surfaces, th, (self._v[:, 0], self._v[:, 1]),
+        th, om, wheels = self._th, self._om, self._wheels
+        fx, fy, tq = wheel_forces(wheels, self._surfaces, th, (self._v[:, 0], self._v[:, 1]),
                                   om, list(command_steps.T), dt_s, drifting=self._drifting)
-        self._cmd = command_steps
         # Chipmunk's step about the centre of mass, in its order of operations: positions
         # from the old velocities, then velocities from the forces (cpSpaceStep:
         # cpBodyUpdatePosition, then cpBodyUpdateVelocity with no gravity and no damping)
         self._p = self._p + self._v * dt_s
         self._th = th + om * dt_s
-        self._v = self._v + np.column_stack([fx, fy]) * (1.0 / self._m)[:, None] * dt_s
-        self._om = om + tq * (1.0 / self._i) * dt_s
+        self._v = self._v + np.column_stack([fx, fy]) * (1.0 / wheels.mass_kg)[:, None] * dt_s
+        self._om = om + tq * (1.0 / wheels.inertia_kg_m2) * dt_s
