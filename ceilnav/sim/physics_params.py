@@ -22,24 +22,15 @@ __all__ = ["BodyParams", "DriveParams", "ContactModel", "contact_model", "pull_o
            "G_M_S2"]
 
 
-def _triple(name, v, lo, hi):
+def _numbers(name, v, count, lo, hi, what):
+    """``v`` as a tuple of ``count`` numbers in ``[lo, hi]``; ``what`` they are, for the message."""
     try:
         vals = tuple(v)
     except TypeError:
-        raise ValueError(f"{name} must be three numbers (one per wheel), got {v!r}") from None
-    if len(vals) != 3:
-        raise ValueError(f"{name} must be three numbers (one per wheel), got {v!r}")
+        vals = None
+    if vals is None or len(vals) != count:
+        raise ValueError(f"{name} must be {what}, got {v!r}")
     return tuple(in_range(f"{name}[{i}]", x, lo, hi) for i, x in enumerate(vals))
-
-
-def _pair(name, v, lim):
-    try:
-        vals = tuple(v)
-    except TypeError:
-        raise ValueError(f"{name} must be a pair (x, y) in metres, got {v!r}") from None
-    if len(vals) != 2:
-        raise ValueError(f"{name} must be a pair (x, y) in metres, got {v!r}")
-    return tuple(in_range(f"{name}[{i}]", x, -lim, lim) for i, x in enumerate(vals))
 
 
 @dataclass(frozen=True)
@@ -83,20 +74,23 @@ class BodyParams:
 
     def __post_init__(self) -> None:
         s = object.__setattr__
+        xy, wheels = "a pair (x, y) in metres", "three numbers (one per wheel)"
         s(self, "mass_kg", in_range("BodyParams.mass_kg", self.mass_kg, 0.5, 200.0))
         if self.inertia_kg_m2 is not None:
             s(self, "inertia_kg_m2",
               in_range("BodyParams.inertia_kg_m2", self.inertia_kg_m2, 0.0, 100.0, low_open=True))
-        s(self, "com_offset_m", _pair("BodyParams.com_offset_m", self.com_offset_m, 0.2))
+        s(self, "com_offset_m",
+          _numbers("BodyParams.com_offset_m", self.com_offset_m, 2, -0.2, 0.2, xy))
         s(self, "payload_kg", in_range("BodyParams.payload_kg", self.payload_kg, 0.0, 20.0))
         s(self, "payload_offset_m",
-          _pair("BodyParams.payload_offset_m", self.payload_offset_m, 0.3))
+          _numbers("BodyParams.payload_offset_m", self.payload_offset_m, 2, -0.3, 0.3, xy))
         s(self, "com_height_m", in_range("BodyParams.com_height_m", self.com_height_m, 0.0, 1.0))
         s(self, "wheel_radius_error",
-          _triple("BodyParams.wheel_radius_error", self.wheel_radius_error, -0.2, 0.2))
+          _numbers("BodyParams.wheel_radius_error", self.wheel_radius_error, 3, -0.2, 0.2,
+                   wheels))
         s(self, "mounting_angle_error_rad",
-          _triple("BodyParams.mounting_angle_error_rad", self.mounting_angle_error_rad,
-                  -0.2, 0.2))
+          _numbers("BodyParams.mounting_angle_error_rad", self.mounting_angle_error_rad, 3,
+                   -0.2, 0.2, wheels))
 
     @property
     def total_mass_kg(self) -> float:
@@ -198,8 +192,6 @@ class DriveParams:
     def wheel_inertia_total_kg_m2(self, params: RobotParams) -> float:
         """Rotor inertia reflected through the gear plus the wheel's own."""
         return self.rotor_inertia_kg_m2 * params.gear_ratio ** 2 + self.wheel_inertia_kg_m2
-
-
 
 
 def pull_out_curve(holding_torque_n_m, step_rate_hz, corner_rate_hz):
