@@ -180,7 +180,7 @@ class Compass:
 
     def offset_rad(self, x_m: float, y_m: float) -> float:
         """The disturbance's heading offset at a world point (0 outside every zone)."""
-        return float(sum(z.offset_rad for z in self.disturbances if z.contains(x_m, y_m)))
+        return float(self.offsets_rad((x_m, y_m))[0])
 
     def offsets_rad(self, xy_world, base_rad: float = 0.0) -> np.ndarray:
         """:meth:`offset_rad` at N world points ``xy_world`` (N, 2), plus ``base_rad``."""
