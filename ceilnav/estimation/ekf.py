@@ -300,21 +300,21 @@ class EkfEstimator:
             self._fb_cache[key] = hit
         return hit[1]
 
-    def _innovation(self, z, lm) -> tuple[float, np.ndarray, np.ndarray]:
-        """``(d2, H, h)`` of card ``lm`` at the current state (:func:`~.models.card_model`).
+    def _innovation(self, z, lm) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """``(d2, H, h, R)`` of card ``lm`` at the current state (:func:`~.models.card_model`).
 
-        The innovation's Mahalanobis distance squared, the Jacobian and the predicted F, B.
+        The innovation's Mahalanobis distance squared, the Jacobian, the predicted F, B
+        and their noise.
         """
         zp, h, r = card_model(self._kf.x, self._world_fb(lm), self.ekf.fb_noise_m)
         _, _, d2 = innovation(z, zp, h, self._kf.P, r)
-        return float(d2), h, zp
+        return float(d2), h, zp, r
 
     def _landmark_update(self, z, lm, sym: str, log: bool = True, tried=None) -> UpdateRecord:
         """The gated update from card ``lm``; ``tried``: its :meth:`_innovation`, if known."""
-        d2, h, zp = tried if tried is not None else self._innovation(z, lm)
+        d2, h, zp, r = tried if tried is not None else self._innovation(z, lm)
         ok = d2 <= self._gate4
         if ok:   # H and h(x) at the state they were worked out at (filterpy asks for both)
-            r = np.eye(4) * self.ekf.fb_noise_m ** 2
             self._kf.update(z, lambda _x: h, lambda _x: zp, R=r)
             self._used.add(sym)
         rec = UpdateRecord(self._t, "landmark", sym, d2, 4, ok, "accepted" if ok else "gated")

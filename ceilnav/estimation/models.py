@@ -302,7 +302,7 @@ class MotionModel:
 
     def moves(self, u: MotionInput) -> np.ndarray:
         """Whether the frame moves the state, (...,): a wheel turned or the gyro sampled."""
-        if u.gyro_turn_rad is not None and self.gyro is not None:
+        if self._uses_gyro(u):
             return np.ones(np.shape(u.dw)[:-1], bool)
         return np.any(u.dw != 0.0, axis=-1)
 
