@@ -30,8 +30,24 @@ import numpy as np
 from .features import landmark_frame_xy
 from .frames import as_pose, wrap_angle
 
-__all__ = ["pose_from_landmark", "pose_from_fb", "fb_robot", "fb_robot_jacobian",
+__all__ = ["pose_from_landmark", "pose_from_fb", "observed_fb", "fb_robot", "fb_robot_jacobian",
            "landmark_fb_world", "fb_world_to_robot", "fb_world_to_robot_jacobian"]
+
+
+def observed_fb(observation) -> np.ndarray:
+    """An observation's F and B as ``(x_F, y_F, x_B, y_B)`` (4,), robot frame, metres.
+
+    Raises
+    ------
+    ValueError
+        If ``observation`` has no numeric ``F`` and ``B`` (an ``Observation`` or
+        ``FeaturePoints`` has them).
+    """
+    try:
+        return np.array([*(float(v) for v in observation.F), *(float(v) for v in observation.B)])
+    except (AttributeError, TypeError, ValueError) as exc:
+        raise ValueError(f"an observation needs F and B (robot frame, m), got {observation!r}"
+                         ) from exc
 
 
 def pose_from_landmark(observation, landmark) -> np.ndarray:
@@ -63,8 +79,8 @@ def pose_from_landmark(observation, landmark) -> np.ndarray:
     if observation is None or landmark is None:
         raise ValueError("pose_from_landmark needs an observation and a landmark, got None")
     try:
-        z = [*(float(v) for v in observation.F), *(float(v) for v in observation.B)]
-    except (AttributeError, TypeError, ValueError) as exc:
+        z = observed_fb(observation)
+    except ValueError as exc:
         raise ValueError(
             "pose_from_landmark expects an observation with F and B (an Observation or "
             f"FeaturePoints) and a Landmark, got {observation!r} and {landmark!r}"

@@ -12,7 +12,7 @@ from ceilnav.camera import CeilingCamera
 from ceilnav.estimation import DeadReckoning, PoseEstimator
 from ceilnav.frames import angle_residual, relative_pose
 from ceilnav.landmarks import Landmark
-from ceilnav.measurement import fb_robot, fb_robot_jacobian, pose_from_landmark
+from ceilnav.measurement import fb_robot, fb_robot_jacobian, observed_fb, pose_from_landmark
 from ceilnav.sim import KinematicSimulator
 from ceilnav.vision import observe
 
@@ -113,6 +113,16 @@ def test_pose_from_landmark_inverts_the_measurement_model(seed):
     assert abs(angle_residual(back[2], pose[2])) < 1e-12
     # ... and h of the inverse gives the measurement back
     np.testing.assert_allclose(fb_robot(back, lm), z, atol=1e-12)
+
+
+def test_observed_fb_reads_f_and_b_and_names_what_is_missing():
+    z = observed_fb(SimpleNamespace(F=(0.1, -0.2), B=np.array([0.3, 0.4])))
+    np.testing.assert_array_equal(z, [0.1, -0.2, 0.3, 0.4])
+    for bad in (None, SimpleNamespace(F=(0.1, 0.2)), SimpleNamespace(F="ab", B=(0, 0))):
+        with pytest.raises(ValueError, match="needs F and B"):
+            observed_fb(bad)
+    with pytest.raises(ValueError, match="pose_from_landmark expects an observation with F"):
+        pose_from_landmark(SimpleNamespace(F=(0.1, 0.2)), Landmark("9", 0.0, 0.0, 0.0))
 
 
 def test_measurement_model_agrees_with_vision():

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..frames import angle_residual, wrap_angle
-from ..measurement import landmark_fb_world
+from ..measurement import landmark_fb_world, observed_fb
 from ..robot import RobotParams
 from .base import check_sensors_given
 from .models import (
@@ -233,10 +233,10 @@ class EkfEstimator:
         ----------
         Shih & Ku (2016), eqs. (1), (6), (7) and section 4.1.
         """
-        z = _z_fb(observation)
+        z = observed_fb(observation)
         sym = str(getattr(landmark, "symbol", "?"))
         if not self._localised:
-            self._localise(observation, landmark)
+            self._localise(z, landmark)
             self.updates.append(UpdateRecord(self._t, "landmark", sym, 0.0, 4, True, "localised"))
             self._used.add(sym)
         elif sym in self._used:
@@ -269,7 +269,7 @@ class EkfEstimator:
         for obs in observations:
             if not bool(getattr(obs, "complete", True)):
                 continue
-            z = _z_fb(obs)
+            z = observed_fb(obs)
             tried = [self._innovation(z, lm) for lm in lms]
             scored = sorted((t[0], i) for i, t in enumerate(tried))
             inside = [(d2, i) for d2, i in scored if d2 <= self._gate4]
@@ -334,9 +334,13 @@ class EkfEstimator:
         self.updates.append(UpdateRecord(self._t, "compass", None, d2, 1, ok,
                                          "accepted" if ok else "gated"))
 
-    def _localise(self, observation, landmark) -> None:
-        pose, p0 = card_localisation(_z_fb(observation), landmark, self._world_fb(landmark),
-                                     self.ekf.fb_noise_m)
+    def _localise(self, z, landmark) -> None:
+        """Localise at the first card: its fix and covariance (:func:`~.models.card_localisation`).
+
+        The pose part of the state and of its covariance is replaced; the gyro bias keeps
+        its estimate and variance.
+        """
+        pose, p0 = card_localisation(z, landmark, self._world_fb(landmark), self.ekf.fb_noise_m)
         x = np.array(self._kf.x, dtype=float)
         x[:3] = pose
         p = np.array(self._kf.P, dtype=float)
@@ -353,10 +357,3 @@ class EkfEstimator:
                 f"std=({1e3 * sx:.1f} mm, {1e3 * sy:.1f} mm, {math.degrees(st):.2f} deg), "
                 f"gyro={self.gyro is not None}, compass={self.compass is not None})")
 
-
-def _z_fb(observation) -> np.ndarray:
-    try:
-        return np.array([*(float(v) for v in observation.F), *(float(v) for v in observation.B)])
-    except (AttributeError, TypeError, ValueError) as exc:
-        raise ValueError(f"an observation needs F and B (robot frame, m), got {observation!r}"
-                         ) from exc
