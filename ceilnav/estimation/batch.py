@@ -195,9 +195,10 @@ class BatchEkf:
         """Gated update from a card whose map F and B are ``fb_world`` ((4,) or (N, 4), m),
         seen as ``z_fb`` by the robots in ``mask``.
 
-        The innovation of :func:`ceilnav.measurement.fb_robot` at the card's map
-        pose and its Mahalanobis distance; robots whose distance is inside the
-        chi-square gate (4 dof) are updated.
+        The innovation of the card's F and B (:func:`~ceilnav.estimation.models.card_model`:
+        :func:`ceilnav.measurement.fb_world_to_robot` at the card's map F and B) and its
+        Mahalanobis distance; robots whose distance is inside the chi-square gate (4 dof)
+        are updated.
 
         Returns
         -------

@@ -310,7 +310,12 @@ class MotionModel:
         return self.gyro is not None and u.gyro_turn_rad is not None
 
     def twist(self, x, u: MotionInput) -> np.ndarray:
-        """The frame's body twist (..., 3): eq. (3), the turn the gyro's where it sampled."""
+        """The frame's body twist (..., 3): eq. (3), the turn the gyro's where it sampled.
+
+        References
+        ----------
+        Shih & Ku (2016), eq. (3).
+        """
         xi = wheel_twist(u.dw, self.fwd)
         if self._uses_gyro(u):
             bias = np.asarray(x, dtype=float)[..., 3] if self.bias_state else 0.0

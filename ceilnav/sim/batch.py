@@ -198,7 +198,12 @@ class BatchOmni:
         return np.column_stack([c * vx + s * vy, -s * vx + c * vy, self._om])
 
     def _coast(self, end: int, steps_per_cycle: np.ndarray, slip_rate: np.ndarray) -> None:
-        """The rest of a steady segment in closed form: every body on its constant-twist arc."""
+        """The rest of a steady segment in closed form: every body on its constant-twist arc.
+
+        References
+        ----------
+        Shih & Ku (2016), eq. (5) (the arc of a constant robot-frame twist).
+        """
         f_in = self.f_in_hz
         t0 = self.cycle / f_in
         u = self._velocity_robot()

@@ -153,6 +153,10 @@ class StepperDrive:
 
         The dividers' phase advances to the end of the segment now; the drive's
         position (:attr:`cycle`, :attr:`steps`) advances through :meth:`advance`.
+
+        References
+        ----------
+        Shih & Ku (2016), eq. (10).
         """
         rates = self.check_rates(wheel_rates_rad_s)
         n = int(n_cycles)
@@ -182,6 +186,10 @@ class StepperDrive:
         ------
         ValueError
             If ``move`` is not a StepMove on this drive's input clock.
+
+        References
+        ----------
+        Shih & Ku (2016), eq. (13).
         """
         if not isinstance(move, StepMove):
             raise ValueError(f"move must be a StepMove, got {move!r}")
@@ -215,11 +223,21 @@ class StepperDrive:
                             progress, count)
 
     def plan(self, delta_wheels_rad, profile: MotionProfile) -> StepMove:
-        """Whole-step plan of a relative move by wheel angles (eqs. 12-13)."""
+        """Whole-step plan of a relative move by wheel angles (eqs. 12-13).
+
+        References
+        ----------
+        Shih & Ku (2016), eqs. (12) and (13).
+        """
         return plan_move(delta_wheels_rad, self.params, profile)
 
     def plan_steps(self, steps, profile: MotionProfile) -> StepMove:
-        """Plan of a relative move by whole signed steps (eq. 13)."""
+        """Plan of a relative move by whole signed steps (eq. 13).
+
+        References
+        ----------
+        Shih & Ku (2016), eq. (13).
+        """
         return plan_steps(steps, self.params, profile)
 
     def advance(self, segment: DriveSegment, local_cycle: int) -> None:

@@ -145,14 +145,24 @@ class KinematicSimulator(SteppedSimulator):
         return self._pose
 
     def _begin_segment(self, segment: DriveSegment) -> None:
-        """The segment's constant twist direction ``xi = eq3(steps / steps_per_rad)``, eq. (3)."""
+        """The segment's constant twist direction ``xi = eq3(steps / steps_per_rad)``, eq. (3).
+
+        References
+        ----------
+        Shih & Ku (2016), eq. (3).
+        """
         self._pose0 = self._pose
         dth = [s / self._steps_per_rad for s in segment.total_steps]
         f = self._fwd
         self._xi = tuple(f[j][0] * dth[0] + f[j][1] * dth[1] + f[j][2] * dth[2] for j in range(3))
 
     def _advance_body(self, segment: DriveSegment, local_cycle: int) -> None:
-        """Pose on the exact arc ``pose_0 (+) exp(u xi)``, eq. (5)."""
+        """Pose on the exact arc ``pose_0 (+) exp(u xi)``, eq. (5).
+
+        References
+        ----------
+        Shih & Ku (2016), eq. (5).
+        """
         xi = self._xi
         if local_cycle == segment.cycles:
             d = exp_twist(*xi)

@@ -138,7 +138,12 @@ class OmniBody:
 
     @property
     def velocity_robot(self) -> np.ndarray:
-        """(xdot_r, ydot_r, thetadot) of the robot frame origin, in the robot frame (eq. 5)."""
+        """(xdot_r, ydot_r, thetadot) of the robot frame origin, in the robot frame (eq. 5).
+
+        References
+        ----------
+        Shih & Ku (2016), eq. (5).
+        """
         th = self.body.angle
         c, s = math.cos(th), math.sin(th)
         om = self.body.angular_velocity
