@@ -253,3 +253,14 @@ def test_a_body_only_simulator_reuses_the_drive_and_clock():
     assert np.hypot(*(a.pose_world[:2] - b.pose_world[:2])) < 2 * step_rim_m
     test_capture_false_skips_the_camera_but_not_the_clock(SubstepBody)
     test_f_max_cap(SubstepBody)
+
+
+@pytest.mark.parametrize("factory", [KinematicSimulator, PhysicsSimulator, SteppedSimulator])
+def test_every_simulator_refuses_an_rng_that_is_not_a_generator(factory):
+    # the check lives in the shared SteppedSimulator, so a new simulator gets it too
+    for bad in (7, np.random.RandomState(0), "seed"):
+        with pytest.raises(ValueError, match="rng must be a numpy.random.Generator"):
+            if factory is SteppedSimulator:
+                factory(None, P, rng=bad)
+            else:
+                factory(None, P, (0.0, 0.0, 0.0), bad)

@@ -318,6 +318,8 @@ class SteppedSimulator:
     def __init__(self, camera, params: RobotParams | None = None,
                  profile: MotionProfile | None = None, *, sensors=None,
                  rng: np.random.Generator | None = None) -> None:
+        if rng is not None and not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng must be a numpy.random.Generator or None, got {rng!r}")
         if camera is not None and not callable(getattr(camera, "capture", None)):
             raise ValueError(
                 f"camera must have a capture(pose_world) method (or be None), got {camera!r}"

@@ -131,8 +131,6 @@ class KinematicSimulator(SteppedSimulator):
         profile: MotionProfile | None = None,
         sensors=None,
     ) -> None:
-        if rng is not None and not isinstance(rng, np.random.Generator):
-            raise ValueError(f"rng must be a numpy.random.Generator or None, got {rng!r}")
         super().__init__(camera, params, profile, sensors=sensors, rng=rng)
         self._fwd = tuple(tuple(float(v) for v in row) for row in forward_matrix(self._params))
         self._steps_per_rad = self._params.steps_per_wheel_rad

@@ -303,8 +303,6 @@ class PhysicsSimulator(SteppedSimulator):
         encoder_ticks_per_rev: int | None = None,
         sensors=None,
     ) -> None:
-        if rng is not None and not isinstance(rng, np.random.Generator):
-            raise ValueError(f"rng must be a numpy.random.Generator or None, got {rng!r}")
         for name, value, cls in (("body", body, BodyParams), ("floor", floor, Floor),
                                  ("drive", drive, DriveParams)):
             if value is not None and not isinstance(value, cls):
