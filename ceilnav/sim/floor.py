@@ -279,8 +279,6 @@ class Floor:
                    magnetic=_magnetic(data.get("magnetic", []), f"{where}.magnetic"))
 
 
-
-
 _MAGNETIC_KEYS = ("centre_m", "radius_m", "offset_deg")
 
 

@@ -226,9 +226,8 @@ class GyroSampler:
         self._j = 1
         self._next = self._cycle_of(1)
         self._prev_cycle = 0
-        size = 1 if self.n is None else self.n
         self._prev_heading: np.ndarray | None = None
-        self._bias = np.full(size, float(gyro.bias_rad_s))
+        self._bias = np.full(1 if self.n is None else self.n, float(gyro.bias_rad_s))
         # the samples since the last flush: rates (N, m) chunks, intervals, end times (s)
         self._meas: list[np.ndarray] = []
         self._dts: list[np.ndarray] = []
@@ -241,7 +240,7 @@ class GyroSampler:
 
     def start(self, heading_rad) -> None:
         """Set the true heading at cycle 0 (the start pose): a float, or (N,) for N robots."""
-        size = 1 if self.n is None else self.n
+        size = len(self._bias)
         h = np.asarray(heading_rad, dtype=float)
         if h.size != size:
             raise ValueError(f"start needs {size} heading(s), got shape {h.shape}")
