@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..kinematics import wheel_geometry
 from ..robot import RobotParams
 from ..validate import in_range
 from .contact import G_M_S2, normal_loads
@@ -263,8 +264,6 @@ def contact_model(params: RobotParams, body: BodyParams) -> ContactModel:
     ----------
     Shih & Ku (2016), eq. (4) (wheel placement and drive directions).
     """
-    from ..kinematics import wheel_geometry
-
     pos, dirs = wheel_geometry(params)
     err = np.asarray(body.mounting_angle_error_rad)
     c_, s_ = np.cos(err), np.sin(err)
