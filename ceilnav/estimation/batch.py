@@ -69,11 +69,11 @@ class BatchEkf:
         self.gyro, self.compass = gyro, compass
         self.motion = MotionModel(self.params, self.ekf, gyro, bias_state=True)
         self._spr = self.params.steps_per_wheel_rad
-        self._dim = self.motion.dim
         self._gate4 = chi2_gate(self.ekf.gate_prob, 4)
         self._gate1 = chi2_gate(self.ekf.gate_prob, 1)
-        self.x = np.zeros((int(n), self._dim))
-        self.P = np.zeros((int(n), self._dim, self._dim))
+        dim = self.motion.dim
+        self.x = np.zeros((int(n), dim))
+        self.P = np.zeros((int(n), dim, dim))
         if gyro is not None:
             self.P[:, 3, 3] = self.ekf.gyro_bias_sd_rad_s ** 2
         self._ref: np.ndarray | None = None
@@ -170,7 +170,7 @@ class BatchEkf:
         p = self.P[rows]
         k = p @ np.swapaxes(h, -1, -2) @ np.linalg.inv(s)
         self.x[rows] += (k @ y[..., None])[..., 0]
-        i_kh = np.eye(self._dim) - k @ h
+        i_kh = np.eye(self.motion.dim) - k @ h
         self.P[rows] = (i_kh @ p @ np.swapaxes(i_kh, -1, -2)
                         + k @ r @ np.swapaxes(k, -1, -2))
 

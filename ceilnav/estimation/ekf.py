@@ -124,11 +124,9 @@ class EkfEstimator:
         self.gyro, self.compass = gyro, compass
         self.motion = MotionModel(self.params, self.ekf, gyro, bias_state=estimate_gyro_bias)
         self._steps_per_rad = self.params.steps_per_wheel_rad
-        self._bias = self.motion.bias_state
-        self._n = self.motion.dim
         self._gate4 = chi2_gate(self.ekf.gate_prob, 4)
         self._gate1 = chi2_gate(self.ekf.gate_prob, 1)
-        self._kf = ExtendedKalmanFilter(dim_x=self._n, dim_z=4)
+        self._kf = ExtendedKalmanFilter(dim_x=self.motion.dim, dim_z=4)
         self._kf.predict_x = self._predict_x        # filterpy's hook for a nonlinear f
         self._fb_cache: dict[int, tuple] = {}
         self.reset()
@@ -136,9 +134,10 @@ class EkfEstimator:
     # -- the protocol ----------------------------------------------------------------
     def reset(self) -> None:
         """Forget everything: pose 0 in the start frame, zero covariance, bias prior."""
-        self._kf.x = np.zeros(self._n)
-        self._kf.P = np.zeros((self._n, self._n))
-        if self._bias:
+        n = self.motion.dim
+        self._kf.x = np.zeros(n)
+        self._kf.P = np.zeros((n, n))
+        if self.motion.bias_state:
             self._kf.P[3, 3] = self.ekf.gyro_bias_sd_rad_s ** 2
         self._ref: np.ndarray | None = None
         self._dw_prev = np.zeros(3)
