@@ -11,6 +11,7 @@ yellow centres F and B in the robot frame (eqs. 1, 6, 7):
 - :func:`pose_from_landmark` is its inverse, the paper's localisation at a
   landmark: theta = phi_i - alpha (section 4.1) and the position that puts
   the observed landmark-frame origin at its map position.
+- :func:`observed_fb` reads an observation's F and B as the ``z`` of both.
 
 No image code: the module needs only the frames and the landmark frame
 (:func:`ceilnav.features.landmark_frame_xy`). ``ceilnav.recognition`` exports

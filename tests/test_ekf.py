@@ -18,8 +18,7 @@ from ceilnav.estimation import (
 )
 from ceilnav.estimation.models import card_model, compass_model, innovation
 from ceilnav.experiments.ekf import consistency_run
-from ceilnav.experiments.legs import CameraLeg as LegConfig
-from ceilnav.experiments.legs import method_setup
+from ceilnav.experiments.legs import CameraLeg, method_setup
 from ceilnav.frames import angle_residual, wrap_angle
 from ceilnav.kinematics import heading_wheel_rates
 from ceilnav.landmarks import Landmark
@@ -242,7 +241,7 @@ def test_study_methods_and_leg_config():
     assert [type(m).__name__ for m in sensors] == ["Gyro", "Compass"]
     assert est.gyro is not None and est.compass is not None and gp.steer_to_card
     with pytest.raises(ValueError, match="method"):
-        LegConfig("kalman", 1.0)
+        CameraLeg("kalman", 1.0)
 
 
 def test_the_card_and_compass_models_match_finite_differences_over_n_robots():
