@@ -11,9 +11,12 @@
   commands over both, so that a simulator only integrates its body;
 - :mod:`ceilnav.sim.kinematic` -- :class:`KinematicSimulator`, the exact
   no-slip body of eqs. (3) and (5);
+- :mod:`ceilnav.sim.sensors` -- the gyro and compass models any simulator
+  carries (``sensors=``), sampling one robot or N;
 - the physics sandbox, imported on demand (pymunk): one wheel model
   (:mod:`ceilnav.sim.motor` the steppers, :mod:`ceilnav.sim.contact` loads,
-  rollers and Coulomb traction, composed by :mod:`ceilnav.sim.substep`; its
+  rollers and Coulomb traction, composed by :mod:`ceilnav.sim.substep`, all
+  elementwise over floats or arrays through :mod:`ceilnav.sim.elementwise`; its
   parameters in :mod:`ceilnav.sim.physics_params` and :mod:`ceilnav.sim.floor`)
   and its two integrators, :mod:`ceilnav.sim.physics` (one robot, a pymunk body)
   and :mod:`ceilnav.sim.batch` (N robots in numpy, for the Monte Carlo).
