@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..frames import angle_residual, wrap_angle
-from ..measurement import landmark_fb_world
+from ..measurement import landmark_fb_world, observed_fb
 from ..robot import RobotParams
 from .base import check_sensors_given
 from .models import (
@@ -124,11 +124,9 @@ class EkfEstimator:
         self.gyro, self.compass = gyro, compass
         self.motion = MotionModel(self.params, self.ekf, gyro, bias_state=estimate_gyro_bias)
         self._steps_per_rad = self.params.steps_per_wheel_rad
-        self._bias = self.motion.bias_state
-        self._n = self.motion.dim
         self._gate4 = chi2_gate(self.ekf.gate_prob, 4)
         self._gate1 = chi2_gate(self.ekf.gate_prob, 1)
-        self._kf = ExtendedKalmanFilter(dim_x=self._n, dim_z=4)
+        self._kf = ExtendedKalmanFilter(dim_x=self.motion.dim, dim_z=4)
         self._kf.predict_x = self._predict_x        # filterpy's hook for a nonlinear f
         self._fb_cache: dict[int, tuple] = {}
         self.reset()
@@ -136,9 +134,10 @@ class EkfEstimator:
     # -- the protocol ----------------------------------------------------------------
     def reset(self) -> None:
         """Forget everything: pose 0 in the start frame, zero covariance, bias prior."""
-        self._kf.x = np.zeros(self._n)
-        self._kf.P = np.zeros((self._n, self._n))
-        if self._bias:
+        n = self.motion.dim
+        self._kf.x = np.zeros(n)
+        self._kf.P = np.zeros((n, n))
+        if self.motion.bias_state:
             self._kf.P[3, 3] = self.ekf.gyro_bias_sd_rad_s ** 2
         self._ref: np.ndarray | None = None
         self._dw_prev = np.zeros(3)
@@ -233,10 +232,10 @@ class EkfEstimator:
         ----------
         Shih & Ku (2016), eqs. (1), (6), (7) and section 4.1.
         """
-        z = _z_fb(observation)
+        z = observed_fb(observation)
         sym = str(getattr(landmark, "symbol", "?"))
         if not self._localised:
-            self._localise(observation, landmark)
+            self._localise(z, landmark)
             self.updates.append(UpdateRecord(self._t, "landmark", sym, 0.0, 4, True, "localised"))
             self._used.add(sym)
         elif sym in self._used:
@@ -269,7 +268,7 @@ class EkfEstimator:
         for obs in observations:
             if not bool(getattr(obs, "complete", True)):
                 continue
-            z = _z_fb(obs)
+            z = observed_fb(obs)
             tried = [self._innovation(z, lm) for lm in lms]
             scored = sorted((t[0], i) for i, t in enumerate(tried))
             inside = [(d2, i) for d2, i in scored if d2 <= self._gate4]
@@ -300,21 +299,21 @@ class EkfEstimator:
             self._fb_cache[key] = hit
         return hit[1]
 
-    def _innovation(self, z, lm) -> tuple[float, np.ndarray, np.ndarray]:
-        """``(d2, H, h)`` of card ``lm`` at the current state (:func:`~.models.card_model`).
+    def _innovation(self, z, lm) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """``(d2, H, h, R)`` of card ``lm`` at the current state (:func:`~.models.card_model`).
 
-        The innovation's Mahalanobis distance squared, the Jacobian and the predicted F, B.
+        The innovation's Mahalanobis distance squared, the Jacobian, the predicted F, B
+        and their noise.
         """
         zp, h, r = card_model(self._kf.x, self._world_fb(lm), self.ekf.fb_noise_m)
         _, _, d2 = innovation(z, zp, h, self._kf.P, r)
-        return float(d2), h, zp
+        return float(d2), h, zp, r
 
     def _landmark_update(self, z, lm, sym: str, log: bool = True, tried=None) -> UpdateRecord:
         """The gated update from card ``lm``; ``tried``: its :meth:`_innovation`, if known."""
-        d2, h, zp = tried if tried is not None else self._innovation(z, lm)
+        d2, h, zp, r = tried if tried is not None else self._innovation(z, lm)
         ok = d2 <= self._gate4
         if ok:   # H and h(x) at the state they were worked out at (filterpy asks for both)
-            r = np.eye(4) * self.ekf.fb_noise_m ** 2
             self._kf.update(z, lambda _x: h, lambda _x: zp, R=r)
             self._used.add(sym)
         rec = UpdateRecord(self._t, "landmark", sym, d2, 4, ok, "accepted" if ok else "gated")
@@ -334,9 +333,13 @@ class EkfEstimator:
         self.updates.append(UpdateRecord(self._t, "compass", None, d2, 1, ok,
                                          "accepted" if ok else "gated"))
 
-    def _localise(self, observation, landmark) -> None:
-        pose, p0 = card_localisation(_z_fb(observation), landmark, self._world_fb(landmark),
-                                     self.ekf.fb_noise_m)
+    def _localise(self, z, landmark) -> None:
+        """Localise at the first card: its fix and covariance (:func:`~.models.card_localisation`).
+
+        The pose part of the state and of its covariance is replaced; the gyro bias keeps
+        its estimate and variance.
+        """
+        pose, p0 = card_localisation(z, landmark, self._world_fb(landmark), self.ekf.fb_noise_m)
         x = np.array(self._kf.x, dtype=float)
         x[:3] = pose
         p = np.array(self._kf.P, dtype=float)
@@ -353,10 +356,3 @@ class EkfEstimator:
                 f"std=({1e3 * sx:.1f} mm, {1e3 * sy:.1f} mm, {math.degrees(st):.2f} deg), "
                 f"gyro={self.gyro is not None}, compass={self.compass is not None})")
 
-
-def _z_fb(observation) -> np.ndarray:
-    try:
-        return np.array([*(float(v) for v in observation.F), *(float(v) for v in observation.B)])
-    except (AttributeError, TypeError, ValueError) as exc:
-        raise ValueError(f"an observation needs F and B (robot frame, m), got {observation!r}"
-                         ) from exc

@@ -302,7 +302,7 @@ class MotionModel:
 
     def moves(self, u: MotionInput) -> np.ndarray:
         """Whether the frame moves the state, (...,): a wheel turned or the gyro sampled."""
-        if u.gyro_turn_rad is not None and self.gyro is not None:
+        if self._uses_gyro(u):
             return np.ones(np.shape(u.dw)[:-1], bool)
         return np.any(u.dw != 0.0, axis=-1)
 
@@ -310,7 +310,12 @@ class MotionModel:
         return self.gyro is not None and u.gyro_turn_rad is not None
 
     def twist(self, x, u: MotionInput) -> np.ndarray:
-        """The frame's body twist (..., 3): eq. (3), the turn the gyro's where it sampled."""
+        """The frame's body twist (..., 3): eq. (3), the turn the gyro's where it sampled.
+
+        References
+        ----------
+        Shih & Ku (2016), eq. (3).
+        """
         xi = wheel_twist(u.dw, self.fwd)
         if self._uses_gyro(u):
             bias = np.asarray(x, dtype=float)[..., 3] if self.bias_state else 0.0

@@ -180,7 +180,7 @@ class Compass:
 
     def offset_rad(self, x_m: float, y_m: float) -> float:
         """The disturbance's heading offset at a world point (0 outside every zone)."""
-        return float(sum(z.offset_rad for z in self.disturbances if z.contains(x_m, y_m)))
+        return float(self.offsets_rad((x_m, y_m))[0])
 
     def offsets_rad(self, xy_world, base_rad: float = 0.0) -> np.ndarray:
         """:meth:`offset_rad` at N world points ``xy_world`` (N, 2), plus ``base_rad``."""
@@ -226,9 +226,8 @@ class GyroSampler:
         self._j = 1
         self._next = self._cycle_of(1)
         self._prev_cycle = 0
-        size = 1 if self.n is None else self.n
         self._prev_heading: np.ndarray | None = None
-        self._bias = np.full(size, float(gyro.bias_rad_s))
+        self._bias = np.full(1 if self.n is None else self.n, float(gyro.bias_rad_s))
         # the samples since the last flush: rates (N, m) chunks, intervals, end times (s)
         self._meas: list[np.ndarray] = []
         self._dts: list[np.ndarray] = []
@@ -241,7 +240,7 @@ class GyroSampler:
 
     def start(self, heading_rad) -> None:
         """Set the true heading at cycle 0 (the start pose): a float, or (N,) for N robots."""
-        size = 1 if self.n is None else self.n
+        size = len(self._bias)
         h = np.asarray(heading_rad, dtype=float)
         if h.size != size:
             raise ValueError(f"start needs {size} heading(s), got shape {h.shape}")
