@@ -25,13 +25,22 @@ One study, by concern:
   executor), :func:`acquisition_table` (success rates with Wilson 95 %
   intervals per cell) and :func:`max_spacing_m` (the longest leg whose lower
   confidence bound meets the requirement);
+* :mod:`.acquisition` -- the analytic acquisition model :func:`acquisition_failure`
+  (the probability that an open-loop leg misses the next card, for a fixed travel
+  direction such as :data:`WORST_TRAVEL_RAD` or averaged over a uniform one);
+* :mod:`.rates` -- failure rates against spacing with Wilson intervals
+  (:func:`failure_rates`), the monotone fit :func:`fit_failure_curve`, the spacing
+  for a required rate with its interval (:func:`spacing_for_rate`,
+  :func:`failure_curve`), the adaptive sampler :func:`adaptive_failure_curve` and
+  :func:`analytic_check` (the batched legs against the analytic model);
 * :mod:`.charts` -- the two studies' settings and summaries: :data:`SPACING_STUDY`
   (notebook 05) and :data:`METHOD_STUDY` (notebook 06, :func:`method_results`).
 
 Each leg draws what differs from leg to leg -- the heading error left by the
 start card (vision's alpha plus the card's installation error,
 ``N(0, heading_sigma_rad)``), the robot's heading relative to its travel
-direction (uniform: the paper's robot does not turn), and the imperfection at
+direction (uniform, or fixed by :class:`CaseModel` ``travel_rad``: the paper's
+robot does not turn), and the imperfection at
 the configured level (per-wheel radius and mounting errors uniform in
 ``+-level``, a payload of ``level`` kg at a random point within 0.1 m, carpet
 drift of ``level`` in a random direction, or a floor of friction ``level``).
@@ -41,6 +50,13 @@ References
 .. [1] Shih & Ku (2016), sections 4.1-4.2 (eqs. 9-10), 5.2 and 6.
 """
 
+from .acquisition import (
+    CARD_ORIENTATIONS,
+    WORST_TRAVEL_RAD,
+    acquisition_failure,
+    acquisition_failure_curve,
+    view_rectangle_robot_m,
+)
 from .camera import (
     VISION_MEASURED_FB_SD_M,
     CameraLeg,
@@ -84,6 +100,20 @@ from .charts import (
     spacing_series,
 )
 from .drive import METHODS, LegRecord, drive_legs, method_setup
+from .rates import (
+    AnalyticCheckRow,
+    FailureCurve,
+    FailureFit,
+    FailureRate,
+    SpacingForRate,
+    adaptive_failure_curve,
+    analytic_check,
+    failure_curve,
+    failure_rates,
+    fast_path_sampler,
+    fit_failure_curve,
+    spacing_for_rate,
+)
 from .study import (
     AcquisitionCell,
     LegBatch,
@@ -108,4 +138,9 @@ __all__ = [
     "acquisition_table", "max_spacing_m", "bench_legs",
     "SPACING_STUDY", "spacing_series", "spacing_cells", "panel_cells", "ProfilePairs",
     "profile_pairs", "METHOD_STUDY", "method_results", "headline_table", "SWEEP_UNIT",
+    "WORST_TRAVEL_RAD", "CARD_ORIENTATIONS", "view_rectangle_robot_m", "acquisition_failure",
+    "acquisition_failure_curve",
+    "FailureRate", "failure_rates", "FailureFit", "fit_failure_curve", "SpacingForRate",
+    "spacing_for_rate", "FailureCurve", "failure_curve", "adaptive_failure_curve",
+    "fast_path_sampler", "AnalyticCheckRow", "analytic_check",
 ]

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...frames import wrap_angle
 from ...landmarks import Landmark
 from ...measurement import fb_robot_jacobian, pose_from_landmark
 from ...motors import MotionProfile
@@ -153,17 +154,30 @@ class CaseModel:
         The symbol of card B (the card's shape around its origin depends on it).
     compass_offset_rad : float
         A magnetic disturbance over the whole floor: a compass reads that much more.
+    travel_rad : float or None
+        The travel direction in the robot frame (rad from the robot's x axis, the
+        image's 0.98 m axis; 0 is the worst direction for acquisition), the same
+        for every leg; None (the default) draws it uniform per leg. The uniform
+        draw is made either way, so a fixed direction leaves every other draw of
+        the batch as it is (the default draws are unchanged).
     """
 
     heading: str = "split"
     vision_fb_sd_m: float = VISION_FB_SD_M
     target_symbol: str = TARGET_SYMBOL
     compass_offset_rad: float = 0.0
+    travel_rad: float | None = None
 
     def __post_init__(self) -> None:
         if self.heading not in ("split", "whole"):
             raise ValueError(f"CaseModel.heading must be 'split' or 'whole', "
                              f"got {self.heading!r}")
+        if self.travel_rad is not None:
+            t = self.travel_rad
+            if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
+                raise ValueError(f"CaseModel.travel_rad must be a finite angle in rad or None "
+                                 f"(uniform), got {t!r}")
+            object.__setattr__(self, "travel_rad", float(t))
 
 
 #: The cases of the landmark-spacing study (the paper's guidance): the heading error drawn
@@ -318,7 +332,9 @@ def draw_cases(specs: Sequence[LegSpec], rng: np.random.Generator,
     noise; with ``"whole"`` the heading error ``delta = N(0, heading_sigma_rad)``
     (clipped to +-1 rad), the travel direction in the robot frame ``psi``, the
     direction A -> B ``theta_g`` and the orientation of B (the robot believes
-    ``theta_g - psi``; card A is not looked at again).
+    ``theta_g - psi``; card A is not looked at again). A fixed
+    ``model.travel_rad`` replaces the drawn ``psi`` (``"whole"``) or sets the
+    direction A -> B to the true heading plus it (``"split"``), after the draws.
 
     References
     ----------
@@ -344,10 +360,14 @@ def draw_cases(specs: Sequence[LegSpec], rng: np.random.Generator,
             cols.append((delta, psi, theta_g, float(rng.uniform(-math.pi, math.pi))))
     if model.heading == "split":
         c = np.array(cols, dtype=float).reshape(n, 9)
+        if model.travel_rad is not None:
+            c[:, 2] = wrap_angle(c[:, 1] + model.travel_rad)
         return make_cases(specs, c[:, 1], c[:, 2], c[:, 3], c[:, 0], c[:, 4], c[:, 5:],
                           bodies, surfaces, model)
     c = np.array(cols, dtype=float).reshape(n, 4)
     delta, psi, theta_g = c[:, 0], c[:, 1], c[:, 2]
+    if model.travel_rad is not None:
+        psi = np.full(n, model.travel_rad)
     believed = theta_g - psi
     # one look, no noise: the belief is theta_g - psi exactly (not its round trip through F, B)
     return make_cases(specs, believed - delta, theta_g, np.zeros(n), -delta, c[:, 3],

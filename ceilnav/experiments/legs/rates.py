@@ -1,0 +1,378 @@
+"""Leg failure rates against spacing: intervals, a monotone fit, the spacing for a required rate.
+
+A design chart that says "pass" or "fail" at a grid of spacings reports its grid
+and its pass rule, not the robot. Here a leg study is a failure *rate* per
+spacing with its Wilson interval (:class:`FailureRate`, :func:`failure_rates`),
+a monotone curve fitted to all of them (:class:`FailureFit`,
+:func:`fit_failure_curve`), and the longest spacing whose fitted rate meets a
+requirement, with a parametric-bootstrap interval (:class:`SpacingForRate`,
+:func:`spacing_for_rate`; both in :func:`failure_curve`).
+:func:`adaptive_failure_curve` puts legs where the curve crosses the
+requirements, from any sampler; :func:`fast_path_sampler` is the batched legs'
+(:func:`ceilnav.experiments.legs.run_legs`), and :func:`analytic_check` compares
+them with :func:`ceilnav.experiments.legs.acquisition_failure`.
+
+The curve is ``p(L) = Phi(a + c / L)`` with ``c <= 0`` (monotone increasing in
+``L``): the analytic model's form, since a leg fails when ``|sin delta| L`` passes
+a fixed margin ``m``, so with ``delta ~ N(0, sigma)`` the rate is about
+``2 Phi(-m / (sigma L))`` -- a probit link linear in ``1 / L``.
+
+References
+----------
+.. [1] Shih & Ku (2016), sections 4.1-4.2 (open-loop legs, the card whole in view)
+   and 5.2 (the legs' accuracy).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...validate import count, in_range
+from .cases import SPACING_CASES, CaseModel
+from .drive import LegRecord
+from .study import leg_specs, run_legs, wilson_interval
+
+__all__ = ["FailureRate", "failure_rates", "FailureFit", "fit_failure_curve", "SpacingForRate",
+           "spacing_for_rate", "FailureCurve", "failure_curve", "adaptive_failure_curve",
+           "fast_path_sampler", "AnalyticCheckRow", "analytic_check"]
+
+_ETA_LIMITS = (-12.0, 8.0)
+
+
+@dataclass(frozen=True)
+class FailureRate:
+    """Failures of ``n`` legs of one spacing with the Wilson interval of the failure rate."""
+
+    leg_m: float
+    n: int
+    failed: int
+    low: float
+    high: float
+
+    @property
+    def rate(self) -> float:
+        """Share of legs that did not acquire the next card."""
+        return self.failed / self.n
+
+
+def failure_rates(data, confidence: float = 0.95) -> list[FailureRate]:
+    """Failure rates per spacing, sorted by spacing.
+
+    Parameters
+    ----------
+    data : iterable of LegRecord, or mapping leg_m -> (n, failed)
+        Leg records (grouped by ``config.leg_m``; give one cell's records: one
+        floor, imperfection, profile) or counts.
+    confidence : float
+        Of the Wilson intervals.
+    """
+    if isinstance(data, dict):
+        counts = {float(k): (int(v[0]), int(v[1])) for k, v in data.items()}
+    else:
+        counts = {}
+        for r in data:
+            if not isinstance(r, LegRecord):
+                raise ValueError(f"data must be LegRecords or a mapping leg_m -> (n, failed), "
+                                 f"got an item {r!r}")
+            n, f = counts.get(r.config.leg_m, (0, 0))
+            counts[r.config.leg_m] = (n + 1, f + (not r.acquired))
+    out = []
+    for leg in sorted(counts):
+        n, f = counts[leg]
+        count(f"legs at {leg:g} m", n, 1)
+        count(f"failures at {leg:g} m", f, 0, n)
+        lo, hi = wilson_interval(n - f, n, confidence)
+        out.append(FailureRate(leg, n, f, 1.0 - hi, 1.0 - lo))
+    return out
+
+
+@dataclass(frozen=True)
+class FailureFit:
+    """The fitted failure curve ``p(L) = Phi(intercept + slope_m / L)``, ``slope_m <= 0``."""
+
+    intercept: float
+    slope_m: float
+
+    def rate_at(self, leg_m):
+        """The fitted failure rate at ``leg_m`` (float or array, m)."""
+        from scipy.stats import norm
+
+        return norm.cdf(self.intercept + self.slope_m / np.asarray(leg_m, dtype=float))
+
+    def spacing_for(self, required: float) -> float:
+        """The spacing at which the fitted rate reaches ``required``.
+
+        ``inf`` if it never does (the rate tends to ``Phi(intercept)``), 0 if the
+        curve is flat above it.
+        """
+        return float(_crossing(np.array([self.intercept]), np.array([self.slope_m]),
+                               required)[0])
+
+
+def _crossing(a: np.ndarray, c: np.ndarray, required: float) -> np.ndarray:
+    from scipy.stats import norm
+
+    q = norm.ppf(required)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        leg = np.where(a > q, c / (q - a), np.inf)
+    return np.where(c >= 0.0, np.where(a > q, 0.0, np.inf), leg)
+
+
+def _fit_batch(x: np.ndarray, n: np.ndarray, y: np.ndarray, iterations: int = 60):
+    """Probit MLE of ``y ~ Bin(n, Phi(a + c x))`` for each row of ``y`` (B, K), ``c <= 0``.
+
+    Fisher scoring (iteratively reweighted least squares), every row at once.
+    """
+    from scipy.stats import norm
+
+    frac = y / n
+    b = y.shape[0]
+    a = np.full(b, norm.ppf(np.clip(frac.mean(axis=1), 1e-6, 0.5)))
+    c = np.zeros(b)
+    for _ in range(iterations):
+        eta = np.clip(a[:, None] + c[:, None] * x[None, :], *_ETA_LIMITS)
+        p = np.clip(norm.cdf(eta), 1e-300, 1.0 - 1e-16)
+        d = np.maximum(norm.pdf(eta), 1e-300)
+        w = n * d * d / (p * (1.0 - p))
+        z = eta + (frac - p) / d
+        sw, swx, swxx = w.sum(1), (w * x).sum(1), (w * x * x).sum(1)
+        swz, swxz = (w * z).sum(1), (w * x * z).sum(1)
+        det = sw * swxx - swx * swx
+        ok = det > 1e-300 * np.maximum(1.0, sw * swxx)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a_new = np.where(ok, (swxx * swz - swx * swxz) / det, swz / sw)
+            c_new = np.where(ok, (sw * swxz - swx * swz) / det, 0.0)
+        flat = c_new > 0.0  # the monotone constraint: a constant rate instead
+        a_new = np.where(flat, swz / sw, a_new)
+        c_new = np.where(flat, 0.0, c_new)
+        a_new = np.clip(a_new, -50.0, 50.0)
+        done = np.all(np.abs(a_new - a) < 1e-10) and np.all(np.abs(c_new - c) < 1e-10)
+        a, c = a_new, c_new
+        if done:
+            break
+    return a, c
+
+
+def _arrays(rates: Sequence[FailureRate]):
+    rates = list(rates)
+    if len(rates) < 2:
+        raise ValueError(f"a failure curve needs rates at 2 spacings or more, got {len(rates)}")
+    x = np.array([1.0 / r.leg_m for r in rates])
+    n = np.array([r.n for r in rates], dtype=float)
+    y = np.array([r.failed for r in rates], dtype=float)
+    return x, n, y
+
+
+def fit_failure_curve(rates: Sequence[FailureRate]) -> FailureFit:
+    """The maximum-likelihood monotone curve ``Phi(a + c / L)`` through ``rates``.
+
+    Raises
+    ------
+    ValueError
+        For fewer than 2 spacings.
+    """
+    x, n, y = _arrays(rates)
+    a, c = _fit_batch(x, n, y[None, :])
+    return FailureFit(float(a[0]), float(c[0]))
+
+
+@dataclass(frozen=True)
+class SpacingForRate:
+    """The longest spacing whose fitted failure rate is at most ``required``, with its interval."""
+
+    required: float
+    leg_m: float
+    low: float
+    high: float
+    confidence: float
+
+
+def spacing_for_rate(rates: Sequence[FailureRate], required: float, *,
+                     confidence: float = 0.95, n_boot: int = 1000,
+                     rng: np.random.Generator) -> SpacingForRate:
+    """The spacing at which the fitted curve reaches ``required``, with a bootstrap interval.
+
+    The interval is the percentile interval of the crossing over ``n_boot``
+    parametric-bootstrap replicates: failures redrawn ``Bin(n, p_fit(L))`` at each
+    spacing with its number of legs, the curve refitted.
+    """
+    in_range("required", required, 0.0, 1.0, low_open=True, high_open=True)
+    in_range("confidence", confidence, 0.0, 1.0, low_open=True, high_open=True)
+    count("n_boot", n_boot, 10, 1_000_000)
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng must be a numpy.random.Generator, got {rng!r}")
+    x, n, y = _arrays(rates)
+    a, c = _fit_batch(x, n, y[None, :])
+    fit = FailureFit(float(a[0]), float(c[0]))
+    p = fit.rate_at(1.0 / x)
+    yb = rng.binomial(n.astype(int)[None, :], p[None, :], size=(n_boot, len(x))).astype(float)
+    ab, cb = _fit_batch(x, n, yb)
+    legs = _crossing(ab, cb, required)
+    tail = 0.5 * (1.0 - confidence)
+    lo, hi = np.quantile(legs, [tail, 1.0 - tail])
+    return SpacingForRate(float(required), fit.spacing_for(required), float(lo), float(hi),
+                          float(confidence))
+
+
+@dataclass(frozen=True)
+class FailureCurve:
+    """Failure rates per spacing, the fitted curve and the spacings for the required rates."""
+
+    rates: tuple
+    fit: FailureFit
+    spacings: tuple
+
+    def spacing(self, required: float) -> SpacingForRate:
+        """The :class:`SpacingForRate` of ``required`` (one of the curve's)."""
+        for s in self.spacings:
+            if math.isclose(s.required, required):
+                return s
+        raise ValueError(f"no spacing for a required rate of {required}; the curve has "
+                         f"{[s.required for s in self.spacings]}")
+
+
+def failure_curve(rates: Sequence[FailureRate], required: Iterable[float] = (0.01, 0.001), *,
+                  confidence: float = 0.95, n_boot: int = 1000,
+                  rng: np.random.Generator) -> FailureCurve:
+    """:func:`fit_failure_curve` and :func:`spacing_for_rate` for each required failure rate."""
+    rates = tuple(rates)
+    return FailureCurve(rates, fit_failure_curve(rates), tuple(
+        spacing_for_rate(rates, r, confidence=confidence, n_boot=n_boot, rng=rng)
+        for r in required))
+
+
+def adaptive_failure_curve(sample: Callable[[float, int, int], int], legs_m: Sequence[float], *,
+                           required: Sequence[float] = (0.01, 0.001), initial_legs: int = 300,
+                           near_legs: int = 3000, batch_legs: int = 1000, window_m: float = 0.5,
+                           step_m: float = 0.25, max_rounds: int = 20, confidence: float = 0.95,
+                           n_boot: int = 1000, rng: np.random.Generator) -> FailureCurve:
+    """A failure curve with legs added where it crosses each required rate.
+
+    ``sample(leg_m, n, round)`` drives ``n`` legs of ``leg_m`` (``round`` counts
+    the calls, for their seeds) and returns how many failed. First
+    ``initial_legs`` at every spacing of ``legs_m``; then, round by round, while
+    fewer than ``near_legs`` legs lie within ``window_m`` of a requirement's
+    fitted crossing, ``batch_legs`` more at that crossing rounded to ``step_m``
+    (at most ``max_rounds`` rounds).
+
+    Returns
+    -------
+    FailureCurve
+        Of all legs driven.
+    """
+    count("initial_legs", initial_legs, 1)
+    count("near_legs", near_legs, 0)
+    count("batch_legs", batch_legs, 1)
+    count("max_rounds", max_rounds, 0, 10_000)
+    in_range("window_m", window_m, 0.0, low_open=True, unit="m")
+    in_range("step_m", step_m, 0.0, low_open=True, unit="m")
+    legs_m = [float(L) for L in legs_m]
+    if len(legs_m) < 2:
+        raise ValueError(f"legs_m must hold 2 spacings or more, got {legs_m}")
+    counts: dict[float, list[int]] = {}
+    calls = 0
+
+    def add(leg: float, n: int) -> None:
+        nonlocal calls
+        failed = int(sample(leg, n, calls))
+        calls += 1
+        count(f"failures returned by sample at {leg:g} m", failed, 0, n)
+        tot = counts.setdefault(leg, [0, 0])
+        tot[0] += n
+        tot[1] += failed
+
+    for leg in legs_m:
+        add(leg, initial_legs)
+    lo_leg, hi_leg = min(legs_m), max(legs_m)
+    for _ in range(max_rounds):
+        fit = fit_failure_curve(failure_rates({k: tuple(v) for k, v in counts.items()}))
+        wanted = []
+        for r in required:
+            cross = fit.spacing_for(r)
+            if not math.isfinite(cross):
+                continue
+            cross = min(max(cross, lo_leg), hi_leg)
+            near = sum(v[0] for k, v in counts.items() if abs(k - cross) <= window_m)
+            if near < near_legs:
+                wanted.append(round(round(cross / step_m) * step_m, 10))
+        if not wanted:
+            break
+        for leg in dict.fromkeys(wanted):
+            add(max(leg, step_m), batch_legs)
+    rates = failure_rates({k: tuple(v) for k, v in counts.items()}, confidence)
+    return failure_curve(rates, required, confidence=confidence, n_boot=n_boot, rng=rng)
+
+
+def fast_path_sampler(model: CaseModel = SPACING_CASES, *, seed: int = 0,
+                      workers: int | None = None, batch: int = 1000,
+                      **spec_kwargs) -> Callable[[float, int, int], int]:
+    """A ``sample(leg_m, n, round)`` for :func:`adaptive_failure_curve`: the batched legs.
+
+    The paper's method on :func:`run_legs` (the batched sandbox, the geometric
+    observer), the cases as ``model`` says (the spacing study's by default; a
+    fixed ``travel_rad`` for one direction), ``spec_kwargs`` to every
+    :class:`LegSpec` (``floor=``, ``heading_sigma_rad=``, ...); call ``round``
+    drives with the seed ``(seed, round)``.
+    """
+    count("batch", batch, 1, 20_000)
+
+    def sample(leg_m: float, n: int, round_: int) -> int:
+        specs = leg_specs([leg_m], trials=n, **spec_kwargs)
+        s = int(np.random.SeedSequence([seed, round_]).generate_state(1)[0])
+        recs = run_legs(specs, ("paper",), seed=s, batch=batch, model=model,
+                        workers=workers)["paper"]
+        return sum(not r.acquired for r in recs)
+
+    return sample
+
+
+@dataclass(frozen=True)
+class AnalyticCheckRow:
+    """One spacing and direction: the batched legs' failure rate against the analytic model's."""
+
+    leg_m: float
+    travel_rad: float | None
+    rate: FailureRate
+    analytic: float
+
+    @property
+    def agrees(self) -> bool:
+        """The analytic failure probability lies in the legs' Wilson interval."""
+        return self.rate.low <= self.analytic <= self.rate.high
+
+
+def analytic_check(legs_m: Sequence[float] = (6.0, 8.0, 10.0), trials: int = 3000,
+                   travel_rads: Sequence[float | None] = (0.0, None), *, seed: int = 0,
+                   workers: int | None = None, batch: int = 1000, confidence: float = 0.95,
+                   heading_sigma_rad: float = math.radians(0.5)) -> list[AnalyticCheckRow]:
+    """The batched legs (the paper's method, an ideal robot on tile) against the analytic model.
+
+    For each travel direction (a fixed ``travel_rad`` of :class:`CaseModel`, or
+    None: uniform) ``trials`` legs at each spacing of the spacing study's cases,
+    their failure rate with its Wilson interval beside
+    :func:`ceilnav.experiments.legs.acquisition_failure` (exact corners, card B
+    turned uniformly). At 3,000 legs per point this is a study (minutes), not a test.
+
+    References
+    ----------
+    Shih & Ku (2016), sections 4.1-4.2.
+    """
+    from dataclasses import replace
+
+    from .acquisition import acquisition_failure
+
+    count("trials", trials, 1, 100_000)
+    out = []
+    for k, t in enumerate(travel_rads):
+        model = replace(SPACING_CASES, travel_rad=t)
+        specs = leg_specs(legs_m, trials=trials, heading_sigma_rad=heading_sigma_rad)
+        recs = run_legs(specs, ("paper",), seed=seed + k, batch=batch, model=model,
+                        workers=workers)["paper"]
+        for r in failure_rates(recs, confidence):
+            out.append(AnalyticCheckRow(r.leg_m, t, r, acquisition_failure(
+                r.leg_m, heading_sigma_rad, t, symbol=SPACING_CASES.target_symbol)))
+    return out
