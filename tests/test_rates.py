@@ -22,6 +22,7 @@ from ceilnav.experiments.legs.rates import (
     failure_rates,
     fit_failure_curve,
     spacing_for_rate,
+    start_yaw_rad,
 )
 from ceilnav.landmarks import Landmark
 
@@ -119,13 +120,24 @@ def test_case_model_rejects_a_bad_travel_direction():
 def test_fast_path_agrees_with_the_analytic_model_at_6_8_and_10_m():
     # 300 legs per point and direction keeps this a test (a few seconds); the full check at
     # 3,000 legs is the study rates.analytic_check. 99 % Wilson intervals; the seed is fixed.
+    # The model where it applies: the start card's heading error plus the sandbox's start yaw.
     rows = analytic_check((6.0, 8.0, 10.0), trials=300, travel_rads=(WORST_TRAVEL_RAD, None),
-                          seed=11, batch=300, confidence=0.99)
+                          seed=11, batch=300, confidence=0.99, n_angle=36)
     assert len(rows) == 6
     for row in rows:
-        assert row.agrees, row
+        assert row.agrees_with_start_yaw, row
+        assert row.analytic_start_yaw >= row.analytic
     worst = {r.leg_m: r.rate.rate for r in rows if r.travel_rad is not None}
     assert worst[10.0] > worst[6.0]
+
+
+def test_start_yaw_has_the_three_wheels_symmetry():
+    psi = np.array([0.0, 0.3, 1.1])
+    yaw = start_yaw_rad(8.0, np.concatenate([psi, psi + 2 * math.pi / 3, psi + math.pi / 3]))
+    a, b, c = yaw.reshape(3, -1)
+    np.testing.assert_allclose(b, a, atol=1e-6)
+    np.testing.assert_allclose(c, -a, atol=5e-5)  # nearly: the wheels' rates differ there
+    assert 0.0 < np.abs(a).max() < math.radians(1.0)
 
 
 # -- the failure curve and its crossing -----------------------------------------------------

@@ -106,7 +106,7 @@ def acquisition_failure(leg_m: float, heading_sigma_rad: float = math.radians(0.
                         card_orientation: str = "uniform", symbol: str = "8",
                         design: CardDesign | None = None, params: RobotParams | None = None,
                         guidance: GuidanceParams | None = None, arrive_frames: int = 2,
-                        n_delta: int = 2001, n_angle: int = 180) -> float:
+                        heading_mean_rad=0.0, n_delta: int = 2001, n_angle: int = 180) -> float:
     """Probability that an open-loop leg of ``leg_m`` does not bring the next card whole into view.
 
     Parameters
@@ -136,6 +136,11 @@ def acquisition_failure(leg_m: float, heading_sigma_rad: float = math.radians(0.
         The travel budget (the paper's guidance's by default).
     arrive_frames : int
         Consecutive frames with the card whole that count as acquired, 1-20.
+    heading_mean_rad : float or callable, optional
+        Mean of ``delta`` (0: the start card's error alone); a callable of the
+        travel direction for one that depends on it (such as the sandbox's start
+        yaw, :func:`ceilnav.experiments.legs.start_yaw_rad`, entering ``delta``
+        with a minus sign: the robot turned by ``+y`` believes it is ``y`` less).
     n_delta, n_angle : int
         Integration points over ``delta`` (+-8 sigma) and over each angle.
 
@@ -184,10 +189,13 @@ def acquisition_failure(leg_m: float, heading_sigma_rad: float = math.radians(0.
     weights = np.diff(norm.cdf(edges))
     delta = sigma * 0.5 * (edges[1:] + edges[:-1])
     psis = angles if travel_rad is None else np.array([float(travel_rad)])
+    mean = heading_mean_rad if callable(heading_mean_rad) else (
+        lambda _psi, m=float(heading_mean_rad): m)
     success = 0.0
     for psi in psis:
-        px = length * np.cos(psi + delta)[:, None]
-        py = length * np.sin(psi + delta)[:, None]
+        delta_psi = delta + float(mean(float(psi)))
+        px = length * np.cos(psi + delta_psi)[:, None]
+        py = length * np.sin(psi + delta_psi)[:, None]
         s_in, s_out = _chord_s(px, py, -math.cos(psi), -math.sin(psi), rects[None, :, :])
         chord = np.minimum(s_out, budget_m) - np.maximum(s_in, 0.0)
         # frames every frame_m with a random phase: P(at least k on a chord of length c)

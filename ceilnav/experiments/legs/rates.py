@@ -38,7 +38,7 @@ from .study import leg_specs, run_legs, wilson_interval
 
 __all__ = ["FailureRate", "failure_rates", "FailureFit", "fit_failure_curve", "SpacingForRate",
            "spacing_for_rate", "FailureCurve", "failure_curve", "adaptive_failure_curve",
-           "fast_path_sampler", "AnalyticCheckRow", "analytic_check"]
+           "fast_path_sampler", "start_yaw_rad", "AnalyticCheckRow", "analytic_check"]
 
 _ETA_LIMITS = (-12.0, 8.0)
 
@@ -330,32 +330,78 @@ def fast_path_sampler(model: CaseModel = SPACING_CASES, *, seed: int = 0,
     return sample
 
 
+def start_yaw_rad(leg_m: float, travel_rads, *, floor: str = "tile", params=None) -> np.ndarray:
+    """The heading the batched sandbox turns a leg by at its start, per travel direction (rad).
+
+    One leg of ``leg_m`` per direction of ``travel_rads`` (robot frame) with no
+    heading error, the paper's method: ``asin(cross_track / L)`` after ``L`` of
+    travel, the turn that would bring a leg where the sandbox's ends (positive:
+    anticlockwise; the heading error ``delta``, estimated minus true, is that
+    much less).
+
+    References
+    ----------
+    Shih & Ku (2016), eqs. (9)-(10), section 4.1.
+    """
+    from .cases import LegSpec, draw_body_and_floor, make_cases
+    from .drive import drive_legs
+
+    psi = np.atleast_1d(np.asarray(travel_rads, dtype=float))
+    if psi.size == 0 or not np.all(np.isfinite(psi)):
+        raise ValueError(f"travel_rads must be finite angles in rad, got {travel_rads!r}")
+    spec = LegSpec(float(leg_m), floor, heading_sigma_rad=0.0)
+    n = psi.size
+    body, fl = draw_body_and_floor(spec, np.random.default_rng(0))  # "none": nothing drawn
+    theta_g = np.zeros(n)
+    cases = make_cases([spec] * n, theta_g - psi, theta_g, np.zeros(n), np.zeros(n),
+                       np.zeros(n), np.zeros((n, 4)), [body] * n, [fl.base] * n,
+                       SPACING_CASES, heading_est0=theta_g - psi)
+    recs = drive_legs("paper", cases, np.random.default_rng(0), params)
+    cross = np.array([r.cross_track_after_leg_m for r in recs])
+    return np.arcsin(np.clip(cross / spec.leg_m, -1.0, 1.0))
+
+
 @dataclass(frozen=True)
 class AnalyticCheckRow:
-    """One spacing and direction: the batched legs' failure rate against the analytic model's."""
+    """One spacing and direction: the batched legs' failure rate against the analytic model's.
+
+    ``analytic`` is the model with the start card's heading error alone;
+    ``analytic_start_yaw`` adds the sandbox's start yaw (:func:`start_yaw_rad`,
+    measured on one leg per direction without heading error, not fitted).
+    """
 
     leg_m: float
     travel_rad: float | None
     rate: FailureRate
     analytic: float
+    analytic_start_yaw: float
 
     @property
     def agrees(self) -> bool:
         """The analytic failure probability lies in the legs' Wilson interval."""
         return self.rate.low <= self.analytic <= self.rate.high
 
+    @property
+    def agrees_with_start_yaw(self) -> bool:
+        """The analytic failure probability with the start yaw lies in the interval."""
+        return self.rate.low <= self.analytic_start_yaw <= self.rate.high
+
 
 def analytic_check(legs_m: Sequence[float] = (6.0, 8.0, 10.0), trials: int = 3000,
                    travel_rads: Sequence[float | None] = (0.0, None), *, seed: int = 0,
                    workers: int | None = None, batch: int = 1000, confidence: float = 0.95,
-                   heading_sigma_rad: float = math.radians(0.5)) -> list[AnalyticCheckRow]:
+                   heading_sigma_rad: float = math.radians(0.5),
+                   n_angle: int = 180) -> list[AnalyticCheckRow]:
     """The batched legs (the paper's method, an ideal robot on tile) against the analytic model.
 
     For each travel direction (a fixed ``travel_rad`` of :class:`CaseModel`, or
     None: uniform) ``trials`` legs at each spacing of the spacing study's cases,
     their failure rate with its Wilson interval beside
     :func:`ceilnav.experiments.legs.acquisition_failure` (exact corners, card B
-    turned uniformly). At 3,000 legs per point this is a study (minutes), not a test.
+    turned uniformly), with the start card's heading error alone and with the
+    sandbox's start yaw added (:func:`start_yaw_rad`; for the uniform direction on
+    ``n_angle`` directions, interpolated). At 3,000 legs per point this is a study
+    (about 10-20 s of one core), not a test.
 
     References
     ----------
@@ -373,6 +419,15 @@ def analytic_check(legs_m: Sequence[float] = (6.0, 8.0, 10.0), trials: int = 300
         recs = run_legs(specs, ("paper",), seed=seed + k, batch=batch, model=model,
                         workers=workers)["paper"]
         for r in failure_rates(recs, confidence):
-            out.append(AnalyticCheckRow(r.leg_m, t, r, acquisition_failure(
-                r.leg_m, heading_sigma_rad, t, symbol=SPACING_CASES.target_symbol)))
+            grid = (np.array([t]) if t is not None
+                    else (np.arange(n_angle) + 0.5) * (2.0 * math.pi / n_angle))
+            yaw = start_yaw_rad(r.leg_m, grid)
+
+            def mean(psi, grid=grid, yaw=yaw):
+                return -float(np.interp(psi, grid, yaw, period=2.0 * math.pi))
+
+            kw = {"symbol": SPACING_CASES.target_symbol, "n_angle": n_angle}
+            out.append(AnalyticCheckRow(
+                r.leg_m, t, r, acquisition_failure(r.leg_m, heading_sigma_rad, t, **kw),
+                acquisition_failure(r.leg_m, heading_sigma_rad, t, heading_mean_rad=mean, **kw)))
     return out
