@@ -101,6 +101,19 @@ def test_a_fixed_travel_direction_keeps_every_other_draw():
     assert np.ptp(free.theta_g - free.heading_est0) > 1.0
 
 
+def test_the_default_draws_are_the_documented_stream():
+    # bit for bit what the spacing study always drew: per leg delta, psi, theta_g, phi_b
+    specs = leg_specs([6.0], trials=8)
+    cases = draw_cases(specs, np.random.default_rng(9), SPACING_CASES)
+    rng = np.random.default_rng(9)
+    for k in range(8):
+        delta = float(np.clip(rng.normal(0.0, specs[k].heading_sigma_rad), -1.0, 1.0))
+        psi, theta_g, phi_b = (float(rng.uniform(-math.pi, math.pi)) for _ in range(3))
+        assert cases.theta_g[k] == theta_g and cases.phi_b[k] == phi_b
+        assert cases.heading_est0[k] == theta_g - psi
+        assert cases.heading0[k] == (theta_g - psi) - delta
+
+
 def test_a_fixed_travel_direction_in_split_cases():
     specs = leg_specs([4.0], trials=10)
     free = draw_cases(specs, np.random.default_rng(2), CaseModel())

@@ -32,7 +32,8 @@ One study, by concern:
   (:func:`failure_rates`), the monotone fit :func:`fit_failure_curve`, the spacing
   for a required rate with its interval (:func:`spacing_for_rate`,
   :func:`failure_curve`), the adaptive sampler :func:`adaptive_failure_curve` and
-  :func:`analytic_check` (the batched legs against the analytic model);
+  :func:`analytic_check` (the batched legs against the analytic model, with the
+  sandbox's start yaw :func:`start_yaw_rad`);
 * :mod:`.charts` -- the two studies' settings and summaries: :data:`SPACING_STUDY`
   (notebook 05) and :data:`METHOD_STUDY` (notebook 06, :func:`method_results`).
 
@@ -113,6 +114,7 @@ from .rates import (
     fast_path_sampler,
     fit_failure_curve,
     spacing_for_rate,
+    start_yaw_rad,
 )
 from .study import (
     AcquisitionCell,
@@ -142,5 +144,5 @@ __all__ = [
     "acquisition_failure_curve",
     "FailureRate", "failure_rates", "FailureFit", "fit_failure_curve", "SpacingForRate",
     "spacing_for_rate", "FailureCurve", "failure_curve", "adaptive_failure_curve",
-    "fast_path_sampler", "AnalyticCheckRow", "analytic_check",
+    "fast_path_sampler", "start_yaw_rad", "AnalyticCheckRow", "analytic_check",
 ]
