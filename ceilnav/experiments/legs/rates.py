@@ -211,9 +211,10 @@ def spacing_for_rate(rates: Sequence[FailureRate], required: float, *,
     p = fit.rate_at(1.0 / x)
     yb = rng.binomial(n.astype(int)[None, :], p[None, :], size=(n_boot, len(x))).astype(float)
     ab, cb = _fit_batch(x, n, yb)
-    legs = _crossing(ab, cb, required)
+    legs = np.sort(_crossing(ab, cb, required))  # inf where a replicate never reaches it
     tail = 0.5 * (1.0 - confidence)
-    lo, hi = np.quantile(legs, [tail, 1.0 - tail])
+    lo = legs[int(math.floor(tail * (n_boot - 1)))]
+    hi = legs[int(math.ceil((1.0 - tail) * (n_boot - 1)))]
     return SpacingForRate(float(required), fit.spacing_for(required), float(lo), float(hi),
                           float(confidence))
 
