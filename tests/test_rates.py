@@ -20,6 +20,7 @@ from ceilnav.experiments.legs.rates import (
     adaptive_failure_curve,
     analytic_check,
     failure_rates,
+    fast_path_sampler,
     fit_failure_curve,
     spacing_for_rate,
     start_yaw_rad,
@@ -216,3 +217,11 @@ def test_adaptive_sampler_puts_its_legs_at_the_crossings():
         assert s.low <= true_leg <= s.high
         assert s.high - s.low < 1.0
     assert len(asked) > 6  # legs were added after the initial grid
+
+
+def test_fast_path_sampler_is_seeded_by_round_and_counts_failures():
+    sample = fast_path_sampler(replace(SPACING_CASES, travel_rad=WORST_TRAVEL_RAD), seed=2)
+    first = sample(16.0, 200, 0)
+    assert first == sample(16.0, 200, 0)
+    assert 0 < first < 200  # about a quarter fail at 16 m along the long axis
+    assert sample(3.0, 200, 1) == 0
