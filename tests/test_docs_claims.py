@@ -77,3 +77,13 @@ def test_bench_markdown_prints_the_tables_and_nothing_else(capsys):
     assert out[0].startswith("`python -m ceilnav bench --markdown` (2 frames, 1 repeats")
     assert out[2].startswith("| vision, ms per frame") and out[-1].startswith("| EKF per frame")
     assert all(ln.startswith("|") or ln.startswith("Targets:") or not ln for ln in out[1:])
+
+
+def test_the_physics_page_quotes_the_analytic_failure_rates():
+    from ceilnav.experiments.legs import acquisition_failure
+
+    page = _page("physics.md")
+    for leg_m in (6.0, 8.0, 10.0):
+        averaged = acquisition_failure(leg_m, travel_rad=None)
+        worst = acquisition_failure(leg_m)
+        assert f"| {leg_m:g} m | {averaged:.1e} | {worst:.1e} |" in page, leg_m
