@@ -658,3 +658,17 @@ def test_save_is_whole_or_nothing(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         m.save(path)
     assert path.read_bytes() == before and [p.name for p in tmp_path.iterdir()] == ["m.json"]
+
+
+def test_a_floor_is_checked_in_every_constructor_and_named_by_its_line():
+    # the floor is judged once, when the map is built: from a file (its line named) or from
+    # Python objects (the same message without a line)
+    bad = {"zones": [{"polygon_m": [[0, 0], [1, 0], [1, 1]], "surface": "lava"}]}
+    text = json.dumps(_small(floor=bad), indent=1)
+    with pytest.raises(MapError, match=r"^m\.json, line \d+: floor\.zones\[0\]\.surface: "):
+        RouteMap.loads(text, source="m.json")
+    lms = [Landmark("1", 0.0, 0.0, 0.0), Landmark("2", 2.0, 0.0, 0.0)]
+    with pytest.raises(MapError, match=r"^made: floor\.zones\[0\]\.surface: unknown surface"):
+        RouteMap(lms, [("1", "2")], extras={"floor": bad}, source="made")
+    good = RouteMap.loads(json.dumps(_small(floor={"base": "carpet"})), source="ok.json")
+    assert good.extras["floor"] == {"base": "carpet"}

@@ -134,7 +134,8 @@ class RouteMap(_MapChecks):
             raise MapError(f"{source}: 'accept_marginal_legs' must be true or false, "
                            f"got {_short(accept)}")
         if "floor" in self._extras:   # the physics sandbox's floor and magnetic zones
-            _check_floor(self._extras["floor"], source)
+            # checked once, here; a parsed file's floor still carries its lines
+            _check_floor(lines.get("floor", self._extras["floor"]), source)
         if self._marginal and not accept:
             for msg in self._marginal:
                 warnings.warn(MapWarning(msg), stacklevel=3)
@@ -270,8 +271,8 @@ class RouteMap(_MapChecks):
                 )
                 routes.append(RouteRow(cur, targets, nxt, theta_rad, getattr(entry, "line", None)))
         extras = {k: v for k, v in data.items() if k not in ("landmarks", "links", "routes")}
-        if "floor" in extras:  # checked here too, where the lines are still known
-            _check_floor(extras["floor"], source)
+        if "floor" in extras:  # with its line bookkeeping, for the messages of _check_floor
+            lines["floor"] = extras["floor"]
         return cls(landmarks, links, routes, _plain(extras), source=source, _lines=lines)
 
     @classmethod
@@ -613,10 +614,7 @@ def _check_zone_polygons(value) -> None:
         if (pts.ndim != 2 or pts.shape[1] != 2 or len(pts) > MAX_ZONE_VERTICES
                 or not np.all(np.isfinite(pts))):
             continue  # FloorZone's own message (the vertex cap, finite points)
-        try:
-            crossing = polygon_crossing(pts)
-        except ValueError as exc:
-            raise ValueError(f"floor.zones[{i}].polygon_m: {exc}") from None
+        crossing = polygon_crossing(pts)  # within its own cap: the zones' cap is lower
         if crossing is not None:
             raise ValueError(
                 f"floor.zones[{i}].polygon_m: edges {crossing[0]} and {crossing[1]} cross or "
