@@ -41,9 +41,6 @@ def _check_symbol(symbol) -> str:
     return symbol
 
 
-#: The checks of :mod:`ceilnav.validate`, under the names :mod:`.design` imports.
-
-
 def _affine_card_to_raster(src_c, src_r, dst_c, dst_r, rot_rad) -> np.ndarray:
     """2x3 affine (cv2 pixel-centre coordinates) rotating a centred raster by ``rot_rad``.
 

@@ -89,10 +89,8 @@ class CardDesign:
 
     def __post_init__(self) -> None:
         for name in ("width_m", "height_m", "stroke_m"):
-            v = validate.finite(f"CardDesign.{name}", getattr(self, name))
-            if v <= 0:
-                raise ValueError(f"CardDesign.{name} must be > 0, got {v!r}")
-            object.__setattr__(self, name, v)
+            object.__setattr__(self, name,
+                               validate.positive(f"CardDesign.{name}", getattr(self, name)))
         if not isinstance(self.italic, (bool, np.bool_)):
             raise ValueError(f"CardDesign.italic must be True or False, got {self.italic!r}")
         for name in ("glyph_box_m", "glyph_centre_m"):

@@ -260,9 +260,7 @@ def iter_card_pages(
         raise ValueError(f"symbols must be a non-empty string of SYMBOLS, got {symbols!r}")
     for sym in symbols:
         design.check_symbol(sym)
-    dpi = validate.positive("dpi", dpi)
-    if dpi < 72:
-        raise ValueError(f"dpi must be >= 72, got {dpi!r}")
+    dpi = validate.in_range("dpi", dpi, 72.0)
     colours = []
     for name, rgb in (("blue_rgb", blue_rgb), ("yellow_rgb", yellow_rgb)):
         if not (isinstance(rgb, Sequence) and len(rgb) == 3) or any(

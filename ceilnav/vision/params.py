@@ -8,6 +8,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .. import validate
 from ..features import HalfPlaneSums, feature_points, landmark_frame
 from ..robot import RobotParams
 
@@ -114,10 +115,8 @@ class VisionParams:
                 raise ValueError(
                     f"{name} must be (low, high) with 0 <= low < high, got {(lo, hi)!r}"
                 )
-        if not (isinstance(self.max_noise_shift_px, (int, float))
-                and 0.0 <= self.max_noise_shift_px < 10.0):
-            raise ValueError("max_noise_shift_px must be a number of pixels in [0, 10), got "
-                             f"{self.max_noise_shift_px!r}")
+        validate.in_range("VisionParams.max_noise_shift_px", self.max_noise_shift_px, 0.0, 10.0,
+                          high_open=True, unit="px")
         if not 0 <= self.ramp < 0.5:
             raise ValueError(f"ramp must be in [0, 0.5), got {self.ramp!r}")
         smoothing = ("smooth_px", "noisy_smooth_px", "outline_smooth_px")
