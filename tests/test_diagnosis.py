@@ -58,3 +58,16 @@ def test_places_on_a_photo_undo_the_mirrored_texture():
                                  ((10.0, 380.0), (10.0, 19.0))):
         col, row = _photo_px(c, np.array([u * s, -v * s]), photo.shape)
         assert (col, row) == (pytest.approx(col0 / 2), pytest.approx(row0 / 2))
+
+
+def test_the_diagnosis_counts_the_views_as_the_survey_does():
+    # one tally for both: on the same views diagnose's Survey is survey()'s, and every whole
+    # view not named (or misnamed) is one lost card
+    from ceilnav.ceilings import survey
+
+    ceiling = _striped((62, 206, 232))
+    d = diagnose(ceiling, np.random.default_rng(3), 8, symbols="AK")
+    s = survey(ceiling, np.random.default_rng(3), 8, symbols="AK")
+    assert d.survey == s
+    assert (s.whole, s.half, s.bare) == (8, 2, 2)
+    assert len(d.lost) >= s.whole - s.named

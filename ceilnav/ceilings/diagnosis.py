@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import validate
-from .survey import Survey, View, views
+from .survey import Survey, View, _render, _Tally, _true_margin_m, views
 from .textures import Ceiling, card_coloured
 
 __all__ = ["LostCard", "Diagnosis", "diagnose", "recognition_margin_m"]
@@ -234,7 +234,6 @@ def diagnose(ceiling: Ceiling, rng, n_views: int = 36, *, symbols=None, degradat
     -------
     Diagnosis
     """
-    from ..camera import CeilingCamera
     from ..recognition import TemplateTable
     from ..robot import RobotParams
     from ..vision import blob_verdicts, observe
@@ -245,31 +244,19 @@ def diagnose(ceiling: Ceiling, rng, n_views: int = 36, *, symbols=None, degradat
     shape = ceiling.image_bgr.shape if photo_shape is None else photo_shape
     mask = card_coloured(np.ascontiguousarray(ceiling.image_bgr))  # the vision's colour masks
     vs: list[View] = views(ceiling, rng, n_views, symbols=symbols, params=params)
-    counts = {"whole": [0, 0, 0], "half": [0, 0, 0], "bare": [0, 0, 0]}
-    margin, lost, false_px = np.inf, [], []
-    for v in vs:
-        lms = [v.landmarks[0]] if v.landmarks else []
-        cam = CeilingCamera(lms, params, ceiling_image=ceiling.image_bgr,
-                            ceiling_metres_per_pixel=ceiling.metres_per_pixel)
-        frame = cam.capture(v.robot_pose_world, degradation, np.random.default_rng(v.seed))
+    tally, lost, false_px = _Tally(), [], []
+    for v in vs:  # as score() with recogniser(t) counts them, keeping what the lost ones show
+        frame = _render(ceiling, v, params, degradation)
         obs = observe(frame, params)
-        matches = [t.classify(o) for o in obs]
-        names = [m.symbol for m in matches if m is not None]
+        names = [m.symbol for m in (t.classify(o) for o in obs) if m is not None]
+        tally.add(v, names, _true_margin_m(t, obs, v.symbol))
         if progress is not None:
             progress()
-        c = counts[v.kind]
-        c[0] += 1
         if v.kind != "whole":
-            c[1] += bool(names)
             if v.kind == "bare" and names:
                 false_px.append(_photo_px(ceiling, v.robot_pose_world[:2], shape))
             continue
         named, wrong = v.symbol in names, any(n != v.symbol for n in names)
-        c[1] += named
-        c[2] += wrong
-        if obs and v.symbol in t.symbols:
-            d = t.distances(obs[0])
-            margin = min(margin, min(x for k, x in d.items() if k != v.symbol) - d[v.symbol])
         if named and not wrong:
             continue
         lm = v.landmarks[0]
@@ -291,8 +278,6 @@ def diagnose(ceiling: Ceiling, rng, n_views: int = 36, *, symbols=None, degradat
         lost.append(LostCard(v.symbol, cause, detail,
                              _photo_px(ceiling, lm.card_to_world(np.zeros(2)), shape),
                              _colour_gap_m(ceiling, mask, lm.corners_world())))
-    survey = Survey(counts["whole"][0], counts["whole"][1], counts["whole"][2],
-                    counts["half"][0], counts["half"][1], counts["bare"][0], counts["bare"][1],
-                    float(margin) if np.isfinite(margin) else float("nan"))
     coloured = float(np.count_nonzero(mask)) / mask.size
-    return Diagnosis(survey, tuple(lost), tuple(false_px), coloured, recognition_margin_m(t))
+    return Diagnosis(tally.survey(), tuple(lost), tuple(false_px), coloured,
+                     recognition_margin_m(t))

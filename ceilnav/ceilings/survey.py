@@ -194,30 +194,61 @@ def score(ceiling: Ceiling, views_: list[View], recognise, *, design_index: int 
     -------
     Survey
     """
-    from ..camera import CeilingCamera
     from ..robot import RobotParams
 
     params = RobotParams() if params is None else params
-    counts = {"whole": [0, 0, 0], "half": [0, 0, 0], "bare": [0, 0, 0]}  # views, named, wrong
-    margin = np.inf
+    tally = _Tally()
     for v in views_:
-        lms = [v.landmarks[design_index]] if v.landmarks else []
-        cam = CeilingCamera(lms, params, colours, ceiling_image=ceiling.image_bgr,
-                            ceiling_metres_per_pixel=ceiling.metres_per_pixel)
-        frame = cam.capture(v.robot_pose_world, degradation, np.random.default_rng(v.seed))
-        names, m = recognise(frame, v.symbol)
-        c = counts[v.kind]
+        frame = _render(ceiling, v, params, degradation, colours, design_index)
+        tally.add(v, *recognise(frame, v.symbol))
+    return tally.survey()
+
+
+def _render(ceiling: Ceiling, view: View, params, degradation=None, colours=None,
+            design_index: int = 0) -> np.ndarray:
+    """The camera frame of ``view`` on ``ceiling`` (its card in design ``design_index``)."""
+    from ..camera import CeilingCamera
+
+    lms = [view.landmarks[design_index]] if view.landmarks else []
+    cam = CeilingCamera(lms, params, colours, ceiling_image=ceiling.image_bgr,
+                        ceiling_metres_per_pixel=ceiling.metres_per_pixel)
+    return cam.capture(view.robot_pose_world, degradation, np.random.default_rng(view.seed))
+
+
+def _true_margin_m(table, obs, symbol: str) -> float:
+    """How much nearer ``symbol``'s template is to the first observation than the nearest
+    wrong one, metres (NaN without an observation or for a symbol not in ``table``).
+    """
+    if not obs or symbol not in table.symbols:
+        return float("nan")
+    d = table.distances(obs[0])
+    return min(v for k, v in d.items() if k != symbol) - d[symbol]
+
+
+class _Tally:
+    """The counts of a :class:`Survey`, view by view (:func:`score`, :func:`~.diagnose`)."""
+
+    def __init__(self) -> None:
+        self._counts = {"whole": [0, 0, 0], "half": [0, 0], "bare": [0, 0]}  # views, named, wrong
+        self._margin = np.inf
+
+    def add(self, view: View, names, margin_m: float) -> None:
+        """Count one view: the names given in it and the true template's margin."""
+        c = self._counts[view.kind]
         c[0] += 1
-        if v.kind == "whole":
-            c[1] += v.symbol in names
-            c[2] += any(n != v.symbol for n in names)
-            if np.isfinite(m):
-                margin = min(margin, m)
+        if view.kind == "whole":
+            c[1] += view.symbol in names
+            c[2] += any(n != view.symbol for n in names)
+            if np.isfinite(margin_m):
+                self._margin = min(self._margin, margin_m)
         else:
             c[1] += bool(names)
-    return Survey(counts["whole"][0], counts["whole"][1], counts["whole"][2], counts["half"][0],
-                  counts["half"][1], counts["bare"][0], counts["bare"][1],
-                  float(margin) if np.isfinite(margin) else float("nan"))
+
+    def survey(self) -> Survey:
+        """The :class:`Survey` of the views counted so far."""
+        (whole, named, wrong), half, bare = (self._counts[k] for k in ("whole", "half", "bare"))
+        margin = float(self._margin) if np.isfinite(self._margin) else float("nan")
+        return Survey(whole, named, wrong, *half, *bare, margin)
 
 
 def recogniser(table=None, params=None, vision=None):
@@ -236,11 +267,7 @@ def recogniser(table=None, params=None, vision=None):
     def recognise(frame, symbol):
         obs = observe(frame, params, vision=vision)
         names = [m.symbol for m in (t.classify(o) for o in obs) if m is not None]
-        margin = float("nan")
-        if obs and symbol in t.symbols:
-            d = t.distances(obs[0])
-            margin = min(v for k, v in d.items() if k != symbol) - d[symbol]
-        return names, margin
+        return names, _true_margin_m(t, obs, symbol)
 
     return recognise
 
