@@ -210,3 +210,16 @@ def test_check_ceiling_bad_photo_is_one_line_and_status_2(tmp_path, capsys, cont
     err = capsys.readouterr().err
     assert rc == 2 and err.count("\n") == 1
     assert err.startswith("ceilnav check-ceiling: error: photo ")
+
+
+def test_check_ceiling_shows_its_views_on_a_progress_bar(tmp_path, capsys, monkeypatch):
+    # the bar counts every view diagnose runs (whole, half-seen and bare): 4 + 1 + 1
+    import ceilnav.cli._common as common
+    from ceilnav.cli import main
+
+    monkeypatch.setattr(common, "PROGRESS_DELAY_S", 0.0)
+    path = _photo(tmp_path, ceilings.tile_grid(np.random.default_rng(0)))
+    assert main(["check-ceiling", str(path), "--metres-per-pixel", "0.00245", "--views", "4",
+                 "--symbols", "A5"]) == 0
+    err = capsys.readouterr().err
+    assert "check-ceiling ceiling.png: " in err and "/6.0 views" in err

@@ -228,7 +228,8 @@ def diagnose(ceiling: Ceiling, rng, n_views: int = 36, *, symbols=None, degradat
         Shape of the photo the ceiling was made from (its texture is the photo
         mirrored 2 x 2), for the places on the photo; the texture's own if None.
     progress : callable, optional
-        ``progress()``, called after each view (``check-ceiling``'s progress bar).
+        ``progress(views_done, views_total)``, called after each view, whole, half-seen
+        or bare (``check-ceiling``'s progress bar).
 
     Returns
     -------
@@ -251,7 +252,7 @@ def diagnose(ceiling: Ceiling, rng, n_views: int = 36, *, symbols=None, degradat
         names = [m.symbol for m in (t.classify(o) for o in obs) if m is not None]
         tally.add(v, names, _true_margin_m(t, obs, v.symbol))
         if progress is not None:
-            progress()
+            progress(len(tally), len(vs))
         if v.kind != "whole":
             if v.kind == "bare" and names:
                 false_px.append(_photo_px(ceiling, v.robot_pose_world[:2], shape))

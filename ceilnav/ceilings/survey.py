@@ -232,6 +232,10 @@ class _Tally:
         self._counts = {"whole": [0, 0, 0], "half": [0, 0], "bare": [0, 0]}  # views, named, wrong
         self._margin = np.inf
 
+    def __len__(self) -> int:
+        """The views counted so far."""
+        return sum(c[0] for c in self._counts.values())
+
     def add(self, view: View, names, margin_m: float) -> None:
         """Count one view: the names given in it and the true template's margin."""
         c = self._counts[view.kind]

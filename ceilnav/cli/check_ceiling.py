@@ -97,15 +97,20 @@ def _diagnose(args, ceiling, symbols, photo_shape):
 
     from .. import ceilings
 
-    n_views = args.views + 2 * (args.views // 4)  # whole, half-seen and bare views
-    bar = progress_bar(args, n_views, f"check-ceiling {args.photo.name}", "views")
+    bar = []  # made at the first view, when diagnose says how many views it runs
+
+    def step(done: int, total: int) -> None:
+        if not bar:
+            bar.append(progress_bar(args, total, f"check-ceiling {args.photo.name}", "views"))
+        if bar[0] is not None:
+            bar[0].update(1)
+
     try:
         return ceilings.diagnose(ceiling, np.random.default_rng(args.seed), args.views,
-                                 symbols=symbols, photo_shape=photo_shape,
-                                 progress=None if bar is None else lambda: bar.update(1))
+                                 symbols=symbols, photo_shape=photo_shape, progress=step)
     finally:
-        if bar is not None:
-            bar.close()
+        if bar and bar[0] is not None:
+            bar[0].close()
 
 
 def run(args: argparse.Namespace) -> int:
