@@ -20,7 +20,7 @@ import time
 import warnings
 from pathlib import Path
 
-from .. import validate
+from .. import fileio, validate
 
 EXIT_OK = 0
 EXIT_SHORT = 1
@@ -201,8 +201,6 @@ def output_file(option: str, path: Path, suffixes: tuple[str, ...], default: str
         Naming the option, the path and what was expected (a folder is answered with a
         file name in it: ``stem`` plus the first suffix).
     """
-    from .. import fileio
-
     text = str(path)
     expected = "/".join(suffixes)
     if text.endswith(("/", os.sep)) or path.is_dir():

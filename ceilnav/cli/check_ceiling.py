@@ -83,7 +83,7 @@ def _read_photo(path: Path, ceiling_photos):
             photo = ceiling_photos.read_photo(path)
         except ValueError as exc:
             error = one_line(exc)
-    why = one_line(ValueError(said[0])) if said[0] else ""
+    why = " ".join(said[0].split())
     if photo is None:
         raise UserError(f"{error} (the decoder said: {why})" if why else error)
     if why:  # decoded, with a complaint (a truncated JPEG): say so on the house's line
@@ -166,9 +166,8 @@ def run(args: argparse.Namespace) -> int:
         except fileio.InputFileError as exc:
             raise write_failed("--plot", exc) from None
         except ValueError as exc:
-            why = f" ({one_line(ValueError(said[0]))})" if said and said[0] else ""
-            raise write_failed("--plot", fileio.InputFileError(
-                f"{plot}: cannot write the PNG{why}")) from exc
+            why = f" ({' '.join(said[0].split())})" if said and said[0] else ""
+            raise UserError(f"--plot {plot}: cannot write the PNG{why}") from exc
         print(f"plot written to {plot}")
     ok = s.named == s.whole and s.misnamed == 0 and s.bare_named == 0 and s.half_named == 0
     return EXIT_OK if ok else EXIT_SHORT

@@ -80,7 +80,6 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UserError(one_line(exc)) from None
     except OSError as exc:
-        raise write_failed("OUT.pdf", fileio.InputFileError(
-            f"{out}: cannot write: {exc.strerror or exc}")) from None
+        raise UserError(f"OUT.pdf {out}: cannot write: {exc.strerror or exc}") from None
     print(path)
     return EXIT_OK
