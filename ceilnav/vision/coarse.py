@@ -86,7 +86,7 @@ def _saturation_bound(hsv: np.ndarray, vp: VisionParams) -> int:
 
 
 def colour_masks(hsv: np.ndarray, vp: VisionParams, s_lo: int | None = None
-                  ) -> tuple[np.ndarray, np.ndarray]:
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """Blue and yellow masks by hue and saturation.
 
     The saturation bound adapts to the scene: at least ``vp.min_saturation``
@@ -95,15 +95,7 @@ def colour_masks(hsv: np.ndarray, vp: VisionParams, s_lo: int | None = None
     """
     if s_lo is None:
         s_lo = _saturation_bound(hsv, vp)
-    v_lo = int(round(vp.min_value * 255))
-    b0, b1 = _hue_bounds(vp.blue_hue_deg)
-    y0, y1 = _hue_bounds(vp.yellow_hue_deg)
-    # on the planes: the saturation and value bounds once for both colours (the same pixels
-    # as an inRange of each colour on the three channels, in half the time)
-    planes = np.empty((3,) + hsv.shape[:2], np.uint8)
-    h, s, v = cv2.split(hsv, [planes[0], planes[1], planes[2]])
-    sv = cv2.bitwise_and(cv2.threshold(s, s_lo - 1, 255, cv2.THRESH_BINARY)[1],
-                         cv2.threshold(v, v_lo - 1, 255, cv2.THRESH_BINARY)[1])
+    h, sv, (b0, b1), (y0, y1) = _hue_plane_and_bounds(hsv, vp, s_lo)
     blue = cv2.bitwise_and(cv2.inRange(h, b0, b1), sv)
     yellow = cv2.bitwise_and(cv2.inRange(h, y0, y1), sv)
     return blue, yellow
@@ -116,18 +108,25 @@ def _colour_union(hsv: np.ndarray, vp: VisionParams, s_lo: int, hues=None) -> np
     ``hues`` ((blue low, high), (yellow low, high), OpenCV units) narrows the
     hue ranges to a card's own (:func:`_card_hues`).
     """
-    v_lo = int(round(vp.min_value * 255))
-    b0, b1 = _hue_bounds(vp.blue_hue_deg)
-    y0, y1 = _hue_bounds(vp.yellow_hue_deg)
+    h, sv, (b0, b1), (y0, y1) = _hue_plane_and_bounds(hsv, vp, s_lo)
     if hues is not None:
         (bl, bh), (yl, yh) = hues
         b0, b1, y0, y1 = max(b0, bl), min(b1, bh), max(y0, yl), min(y1, yh)
+    hue = cv2.bitwise_or(cv2.inRange(h, b0, b1), cv2.inRange(h, y0, y1))
+    return cv2.bitwise_and(hue, sv)
+
+
+def _hue_plane_and_bounds(hsv: np.ndarray, vp: VisionParams, s_lo: int):
+    """The hue plane, the mask of the saturation and value bounds (once for both colours:
+    the same pixels as an ``inRange`` of each colour on the three channels, in half the
+    time) and the blue and yellow hue bounds (OpenCV units) of ``vp``.
+    """
+    v_lo = int(round(vp.min_value * 255))
     planes = np.empty((3,) + hsv.shape[:2], np.uint8)
     h, s, v = cv2.split(hsv, [planes[0], planes[1], planes[2]])
-    hue = cv2.bitwise_or(cv2.inRange(h, b0, b1), cv2.inRange(h, y0, y1))
     sv = cv2.bitwise_and(cv2.threshold(s, s_lo - 1, 255, cv2.THRESH_BINARY)[1],
                          cv2.threshold(v, v_lo - 1, 255, cv2.THRESH_BINARY)[1])
-    return cv2.bitwise_and(hue, sv)
+    return h, sv, _hue_bounds(vp.blue_hue_deg), _hue_bounds(vp.yellow_hue_deg)
 
 
 _K3 = np.ones((3, 3), np.uint8)
