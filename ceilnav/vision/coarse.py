@@ -387,11 +387,7 @@ def _split_by_card_hues(small, hsv, blue, yellow, s_lo, lab, lo, region, params,
     xa, ya = lo
     hb, wb = lab.shape
     box = (slice(ya, ya + hb), slice(xa, xa + wb))
-    planes = np.empty((3, hb, wb), np.uint8)
-    hp, sp, vp_ = cv2.split(np.ascontiguousarray(hsv[box]), [planes[0], planes[1], planes[2]])
-    sv = cv2.bitwise_and(cv2.threshold(sp, s_lo - 1, 255, cv2.THRESH_BINARY)[1],
-                         cv2.threshold(vp_, int(round(vp.min_value * 255)) - 1, 255,
-                                       cv2.THRESH_BINARY)[1])
+    hp, sv, _, _ = _hue_plane_and_bounds(np.ascontiguousarray(hsv[box]), vp, s_lo)
     blue2, yellow2 = np.zeros_like(blue), np.zeros_like(yellow)
     for mask, src, (lo_h, hi_h) in ((blue2, blue, hues[0]), (yellow2, yellow, hues[1])):
         tight = cv2.inRange(hp, max(lo_h, 0.0), min(hi_h, 180.0))
