@@ -33,6 +33,10 @@ def recognition_margin_m(table=None) -> float:
     ``table`` is given; a card is named only if it is nearer than half of it to
     its template (the default acceptance radius), so this is the one figure that
     says how far apart the cards are for the recognition (eqs. 6-8, Table 1).
+
+    References
+    ----------
+    Shih & Ku (2016), eqs. (6)-(8) (the feature points the templates hold) and Table 1.
     """
     from ..recognition import default_table
 

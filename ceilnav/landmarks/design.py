@@ -273,7 +273,12 @@ class CardDesign:
         return _centres(self, self.check_symbol(symbol))
 
     def landmark_frame(self, symbol: str) -> tuple[np.ndarray, float]:
-        """Origin (card frame, metres) and angle of F->B in the card frame (eqs. 6-7)."""
+        """Origin (card frame, metres) and angle of F->B in the card frame (eqs. 6-7).
+
+        References
+        ----------
+        Shih & Ku (2016), eqs. (6) (the midpoint of F and B) and (7) (the angle of F->B).
+        """
         f, b = self.centres(symbol)
         return (f + b) / 2.0, math.atan2(b[1] - f[1], b[0] - f[0])
 
@@ -402,7 +407,12 @@ class Landmark:
         return np.array([centre[0], centre[1], psi])
 
     def card_to_world(self, p_card) -> np.ndarray:
-        """Map card-frame points (metres) to the world frame (eq. 1 with the card's pose)."""
+        """Map card-frame points (metres) to the world frame (eq. 1 with the card's pose).
+
+        References
+        ----------
+        Shih & Ku (2016), eq. (1).
+        """
         return robot_to_world(as_points(p_card, "p_card"), self.card_pose_world)
 
     def corners_world(self) -> np.ndarray:

@@ -71,6 +71,10 @@ def fb_arrow_card(design: CardDesign, symbol: str, inset_m: float = 0.005):
     Returns
     -------
     tail, head, F, B : numpy.ndarray, each (2,)
+
+    References
+    ----------
+    Shih & Ku (2016), eqs. (6)-(7): the landmark frame's origin and u axis.
     """
     f, b = design.centres(symbol)
     d = (b - f) / np.hypot(*(b - f))

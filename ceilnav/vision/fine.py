@@ -200,6 +200,11 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     or F and B coincide. ``box`` (c0, r0, c1, r1) replaces the box of the
     candidate's blob (a carried card's predicted box) and ``unmix`` the
     :func:`~ceilnav.vision.unmix.unmix_matrix` of its reference colours, when the caller has them.
+
+    References
+    ----------
+    Shih & Ku (2016), eq. (2) (pixels to the robot frame) and eqs. (6)-(8) (the
+    half-planes of the feature points).
     """
     f = vp.coarse_factor
     hf, wf = frame.shape[:2]
