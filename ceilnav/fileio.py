@@ -41,6 +41,7 @@ import json
 import os
 import stat
 import struct
+import sys
 import tempfile
 from pathlib import Path
 
@@ -390,8 +391,6 @@ def captured_stderr():
     string (stripped; empty if nothing was printed), for a caller to put into its
     own one-line message instead of leaving a stray line on the terminal.
     """
-    import sys
-
     out: list[str] = []
     try:
         sys.stderr.flush()
