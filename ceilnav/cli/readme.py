@@ -5,10 +5,11 @@ A quoted output in the README is a fenced block right after a marker line
     <!-- output of: ceilnav mission --from 2 --to 7 -->
 
 This module runs each marked command (``python -m ceilnav ...`` in a fresh
-process, from the repository's top folder, progress off) and compares its stdout
-with the block; ``python -m ceilnav.cli.readme`` rewrites the blocks of README.md
-and every page of docs/ in place (run it after a
-change that moves the numbers, e.g. new cards), ``--check`` only reports and
+process, from the repository's top folder) and compares its stdout with the
+block (a progress bar goes to stderr, which is not compared);
+``python -m ceilnav.cli.readme`` rewrites the blocks of README.md and every page
+of docs/ in place (run it after a change that moves the numbers, e.g. new
+cards), ``--check`` only reports and
 exits 1 if a block is stale. ``tests/test_cli.py`` runs the check, so it is the
 single place that fails when the README's quoted numbers go stale.
 """
@@ -48,7 +49,7 @@ def quoted_outputs(text: str) -> list[QuotedOutput]:
 
 
 def run_command(args, cwd: Path | None = None) -> str:
-    """Stdout of ``python -m ceilnav ARGS --no-progress`` where supported (raises on rc > 1)."""
+    """Stdout of ``python -m ceilnav ARGS`` in a fresh process (raises on an exit status > 1)."""
     cmd = [sys.executable, "-m", "ceilnav", *args]
     res = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, check=False)
     if res.returncode > 1:
