@@ -5,7 +5,9 @@ One module per subcommand (:mod:`.mission`, :mod:`.figures`, :mod:`.route_table`
 :mod:`.ekf_chart`); :mod:`._common`
 holds the error type, the one error printer, argument types, progress bars and the
 allocator setting of a command run as a program;
-:mod:`.readme` regenerates the command outputs quoted in the README. A command line
+:mod:`.readme` regenerates the command outputs quoted in the README and docs/, and
+:mod:`.template_table` the shipped template tables (development tools, not
+subcommands). A command line
 imports the module of its own subcommand only (start-up time).
 
 Every message is one line on stderr, ``ceilnav <command>: error: ...``, never a
