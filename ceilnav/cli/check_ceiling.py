@@ -99,7 +99,7 @@ def _diagnose(args, ceiling, symbols, photo_shape):
 
     bar = []  # made at the first view, when diagnose says how many views it runs
 
-    def step(done: int, total: int) -> None:
+    def step(_done: int, total: int) -> None:
         if not bar:
             bar.append(progress_bar(args, total, f"check-ceiling {args.photo.name}", "views"))
         if bar[0] is not None:
