@@ -83,7 +83,7 @@ def _read_photo(path: Path, ceiling_photos):
             photo = ceiling_photos.read_photo(path)
         except ValueError as exc:
             error = one_line(exc)
-    why = one_line(ValueError(said[0])) if said[0] else ""
+    why = " ".join(said[0].split())
     if photo is None:
         raise UserError(f"{error} (the decoder said: {why})" if why else error)
     if why:  # decoded, with a complaint (a truncated JPEG): say so on the house's line
@@ -97,15 +97,20 @@ def _diagnose(args, ceiling, symbols, photo_shape):
 
     from .. import ceilings
 
-    n_views = args.views + 2 * (args.views // 4)  # whole, half-seen and bare views
-    bar = progress_bar(args, n_views, f"check-ceiling {args.photo.name}", "views")
+    bar = []  # made at the first view, when diagnose says how many views it runs
+
+    def step(_done: int, total: int) -> None:
+        if not bar:
+            bar.append(progress_bar(args, total, f"check-ceiling {args.photo.name}", "views"))
+        if bar[0] is not None:
+            bar[0].update(1)
+
     try:
         return ceilings.diagnose(ceiling, np.random.default_rng(args.seed), args.views,
-                                 symbols=symbols, photo_shape=photo_shape,
-                                 progress=None if bar is None else lambda: bar.update(1))
+                                 symbols=symbols, photo_shape=photo_shape, progress=step)
     finally:
-        if bar is not None:
-            bar.close()
+        if bar and bar[0] is not None:
+            bar[0].close()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -161,9 +166,8 @@ def run(args: argparse.Namespace) -> int:
         except fileio.InputFileError as exc:
             raise write_failed("--plot", exc) from None
         except ValueError as exc:
-            why = f" ({one_line(ValueError(said[0]))})" if said and said[0] else ""
-            raise write_failed("--plot", fileio.InputFileError(
-                f"{plot}: cannot write the PNG{why}")) from exc
+            why = f" ({' '.join(said[0].split())})" if said and said[0] else ""
+            raise UserError(f"--plot {plot}: cannot write the PNG{why}") from exc
         print(f"plot written to {plot}")
     ok = s.named == s.whole and s.misnamed == 0 and s.bare_named == 0 and s.half_named == 0
     return EXIT_OK if ok else EXIT_SHORT

@@ -71,6 +71,10 @@ def fb_arrow_card(design: CardDesign, symbol: str, inset_m: float = 0.005):
     Returns
     -------
     tail, head, F, B : numpy.ndarray, each (2,)
+
+    References
+    ----------
+    Shih & Ku (2016), eqs. (6)-(7): the landmark frame's origin and u axis.
     """
     f, b = design.centres(symbol)
     d = (b - f) / np.hypot(*(b - f))
@@ -260,9 +264,7 @@ def iter_card_pages(
         raise ValueError(f"symbols must be a non-empty string of SYMBOLS, got {symbols!r}")
     for sym in symbols:
         design.check_symbol(sym)
-    dpi = validate.positive("dpi", dpi)
-    if dpi < 72:
-        raise ValueError(f"dpi must be >= 72, got {dpi!r}")
+    dpi = validate.in_range("dpi", dpi, 72.0)
     colours = []
     for name, rgb in (("blue_rgb", blue_rgb), ("yellow_rgb", yellow_rgb)):
         if not (isinstance(rgb, Sequence) and len(rgb) == 3) or any(
