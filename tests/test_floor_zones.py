@@ -27,8 +27,13 @@ def test_contains_is_the_even_odd_rule():
     rng = np.random.default_rng(4)
     tested = 0
     for _ in range(150):
-        # random (often self-intersecting) outlines, with repeated x and y on a coarse grid
-        pts = rng.uniform(-1, 1, (int(rng.integers(3, 30)), 2)).round(int(rng.integers(1, 3)))
+        # random star-shaped (simple, often concave) outlines, with repeated x and y on a
+        # coarse grid; a zone that crosses itself is refused, so rounding may lose a few
+        n = int(rng.integers(3, 30))
+        ang = np.sort(rng.uniform(0, 2 * np.pi, n))
+        rad = rng.uniform(0.2, 1.0, n)
+        pts = np.column_stack([rad * np.cos(ang), rad * np.sin(ang)]).round(
+            int(rng.integers(1, 3)))
         try:
             zone = FloorZone(tuple(map(tuple, pts)), SURFACES["wet"])
         except ValueError:
@@ -37,6 +42,16 @@ def test_contains_is_the_even_odd_rule():
             assert zone.contains(x, y) == _even_odd(zone.polygon_m, x, y)
             tested += 1
     assert tested > 5000
+
+
+def test_a_zone_that_crosses_itself_is_refused_however_it_is_built():
+    bow_tie = ((0.0, 0.0), (1.0, 1.0), (1.0, 0.0), (0.0, 1.0))
+    with pytest.raises(ValueError, match="edges 0 and 2 cross or touch"):
+        FloorZone(bow_tie, SURFACES["wet"])
+    with pytest.raises(ValueError, match=r"^floor\.zones\[0\]\.polygon_m: edges 0 and 2"):
+        Floor.from_dict({"zones": [{"polygon_m": [list(p) for p in bow_tie]}]})
+    with pytest.raises(ValueError, match=r"^floor\.zones\[0\]\.surface: unknown surface"):
+        Floor.from_dict({"zones": [{"polygon_m": [[0, 0], [1, 0], [0, 1]], "surface": "lava"}]})
 
 
 def test_the_vertex_count_is_capped_with_a_clear_error():

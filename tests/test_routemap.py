@@ -631,7 +631,7 @@ def test_the_docs_quote_the_map_limits():
 
 
 def test_polygon_crossing_finds_crossing_and_touching_edges():
-    from ceilnav.routemap._map import polygon_crossing
+    from ceilnav.sim.floor import polygon_crossing
 
     assert polygon_crossing([[0, 0], [1, 0], [1, 1], [0, 1]]) is None           # a square
     assert polygon_crossing([[0, 0], [2, 0], [2, 2], [1, 0.5], [0, 2]]) is None  # concave

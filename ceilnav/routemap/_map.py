@@ -577,14 +577,9 @@ def _check_floor(value, source: str) -> None:
     from ..sim.floor import Floor
 
     try:
-        _check_zone_polygons(value)
         Floor.from_dict(value, where="floor")
     except ValueError as exc:
-        msg = " ".join(str(exc).split())
-        # "floor.zones[0]: floor.zones[0].surface: ..." -> "floor.zones[0].surface: ..."
-        while (m := _FLOOR_PATH.match(msg)) and msg[m.end():].startswith(": floor") and \
-                msg[m.end() + 2:].startswith(m.group()):
-            msg = msg[m.end() + 2:]
+        msg = " ".join(str(exc).split())  # "floor.zones[0].surface: ...", each key once
         m = _FLOOR_PATH.match(msg)
         line, obj = getattr(value, "line", None), value
         for step in re.findall(r"\.(\w+)|\[(\d+)\]", m.group() if m else "floor"):
@@ -598,81 +593,3 @@ def _check_floor(value, source: str) -> None:
         raise MapError(f"{at}: {msg}") from None
 
 
-def _check_zone_polygons(value) -> None:
-    """Refuse a floor zone whose polygon crosses itself, whatever its area (before
-    :class:`ceilnav.sim.floor.FloorZone` judges the area: the same message for every bow tie).
-    Malformed zones are left to :meth:`ceilnav.sim.floor.Floor.from_dict`'s messages.
-    """
-    from ..sim.floor import MAX_ZONE_VERTICES
-
-    zones = value.get("zones") if isinstance(value, dict) else None
-    for i, zone in enumerate(zones if isinstance(zones, list) else []):
-        try:
-            pts = np.asarray(zone["polygon_m"], dtype=float)
-        except (TypeError, ValueError, KeyError, IndexError):
-            continue
-        if (pts.ndim != 2 or pts.shape[1] != 2 or len(pts) > MAX_ZONE_VERTICES
-                or not np.all(np.isfinite(pts))):
-            continue  # FloorZone's own message (the vertex cap, finite points)
-        crossing = polygon_crossing(pts)  # within its own cap: the zones' cap is lower
-        if crossing is not None:
-            raise ValueError(
-                f"floor.zones[{i}].polygon_m: edges {crossing[0]} and {crossing[1]} cross or "
-                f"touch; expected a simple polygon (one that does not cross itself)")
-
-
-#: The most vertices :func:`polygon_crossing` checks (its cost grows with their square).
-MAX_POLYGON_VERTICES = 10_000
-
-
-def polygon_crossing(points) -> tuple[int, int] | None:
-    """The first pair of non-neighbouring edges of a closed polygon that cross or touch.
-
-    Edge ``k`` runs from vertex ``k`` to vertex ``k + 1`` (the last one back to vertex 0).
-    Returns ``(j, k)`` with ``j < k``, or None for a simple polygon. A bow tie is refused
-    whatever its signed area (zero for a symmetric one, not for a lopsided one).
-
-    Raises
-    ------
-    ValueError
-        If the polygon has more than :data:`MAX_POLYGON_VERTICES` vertices.
-    """
-    pts = np.asarray(points, dtype=float)
-    n = len(pts)
-    if n > MAX_POLYGON_VERTICES:
-        raise ValueError(f"a polygon of {n} vertices; at most {MAX_POLYGON_VERTICES}")
-    if n < 4:
-        return None
-    a, b = pts, np.roll(pts, -1, axis=0)
-    scale = float(np.abs(pts).max()) or 1.0
-    eps = 1e-12 * scale * scale
-
-    def orient(p, q, r):
-        return ((q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1])
-                - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0]))
-
-    def between(p, q, r):  # r on the line through p, q: within the segment's box?
-        return ((np.minimum(p[..., 0], q[..., 0]) - r[..., 0] <= 1e-12 * scale)
-                & (r[..., 0] - np.maximum(p[..., 0], q[..., 0]) <= 1e-12 * scale)
-                & (np.minimum(p[..., 1], q[..., 1]) - r[..., 1] <= 1e-12 * scale)
-                & (r[..., 1] - np.maximum(p[..., 1], q[..., 1]) <= 1e-12 * scale))
-
-    k = np.arange(n)
-    for j0 in range(0, n, 256):  # edges j0.. against every later edge, a block at a time
-        j = np.arange(j0, min(j0 + 256, n))[:, None]
-        pa, pb = a[j], b[j]
-        qa, qb = a[k][None, :], b[k][None, :]
-        o1, o2 = orient(pa, pb, qa), orient(pa, pb, qb)
-        o3, o4 = orient(qa, qb, pa), orient(qa, qb, pb)
-        proper = (o1 * o2 < -eps * eps) & (o3 * o4 < -eps * eps)
-        touch = ((np.abs(o1) <= eps) & between(pa, pb, qa)) | \
-                ((np.abs(o2) <= eps) & between(pa, pb, qb)) | \
-                ((np.abs(o3) <= eps) & between(qa, qb, pa)) | \
-                ((np.abs(o4) <= eps) & between(qa, qb, pb))
-        later = k[None, :] > j + 1
-        neighbours = (j == 0) & (k[None, :] == n - 1)
-        hit = (proper | touch) & later & ~neighbours
-        if hit.any():
-            r, c = np.argwhere(hit)[0]
-            return int(j[r, 0]), int(c)
-    return None

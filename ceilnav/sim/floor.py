@@ -28,7 +28,8 @@ import numpy as np
 from ..validate import in_range
 from .sensors import MagneticDisturbance
 
-__all__ = ["Surface", "FloorZone", "Floor", "SURFACES", "MAX_ZONE_VERTICES", "floor_from_map",
+__all__ = ["Surface", "FloorZone", "Floor", "SURFACES", "MAX_ZONE_VERTICES", "polygon_crossing",
+           "MAX_POLYGON_VERTICES", "floor_from_map",
            "magnetic_from_map"]
 
 
@@ -147,6 +148,11 @@ class FloorZone:
             raise ValueError("FloorZone.polygon_m must be at least 3 finite points (x, y)")
         if np.abs(pts).max() > 1e4:
             raise ValueError("FloorZone.polygon_m must lie within 10 km of the origin")
+        crossing = polygon_crossing(pts)  # a bow tie is refused whatever its signed area
+        if crossing is not None:
+            raise ValueError(
+                f"FloorZone.polygon_m: edges {crossing[0]} and {crossing[1]} cross or touch; "
+                "expected a simple polygon (one that does not cross itself)")
         area = 0.5 * abs(np.dot(pts[:, 0], np.roll(pts[:, 1], -1))
                          - np.dot(pts[:, 1], np.roll(pts[:, 0], -1)))
         if area <= 1e-6:
@@ -270,11 +276,13 @@ class Floor:
             w = f"{where}.zones[{i}]"
             if not isinstance(z, dict) or set(z) - {"polygon_m", "surface"} or "polygon_m" not in z:
                 raise ValueError(f"{w} must be an object with 'polygon_m' and 'surface'")
+            surface = _surface(z.get("surface", "wet"), f"{w}.surface")  # names its own key
             try:
-                out.append(FloorZone(tuple(map(tuple, z["polygon_m"])),
-                                     _surface(z.get("surface", "wet"), f"{w}.surface")))
+                out.append(FloorZone(tuple(map(tuple, z["polygon_m"])), surface))
             except (TypeError, ValueError) as exc:
-                raise ValueError(f"{w}: {exc}") from None
+                msg = str(exc)  # "FloorZone.polygon_m ..." -> "floor.zones[i].polygon_m ..."
+                raise ValueError(f"{w}.{msg[len('FloorZone.'):]}" if msg.startswith("FloorZone.")
+                                 else f"{w}: {msg}") from None
         return cls(base=base, zones=tuple(out),
                    magnetic=_magnetic(data.get("magnetic", []), f"{where}.magnetic"))
 
@@ -338,3 +346,60 @@ def floor_from_map(route_map) -> Floor | None:
         return Floor.from_dict(extras["floor"], where=f"{source}: floor")
     except ValueError as exc:
         raise ValueError(str(exc)) from None
+
+
+#: The most vertices :func:`polygon_crossing` checks (its cost grows with their square).
+MAX_POLYGON_VERTICES = 10_000
+
+
+def polygon_crossing(points) -> tuple[int, int] | None:
+    """The first pair of non-neighbouring edges of a closed polygon that cross or touch.
+
+    Edge ``k`` runs from vertex ``k`` to vertex ``k + 1`` (the last one back to vertex 0).
+    Returns ``(j, k)`` with ``j < k``, or None for a simple polygon. A bow tie is refused
+    whatever its signed area (zero for a symmetric one, not for a lopsided one).
+
+    Raises
+    ------
+    ValueError
+        If the polygon has more than :data:`MAX_POLYGON_VERTICES` vertices.
+    """
+    pts = np.asarray(points, dtype=float)
+    n = len(pts)
+    if n > MAX_POLYGON_VERTICES:
+        raise ValueError(f"a polygon of {n} vertices; at most {MAX_POLYGON_VERTICES}")
+    if n < 4:
+        return None
+    a, b = pts, np.roll(pts, -1, axis=0)
+    scale = float(np.abs(pts).max()) or 1.0
+    eps = 1e-12 * scale * scale
+
+    def orient(p, q, r):
+        return ((q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1])
+                - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0]))
+
+    def between(p, q, r):  # r on the line through p, q: within the segment's box?
+        return ((np.minimum(p[..., 0], q[..., 0]) - r[..., 0] <= 1e-12 * scale)
+                & (r[..., 0] - np.maximum(p[..., 0], q[..., 0]) <= 1e-12 * scale)
+                & (np.minimum(p[..., 1], q[..., 1]) - r[..., 1] <= 1e-12 * scale)
+                & (r[..., 1] - np.maximum(p[..., 1], q[..., 1]) <= 1e-12 * scale))
+
+    k = np.arange(n)
+    for j0 in range(0, n, 256):  # edges j0.. against every later edge, a block at a time
+        j = np.arange(j0, min(j0 + 256, n))[:, None]
+        pa, pb = a[j], b[j]
+        qa, qb = a[k][None, :], b[k][None, :]
+        o1, o2 = orient(pa, pb, qa), orient(pa, pb, qb)
+        o3, o4 = orient(qa, qb, pa), orient(qa, qb, pb)
+        proper = (o1 * o2 < -eps * eps) & (o3 * o4 < -eps * eps)
+        touch = ((np.abs(o1) <= eps) & between(pa, pb, qa)) | \
+                ((np.abs(o2) <= eps) & between(pa, pb, qb)) | \
+                ((np.abs(o3) <= eps) & between(qa, qb, pa)) | \
+                ((np.abs(o4) <= eps) & between(qa, qb, pb))
+        later = k[None, :] > j + 1
+        neighbours = (j == 0) & (k[None, :] == n - 1)
+        hit = (proper | touch) & later & ~neighbours
+        if hit.any():
+            r, c = np.argwhere(hit)[0]
+            return int(j[r, 0]), int(c)
+    return None
