@@ -21,7 +21,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...landmarks import Landmark
-from ...measurement import fb_robot_jacobian, pose_from_landmark
+from ...measurement import (
+    fb_robot_jacobian,
+    fb_world_to_robot,
+    landmark_fb_world,
+    pose_from_fb,
+)
 from ...motors import MotionProfile
 from ...validate import count, in_range
 
@@ -29,7 +34,7 @@ __all__ = ["IMPERFECTIONS", "FLOORS", "LegSpec", "TRAPEZOIDAL", "RAMP_STEP_S", "
            "VISION_FB_SD_M", "START_SYMBOL", "TARGET_SYMBOL", "CaseModel", "SPACING_CASES",
            "CardSighting",
            "LegCases", "make_cases", "draw_cases", "draw_body_and_floor", "install_sigma_rad",
-           "in_card_frame", "fb_seen", "fb_world"]
+           "in_card_frame", "fb_world"]
 
 #: What a leg may vary, and the unit of its level.
 IMPERFECTIONS = {
@@ -211,26 +216,11 @@ class LegCases:
         return np.column_stack([length * np.cos(self.theta_g), length * np.sin(self.theta_g)])
 
 
-def _canon(symbol: str) -> np.ndarray:
-    card = Landmark(symbol, 0.0, 0.0, 0.0)
-    return np.concatenate([card.F_world, card.B_world])
-
-
 def in_card_frame(card_xy, phi, poses) -> np.ndarray:
     """Robot poses (N, 3) in the frames of per-robot cards at ``card_xy`` turned ``phi`` (eq. 1)."""
     c, s = np.cos(phi), np.sin(phi)
     dx, dy = poses[:, 0] - card_xy[:, 0], poses[:, 1] - card_xy[:, 1]
     return np.column_stack([c * dx + s * dy, -s * dx + c * dy, poses[:, 2] - phi])
-
-
-def fb_seen(canon: np.ndarray, rel: np.ndarray) -> np.ndarray:
-    """F, B (N, 4) in the robot frame of a card whose F, B are ``canon`` in its frame (eq. 1)."""
-    c, s = np.cos(rel[:, 2]), np.sin(rel[:, 2])
-    out = np.empty((len(rel), 4))
-    for k in (0, 2):
-        ax, ay = canon[k] - rel[:, 0], canon[k + 1] - rel[:, 1]
-        out[:, k], out[:, k + 1] = c * ax + s * ay, -s * ax + c * ay
-    return out
 
 
 def fb_world(canon: np.ndarray, xy: np.ndarray, phi: np.ndarray) -> np.ndarray:
@@ -295,11 +285,12 @@ def make_cases(specs: Sequence[LegSpec], heading0, theta_g, phi_a, install, phi_
     start = np.column_stack([np.zeros((n, 2)), heading0])
     phi_a = np.asarray(phi_a, dtype=float)
     install = np.asarray(install, dtype=float)
-    z0 = fb_seen(_canon(START_SYMBOL), in_card_frame(np.zeros((n, 2)), phi_a + install, start))
+    # card A's F, B in its own frame, seen from the start pose in that frame (eq. 1)
+    canon_a = landmark_fb_world(Landmark(START_SYMBOL, 0.0, 0.0, 0.0))
+    z0 = fb_world_to_robot(canon_a, in_card_frame(np.zeros((n, 2)), phi_a + install, start))
     z0 = z0 + np.asarray(z0_noise, dtype=float).reshape(n, 4)
     if heading_est0 is None:  # theta = phi - alpha from one look at card A (section 4.1)
-        heading_est0 = [pose_from_landmark(CardSighting(z[:2], z[2:]),
-                                           Landmark(START_SYMBOL, 0.0, 0.0, float(a)))[2]
+        heading_est0 = [pose_from_fb(z, Landmark(START_SYMBOL, 0.0, 0.0, float(a)))[2]
                         for z, a in zip(z0, phi_a, strict=True)]
     return LegCases(tuple(specs), np.asarray(heading0, dtype=float),
                     np.asarray(theta_g, dtype=float), phi_a, install,

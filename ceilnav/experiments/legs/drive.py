@@ -43,13 +43,13 @@ from ...frames import wrap_angle
 from ...guidance import GuidanceParams, steer_to_card
 from ...kinematics import heading_wheel_rates
 from ...landmarks import Landmark
+from ...measurement import fb_world_to_robot, landmark_fb_world
 from ...robot import RobotParams
 from .cases import (
     RAMP_STEP_S,
     START_SYMBOL,
     LegCases,
     LegSpec,
-    fb_seen,
     fb_world,
     in_card_frame,
     start_ramp,
@@ -214,8 +214,7 @@ def _drive_ekf(method, cases, sim, rng, p, gp, budget, ekf, gyro, compass):
     zero_xy = np.zeros((n, 2))
     card_a = Landmark(START_SYMBOL, 0.0, 0.0, 0.0)
     card_b = Landmark(cases.model.target_symbol, 0.0, 0.0, 0.0)
-    canon_a = np.concatenate([card_a.F_world, card_a.B_world])
-    canon_b = np.concatenate([card_b.F_world, card_b.B_world])
+    canon_a, canon_b = landmark_fb_world(card_a), landmark_fb_world(card_b)
     fb_sd_m = cases.model.vision_fb_sd_m
     gyro = (gyro if gyro is not None else Gyro()) if "gyro" in method else None
     compass = (compass if compass is not None else Compass()) if "compass" in method else None
@@ -264,10 +263,10 @@ def _drive_ekf(method, cases, sim, rng, p, gp, budget, ekf, gyro, compass):
         seen_a = card_whole_in_view(card_a, rel_a, p)
         seen_b = card_whole_in_view(card_b, rel_b, p)
         if seen_a.any():
-            z = fb_seen(canon_a, rel_a) + v_rng.normal(0.0, fb_sd_m, (n, 4))
+            z = fb_world_to_robot(canon_a, rel_a) + v_rng.normal(0.0, fb_sd_m, (n, 4))
             est.update_fb(z, fb_a, seen_a)
         if seen_b.any():
-            z = fb_seen(canon_b, rel_b) + v_rng.normal(0.0, fb_sd_m, (n, 4))
+            z = fb_world_to_robot(canon_b, rel_b) + v_rng.normal(0.0, fb_sd_m, (n, 4))
             est.update_fb(z, fb_b, seen_b)
         trav.append(travelled_now.copy())
         wheels.append(wheel_now.copy())
