@@ -18,29 +18,25 @@ import numpy as np
 from matplotlib.patches import Ellipse
 from scipy.stats import chi2
 
-from ..experiments.legs import SWEEP_UNIT
+from ..experiments.legs import METHODS, method_setup, wilson_interval
+from ..experiments.legs.charts import sweep_label
 from ..plotting import get_ax
 from . import register
 
-__all__ = ["ELLIPSE_SCALE", "CONSISTENCY_RUNS", "SWEEP_LABELS", "ekf_mission_result",
+__all__ = ["ELLIPSE_SCALE", "CONSISTENCY_RUNS", "ekf_mission_result",
            "consistency_runs", "plot_covariance_ellipses", "plot_nees", "plot_nis",
-           "plot_leg_success", "sweep_label", "plot_method_acquisition", "plot_method_spacing",
+           "plot_leg_success", "plot_method_acquisition", "plot_method_spacing",
            "plot_method_sweeps", "method_chart_figure"]
 
 #: Ellipses are drawn this many times larger than their 3-sigma size (mm on a metre map).
 ELLIPSE_SCALE = 50.0
 #: Monte Carlo runs behind the registered consistency figure.
 CONSISTENCY_RUNS = 12
-#: Tick label and scale of each sweep of the design chart's study (its levels are SI:
-#: radians, fractions), e.g. ``"mounting": ("mounting +-{} deg", 180 / pi)``: the study's
-#: own table (:data:`ceilnav.experiments.legs.SWEEP_UNIT`), which its headline table uses too.
-SWEEP_LABELS = SWEEP_UNIT
 
 
 @lru_cache(maxsize=2)
 def ekf_mission_result(seed: int = 0):
     """The paper's mission 2 -> 7 in the physics sandbox, EKF with gyro, steering to cards."""
-    from ..experiments.legs import method_setup
     from ..mission import run_mission
     from ..routemap import load_paper_map
     from ..sim.physics import PhysicsSimulator
@@ -125,8 +121,6 @@ def plot_nis(runs, ax=None, dof: int = 4):
 
 def plot_leg_success(records, ax=None, confidence: float = 0.95):
     """Leg success rate against leg length, one curve per method, Wilson intervals."""
-    from ..experiments.legs import wilson_interval
-
     ax = get_ax(ax)
     methods = list(dict.fromkeys(r["method"] for r in records))
     lengths = sorted({r["leg_m"] for r in records})
@@ -174,12 +168,6 @@ def fig_consistency():
 
 
 # -- the per-method design chart --------------------------------------------------------
-def sweep_label(kind: str, level) -> str:
-    """The tick label of one sweep level (:data:`SWEEP_LABELS`), e.g. ``"mu = 0.3"``."""
-    fmt, scale = SWEEP_LABELS[kind]
-    return fmt.format(f"{float(level) * scale:.3g}")
-
-
 def _series_name(key: str) -> str:
     floor, kind, level = key.split("/")
     what = "ideal robot" if kind == "none" else f"{kind} +-{100 * float(level):g} %"
@@ -188,8 +176,6 @@ def _series_name(key: str) -> str:
 
 def plot_method_acquisition(results, ax=None):
     """Share of legs that acquire the next card against spacing, per method and chart series."""
-    from ..experiments.legs import METHODS
-
     ax = get_ax(ax)
     styles = ("--", "-")
     for j, (key, per) in enumerate(results["chart"].items()):
@@ -211,8 +197,6 @@ def plot_method_acquisition(results, ax=None):
 
 def plot_method_spacing(results, ax=None):
     """The design chart per method: the longest spacing whose lower bound meets the requirement."""
-    from ..experiments.legs import METHODS
-
     ax = get_ax(ax)
     keys = list(results["chart"])
     width = 0.8 / len(METHODS)
@@ -236,8 +220,6 @@ def plot_method_spacing(results, ax=None):
 
 def plot_method_sweeps(results, ax=None):
     """Rms cross-track error on arrival per sweep level and method, the share acquired on top."""
-    from ..experiments.legs import METHODS
-
     ax = get_ax(ax)
     rows = [(kind, lv, row) for kind, levels in results["sweeps"].items()
             for lv, row in levels.items()]

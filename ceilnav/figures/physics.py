@@ -11,7 +11,13 @@ import numpy as np
 
 from .. import kinematics as kin
 from .. import openloop
-from ..experiments.legs import SPACING_STUDY, AcquisitionCell, max_spacing_m, panel_cells
+from ..experiments.legs import (
+    SPACING_STUDY,
+    AcquisitionCell,
+    LegSpec,
+    max_spacing_m,
+    panel_cells,
+)
 from ..experiments.physics import WET_PATCH, mission_on_floors, slip_profiles
 from ..plotting import get_ax
 from ..robot import RobotParams
@@ -260,9 +266,8 @@ def plot_acquisition(cells, ax=None):
 
 
 def _heading_sigma_rad() -> float:
-    from ..experiments.legs import LegSpec as LegTrialConfig
-
-    return LegTrialConfig(1.0).heading_sigma_rad
+    """The legs' default start heading error (:class:`ceilnav.experiments.legs.LegSpec`)."""
+    return LegSpec(1.0).heading_sigma_rad
 
 
 def plot_spacing_chart(cells, required: float, ax=None, heading_sigma_rad=None):

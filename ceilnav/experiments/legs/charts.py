@@ -34,7 +34,8 @@ from .study import (
 )
 
 __all__ = ["SPACING_STUDY", "spacing_series", "spacing_cells", "panel_cells", "ProfilePairs",
-           "profile_pairs", "METHOD_STUDY", "method_results", "headline_table", "SWEEP_UNIT"]
+           "profile_pairs", "METHOD_STUDY", "method_results", "headline_table", "SWEEP_UNIT",
+           "sweep_label"]
 
 #: The study behind the landmark-spacing design chart, in two panels of series (floor,
 #: imperfection, level, profile): what the robot and the floor add to the heading error
@@ -263,6 +264,12 @@ SWEEP_UNIT = {"friction": ("mu = {}", 1.0), "radius": ("radius +-{} %", 100.0),
               "compass": ("compass off by {} deg", 180.0 / math.pi)}
 
 
+def sweep_label(kind: str, level) -> str:
+    """How one sweep level is written (:data:`SWEEP_UNIT`), e.g. ``"mu = 0.3"``."""
+    fmt, scale = SWEEP_UNIT[kind]
+    return fmt.format(f"{float(level) * scale:.3g}")
+
+
 def headline_table(results: dict) -> str:
     """The README's table: per method the longest spacing of each chart series, then per
     sweep level the share of legs that acquired the card and the rms cross-track error.
@@ -282,9 +289,8 @@ def headline_table(results: dict) -> str:
         lines.append(f"| longest spacing, {req:g} % (95 % lower bound), {floor}, {what} | "
                      + " | ".join(vals) + " |")
     for kind, levels in results["sweeps"].items():
-        fmt, scale = SWEEP_UNIT[kind]
         for lv, row in levels.items():
-            name = fmt.format(f"{float(lv) * scale:.3g}")
+            name = sweep_label(kind, lv)
             vals = [f"{100 * row[m]['acquired'] / row[m]['n']:.1f} % "
                     f"({1e3 * row[m]['cross_track_rms_m']:.0f} mm)" for m in METHODS]
             lines.append(f"| {results['sweep_leg_m']:g} m legs, {name}: acquired "
