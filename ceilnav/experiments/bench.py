@@ -10,13 +10,13 @@ import time
 import cv2
 import numpy as np
 
+from .. import validate
 from ..camera import REALISTIC_CAMERA, CeilingCamera, SceneColours
 from ..landmarks import SYMBOLS, Landmark
 from ..recognition import default_table
 from ..robot import RobotParams
 from ..vision import Tracker, VisionParams, observe
 from .aruco import ARUCO_COLOURS, _aruco_detector, aruco_design
-from .trials import _check_count
 
 __all__ = ["bench_vision", "format_bench", "BENCH_TARGETS", "reference_pass", "frames_label",
            "opencv_version"]
@@ -212,8 +212,8 @@ def bench_vision(
     """
     params = params if params is not None else RobotParams()
     rng = rng if rng is not None else np.random.default_rng(0)
-    _check_count("n_frames", n_frames)
-    _check_count("repeats", repeats)
+    n_frames = validate.count("n_frames", n_frames)
+    repeats = validate.count("repeats", repeats)
     table = default_table(params)
     detector = _aruco_detector()
     ours, theirs, truth, seq = _frames(n_frames, rng, params, degradation, ceiling)

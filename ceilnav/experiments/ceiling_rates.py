@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import validate
 from ..camera import Degradation
 from ..ceilings import (
     CLUTTER_GENERATORS,
@@ -138,10 +139,8 @@ def ceiling_rates(seed: int = CEILING_SEED, n_views: int = CEILING_VIEWS, *,
     -------
     CeilingRates
     """
-    if not (isinstance(seed, (int, np.integer)) and seed >= 0):
-        raise ValueError(f"seed must be a non-negative int, got {seed!r}")
-    if not (isinstance(n_views, (int, np.integer)) and n_views >= 1):
-        raise ValueError(f"n_views must be an int >= 1, got {n_views!r}")
+    seed = validate.seed("seed", seed)
+    n_views = validate.count("n_views", n_views)
     names = tuple(sorted(GENERATORS) if generators is None else generators)
     unknown = [n for n in names if n not in GENERATORS]
     if unknown:
@@ -152,8 +151,8 @@ def ceiling_rates(seed: int = CEILING_SEED, n_views: int = CEILING_VIEWS, *,
     aru_rec = aruco_recogniser() if aruco else None
     ours, aru = [], []
     for k, name in enumerate(names):
-        ceiling = GENERATORS[name](np.random.default_rng([int(seed), k]))
-        vs = views(ceiling, np.random.default_rng([int(seed), k, 1]), int(n_views),
+        ceiling = GENERATORS[name](np.random.default_rng([seed, k]))
+        vs = views(ceiling, np.random.default_rng([seed, k, 1]), n_views,
                    n_half=n_half, n_bare=n_bare, designs=designs)
         ours.append(score(ceiling, vs, ours_rec, degradation=degradation))
         if aruco:
@@ -190,10 +189,8 @@ def clutter_rates(seed: int = CEILING_SEED, n_views: int = CEILING_VIEWS, *,
     CeilingRates
         Without ArUco (``aruco == ()``) and without half-seen cards.
     """
-    if not (isinstance(seed, (int, np.integer)) and seed >= 0):
-        raise ValueError(f"seed must be a non-negative int, got {seed!r}")
-    if not (isinstance(n_views, (int, np.integer)) and n_views >= 1):
-        raise ValueError(f"n_views must be an int >= 1, got {n_views!r}")
+    seed = validate.seed("seed", seed)
+    n_views = validate.count("n_views", n_views)
     names = tuple(CLUTTER_GENERATORS if generators is None else generators)
     unknown = [n for n in names if n not in CLUTTER_GENERATORS]
     if unknown:
@@ -202,8 +199,8 @@ def clutter_rates(seed: int = CEILING_SEED, n_views: int = CEILING_VIEWS, *,
     rec = recogniser(table)
     ours = []
     for k, name in enumerate(names):
-        ceiling = CLUTTER_GENERATORS[name](np.random.default_rng([int(seed), k, 2]))
-        vs = touching_views(ceiling, np.random.default_rng([int(seed), k, 3]), int(n_views),
+        ceiling = CLUTTER_GENERATORS[name](np.random.default_rng([seed, k, 2]))
+        vs = touching_views(ceiling, np.random.default_rng([seed, k, 3]), n_views,
                             n_bare=n_bare)
         ours.append(score(ceiling, vs, rec, degradation=degradation))
     return CeilingRates(names, tuple(ours), (), degradation)

@@ -21,7 +21,6 @@ from ..landmarks import DEFAULT_DESIGN, CardDesign, Landmark
 from ..robot import RobotParams
 from ..vision import observe
 from .scenes import _card_corners_robot, _free_travel, _pose_showing
-from .trials import _check_count
 
 __all__ = ["InvarianceResult", "pose_invariance", "demo_camera", "DEMO_DEGRADATION",
            "demo_frame"]
@@ -111,7 +110,7 @@ def pose_invariance(
     """
     rng = validate.rng("rng", rng)
     design.check_symbol(symbol)
-    _check_count("n_poses", n_poses)
+    n_poses = validate.count("n_poses", n_poses)
     if not 0 <= max_offset < 1:
         raise ValueError(f"max_offset must be in [0, 1), got {max_offset!r}")
     params = params or RobotParams()

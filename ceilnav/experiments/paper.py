@@ -19,7 +19,7 @@ from ..recognition import default_table
 from ..robot import RobotParams
 from ..vision import VisionParams
 from .scenes import _CameraSpec, _run, _scene_under
-from .trials import Trials, _check_count, _check_symbols, confusion_matrix
+from .trials import Trials, _check_symbols, confusion_matrix
 
 __all__ = ["PaperResult", "paper_experiment"]
 
@@ -117,7 +117,7 @@ def paper_experiment(
     Shih & Ku (2016), section 5.1; section 4.1, theta = phi_i - alpha.
     """
     rng = validate.rng("rng", rng)
-    _check_count("n_orientations", n_orientations)
+    n_orientations = validate.count("n_orientations", n_orientations)
     symbols = _check_symbols(symbols, design)
     params = params or RobotParams()
     table = default_table() if table is None else table

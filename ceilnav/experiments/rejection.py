@@ -27,7 +27,6 @@ from .trials import (
     MISNAMED,
     REJECTED,
     Trials,
-    _check_count,
     _check_symbols,
     _per_level,
 )
@@ -186,8 +185,8 @@ def rejection_experiment(
     """
     rng = validate.rng("rng", rng)
     symbols = _check_symbols(symbols, design)
-    _check_count("n_per_kind", n_per_kind)
-    _check_count("n_damaged_per_symbol", n_damaged_per_symbol)
+    n_per_kind = validate.count("n_per_kind", n_per_kind)
+    n_damaged_per_symbol = validate.count("n_damaged_per_symbol", n_damaged_per_symbol)
     levels = np.asarray(damage_levels, dtype=float)
     if levels.ndim != 1 or levels.size == 0 or np.any((levels <= 0) | (levels > 1)):
         raise ValueError(f"damage_levels must be fractions in (0, 1], got {damage_levels!r}")
@@ -288,7 +287,7 @@ def unknown_landmark_experiment(
     """
     rng = validate.rng("rng", rng)
     symbols = _check_symbols(symbols, design)
-    _check_count("n_per_symbol", n_per_symbol)
+    n_per_symbol = validate.count("n_per_symbol", n_per_symbol)
     base = default_table() if base_table is None else base_table
     missing = [sym for sym in symbols if sym not in base.symbols]
     if missing:
@@ -311,8 +310,6 @@ def unknown_landmark_experiment(
     trials, _ = _run(scenes, "ceilnav", tables, params, vision, executor=executor,
                      workers=workers, progress=progress)
     return trials
-
-
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,7 @@ from .scenes import (
     _Scene,
 )
 from .settings import SWEEP_ORIENTATIONS, SWEEP_SEED
-from .trials import Trials, _check_count, _check_symbols, _per_level
+from .trials import Trials, _check_symbols, _per_level
 
 __all__ = ["SweepSpec", "SWEEPS", "SweepResult", "degradation_sweep", "aruco_sweep",
            "sweep_pair", "sweep_frames", "format_sweep", "scale_invariant_sweep", "SweepCounts",
@@ -119,7 +119,7 @@ def _sweep_scenes(kind, levels, symbols, design, colours, n_orientations, rng, p
     levels = np.asarray(spec.levels if levels is None else levels, dtype=float)
     if levels.ndim != 1 or levels.size == 0 or not np.all(np.isfinite(levels)):
         raise ValueError(f"levels must be a non-empty 1-D sequence of numbers, got {levels!r}")
-    _check_count("n_orientations", n_orientations)
+    n_orientations = validate.count("n_orientations", n_orientations)
     _check_validity(kind, levels)
     n_sym = len(symbols)
     phase = rng.uniform(0, 2 * np.pi / n_orientations, size=n_sym)

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import validate
 from ..landmarks import SYMBOLS, CardDesign
 
 __all__ = ["CORRECT", "REJECTED", "MISNAMED", "Trials", "confusion_matrix"]
@@ -171,10 +170,6 @@ def _match_fields(match) -> tuple[str, float]:
 
 
 # -- argument checks shared by the experiments --------------------------------------------
-#: :mod:`ceilnav.validate`'s checks under the names the experiments import.
-_check_count = validate.count
-
-
 def _check_symbols(symbols: str, design: CardDesign) -> str:
     if not isinstance(symbols, str) or not symbols:
         raise ValueError(f"symbols must be a non-empty string of SYMBOLS, got {symbols!r}")
