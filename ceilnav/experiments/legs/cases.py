@@ -131,7 +131,12 @@ def start_ramp(v_m_s: float, profile: MotionProfile = TRAPEZOIDAL,
     """Scale factors of the wheel rates over a leg's ramped start, one per ``step_s``.
 
     The rates of eq. (10) for the speed ``v_m_s`` are reached at
-    ``profile.accel_m_s2`` in ``ceil(v / a / step_s)`` equal steps (the last is 1).
+    ``profile.accel_m_s2`` in ``ceil(v / a / step_s)`` equal steps (the last is 1),
+    instead of at once as the paper's rectangular profile (eq. 13) does.
+
+    References
+    ----------
+    Shih & Ku (2016), eqs. (10), (13).
     """
     n = max(1, math.ceil(v_m_s / profile.accel_m_s2 / step_s))
     return np.array([k / n for k in range(1, n + 1)])
@@ -217,14 +222,24 @@ class LegCases:
 
 
 def in_card_frame(card_xy, phi, poses) -> np.ndarray:
-    """Robot poses (N, 3) in the frames of per-robot cards at ``card_xy`` turned ``phi`` (eq. 1)."""
+    """Robot poses (N, 3) in the frames of per-robot cards at ``card_xy`` turned ``phi``.
+
+    References
+    ----------
+    Shih & Ku (2016), eq. (1).
+    """
     c, s = np.cos(phi), np.sin(phi)
     dx, dy = poses[:, 0] - card_xy[:, 0], poses[:, 1] - card_xy[:, 1]
     return np.column_stack([c * dx + s * dy, -s * dx + c * dy, poses[:, 2] - phi])
 
 
 def fb_world(canon: np.ndarray, xy: np.ndarray, phi: np.ndarray) -> np.ndarray:
-    """F, B (N, 4) in the world of cards whose F, B are ``canon`` in their frame (eq. 1)."""
+    """F, B (N, 4) in the world of cards whose F, B are ``canon`` in their frame.
+
+    References
+    ----------
+    Shih & Ku (2016), eq. (1).
+    """
     c, s = np.cos(phi), np.sin(phi)
     out = np.empty((len(phi), 4))
     for k in (0, 2):
@@ -234,7 +249,12 @@ def fb_world(canon: np.ndarray, xy: np.ndarray, phi: np.ndarray) -> np.ndarray:
 
 
 def _vision_alpha_sd_rad(fb_sd_m: float, symbol: str = START_SYMBOL) -> float:
-    """Heading standard deviation of one frame's F, B at ``fb_sd_m`` (the localisation's)."""
+    """Heading standard deviation of one frame's F, B at ``fb_sd_m`` (the localisation's).
+
+    References
+    ----------
+    Shih & Ku (2016), eqs. (1), (7).
+    """
     h = fb_robot_jacobian((0.0, 0.0, 0.0), Landmark(symbol, 0.0, 0.0, 0.0))
     return float(math.sqrt(np.linalg.inv(h.T @ h)[2, 2]) * fb_sd_m)
 
@@ -242,6 +262,10 @@ def _vision_alpha_sd_rad(fb_sd_m: float, symbol: str = START_SYMBOL) -> float:
 def install_sigma_rad(heading_sigma_rad: float, fb_sd_m: float = VISION_FB_SD_M) -> float:
     """The card's installation error that, with one frame's vision noise, makes
     ``heading_sigma_rad``.
+
+    References
+    ----------
+    Shih & Ku (2016), section 4.1 and eq. (7) (theta = phi - alpha).
     """
     a = _vision_alpha_sd_rad(fb_sd_m)
     return math.sqrt(max(0.0, heading_sigma_rad ** 2 - a * a))
@@ -280,6 +304,10 @@ def make_cases(specs: Sequence[LegSpec], heading0, theta_g, phi_a, install, phi_
     """:class:`LegCases` from the drawn quantities: card A's F, B in the start frame as
     installed plus ``z0_noise`` (N, 4), and the heading one look at it gives (eq. 7;
     ``heading_est0`` instead, when the belief is given).
+
+    References
+    ----------
+    Shih & Ku (2016), eqs. (1), (7) and section 4.1.
     """
     n = len(specs)
     start = np.column_stack([np.zeros((n, 2)), heading0])

@@ -72,10 +72,9 @@ def method_setup(method: str, params=None):
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     if method == "paper":
         return (), None, None
-    sensors = tuple(m for m, on in ((Gyro(), "gyro" in method), (Compass(), "compass" in method))
-                    if on)
-    gyro = next((m for m in sensors if isinstance(m, Gyro)), None)
-    compass = next((m for m in sensors if isinstance(m, Compass)), None)
+    gyro = Gyro() if "gyro" in method else None
+    compass = Compass() if "compass" in method else None
+    sensors = tuple(m for m in (gyro, compass) if m is not None)
     return (sensors, EkfEstimator(params, gyro=gyro, compass=compass),
             GuidanceParams(steer_to_card=True))
 
