@@ -44,6 +44,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from . import validate
 from .fileio import atomic_write, check_writable, read_json
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "MAX_RESULTS_BYTES", "DATA_DIR", "ResultsFile", "Study",
@@ -440,9 +441,8 @@ def run_study(name: str, size: str = "full", *, workers: int | None = None, exec
     st = get_study(name)
     if size not in st.sizes:
         raise ValueError(f"size must be one of {sorted(st.sizes)}, got {size!r}")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or not 1 <= workers <= 256):
-        raise ValueError(f"workers must be a whole number in [1, 256], got {workers!r}")
+    if workers is not None:
+        workers = validate.count("workers", workers, 1, 256)
     t0 = time.perf_counter()
     records = st.run(size, workers=workers, executor=executor, progress=progress)
     wall = time.perf_counter() - t0
@@ -473,8 +473,10 @@ def _method_chart(size, *, workers, executor, progress):
     return method_results(size, workers=workers, progress=progress, executor=executor)
 
 
-_CELL = record({"leg_m": num(0.0), "n": whole(1), "acquired": whole(0), "low": _SHARE,
-                "high": _SHARE})
+#: An acquisition cell of a design chart: its leg length, legs, acquired legs and interval.
+_CELL_FIELDS = {"leg_m": num(0.0), "n": whole(1), "acquired": whole(0), "low": _SHARE,
+                "high": _SHARE}
+_CELL = record(_CELL_FIELDS)
 _SWEEP_ROW = record({"n": whole(1), "acquired": whole(0), "low": _SHARE, "high": _SHARE,
                      "cross_track_rms_m": num(0.0), "time_s": num(0.0, nullable=True),
                      "wheel_travel_m": num(0.0, nullable=True)})
@@ -498,29 +500,25 @@ def _spacing_chart(size, *, workers, executor, progress):
 
 
 _SPACING_RECORDS = record({"required": _SHARE, "cells": list_of(record({
-    "floor": text(), "imperfection": text(), "level": num(), "profile": text(), "leg_m": num(0.0),
-    "n": whole(1), "acquired": whole(0), "low": _SHARE, "high": _SHARE}), 1)})
+    "floor": text(), "imperfection": text(), "level": num(), "profile": text(),
+    **_CELL_FIELDS}), 1)})
 
 
 # the recognition sweeps and the rejection experiment (ceilnav.experiments)
 def _sweep_study(kind: str):
     def run(size, *, workers, executor, progress):
+        from .experiments.settings import RECOGNITION_SIZES
         from .experiments.sweeps import sweep_counts
 
-        return sweep_counts(kind, **_recognition_size(size), executor=executor, workers=workers,
+        return sweep_counts(kind, **RECOGNITION_SIZES[size], executor=executor, workers=workers,
                             progress=progress)
 
     return run
 
 
-def _recognition_size(size: str) -> dict:
-    from .experiments.settings import RECOGNITION_SIZES
-
-    return dict(RECOGNITION_SIZES[size])
-
-
-_COUNTS = record({"n": list_of(whole(0), 1), "correct": list_of(whole(0), 1),
-                  "rejected": list_of(whole(0), 1), "misnamed": list_of(whole(0), 1)})
+#: Trials and outcomes per level (:class:`ceilnav.experiments.sweeps.SweepCounts`).
+_COUNT_FIELDS = {k: list_of(whole(0), 1) for k in ("n", "correct", "rejected", "misnamed")}
+_COUNTS = record(_COUNT_FIELDS)
 _SWEEP_RECORDS = record({"kind": text(), "levels": list_of(num(), 1), "methods": map_of(_COUNTS)})
 
 
@@ -536,9 +534,7 @@ _REJECTION_RECORDS = record({
     "non_landmarks": map_of(record({"n": whole(1), "detected": whole(0), "rejected": whole(0),
                                    "misnamed": whole(0)})),
     "damage_levels": list_of(num(0.0), 1),
-    "damaged": record({"n": list_of(whole(0), 1), "correct": list_of(whole(0), 1),
-                       "rejected": list_of(whole(0), 1), "misnamed": list_of(whole(0), 1),
-                       "ink_fraction": list_of(num(0.0, 1.0), 1)}),
+    "damaged": record({**_COUNT_FIELDS, "ink_fraction": list_of(num(0.0, 1.0), 1)}),
 })
 
 
