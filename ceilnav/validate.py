@@ -73,10 +73,14 @@ def non_negative(name: str, value, high: float | None = None, *, unit: str = "")
     return in_range(name, value, 0.0, high, unit=unit)
 
 
-def count(name: str, value, low: int = 1, high: int | None = None) -> int:
-    """A whole number in ``[low, high]`` (an int, or a float/str that is exactly one)."""
+def count(name: str, value, low: int = 1, high: int | None = None, *, text: bool = True) -> int:
+    """A whole number in ``[low, high]`` (an int, or a str that is exactly one).
+
+    ``text=False`` refuses strings too (a parameter class's field is a number, not
+    the text of one as on a command line or in a file).
+    """
     expect = f"a whole number >= {low}" if high is None else f"a whole number in [{low}, {high}]"
-    if isinstance(value, bool):
+    if isinstance(value, bool) or (not text and isinstance(value, str)):
         raise ValueError(f"{name} must be {expect}, got {value!r}")
     if isinstance(value, numbers.Integral):
         n = int(value)

@@ -397,7 +397,8 @@ def test_steer_to_card_arrives_where_the_open_loop_heading_misses(classify):
 
 @pytest.mark.parametrize("name,bad", [("max_legs", 1001), ("servo_max_iterations", 101),
                                       ("recognise_max_frames", 10 ** 9), ("max_snapshots", -1),
-                                      ("max_snapshots", 1001), ("max_snapshots", 2.0)])
+                                      ("max_snapshots", 1001), ("max_snapshots", 2.0),
+                                      ("max_legs", "5")])
 def test_counts_are_bounded(name, bad):
     with pytest.raises(ValueError, match=name):
         GuidanceParams(**{name: bad})

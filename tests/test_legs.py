@@ -79,6 +79,8 @@ def test_spec_bounds():
         LegSpec(1.0, floor="lava")
     with pytest.raises(ValueError, match="arrive_frames"):
         LegSpec(1.0, arrive_frames=2.5)
+    with pytest.raises(ValueError, match="arrive_frames must be a whole number in"):
+        LegSpec(1.0, arrive_frames="2")  # a parameter class reads no text
     with pytest.raises(ValueError, match="trials"):
         leg_specs([1.0], trials=0)
     with pytest.raises(ValueError, match="heading"):

@@ -148,6 +148,8 @@ def test_bad_bisection_arguments_raise(paper_map):
     leg = ol.map_legs(paper_map)[0]
     with pytest.raises(ValueError, match="min_frames_whole"):
         ol.simulated_max_heading_error_rad(paper_map, leg, min_frames_whole=0)
+    with pytest.raises(ValueError, match="min_frames_whole must be a whole number"):
+        ol.simulated_max_heading_error_rad(paper_map, leg, min_frames_whole="2")
     with pytest.raises(ValueError, match="tol_rad"):
         ol.simulated_max_heading_error_rad(paper_map, leg, tol_rad=0.0)
     with pytest.raises(ValueError, match="direction"):

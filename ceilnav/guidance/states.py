@@ -168,11 +168,7 @@ class GuidanceParams:
         ):
             positive(f"GuidanceParams.{name}", getattr(self, name))
         for name, (lo, hi) in _COUNT_LIMITS.items():
-            value = getattr(self, name)
-            if isinstance(value, str):  # count() reads "5" as 5; a parameter class does not
-                raise ValueError(f"GuidanceParams.{name} must be a whole number in "
-                                 f"[{lo}, {hi}], got {value!r}")
-            count(f"GuidanceParams.{name}", value, lo, hi)
+            count(f"GuidanceParams.{name}", getattr(self, name), lo, hi, text=False)
 
     def travel_budget_m(self, leg_m):
         """The distance a leg of map length ``leg_m`` may travel before it is ``"lost"``.

@@ -181,9 +181,7 @@ def simulated_max_heading_error_rad(
     Shih & Ku (2016), eqs. (9)-(10), sections 4.1-4.2.
     """
     p = _params(params)
-    if isinstance(min_frames_whole, str):
-        raise ValueError(f"min_frames_whole must be a whole number >= 1, got {min_frames_whole!r}")
-    count("min_frames_whole", min_frames_whole, 1)
+    min_frames_whole = count("min_frames_whole", min_frames_whole, 1, text=False)
     positive("tol_rad", tol_rad, unit="rad")
     dirs = [float(d) for d in travel_dirs_robot_rad]
     if not dirs:

@@ -120,10 +120,8 @@ class LegSpec:
         if self.profile not in ("rectangular", "trapezoidal"):
             raise ValueError(f"LegSpec.profile must be 'rectangular' or 'trapezoidal', "
                              f"got {self.profile!r}")
-        if isinstance(self.arrive_frames, str):
-            raise ValueError(f"LegSpec.arrive_frames must be a whole number in [1, 20], "
-                             f"got {self.arrive_frames!r}")
-        set_(self, "arrive_frames", count("LegSpec.arrive_frames", self.arrive_frames, 1, 20))
+        set_(self, "arrive_frames", count("LegSpec.arrive_frames", self.arrive_frames, 1, 20,
+                                          text=False))
 
 
 def start_ramp(v_m_s: float, profile: MotionProfile = TRAPEZOIDAL,
