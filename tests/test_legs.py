@@ -67,6 +67,8 @@ def test_the_trapezoidal_start_is_one_profile():
     ramp = L.start_ramp(v)
     assert len(ramp) == math.ceil(v / L.TRAPEZOIDAL.accel_m_s2 / L.RAMP_STEP_S)
     assert ramp[-1] == 1.0 and np.all(np.diff(ramp) > 0)
+    # its distance: every step drives its share of the speed for one step
+    assert L.cases.start_ramp_m(v) == pytest.approx(v * L.RAMP_STEP_S * ramp.sum(), rel=1e-12)
 
 
 # -- the spec and the cases ---------------------------------------------------------------

@@ -33,6 +33,7 @@ from .cases import (
     in_card_frame,
     make_cases,
     start_ramp,
+    start_ramp_m,
 )
 from .drive import METHODS, drive_legs, method_setup
 
@@ -108,7 +109,7 @@ def observer_check(spec: LegSpec, rng: np.random.Generator,
         ramp = start_ramp(v)
         for scale in ramp:
             frames += sim.drive(rates * scale, RAMP_STEP_S)
-        budget_m -= v * RAMP_STEP_S * (len(ramp) + 1) / 2.0
+        budget_m -= start_ramp_m(v)
     frames += sim.drive(rates, budget_m / v)
     log = sim.log
     poses = log.pose_world[log.is_frame]

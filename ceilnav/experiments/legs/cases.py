@@ -31,6 +31,7 @@ from ...motors import MotionProfile
 from ...validate import count, in_range
 
 __all__ = ["IMPERFECTIONS", "FLOORS", "LegSpec", "TRAPEZOIDAL", "RAMP_STEP_S", "start_ramp",
+           "start_ramp_m",
            "VISION_FB_SD_M", "START_SYMBOL", "TARGET_SYMBOL", "CaseModel", "SPACING_CASES",
            "CardSighting",
            "LegCases", "make_cases", "draw_cases", "draw_body_and_floor", "install_sigma_rad",
@@ -138,6 +139,14 @@ def start_ramp(v_m_s: float, profile: MotionProfile = TRAPEZOIDAL,
     """
     n = max(1, math.ceil(v_m_s / profile.accel_m_s2 / step_s))
     return np.array([k / n for k in range(1, n + 1)])
+
+
+def start_ramp_m(v_m_s: float, profile: MotionProfile = TRAPEZOIDAL,
+                 step_s: float = RAMP_STEP_S) -> float:
+    """Distance (m) the ramped start of :func:`start_ramp` covers: ``v step (n + 1) / 2``
+    for its ``n`` steps (step ``k`` drives ``k / n`` of the speed for ``step_s``).
+    """
+    return v_m_s * step_s * (len(start_ramp(v_m_s, profile, step_s)) + 1) / 2.0
 
 
 @dataclass(frozen=True)

@@ -53,6 +53,7 @@ from .cases import (
     fb_world,
     in_card_frame,
     start_ramp,
+    start_ramp_m,
 )
 
 __all__ = ["METHODS", "LegRecord", "drive_legs", "method_setup"]
@@ -186,7 +187,7 @@ def _drive_paper(cases, sim, p, gp, budget):
     for scale in ramp:
         sim.drive_rates(rates * np.where(trap, scale, 1.0)[:, None], RAMP_STEP_S)
     t_ramp = n_ramp * RAMP_STEP_S
-    ramp_m = np.where(trap, v * RAMP_STEP_S * (n_ramp + 1) / 2.0, v * RAMP_STEP_S * n_ramp)
+    ramp_m = np.where(trap, start_ramp_m(v), v * RAMP_STEP_S * n_ramp)
     sim.drive_rates(rates, float(max(0.0, (budget - ramp_m).max()) / v), steady=True)
     frames = sim.frames()
     k = np.arange(1, len(frames) + 1)[:, None]
