@@ -27,6 +27,8 @@ from ...robot import RobotParams
 from .cases import (
     RAMP_STEP_S,
     SPACING_CASES,
+    START_SYMBOL,
+    TARGET_SYMBOL,
     CaseModel,
     LegSpec,
     draw_cases,
@@ -184,15 +186,17 @@ def mission_leg(leg: CameraLeg, rng: np.random.Generator, *, keep_result: bool =
 
     rng, direction, phi_a, phi_b, err = _mission_case(leg, rng)
     seed = int(rng.integers(2 ** 62))
-    a = Landmark("2", 0.0, 0.0, phi_a)
-    b = Landmark("1", leg.leg_m * math.cos(direction), leg.leg_m * math.sin(direction), phi_b)
+    a = Landmark(START_SYMBOL, 0.0, 0.0, phi_a)
+    b = Landmark(TARGET_SYMBOL, leg.leg_m * math.cos(direction), leg.leg_m * math.sin(direction),
+                 phi_b)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", MapWarning)
-        rm = RouteMap.from_links([a, b], [("2", "1")])
+        rm = RouteMap.from_links([a, b], [(START_SYMBOL, TARGET_SYMBOL)])
     sensors, estimator, gp = method_setup(leg.method)
     sim = functools.partial(PhysicsSimulator, body=BodyParams(wheel_radius_error=err),
                             sensors=sensors or None)
-    res = run_mission(rm, "2", "1", seed=seed, simulator=sim, estimator=estimator, guidance=gp)
+    res = run_mission(rm, START_SYMBOL, TARGET_SYMBOL, seed=seed, simulator=sim,
+                      estimator=estimator, guidance=gp)
     out = {"method": leg.method, "leg_m": leg.leg_m, "reached": bool(res.reached),
            "reason": res.reason, "time_s": float(res.time_s),
            "final_position_error_m": float(res.final_position_error_m),
@@ -243,7 +247,7 @@ def camera_check(leg: CameraLeg, rng: np.random.Generator) -> dict:
                                                           axis=1))
     poses = res.truth_at_frames_world[after]
     rel = in_card_frame(np.repeat(b_xy, len(poses), 0), np.full(len(poses), phi_b), poses)
-    whole = np.atleast_1d(card_whole_in_view(Landmark("1", 0.0, 0.0, 0.0), rel))
+    whole = np.atleast_1d(card_whole_in_view(Landmark(TARGET_SYMBOL, 0.0, 0.0, 0.0), rel))
     cross = math.nan
     if whole.any():
         x, y, _ = poses[int(np.flatnonzero(whole)[0])]

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...sim.floor import SURFACES
+from ...validate import count
 from .cases import SPACING_CASES, CaseModel, LegSpec
 from .drive import METHODS
 from .study import (
@@ -146,8 +147,6 @@ def profile_pairs(mu: float, leg_m: float = 6.0, n: int = 200, seed: int = 0) ->
     ----------
     Shih & Ku (2016), sections 4.1 and 5.2 (eq. 13: the rectangular profile).
     """
-    from ...validate import count
-
     count("n", n, 1, 20_000)
     slip, unexplained, acquired = {}, {}, {}
     spec = LegSpec(float(leg_m), "tile", "friction", float(mu))
