@@ -1,4 +1,4 @@
-"""Recognition experiments: the paper's 360 trials, its Table 1, and what lies beyond them.
+"""Experiments: the paper's 360 trials and Table 1, what lies beyond them, the leg studies.
 
 The paper (section 5.1) tests every one of its 36 landmarks from 10 orientations
 with the robot directly underneath, 360 trials, and reports 100 % accuracy;
@@ -31,8 +31,15 @@ the trial itself), :mod:`.paper`, :mod:`.sweeps`, :mod:`.rejection`,
 :mod:`.invariance`, :mod:`.ceiling_rates` (cards and ArUco on the
 ceilings of :mod:`ceilnav.ceilings`), :mod:`.settings` (the seeds and sizes of the figures and
 notebooks), :mod:`.report` (the ``recognize`` subcommand's text) and
-:mod:`.bench` (the ``bench`` subcommand's vision timings). Every public name
-is importable from ``ceilnav.experiments``.
+:mod:`.bench` (the ``bench`` subcommand's vision timings). The experiments'
+names are importable from ``ceilnav.experiments``; what their results files
+keep (:class:`~.sweeps.SweepCounts`, :class:`~.rejection.RejectionCounts`, for
+:mod:`ceilnav.results`) from their modules.
+
+The studies of the guidance live beside them and are imported from their own
+modules (they need the physics sandbox): :mod:`.legs` (the leg studies and the
+two design charts), :mod:`.ekf` (the EKF's consistency runs and cost) and
+:mod:`.physics` (the sandbox's floors and profiles).
 
 References
 ----------
