@@ -168,6 +168,10 @@ class Guidance:
         The point is fixed in the world; the robot moved by the estimate's
         predicted change ``e_prev^-1 (+) e_now`` (eq. 1 both ways; before any
         in-view update of this frame, so a correction does not move the cards).
+
+        References
+        ----------
+        Shih & Ku (2016), eq. (1).
         """
         x0, y0, t0 = self._est_prev
         x1, y1, t1 = self._est_pred
@@ -555,7 +559,12 @@ class Guidance:
 
 
 def _move_rates(move: StepMove, params: RobotParams) -> np.ndarray:
-    """Mean wheel rates (rad/s) of a step move, for the log (eq. 13)."""
+    """Mean wheel rates (rad/s) of a step move, for the log: its increments over its duration.
+
+    References
+    ----------
+    Shih & Ku (2016), eq. (13).
+    """
     if move.cycles == 0:
         return np.zeros(3)
     return move.wheel_increments_rad(params) / move.duration_s
