@@ -340,9 +340,12 @@ class RejectionCounts:
         """The counts of a :class:`RejectionResult`."""
         nl, kind = result.non_landmarks, result.non_landmark_kind
         kinds = tuple(k for k in NON_LANDMARK_KINDS if np.any(kind == k))
-        per_kind = {k: {name: int(getattr(nl, name)[kind == k].sum()) if name != "n"
-                        else int(np.sum(kind == k))
-                        for name in ("n", "detected", "rejected", "misnamed")} for k in kinds}
+        per_kind = {}
+        for k in kinds:
+            mine = kind == k
+            per_kind[k] = {"n": int(mine.sum()), **{name: int(getattr(nl, name)[mine].sum())
+                                                    for name in ("detected", "rejected",
+                                                                 "misnamed")}}
         d, lv = result.damaged, result.damage_levels
         damaged = {name: np.array([int(getattr(d, name)[d.level == v].sum()) for v in lv])
                    for name in ("correct", "rejected", "misnamed")}
