@@ -46,7 +46,7 @@ def slip_profiles(mu: float = 0.3, move_m=(0.6, 0.0)) -> dict[str, PhysicsSimula
     """
     out = {}
     for name, profile in (("rectangular (the paper's)", MotionProfile()),
-                          ("trapezoidal, 0.5 m/s^2", TRAPEZOIDAL)):
+                          (f"trapezoidal, {TRAPEZOIDAL.accel_m_s2:g} m/s^2", TRAPEZOIDAL)):
         sim = PhysicsSimulator(None, floor=Floor.uniform(mu), profile=profile)
         sim.move(kin.move_increments(np.asarray(move_m, dtype=float)))
         sim.drive([0.0, 0.0, 0.0], 0.5)

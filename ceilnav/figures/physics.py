@@ -13,6 +13,7 @@ from .. import kinematics as kin
 from .. import openloop
 from ..experiments.legs import (
     SPACING_STUDY,
+    TRAPEZOIDAL,
     AcquisitionCell,
     LegSpec,
     max_spacing_m,
@@ -310,7 +311,8 @@ def plot_spacing_chart(cells, required: float, ax=None, heading_sigma_rad=None):
 #: Titles of the design chart's rows, per panel of the study.
 PANEL_TITLES = {
     "imperfections": "the robot and the floor",
-    "friction and profile": "friction and the leg's start (trapezoidal: 0.5 m/s^2)",
+    "friction and profile": f"friction and the leg's start (trapezoidal: "
+                            f"{TRAPEZOIDAL.accel_m_s2:g} m/s^2)",
 }
 
 
