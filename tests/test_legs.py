@@ -67,6 +67,8 @@ def test_the_trapezoidal_start_is_one_profile():
     ramp = L.start_ramp(v)
     assert len(ramp) == math.ceil(v / L.TRAPEZOIDAL.accel_m_s2 / L.RAMP_STEP_S)
     assert ramp[-1] == 1.0 and np.all(np.diff(ramp) > 0)
+    # its distance: every step drives its share of the speed for one step
+    assert L.cases.start_ramp_m(v) == pytest.approx(v * L.RAMP_STEP_S * ramp.sum(), rel=1e-12)
 
 
 # -- the spec and the cases ---------------------------------------------------------------
@@ -79,6 +81,8 @@ def test_spec_bounds():
         LegSpec(1.0, floor="lava")
     with pytest.raises(ValueError, match="arrive_frames"):
         LegSpec(1.0, arrive_frames=2.5)
+    with pytest.raises(ValueError, match="arrive_frames must be a whole number in"):
+        LegSpec(1.0, arrive_frames="2")  # a parameter class reads no text
     with pytest.raises(ValueError, match="trials"):
         leg_specs([1.0], trials=0)
     with pytest.raises(ValueError, match="heading"):

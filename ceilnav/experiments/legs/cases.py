@@ -22,15 +22,21 @@ import numpy as np
 
 from ...frames import wrap_angle
 from ...landmarks import Landmark
-from ...measurement import fb_robot_jacobian, pose_from_landmark
+from ...measurement import (
+    fb_robot_jacobian,
+    fb_world_to_robot,
+    landmark_fb_world,
+    pose_from_fb,
+)
 from ...motors import MotionProfile
 from ...validate import count, in_range
 
 __all__ = ["IMPERFECTIONS", "FLOORS", "LegSpec", "TRAPEZOIDAL", "RAMP_STEP_S", "start_ramp",
+           "start_ramp_m",
            "VISION_FB_SD_M", "START_SYMBOL", "TARGET_SYMBOL", "CaseModel", "SPACING_CASES",
            "CardSighting",
            "LegCases", "make_cases", "draw_cases", "draw_body_and_floor", "install_sigma_rad",
-           "in_card_frame", "fb_seen", "fb_world"]
+           "in_card_frame", "fb_world"]
 
 #: What a leg may vary, and the unit of its level.
 IMPERFECTIONS = {
@@ -116,10 +122,8 @@ class LegSpec:
         if self.profile not in ("rectangular", "trapezoidal"):
             raise ValueError(f"LegSpec.profile must be 'rectangular' or 'trapezoidal', "
                              f"got {self.profile!r}")
-        if isinstance(self.arrive_frames, str):
-            raise ValueError(f"LegSpec.arrive_frames must be a whole number in [1, 20], "
-                             f"got {self.arrive_frames!r}")
-        set_(self, "arrive_frames", count("LegSpec.arrive_frames", self.arrive_frames, 1, 20))
+        set_(self, "arrive_frames", count("LegSpec.arrive_frames", self.arrive_frames, 1, 20,
+                                          text=False))
 
 
 def start_ramp(v_m_s: float, profile: MotionProfile = TRAPEZOIDAL,
@@ -127,10 +131,23 @@ def start_ramp(v_m_s: float, profile: MotionProfile = TRAPEZOIDAL,
     """Scale factors of the wheel rates over a leg's ramped start, one per ``step_s``.
 
     The rates of eq. (10) for the speed ``v_m_s`` are reached at
-    ``profile.accel_m_s2`` in ``ceil(v / a / step_s)`` equal steps (the last is 1).
+    ``profile.accel_m_s2`` in ``ceil(v / a / step_s)`` equal steps (the last is 1),
+    instead of at once as the paper's rectangular profile (eq. 13) does.
+
+    References
+    ----------
+    Shih & Ku (2016), eqs. (10), (13).
     """
     n = max(1, math.ceil(v_m_s / profile.accel_m_s2 / step_s))
     return np.array([k / n for k in range(1, n + 1)])
+
+
+def start_ramp_m(v_m_s: float, profile: MotionProfile = TRAPEZOIDAL,
+                 step_s: float = RAMP_STEP_S) -> float:
+    """Distance (m) the ramped start of :func:`start_ramp` covers: ``v step (n + 1) / 2``
+    for its ``n`` steps (step ``k`` drives ``k / n`` of the speed for ``step_s``).
+    """
+    return v_m_s * step_s * (len(start_ramp(v_m_s, profile, step_s)) + 1) / 2.0
 
 
 @dataclass(frozen=True)
@@ -225,30 +242,25 @@ class LegCases:
         return np.column_stack([length * np.cos(self.theta_g), length * np.sin(self.theta_g)])
 
 
-def _canon(symbol: str) -> np.ndarray:
-    card = Landmark(symbol, 0.0, 0.0, 0.0)
-    return np.concatenate([card.F_world, card.B_world])
-
-
 def in_card_frame(card_xy, phi, poses) -> np.ndarray:
-    """Robot poses (N, 3) in the frames of per-robot cards at ``card_xy`` turned ``phi`` (eq. 1)."""
+    """Robot poses (N, 3) in the frames of per-robot cards at ``card_xy`` turned ``phi``.
+
+    References
+    ----------
+    Shih & Ku (2016), eq. (1).
+    """
     c, s = np.cos(phi), np.sin(phi)
     dx, dy = poses[:, 0] - card_xy[:, 0], poses[:, 1] - card_xy[:, 1]
     return np.column_stack([c * dx + s * dy, -s * dx + c * dy, poses[:, 2] - phi])
 
 
-def fb_seen(canon: np.ndarray, rel: np.ndarray) -> np.ndarray:
-    """F, B (N, 4) in the robot frame of a card whose F, B are ``canon`` in its frame (eq. 1)."""
-    c, s = np.cos(rel[:, 2]), np.sin(rel[:, 2])
-    out = np.empty((len(rel), 4))
-    for k in (0, 2):
-        ax, ay = canon[k] - rel[:, 0], canon[k + 1] - rel[:, 1]
-        out[:, k], out[:, k + 1] = c * ax + s * ay, -s * ax + c * ay
-    return out
-
-
 def fb_world(canon: np.ndarray, xy: np.ndarray, phi: np.ndarray) -> np.ndarray:
-    """F, B (N, 4) in the world of cards whose F, B are ``canon`` in their frame (eq. 1)."""
+    """F, B (N, 4) in the world of cards whose F, B are ``canon`` in their frame.
+
+    References
+    ----------
+    Shih & Ku (2016), eq. (1).
+    """
     c, s = np.cos(phi), np.sin(phi)
     out = np.empty((len(phi), 4))
     for k in (0, 2):
@@ -258,7 +270,12 @@ def fb_world(canon: np.ndarray, xy: np.ndarray, phi: np.ndarray) -> np.ndarray:
 
 
 def _vision_alpha_sd_rad(fb_sd_m: float, symbol: str = START_SYMBOL) -> float:
-    """Heading standard deviation of one frame's F, B at ``fb_sd_m`` (the localisation's)."""
+    """Heading standard deviation of one frame's F, B at ``fb_sd_m`` (the localisation's).
+
+    References
+    ----------
+    Shih & Ku (2016), eqs. (1), (7).
+    """
     h = fb_robot_jacobian((0.0, 0.0, 0.0), Landmark(symbol, 0.0, 0.0, 0.0))
     return float(math.sqrt(np.linalg.inv(h.T @ h)[2, 2]) * fb_sd_m)
 
@@ -266,6 +283,10 @@ def _vision_alpha_sd_rad(fb_sd_m: float, symbol: str = START_SYMBOL) -> float:
 def install_sigma_rad(heading_sigma_rad: float, fb_sd_m: float = VISION_FB_SD_M) -> float:
     """The card's installation error that, with one frame's vision noise, makes
     ``heading_sigma_rad``.
+
+    References
+    ----------
+    Shih & Ku (2016), section 4.1 and eq. (7) (theta = phi - alpha).
     """
     a = _vision_alpha_sd_rad(fb_sd_m)
     return math.sqrt(max(0.0, heading_sigma_rad ** 2 - a * a))
@@ -304,16 +325,21 @@ def make_cases(specs: Sequence[LegSpec], heading0, theta_g, phi_a, install, phi_
     """:class:`LegCases` from the drawn quantities: card A's F, B in the start frame as
     installed plus ``z0_noise`` (N, 4), and the heading one look at it gives (eq. 7;
     ``heading_est0`` instead, when the belief is given).
+
+    References
+    ----------
+    Shih & Ku (2016), eqs. (1), (7) and section 4.1.
     """
     n = len(specs)
     start = np.column_stack([np.zeros((n, 2)), heading0])
     phi_a = np.asarray(phi_a, dtype=float)
     install = np.asarray(install, dtype=float)
-    z0 = fb_seen(_canon(START_SYMBOL), in_card_frame(np.zeros((n, 2)), phi_a + install, start))
+    # card A's F, B in its own frame, seen from the start pose in that frame (eq. 1)
+    canon_a = landmark_fb_world(Landmark(START_SYMBOL, 0.0, 0.0, 0.0))
+    z0 = fb_world_to_robot(canon_a, in_card_frame(np.zeros((n, 2)), phi_a + install, start))
     z0 = z0 + np.asarray(z0_noise, dtype=float).reshape(n, 4)
     if heading_est0 is None:  # theta = phi - alpha from one look at card A (section 4.1)
-        heading_est0 = [pose_from_landmark(CardSighting(z[:2], z[2:]),
-                                           Landmark(START_SYMBOL, 0.0, 0.0, float(a)))[2]
+        heading_est0 = [pose_from_fb(z, Landmark(START_SYMBOL, 0.0, 0.0, float(a)))[2]
                         for z, a in zip(z0, phi_a, strict=True)]
     return LegCases(tuple(specs), np.asarray(heading0, dtype=float),
                     np.asarray(theta_g, dtype=float), phi_a, install,
