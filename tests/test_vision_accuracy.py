@@ -8,11 +8,11 @@ less accurately. Each bound is the measured figure plus 0.01 px (mean) or
 
 import numpy as np
 import pytest
+from test_vision import rendered_truth  # the rendered F, B: one helper for both files
 
 from ceilnav.camera import REALISTIC_CAMERA, CeilingCamera
 from ceilnav.ceilings import GENERATORS, views
 from ceilnav.experiments.ceiling_rates import CEILING_DEGRADATION
-from ceilnav.frames import robot_to_pixel, world_to_robot
 from ceilnav.robot import RobotParams
 from ceilnav.vision import observe
 
@@ -57,22 +57,6 @@ BASELINE = {
     ('signs', 'realistic'): (0.043, 0.075, 12),
     ('signs', 'moderate'): (0.058, 0.112, 12),
 }
-
-
-def rendered_truth(lm, pose, params):
-    """F and B (pixels) of the card exactly as the camera renders it (its texture raster)."""
-    k = 1.0 / params.metres_per_pixel
-    card, blue = lm.design.render_coverage(lm.symbol, k, 4, pad_px=2)
-    yellow = card - blue
-    rows, cols = np.indices(card.shape)
-    h, w = card.shape
-    x = (cols + 0.5 - w / 2) / k
-    y = (h / 2 - rows - 0.5) / k
-    out = []
-    for m in (blue, yellow):
-        centre = np.array([(x * m).sum(), (y * m).sum()]) / m.sum()
-        out.append(robot_to_pixel(world_to_robot(lm.card_to_world(centre), pose), params))
-    return out
 
 
 def errors(ceiling_name, condition):

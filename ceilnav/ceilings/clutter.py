@@ -33,12 +33,16 @@ __all__ = [
 ]
 
 
-def _plain(rng, shape) -> np.ndarray:
-    """The painted ceiling the clutter hangs on: off-white with a faint shade."""
+def _plain(rng, period_m: float, metres_per_pixel: float):
+    """The checked ``rng`` and the painted ceiling the clutter hangs on (off-white with a
+    faint shade, float32 BGR), one period square.
+    """
+    rng = validate.rng("rng", rng)
+    shape = _canvas(period_m, metres_per_pixel)
     img = np.empty(shape + (3,), np.float32)
     img[:] = (200.0, 203.0, 206.0)
     img += _smooth_field(rng, shape, 60.0, 3.0)[..., None]
-    return img
+    return rng, img
 
 
 def warm_wood(rng, *, period_m: float = 1.2,
@@ -49,11 +53,9 @@ def warm_wood(rng, *, period_m: float = 1.2,
     by painted strips; its grain runs along the panel, and its knots are
     dark-ringed ellipses 10-40 mm across.
     """
-    rng = validate.rng("rng", rng)
-    shape = _canvas(period_m, metres_per_pixel)
-    h, w = shape
+    rng, img = _plain(rng, period_m, metres_per_pixel)
+    shape = h, w = img.shape[:2]
     s = metres_per_pixel
-    img = _plain(rng, shape)
     coloured = np.zeros(shape, np.uint8)
     r = int(rng.integers(0, h // 4))
     while r < h:
@@ -90,11 +92,9 @@ def posters(rng, *, period_m: float = 1.2,
     Each carries blocks of white or black print; none is a blue glyph inside a
     yellow field.
     """
-    rng = validate.rng("rng", rng)
-    shape = _canvas(period_m, metres_per_pixel)
-    h, w = shape
+    rng, img = _plain(rng, period_m, metres_per_pixel)
+    shape = h, w = img.shape[:2]
     s = metres_per_pixel
-    img = _plain(rng, shape)
     coloured = np.zeros(shape, np.uint8)
     for k in range(6):
         bg = _POSTER_BGR[k % len(_POSTER_BGR)]
@@ -117,11 +117,9 @@ def warm_lights(rng, *, period_m: float = 1.2,
     deg, saturation 0.4-0.6, the card's yellow range) towards their rims; a
     halo warms the ceiling around them over about 40 mm.
     """
-    rng = validate.rng("rng", rng)
-    shape = _canvas(period_m, metres_per_pixel)
-    h, w = shape
+    rng, img = _plain(rng, period_m, metres_per_pixel)
+    shape = h, w = img.shape[:2]
     s = metres_per_pixel
-    img = _plain(rng, shape)
     lamp = np.zeros(shape, np.float32)
     edge = int(0.6 / s)  # lamps and halos stay inside the tile, so that it repeats
     for k in range(5):
@@ -151,11 +149,9 @@ def ducts(rng, *, period_m: float = 1.2,
     Two or three runs 0.1-0.3 m wide along either axis, painted blue or safety
     orange, darker towards their sides.
     """
-    rng = validate.rng("rng", rng)
-    shape = _canvas(period_m, metres_per_pixel)
-    h, w = shape
+    rng, img = _plain(rng, period_m, metres_per_pixel)
+    shape = h, w = img.shape[:2]
     s = metres_per_pixel
-    img = _plain(rng, shape)
     coloured = np.zeros(shape, np.uint8)
     paints = ((190.0, 110.0, 30.0), (20.0, 110.0, 235.0))
     for k in range(int(rng.integers(2, 4))):
