@@ -497,7 +497,8 @@ _SWEEP_ROW = record({"n": whole(1), "failed": whole(0), "low": _SHARE, "high": _
 _METHOD_RECORDS = record({
     "size": text(), "required": list_of(_SHARE, 1),
     "chart": map_of(map_of(map_of(_CURVE))),
-    "sweep_leg_m": num(0.0), "sweep_trials": whole(1), "compass_field": text(),
+    "sweep_leg_m": num(0.0), "sweep_trials": whole(1), "compass_leg_m": num(0.0),
+    "compass_trials": whole(1), "compass_field": text(),
     "sweeps": map_of(map_of(map_of(map_of(_SWEEP_ROW)))),
 })
 

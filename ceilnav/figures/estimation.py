@@ -237,8 +237,9 @@ def method_chart_figure(res: dict):
     for d in swept:
         plot_method_sweeps(res, d, ax=axes[f"sweep|{d}"])
         axes[f"sweep|{d}"].set_title(f"{res['sweep_leg_m']:g} m legs, {res['sweep_trials']} "
-                                     f"per level, {d} travel direction: one imperfection "
-                                     "at a time", fontsize=9)
+                                     f"per level (compass: {res['compass_leg_m']:g} m, "
+                                     f"{res['compass_trials']}), {d} travel direction: one "
+                                     "imperfection at a time", fontsize=9)
     fig.tight_layout()
     return fig
 

@@ -35,6 +35,17 @@ from .motor import drive_motor
 from .physics_params import BodyParams, DriveParams, contact_model
 from .substep import MIN_SUBSTEP_HZ, SUBSTEP_CYCLES, Wheels, wheel_forces
 
+#: The steady-state shortcut's test (:meth:`BatchOmni.drive_rates`): every robot's
+#: velocities (robot frame, m/s and rad/s) and wheel rates (rad/s) change by less than
+#: these a substep, for :data:`STEADY_SUBSTEPS` substeps. Measured on 12 robots driving
+#: 20 s on tile and wet tile with the servo drive (``tests/test_batch.py``): the coast
+#: then agrees with full integration to 3 um and 2e-6 rad (at bounds 10x these, 61 um and
+#: 2e-5 rad; at 100x smaller, 2 um and 1e-7 rad, with the servo's loop settling after
+#: each frame's new command about 1.6x as many integrated substeps in the method study).
+STEADY_SPEED_CHANGE = 1e-7
+STEADY_RATE_CHANGE = 1e-6
+STEADY_SUBSTEPS = 20
+
 __all__ = ["BatchOmni", "CONVERGENCE_TOLERANCE", "ConvergenceRow", "convergence"]
 
 #: The largest relative change of the start yaw and lateral offset to a 4x finer
@@ -165,8 +176,9 @@ class BatchOmni:
             0-3600 s.
         steady : bool
             Allow the steady-state shortcut: once every robot's velocities (robot
-            frame) and wheel rates have stopped changing (by less than 1e-9 m/s and
-            1e-8 rad/s a substep, for 20 substeps), the rest of the segment is the
+            frame) and wheel rates have stopped changing (by less than
+            :data:`STEADY_SPEED_CHANGE` and :data:`STEADY_RATE_CHANGE` a substep, for
+            :data:`STEADY_SUBSTEPS` substeps), the rest of the segment is the
             exact solution of the same equations at their fixed point -- a constant
             twist, i.e. a circular arc, with slip accruing at its last rate -- and is
             evaluated in closed form at the frame times. A drifting floor's push
@@ -199,13 +211,14 @@ class BatchOmni:
                 self._next_frame += 1
             if shortcut:
                 now = np.column_stack([self._velocity_robot(), self.wheel_rate_rad_s])
-                if prev is not None and (np.abs(now[:, :3] - prev[:, :3]).max() < 1e-9
-                                         and np.abs(now[:, 3:] - prev[:, 3:]).max() < 1e-8):
+                change = np.abs(now - prev) if prev is not None else None
+                if change is not None and (change[:, :3].max() < STEADY_SPEED_CHANGE
+                                           and change[:, 3:].max() < STEADY_RATE_CHANGE):
                     quiet += 1
                 else:
                     quiet = 0
                 prev = now
-                if quiet >= 20 and self.cycle < end:
+                if quiet >= STEADY_SUBSTEPS and self.cycle < end:
                     self._coast(end, steps_per_cycle, (self.slip_m - slip0) / dt)
                     return
 

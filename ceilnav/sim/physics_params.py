@@ -299,36 +299,40 @@ class DriveParams:
     The paper's motors are brushless DC servomotors under pulse-type position
     control (section 5.2: 100 pulses per motor revolution, f_max = 7872
     pulses/s, i.e. 4723 rpm at the motor, 246:1 gear trains); it names no
-    part. By default (``servo=None``) the sandbox's drive follows the pulse
-    train as a synchronous motor does: its torque against the lag ``e`` (in
-    steps) is ``T_po(f) sin(pi e / 2)``, peaking at one step of lag (90
+    part. The defaults are that kind of drive built from a datasheet
+    (:data:`MOTOR_DATASHEET`): the Faulhaber 3564 K 024 B brushless DC
+    servomotor (34 g cm^2 rotor, 0.371 N m stall, 11 300 rpm no-load), four
+    planetary stages (efficiency 0.65) with the gearhead's 15 N m output
+    limit, and a servo closing a position loop on its error counter
+    (:class:`ServoParams`). With ``servo=None`` the drive instead follows the
+    pulse train as a synchronous motor does: its torque against the lag ``e``
+    (in steps) is ``T_po(f) sin(pi e / 2)``, peaking at one step of lag (90
     electrical degrees) and falling to 0 at two, past which the rotor drops
-    into the next stable position and loses 4 steps
-    (:mod:`ceilnav.sim.motor`); the torque at the wheel is capped by the
-    gearhead's output torque limit. With ``servo`` it is the paper's kind of
-    drive, a servo closing a position loop on its error counter
-    (:class:`ServoParams`).
+    into the next stable position and loses 4 steps (:mod:`ceilnav.sim.motor`);
+    the torque at the wheel is capped by the gearhead's output torque limit.
 
     Parameters
     ----------
     rotor_inertia_kg_m2 : float
-        Rotor inertia (motor side). Default 2 g cm^2 (see Notes; the
-        representative datasheet motor, :meth:`datasheet`, has 34 g cm^2).
+        Rotor inertia (motor side). Default the datasheet's 34 g cm^2 (0.21
+        kg m^2 reflected through 246:1 to the wheel).
     wheel_inertia_kg_m2 : float
         Omni wheel (wheel side): 0.25 kg, radius 5.093 cm, ``m r^2 / 2``
         (the parts estimate's wheel, :data:`PARTS`).
     gear_efficiency : float
-        Torque efficiency of the gear train (multi-stage: 0.6-0.8).
+        Torque efficiency of the gear train (multi-stage: 0.6-0.8; four
+        planetary stages of about 0.9: 0.65).
     holding_torque_n_m : float
-        Peak torque at low step rates, motor side (synchronous drive only).
+        Peak torque at low step rates, motor side (synchronous drive only;
+        the datasheet motor's stall torque, 0.371 N m).
     corner_rate_hz : float
         Step rate at which the peak torque has fallen by 1/sqrt(2): the curve
-        ``T_po(f) = T_0 / sqrt(1 + (f / f_c)^2)``.
+        ``T_po(f) = T_0 / sqrt(1 + (f / f_c)^2)`` (synchronous drive only; 5640
+        steps/s puts it through the datasheet's torque-speed line at f_max).
     gearbox_torque_limit_n_m : float or None
         Largest torque the gearhead's output transmits (wheel side); the drive's
-        torque at the wheel is capped there. None (default): no cap (see
-        Notes); :meth:`datasheet` has 15 N m, the top rating of 42 mm metal
-        planetary gearheads (:data:`MOTOR_DATASHEET`).
+        torque at the wheel is capped there. 15 N m, the top rating of 42 mm
+        metal planetary gearheads (:data:`MOTOR_DATASHEET`); None: no cap.
     gearbox_coulomb_n_m, gearbox_viscous_n_m_s : float
         Friction of gearbox and bearings referred to the wheel: constant torque
         against the motion plus a part proportional to the wheel rate
@@ -336,67 +340,75 @@ class DriveParams:
     powered : bool
         False: motors off, rotors free (no torque, friction and inertia stay).
     servo : ServoParams or None
-        None (default): the synchronous drive above. A :class:`ServoParams`:
-        the motors are servos under pulse-type position control (their
-        position loop, torque-speed line and following-error limit; the
-        holding torque and corner rate then play no part); see
-        :meth:`datasheet_servo`.
+        The servo drive's position loop, torque-speed line and following-error
+        limit (default :class:`ServoParams`, the paper's kind of drive); None:
+        the synchronous drive above (its holding torque and corner rate then
+        apply).
 
     Notes
     -----
-    The default rotor (2 g cm^2, 0.6 N m, ``f_c`` 8000 steps/s, efficiency 0.8,
-    no gearhead cap) is not a real part: it is the drive that follows the
-    paper's rectangular profile from standstill without lost steps, as the
-    paper's robot did (with the 15 N m cap it loses tens of steps per start). A
-    real motor of the class and size, :meth:`datasheet` (Faulhaber 3564 K 024 B,
-    34 g cm^2 reflected through 246:1 is 0.21 kg m^2 at the wheel), cannot
-    reach f_max within two steps of lag: as a synchronous drive it loses
-    hundreds of steps at a rectangular start, and with the gearhead's 15 N m
-    limit a wheel stalls (a trapezoidal start at 0.5 m/s^2 loses none). The
-    paper's drive is a servo: it closes a position loop that lets the lag grow
-    and recovers it. That is ``servo=ServoParams()``, and with the datasheet's
-    parts :meth:`datasheet_servo`, which follows the rectangular start with no
-    step lost.
+    The servo lets the lag grow at the paper's abrupt (rectangular) start and
+    recovers it: no step is lost, as on the paper's robot. The same motor as a
+    synchronous drive (:meth:`datasheet`) cannot reach f_max within two steps
+    of lag: it loses hundreds of steps at a rectangular start, and with the
+    gearhead's 15 N m limit a wheel stalls (a trapezoidal start at 0.5 m/s^2
+    loses none). :meth:`synchronous` is the drive the sandbox used before the
+    servo became its default, an idealised synchronous motor (2 g cm^2 rotor,
+    0.6 N m, ``f_c`` 8000 steps/s, efficiency 0.8, no gearhead cap) that is
+    not a real part: kept to compare with results computed on it.
     """
 
-    rotor_inertia_kg_m2: float = 2.0e-7
+    rotor_inertia_kg_m2: float = 3.4e-6
     wheel_inertia_kg_m2: float = 0.5 * 0.25 * 0.05093 ** 2
-    gear_efficiency: float = 0.8
-    holding_torque_n_m: float = 0.6
-    corner_rate_hz: float = 8000.0
-    gearbox_torque_limit_n_m: float | None = None
+    gear_efficiency: float = 0.65
+    holding_torque_n_m: float = 0.371
+    corner_rate_hz: float = 5640.0
+    gearbox_torque_limit_n_m: float | None = 15.0
     gearbox_coulomb_n_m: float = 0.05
     gearbox_viscous_n_m_s: float = 0.02
     powered: bool = True
-    servo: ServoParams | None = None
+    servo: ServoParams | None = ServoParams()
 
     @classmethod
     def datasheet(cls, **overrides) -> DriveParams:
-        """A representative motor and gearhead of the paper's class (:data:`MOTOR_DATASHEET`).
+        """The default drive's motor and gearhead as a synchronous drive (``servo=None``).
 
-        Faulhaber 3564 K 024 B brushless DC servomotor: rotor inertia 34 g cm^2,
-        stall torque 0.371 N m, the peak-torque curve through the datasheet's
-        torque-speed line at f_max (0.212 N m at 4723 rpm: 11 300 rpm no-load,
-        31 rpm/mN m, so ``f_c`` = 5640 steps/s); four planetary stages of
-        about 0.9 (efficiency 0.65) with the 15 N m output limit.
+        Faulhaber 3564 K 024 B brushless DC servomotor (:data:`MOTOR_DATASHEET`):
+        rotor inertia 34 g cm^2, stall torque 0.371 N m, the peak-torque curve
+        through the datasheet's torque-speed line at f_max (0.212 N m at 4723
+        rpm: 11 300 rpm no-load, 31 rpm/mN m, so ``f_c`` = 5640 steps/s); four
+        planetary stages of about 0.9 (efficiency 0.65) with the 15 N m output
+        limit. Driven open-loop it loses steps at a rectangular start.
         """
-        values = dict(rotor_inertia_kg_m2=3.4e-6, holding_torque_n_m=0.371,
-                      corner_rate_hz=5640.0, gear_efficiency=0.65,
-                      gearbox_torque_limit_n_m=15.0)
+        values = dict(servo=None)
         values.update(overrides)
         return cls(**values)
 
     @classmethod
     def datasheet_servo(cls, **overrides) -> DriveParams:
-        """:meth:`datasheet`'s motor and gearhead as the servo drive the paper's robot has.
+        """The default drive: :meth:`datasheet`'s motor and gearhead as the servo drive the
+        paper's robot has (``DriveParams(**overrides)``).
 
         The Faulhaber 3564 K 024 B's torque-speed line (0.371 N m stall,
         11 300 rpm no-load), its 34 g cm^2 rotor, the 15 N m gearhead limit and
         a position loop tuned by :class:`ServoParams`' rule.
         """
-        values = dict(servo=ServoParams())
+        return cls(**overrides)
+
+    @classmethod
+    def synchronous(cls, **overrides) -> DriveParams:
+        """The idealised synchronous drive the sandbox had before the servo (not a real part).
+
+        2 g cm^2 rotor, 0.6 N m holding torque, ``f_c`` 8000 steps/s, efficiency
+        0.8, no gearhead cap, ``servo=None``: the drive that follows the
+        paper's rectangular profile from standstill without lost steps as a
+        synchronous motor (with the 15 N m cap it loses tens of steps per
+        start). For comparisons with results computed on it.
+        """
+        values = dict(rotor_inertia_kg_m2=2.0e-7, gear_efficiency=0.8, holding_torque_n_m=0.6,
+                      corner_rate_hz=8000.0, gearbox_torque_limit_n_m=None, servo=None)
         values.update(overrides)
-        return cls.datasheet(**values)
+        return cls(**values)
 
     def __post_init__(self) -> None:
         s = object.__setattr__

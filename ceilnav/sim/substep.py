@@ -96,8 +96,9 @@ class Wheels:
         Where the drive was asked to be at the end of the last substep.
     loads_n : list of 3
         Normal loads at the last substep.
-    acc_robot : (ax, ay)
-        The centre of mass's acceleration over the last substep (robot frame).
+    acc_robot, acc_prev : (ax, ay)
+        The centre of mass's acceleration over the last substep and the one before
+        (robot frame).
     drive_fault : list of 3
         Servo drives tripped by their following error (latched; always False for a
         :class:`ceilnav.sim.motor.Stepper`).
@@ -140,6 +141,7 @@ class Wheels:
         self.slip_m = [zero] * 3
         self.loads_n = list(self.static_loads_n)
         self.acc_robot = (zero, zero)
+        self.acc_prev = (zero, zero)
         self.servo = isinstance(motor, ServoDrive)
         self.drive_fault = [zero > 0.0] * 3
         # one robot's springs, remembered (None: N robots, computed)
@@ -194,7 +196,8 @@ def wheel_forces(wheels: Wheels, surfaces, theta_rad, velocity_world, omega_rad_
     """Advance the wheels one substep; the force (world frame) and torque they put on the body.
 
     Model steps 1-4 of :mod:`ceilnav.sim.physics`, in this order: the normal
-    loads (load transfer from the last substep's acceleration), the motors
+    loads (load transfer from the acceleration extrapolated linearly from the
+    last two substeps), the motors
     (:mod:`ceilnav.sim.motor`), the rollers' resistance, the traction impulses
     under creep and Coulomb limits (:mod:`ceilnav.sim.contact`), then the
     wheels' new angles, slip and lost steps.
@@ -228,8 +231,12 @@ def wheel_forces(wheels: Wheels, surfaces, theta_rad, velocity_world, omega_rad_
     vwx, vwy = velocity_world
     vx, vy = c * vwx + s * vwy, -s * vwx + c * vwy          # robot frame
     if wheels.load_transfer:
+        # the acceleration over this substep, extrapolated from the last two (the loads and
+        # the acceleration depend on each other; taking the last substep's as it was left a
+        # first-order lag, 2.6 % of a servo start's sideways offset at 1968 Hz on tile)
+        (ax, ay), (px, py) = wheels.acc_robot, wheels.acc_prev
         wheels.loads_n = normal_loads(wheels.load_matrix_inv, wheels.mass_kg, wheels.com_robot,
-                                      wheels.com_height_m, wheels.acc_robot)
+                                      wheels.com_height_m, (2.0 * ax - px, 2.0 * ay - py))
     loads, angle = wheels.loads_n, wheels.angle_rad
     lost, rate, last_command = wheels.lost_steps, wheels.rate_rad_s, wheels.command_steps
     springs = wheels.rotor_springs(command_steps, dt_s) if powered and not servo else None
@@ -292,5 +299,6 @@ def wheel_forces(wheels: Wheels, surfaces, theta_rad, velocity_world, omega_rad_
         else:
             lost[i] = free_rotor_lost_steps(command_steps[i], q, motor)
         last_command[i] = command_steps[i]
+    wheels.acc_prev = wheels.acc_robot
     wheels.acc_robot = (fx / wheels.mass_kg, fy / wheels.mass_kg)
     return c * fx - s * fy, s * fx + c * fy, tq

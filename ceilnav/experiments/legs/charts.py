@@ -152,7 +152,7 @@ SPACING_STUDY = {
         "full": {"legs_m": (2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 14.0), "initial_legs": 300,
                  "near_legs": (3000, 3000), "batch_legs": 1000, "window_m": 0.5,
                  "step_m": 0.25, "max_rounds": 8, "inside_only": True, "stop_rate": 0.5,
-                 "n_boot": 1000, "drifting": False},
+                 "n_boot": 1000, "drifting": True},
         "ci": {"legs_m": (2.0, 5.0, 8.0, 11.0, 14.0), "initial_legs": 30,
                "near_legs": (100, 100), "batch_legs": 100, "window_m": 0.5, "step_m": 0.5,
                "max_rounds": 1, "inside_only": True, "stop_rate": 0.5, "n_boot": 200,
@@ -289,7 +289,10 @@ def profile_pairs(mu: float, leg_m: float = 6.0, n: int = 200, seed: int = 0) ->
 #: length (``"sweep_leg_m"``, ``"sweep_trials"`` legs per level and direction of
 #: ``"sweep_directions"``), reported as failure rates with Wilson intervals. The compass sweep
 #: replaces the field ``"compass_sweep"[0]`` of the case model by each level of
-#: ``"compass_sweep"[1]`` (rad) on an ideal robot on tile. A size runs the first ``"series"``
+#: ``"compass_sweep"[1]`` (rad) on an ideal robot on tile, with legs of its own length and
+#: count (``"compass_leg_m"``, ``"compass_trials"``: at full size 300 legs of 9 m, past the
+#: paper's 1 % spacing, so that a compass's effect shows as a rate with a tight interval).
+#: A size runs the first ``"series"``
 #: chart series; the smaller sizes drive only the first level of each sweep. "full" is the
 #: committed results file behind the figure and the docs' table (``python -m ceilnav figures
 #: --recompute estimation_method_chart --workers 2``).
@@ -322,15 +325,17 @@ METHOD_STUDY = {
                  "near_legs": (3000, 0), "batch_legs": 1000, "window_m": 0.5,
                  "step_m": 0.25, "max_rounds": 4, "inside_only": True, "stop_rate": 0.5,
                  "n_boot": 1000, "series": 1, "sweep_leg_m": 6.0, "sweep_trials": 50,
-                 "sweep_directions": ("worst",)},
+                 "compass_leg_m": 9.0, "compass_trials": 300, "sweep_directions": ("worst",)},
         "ci": {"legs_m": (2.0, 6.0), "initial_legs": 16, "near_legs": (0, 0),
                "batch_legs": 1, "window_m": 0.5, "step_m": 0.5, "max_rounds": 0,
                "inside_only": True, "stop_rate": 0.5, "n_boot": 100, "series": 1,
-               "sweep_leg_m": 6.0, "sweep_trials": 8, "sweep_directions": ("worst",)},
+               "sweep_leg_m": 6.0, "sweep_trials": 8, "compass_leg_m": 6.0,
+               "compass_trials": 8, "sweep_directions": ("worst",)},
         "smoke": {"legs_m": (2.0, 3.0), "initial_legs": 3, "near_legs": (0, 0),
                   "batch_legs": 1, "window_m": 0.5, "step_m": 0.5, "max_rounds": 0,
                   "inside_only": True, "stop_rate": 0.5, "n_boot": 20, "series": 1,
-                  "sweep_leg_m": 2.0, "sweep_trials": 2, "sweep_directions": ("worst",)},
+                  "sweep_leg_m": 2.0, "sweep_trials": 2, "compass_leg_m": 2.0,
+                  "compass_trials": 2, "sweep_directions": ("worst",)},
     },
     "seed": 2026,
     "batch": 400,
@@ -356,7 +361,8 @@ def method_results(size: str = "full", workers: int | None = None,
     """Run :data:`METHOD_STUDY` at ``size``; a JSON-able summary.
 
     ``{"size", "required", "chart": {series: {method: {direction: curve_record}}},
-    "sweep_leg_m", "sweep_trials", "compass_field", "sweeps": {kind: {level: {method:
+    "sweep_leg_m", "sweep_trials", "compass_leg_m", "compass_trials", "compass_field",
+    "sweeps": {kind: {level: {method:
     {direction: {"n", "failed", "low", "high", "cross_track_rms_m", "time_s",
     "wheel_travel_m"}}}}}}``.
     """
@@ -399,13 +405,15 @@ def method_results(size: str = "full", workers: int | None = None,
                             if (r.config.imperfection, r.config.level) == (kind, lv)]
                     out_sweeps[kind][f"{lv:g}"][m][direction] = _sweep_row(mine)
         for lv in compass_levels:
-            legs_c = leg_specs([sz["sweep_leg_m"]], floors=("tile",), trials=sz["sweep_trials"])
+            legs_c = leg_specs([sz["compass_leg_m"]], floors=("tile",),
+                               trials=sz["compass_trials"])
             recs_c = run_legs(legs_c, METHODS, model=dataclasses.replace(model, **{field: lv}),
                               **{**run, "seed": st["seed"] + 1})
             for m in METHODS:
                 out_sweeps["compass"][f"{lv:g}"][m][direction] = _sweep_row(recs_c[m])
     return {"size": size, "required": list(REQUIRED), "chart": chart,
             "sweep_leg_m": sz["sweep_leg_m"], "sweep_trials": sz["sweep_trials"],
+            "compass_leg_m": sz["compass_leg_m"], "compass_trials": sz["compass_trials"],
             "compass_field": field, "sweeps": out_sweeps}
 
 
@@ -496,12 +504,14 @@ def headline_table(results: dict) -> str:
                 if direction not in row[METHODS[0]]:
                     continue
                 vals = [rate_text(row[m][direction]) for m in METHODS]
-                lines.append(f"| {results['sweep_leg_m']:g} m legs, "
+                leg_m = results["compass_leg_m" if kind == "compass" else "sweep_leg_m"]
+                lines.append(f"| {leg_m:g} m legs, "
                              f"{sweep_label(kind, lv, field)}, {direction} direction: failed | "
                              + " | ".join(vals) + " |")
     lines.append(f"\nSpacings read off the fitted failure curves with 95 % bootstrap intervals "
                  f"(a bound where beyond the spacings tested); failure rates with 95 % Wilson "
                  f"intervals, {results['sweep_trials']} legs per sweep level and direction "
+                 f"({results['compass_trials']} per compass level) "
                  f"(size {results['size']!r}).")
     return "\n".join(lines)
 
