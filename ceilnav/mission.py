@@ -511,10 +511,10 @@ def run_mission(
             at_frames[j] = log.pose_world[i]
     reached, reason, detail = g.reached, g.reason, g.detail
     fault = getattr(sim, "drive_fault_detail", None)  # the physics sandbox's servo drives
-    if fault is not None:  # the robot stood on a dead wheel; the guidance drove on blind
+    if fault is not None:  # a drive tripped (the guidance stops at the alarm it reads)
         ended = "reached the target" if g.reached else f"stopped: {g.reason}"
         reached, reason = False, "drive_fault"
-        detail = f"{fault} (the guidance, not told, drove on and {ended})"
+        detail = f"{fault} (the guidance {ended})"
     return MissionResult(
         start=start,
         target=target,

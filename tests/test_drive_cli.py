@@ -69,14 +69,14 @@ def test_a_bad_drive_is_one_line_and_exit_2(tmp_path, command, extra):
     extra = [str(tmp_path / "m.json") if e == "MAP" else e for e in extra]
     one_error(ceilnav(command, "--sim", "physics", "--drive", "stepper", *extra, timeout=120),
               command, "--drive", "'stepper'", "synchronous", "servo")
-    with pytest.raises(cli.drives.UserError, match="--drive must be one of synchronous, servo"):
+    with pytest.raises(cli.drives.UserError, match="--drive must be one of servo, synchronous"):
         drive_params("stepper")
 
 
 def test_the_help_says_what_each_drive_is_with_the_datasheets_numbers():
     servo, drive = ServoParams(), DriveParams.datasheet_servo()
     assert "3564 K 024 B" in MOTOR_DATASHEET["motor"]
-    for needle in ("synchronous (default)", "servo, ", "Faulhaber 3564 K 024 B",
+    for needle in ("servo (default)", "synchronous, ", "Faulhaber 3564 K 024 B",
                    f"{servo.stall_torque_n_m:g} N m stall",
                    f"{servo.no_load_speed_rpm:,.0f} rpm no-load".replace(",", " "),
                    f"{drive.rotor_inertia_kg_m2 * 1e7:g} g cm^2 rotor",
@@ -85,20 +85,21 @@ def test_the_help_says_what_each_drive_is_with_the_datasheets_numbers():
                    f"position loop ({servo.position_gain:.0f} 1/s)",
                    f"{servo.velocity_bandwidth_hz:g} Hz velocity loop",
                    f"{servo.following_error_limit_steps:g} steps of following error",
-                   "loses 4 steps"):
+                   "loses 4 steps", "not a real part"):
         assert needle in DRIVE_HELP, needle
     for command in ("mission", "survey"):
         res = ceilnav(command, "--help", timeout=120)
         assert res.returncode == 0
         text = " ".join(res.stdout.split())
-        assert "--drive {synchronous,servo}" in text
+        assert "--drive {servo,synchronous}" in text
         assert " ".join(DRIVE_HELP.split()) in text
 
 
 def test_the_choices_name_the_drives():
-    assert drive_params(None) is None and drive_params("synchronous") is None
-    assert drive_params("servo") == DriveParams.datasheet_servo()
-    assert DriveParams().servo is None               # the sandbox's default stays synchronous
+    assert drive_params(None) is None                # the sandbox's default, the servo
+    assert drive_params("servo") == DriveParams.datasheet_servo() == DriveParams()
+    assert drive_params("synchronous") == DriveParams.synchronous()
+    assert DriveParams.synchronous().servo is None
 
 
 def test_the_mission_passes_the_chosen_drive_to_the_sandbox(monkeypatch, capsys):
@@ -110,11 +111,12 @@ def test_the_mission_passes_the_chosen_drive_to_the_sandbox(monkeypatch, capsys)
             super().__init__(*args, drive=drive, **kwargs)
 
     monkeypatch.setattr(physics, "PhysicsSimulator", Recording)
-    status = cli.main(["mission", "--sim", "physics", "--drive", "servo", "--floor", "carpet"])
+    status = cli.main(["mission", "--sim", "physics", "--drive", "synchronous", "--floor",
+                       "carpet"])
     out = capsys.readouterr().out
     assert status == 0 and out.startswith("mission 2 -> 7: reached")
     assert "lost steps: 0, 0, 0" in out
-    assert built and all(d == DriveParams.datasheet_servo() for d in built)
+    assert built and all(d == DriveParams.synchronous() for d in built)
 
 
 def test_the_survey_passes_the_chosen_drive_to_the_sandbox(monkeypatch, tmp_path, capsys):
@@ -128,7 +130,7 @@ def test_the_survey_passes_the_chosen_drive_to_the_sandbox(monkeypatch, tmp_path
 
     monkeypatch.setattr(mapping, "survey", survey)
     for flags, drive in ((["--drive", "servo"], DriveParams.datasheet_servo()),
-                         (["--drive", "synchronous"], None), ([], None)):
+                         (["--drive", "synchronous"], DriveParams.synchronous()), ([], None)):
         status = cli.main(["survey", "--sim", "physics", *flags, "--out",
                            str(tmp_path / "map.json")])
         assert status == 2 and "stopped by the test" in capsys.readouterr().err
@@ -158,7 +160,7 @@ def test_a_trip_is_in_the_log_and_the_frames_and_the_body_still_raises():
     assert [f.time_s >= log.fault_time_s for f in frames] == [a.any() for a in alarms]
     assert not alarms[0].any()
     # the synchronous drive has no alarm output, and its log no fault
-    plain = PhysicsSimulator(None)
+    plain = PhysicsSimulator(None, drive=DriveParams.synchronous())
     frames = plain.move(kin.move_increments(np.array([0.5, 0.0])))
     assert "drive_fault" not in frames[-1].readings
     assert not plain.physics_log.drive_fault.any() and plain.drive_fault_detail is None
@@ -184,11 +186,17 @@ def test_a_mission_whose_drive_trips_ends_with_a_reason_that_says_so():
     assert res.detail.startswith("the servo drive of wheel(s) [")
     assert "exceeds the drive's limit of 20 steps" in res.detail
     assert f"stopped: {res.guidance.reason}" in res.detail     # and how the guidance ended
+    # the guidance read the alarm in the first frame that carried it, and stopped there
+    assert res.guidance.reason == "drive_fault"
+    assert "drive alarm of wheel(s) [" in res.guidance.detail
+
     sim, = sims
     assert res.detail.startswith(sim.drive_fault_detail)
     assert sim.physics_log.drive_fault[-1].any()
     t_trip = sim.physics_log.fault_time_s
     assert 0.0 < t_trip < res.time_s
+    # ... within one frame of the trip (the first frame that carries the alarm)
+    assert t_trip <= res.guidance.log.t_s[-1] <= t_trip + 1.0 / P.frame_rate_hz + 1e-6
     # the result's own record of the run is whole: the guidance's log runs to the end
     assert res.guidance.log.t_s[-1] == pytest.approx(res.time_s, abs=0.2)
     assert math.isfinite(res.final_position_error_m)
@@ -219,12 +227,12 @@ def test_the_physics_page_quotes_the_start_of_both_drives():
     from ceilnav.sim.substep import SUBSTEP_CYCLES
 
     text = " ".join((ROOT / "docs" / "physics.md").read_text(encoding="utf-8").split())
-    table = text[text.index("| rectangular start | synchronous (default)"):]
-    table = table[:table.index("What switching the default would move")]
+    table = text[text.index("| rectangular start | servo (default)"):]
+    table = table[:table.index("Parts estimate")]
     for floor, label in (("tile", "tile: start yaw / sideways offset"), ("wet", "wet tile"),
                          ("carpet", "carpet")):
         cells = []
-        for drive in (None, DriveParams.datasheet_servo()):
+        for drive in (None, DriveParams.synchronous()):
             row, = convergence((SUBSTEP_CYCLES,), surface=SURFACES[floor], drive=drive)
             cells.append(f"{math.degrees(row.yaw_rad):.3f}° / {1e3 * row.lateral_m:.3f} mm")
         assert f"| {label} | {cells[0]} | {cells[1]} |" in table, (label, cells)

@@ -58,8 +58,9 @@ def test_the_datasheet_servo_is_the_faulhaber_motor_behind_the_gearhead():
     assert math.sqrt(omega_sq) == pytest.approx(math.pi * SERVO.servo.velocity_bandwidth_hz)
     assert math.sqrt(omega_sq) * DT < 0.1
     assert isinstance(drive_motor(SERVO, P), ServoDrive)
-    assert isinstance(drive_motor(DriveParams(), P), Stepper)
-    assert DriveParams().servo is None                   # the default drive is unchanged
+    assert isinstance(drive_motor(DriveParams.synchronous(), P), Stepper)
+    assert isinstance(drive_motor(DriveParams(), P), ServoDrive)
+    assert DriveParams() == SERVO                        # the paper's kind of drive is the default
 
 
 def test_an_abrupt_start_lags_by_many_steps_and_recovers_them_all():
@@ -230,4 +231,4 @@ def test_a_drive_without_servo_parameters_is_refused_as_a_servo():
     with pytest.raises(ValueError, match="servo must be None .* or a ServoParams"):
         DriveParams(servo={"stall_torque_n_m": 0.3})
     with pytest.raises(ValueError, match="needs a DriveParams with servo="):
-        ServoDrive.from_params(DriveParams(), P)
+        ServoDrive.from_params(DriveParams.synchronous(), P)

@@ -183,7 +183,7 @@ def test_a_radius_error_scales_the_distance():
 # -- motors ----------------------------------------------------------------------------
 
 def test_past_the_pull_out_torque_steps_are_lost_and_match_the_wheel():
-    weak = DriveParams(holding_torque_n_m=0.02)
+    weak = DriveParams.synchronous(holding_torque_n_m=0.02)
     sim = PhysicsSimulator(None, drive=weak, floor=Floor.uniform(1.0))
     sim.move(kin.move_increments(np.array([0.5, 0.2])), capture=False)
     sim.drive([0.0, 0.0, 0.0], 0.5, capture=False)       # settle
@@ -192,9 +192,10 @@ def test_past_the_pull_out_torque_steps_are_lost_and_match_the_wheel():
     assert np.all(lost % 4 == 0)                          # whole electrical periods
     short = sim.commanded_steps - sim.body.wheel_angle_rad * sim.params.steps_per_wheel_rad
     np.testing.assert_allclose(short, lost, atol=2.0)     # lost = commanded - actual wheel
-    strong = PhysicsSimulator(None, floor=Floor.uniform(1.0))
-    strong.move(kin.move_increments(np.array([0.5, 0.2])), capture=False)
-    np.testing.assert_array_equal(strong.lost_steps, 0)
+    for strong_drive in (DriveParams.synchronous(), DriveParams()):   # and the default servo
+        strong = PhysicsSimulator(None, drive=strong_drive, floor=Floor.uniform(1.0))
+        strong.move(kin.move_increments(np.array([0.5, 0.2])), capture=False)
+        np.testing.assert_array_equal(strong.lost_steps, 0)
     assert weak.pull_out_torque_n_m(0.0) > weak.pull_out_torque_n_m(7872.0)
 
 

@@ -8,14 +8,16 @@ from ceilnav.robot import RobotParams
 from ceilnav.sim.batch import CONVERGENCE_TOLERANCE, convergence
 from ceilnav.sim.floor import SURFACES
 from ceilnav.sim.physics import PhysicsSimulator
+from ceilnav.sim.physics_params import DriveParams
 from ceilnav.sim.substep import MIN_SUBSTEP_HZ, SUBSTEP_CYCLES
 
 
-@pytest.mark.parametrize("floor", ["tile", "carpet"])
-def test_the_default_substep_is_within_the_tolerance_of_a_4x_finer_one(floor):
+@pytest.mark.parametrize("floor", ["tile", "wet", "carpet"])
+@pytest.mark.parametrize("drive", [None, DriveParams.synchronous()], ids=["servo", "synchronous"])
+def test_the_default_substep_is_within_the_tolerance_of_a_4x_finer_one(floor, drive):
     assert SUBSTEP_CYCLES % 4 == 0
     default, finer = convergence((SUBSTEP_CYCLES, SUBSTEP_CYCLES // 4),
-                                 surface=SURFACES[floor], directions=6)
+                                 surface=SURFACES[floor], directions=6, drive=drive)
     assert default.cycles == SUBSTEP_CYCLES and finer.cycles == SUBSTEP_CYCLES // 4
     assert default.yaw_change < CONVERGENCE_TOLERANCE
     assert default.lateral_change < CONVERGENCE_TOLERANCE

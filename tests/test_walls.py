@@ -92,7 +92,7 @@ def test_a_robot_driven_into_a_wall_stops_at_it_and_its_wheels_slip():
 
 
 def test_weak_motors_against_a_wall_lose_steps_and_nothing_blows_up():
-    weak = DriveParams(holding_torque_n_m=0.01)
+    weak = DriveParams.synchronous(holding_torque_n_m=0.01)
     sim = PhysicsSimulator(None, walls=WALL, drive=weak)
     free = PhysicsSimulator(None, drive=weak)
     _drive(sim, 0.0, 70)

@@ -24,7 +24,7 @@ from ceilnav.sim.motor import (
 from ceilnav.sim.physics_params import BodyParams, DriveParams, contact_model
 
 P = RobotParams()
-MOTOR = Stepper.from_params(DriveParams(), P)
+MOTOR = Stepper.from_params(DriveParams.synchronous(), P)
 RNG = np.random.default_rng(11)
 
 
@@ -157,8 +157,9 @@ def test_the_drive_torque_peaks_at_one_step_of_lag_and_falls_after():
 
 
 def test_the_gearhead_caps_the_torque_at_the_wheel():
-    capped = Stepper.from_params(DriveParams(gearbox_torque_limit_n_m=5.0), P)
-    free = Stepper.from_params(DriveParams(), P)            # no cap by default
+    capped = Stepper.from_params(DriveParams.synchronous(gearbox_torque_limit_n_m=5.0), P)
+    free = Stepper.from_params(DriveParams.synchronous(), P)   # the idealised drive: no cap
+    assert DriveParams().gearbox_torque_limit_n_m == 15.0       # the default's gearhead
     rates = np.array([0.0, 2000.0, P.max_step_rate_hz])
     assert np.all(pull_out_torque(free, rates) > 5.0)      # the drive could give more
     np.testing.assert_allclose(pull_out_torque(capped, rates), 5.0)

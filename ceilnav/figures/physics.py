@@ -64,26 +64,34 @@ def plot_traction_law(normal_load_n: float = 19.6, ax=None):
 
 def plot_pull_out_curve(drive: DriveParams | None = None, params: RobotParams | None = None,
                         ax=None):
-    """The motors' pull-out torque against step rate, with f_max and the start's demand."""
-    d, p = drive or DriveParams(), params or RobotParams()
+    """A synchronous drive's pull-out torque against step rate (default the idealised
+    :meth:`DriveParams.synchronous`), with f_max and what a rectangular start needs of it,
+    beside the default servo's torque-speed line (:class:`ServoParams`' datasheet motor).
+    """
+    d, p = drive or DriveParams.synchronous(), params or RobotParams()
+    servo = DriveParams().servo
     ax = get_ax(ax)
     f = np.linspace(0, 1.3 * p.max_step_rate_hz, 300)
     ax.plot(f, d.pull_out_torque_n_m(f), color="tab:purple", lw=2,
-            label="pull-out torque T_po(f) (motor side)")
+            label="synchronous drive: pull-out torque T_po(f) (motor side)")
+    no_load_hz = servo.no_load_speed_rpm / 60.0 * p.steps_per_motor_rev
+    ax.plot(f, servo.stall_torque_n_m * np.clip(1.0 - f / no_load_hz, 0.0, None),
+            color="tab:green", lw=1.5,
+            label=f"default servo: torque-speed line ({servo.stall_torque_n_m:.3f} N m stall)")
     ax.axvline(p.max_step_rate_hz, color="0.4", ls=":", lw=1)
-    ax.text(p.max_step_rate_hz, d.holding_torque_n_m * 1.02, " f_max = 7872 steps/s",
-            fontsize=8, va="bottom")
+    top = max(d.holding_torque_n_m, servo.stall_torque_n_m)
+    ax.text(p.max_step_rate_hz, top * 1.02, " f_max = 7872 steps/s", fontsize=8, va="bottom")
     # torque a rectangular start needs: reach the wheel rate within 2 steps of lag
     j = d.wheel_inertia_total_kg_m2(p)
     w = p.max_wheel_rate_rad_s
     lag = 2.0 / p.steps_per_wheel_rad
     need = j * w * w / (2 * lag) / (d.gear_efficiency * p.gear_ratio)
     ax.axhline(need, color="tab:red", ls="--", lw=1.2,
-               label=f"rectangular start from rest needs {need:.2f} N m")
+               label=f"its rectangular start from rest needs {need:.2f} N m")
     ax.set_xlabel("commanded step rate (steps/s)")
     ax.set_ylabel("torque (N m)")
-    ax.set_ylim(0, d.holding_torque_n_m * 1.15)
-    ax.set_title("the motor model: a datasheet-like pull-out curve")
+    ax.set_ylim(0, top * 1.15)
+    ax.set_title("the motors: a synchronous drive's pull-out curve, the servo's line")
     ax.legend(fontsize=7, loc="lower left")
     return ax
 
@@ -94,7 +102,8 @@ def plot_lost_steps(holding_torque_n_m: float = 0.02, ax=None):
     The lag jumps by whole electrical periods (4 steps) where the rotor slips a pole.
     """
     ax = get_ax(ax)
-    sim = PhysicsSimulator(None, drive=DriveParams(holding_torque_n_m=holding_torque_n_m),
+    weak = DriveParams.synchronous(holding_torque_n_m=holding_torque_n_m)
+    sim = PhysicsSimulator(None, drive=weak,
                            floor=Floor.uniform(1.0))
     sim.move(kin.move_increments(np.array([0.4, 0.0])))
     sim.drive([0.0, 0.0, 0.0], 0.5)

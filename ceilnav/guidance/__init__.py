@@ -56,7 +56,9 @@ ends with reason ``"lost"``, the servo has an iteration limit, and the number
 of legs is limited. A robot with a bumper (``Frame.readings["bump"]``) also ends a
 leg, ``"lost"``, as soon as it reports a contact ahead of the travel (a wall
 where the leg goes; :mod:`ceilnav.guidance.search`), and a search then starts
-there as after a leg that ran out of its budget.
+there as after a leg that ran out of its budget. A robot whose servo drives report
+an alarm (``Frame.readings["drive_fault"]``: a drive tripped by its following
+error) stops at that frame, reason ``"drive_fault"``.
 
 The robot interface
 -------------------

@@ -168,7 +168,13 @@ class Guidance:
         self._k = int(frame.index)
         self._t = float(frame.time_s)
         self._image = frame.image
-        self._bump = (getattr(frame, "readings", None) or {}).get("bump")
+        readings = getattr(frame, "readings", None) or {}
+        self._bump = readings.get("bump")
+        alarm = readings.get("drive_fault")  # a servo-driven robot's drive alarm outputs
+        if alarm is not None and any(alarm):
+            wheels = [i + 1 for i, on in enumerate(alarm) if on]
+            raise _Stop("drive_fault", f"the drive alarm of wheel(s) {wheels} is on at "
+                                       f"t = {self._t:.2f} s: the robot stops")
         self._obs = tuple(self.observe(frame.image)) if frame.image is not None else ()
         self._est_prev = self._est
         self._est_pred = np.asarray(self.estimator.predict(frame), dtype=float)

@@ -31,8 +31,8 @@ class State(IntEnum):
 #: state diagram of :mod:`ceilnav.figures.guidance`; every stop reason is one of these).
 STOP_REASONS = {
     "WAIT": ("no_landmark_at_startup",),
-    "MOVE": ("lost", "no_route", "too_many_legs"),
-    "ARRIVE": ("lost", "servo_failed"),
+    "MOVE": ("lost", "no_route", "too_many_legs", "drive_fault"),
+    "ARRIVE": ("lost", "servo_failed", "drive_fault"),
     "RECOGNISE": ("unrecognised_landmark", "unknown_landmark", "unexpected_landmark"),
 }
 
