@@ -236,23 +236,29 @@ def _gated(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: int = 1,
         zero = np.zeros(roi.shape[:2], np.uint8)
         return zero, zero, zero
     first, second, v_norm = rows
-    shape = roi.shape[:2]
-    p1 = np.empty((3,) + shape, np.uint8)
-    p2 = np.empty((3,) + shape, np.uint8)
-    resid_yc, sat_y, sat_b = cv2.split(cv2.transform(roi, first), [p1[0], p1[1], p1[2]])
-    resid, frac_a, yellow = cv2.split(cv2.transform(roi, second), [p2[0], p2[1], p2[2]])
+    h, w = roi.shape[:2]
+    # the planes stacked so that each test common to two of them is one pass over both: the
+    # two plane residuals (rows 0-1), the two saturation tests (2-3), the blue fraction (4) and
+    # the rim's yellow weight (5); the masks of a stacked pair are stacked alike
+    p = np.empty((6, h, w), np.uint8)
+    cv2.split(cv2.transform(roi, first), [p[0], p[2], p[3]])
+    cv2.split(cv2.transform(roi, second), [p[1], p[4], p[5]])
+    frac_a, yellow = p[4], p[5]
     noise = cand.card_noise / smooth  # the box filter divides the noise
     tol = 4.0 * (10.0 + 3.0 * noise)
     lo, hi = max(128.0 - tol, 0.0), min(128.0 + tol, 255.0)
-    on_yc = in_range(resid_yc, lo, hi)  # on the rim model's plane
-    on_byc = in_range(resid, lo, hi)  # on the plane of the three colours
+    # on the rim model's plane (of Y and C) and on the plane of the three colours
+    on = in_range(p[0:2].reshape(2 * h, w), lo, hi)
+    on_yc, on_byc = on[:h], on[h:]
     # yellow: on the plane of Y and C, saturated; blue: on the plane of the three colours,
     # saturated, more blue than not (a card split from clutter: its yellow field only, holes
     # and glyph filled; blue outside it, a blue duct or poster at its edge, is not its ink)
-    colour = cv2.bitwise_and(on_yc, cv2.threshold(sat_y, 127, 255, cv2.THRESH_BINARY)[1])
+    saturated = cv2.threshold(p[2:4].reshape(2 * h, w), 127, 255, cv2.THRESH_BINARY)[1]
+    cv2.bitwise_and(saturated, on, dst=saturated)
+    colour = saturated[:h]
     if cand.hues is None:
-        blue = cv2.bitwise_and(on_byc, cv2.threshold(sat_b, 127, 255, cv2.THRESH_BINARY)[1])
-        cv2.bitwise_and(blue, cv2.threshold(frac_a, 177, 255, cv2.THRESH_BINARY)[1], dst=blue)
+        blue = cv2.bitwise_and(saturated[h:], cv2.threshold(frac_a, 177, 255,
+                                                            cv2.THRESH_BINARY)[1])
         cv2.bitwise_or(colour, blue, dst=colour)
     else:  # and within the card's own yellow hues (an amber lamp's rim is 10 deg off them)
         (lo_h, hi_h) = cand.hues[1]  # OpenCV hue units: 2 deg
