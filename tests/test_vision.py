@@ -634,6 +634,19 @@ def test_in_range_gives_the_pixels_of_cv2_in_range():
                                           err_msg=f"bounds {lo}, {hi}")
 
 
+def test_near_128_gives_the_pixels_of_the_range_around_128():
+    # the gate's symmetric ranges about 128 from one absolute difference: the pixels of
+    # in_range (hence of cv2.inRange) for whole, half and fractional widths, clipped or not
+    from ceilnav.vision.coarse import in_range, near_128
+
+    plane = np.arange(256, dtype=np.uint8).reshape(16, 16)
+    for tol in np.arange(0.0, 140.0, 0.25):
+        expected = in_range(plane, max(128.0 - tol, 0.0), min(128.0 + tol, 255.0))
+        np.testing.assert_array_equal(near_128(plane, float(tol)), expected,
+                                      err_msg=f"tolerance {tol}")
+        assert np.count_nonzero(expected) > 0
+
+
 def test_the_stacked_half_plane_mask_is_the_mask_repeated():
     # the measurement multiplies the stacked blue and yellow planes by copies of one mask
     from ceilnav.vision.fine import _half_plane_mask

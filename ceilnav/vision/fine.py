@@ -9,7 +9,7 @@ import numpy as np
 
 from ..features import HalfPlaneSums
 from ..robot import RobotParams
-from .coarse import _K3, _K5, _K9, _Candidate, in_range
+from .coarse import _K3, _K5, _K9, _Candidate, near_128
 from .params import Observation, VisionParams, _straight_edge_share
 
 
@@ -245,10 +245,8 @@ def _gated(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: int = 1,
     cv2.split(cv2.transform(roi, second), [p[1], p[4], p[5]])
     frac_a, yellow = p[4], p[5]
     noise = cand.card_noise / smooth  # the box filter divides the noise
-    tol = 4.0 * (10.0 + 3.0 * noise)
-    lo, hi = max(128.0 - tol, 0.0), min(128.0 + tol, 255.0)
     # on the rim model's plane (of Y and C) and on the plane of the three colours
-    on = in_range(p[0:2].reshape(2 * h, w), lo, hi)
+    on = near_128(p[0:2].reshape(2 * h, w), 4.0 * (10.0 + 3.0 * noise))
     on_yc, on_byc = on[:h], on[h:]
     # yellow: on the plane of Y and C, saturated; blue: on the plane of the three colours,
     # saturated, more blue than not (a card split from clutter: its yellow field only, holes
@@ -267,11 +265,11 @@ def _gated(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: int = 1,
         cv2.bitwise_and(colour, hue, dst=colour)
     near = cv2.dilate(colour, _K5)
     contours, _ = cv2.findContours(near, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    region = np.zeros_like(near)
-    cv2.drawContours(region, contours, -1, 255, -1)
+    # the outlines filled over the dilated colours themselves, which they cover
+    region = cv2.drawContours(near, contours, -1, 255, -1)
     # the fraction's bound widens with the noise (3 sigma of a fraction: 3 noise / |Y - C|)
     frac = 100.0 * (0.15 + 3.0 * noise / max(v_norm, 1.0))
-    ok = cv2.bitwise_and(on_byc, in_range(frac_a, 128.0 - frac, 128.0 + frac))
+    ok = cv2.bitwise_and(on_byc, near_128(frac_a, frac))
     gate = cv2.bitwise_and(region, cv2.bitwise_or(ok, cv2.erode(region, _K9)))
     inner = cv2.erode(gate, _K9)
     rim = cv2.bitwise_and(cv2.subtract(gate, inner), on_yc)
