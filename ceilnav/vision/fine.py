@@ -56,8 +56,9 @@ def _half_plane_mask(shape, origin_px, direction, lo=(0, 0), copies: int = 1) ->
         np.int32,
     )
     mask = np.zeros((copies * h,) + tuple(shape[1:]), np.uint8)
-    for k in range(copies):
-        cv2.fillConvexPoly(mask[k * h:(k + 1) * h], poly, (255, 255, 255), cv2.LINE_AA, 4)
+    cv2.fillConvexPoly(mask[:h], poly, (255, 255, 255), cv2.LINE_AA, 4)
+    for k in range(1, copies):  # the same polygon in the same box: a copy of the first
+        mask[k * h:(k + 1) * h] = mask[:h]
     return mask
 
 
