@@ -36,3 +36,28 @@ def test_both_integrators_use_the_one_default():
         convergence((0,))
     with pytest.raises(ValueError, match="cycles must be whole numbers"):
         convergence((int(2 * p.max_step_rate_hz / MIN_SUBSTEP_HZ) + 1,))
+
+
+def test_a_shared_lower_triangle_gives_the_general_inverse_bit_for_bit():
+    # inverse3 computes a symmetric matrix's cofactors once when its lower triangle holds
+    # the upper's objects (as the wheels' traction matrix does); the numbers must be those
+    # of the general cofactors, for one robot's floats and N robots' arrays
+    import numpy as np
+
+    from ceilnav.sim.contact import inverse3
+
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        g = rng.normal(size=(3, 3, 5))
+        s = np.einsum("ikn,jkn->ijn", g, g) + 0.1 * np.eye(3)[:, :, None]   # (3, 3, N) SPD
+        shared = [[s[i, j] for j in range(3)] for i in range(3)]
+        shared[1][0], shared[2][0], shared[2][1] = shared[0][1], shared[0][2], shared[1][2]
+        copied = [[s[j, i].copy() if i < j else s[i, j] for j in range(3)] for i in range(3)]
+        assert shared[1][0] is shared[0][1] and copied[1][0] is not copied[0][1]
+        np.testing.assert_array_equal(np.array(inverse3(shared)), np.array(inverse3(copied)))
+        one = [[float(x[0]) for x in row] for row in shared]
+        one[1][0], one[2][0], one[2][1] = one[0][1], one[0][2], one[1][2]
+        general = [[float(s[i, j, 0]) for j in range(3)] for i in range(3)]
+        assert inverse3(one) == tuple(tuple(r) for r in inverse3(general))
+        assert np.allclose(np.einsum("ijn,jkn->ikn", np.array(inverse3(shared)), s),
+                           np.eye(3)[:, :, None])

@@ -132,10 +132,21 @@ def traction_matrix(body_matrix, radius_m, j_eff_kg_m2, compliance=(0.0, 0.0, 0.
 
 
 def inverse3(a):
-    """The inverse of a 3 x 3 matrix by cofactors."""
+    """The inverse of a 3 x 3 matrix by cofactors.
+
+    A symmetric matrix given with its lower triangle holding the very objects of
+    its upper one (as :func:`traction_matrix` keeps them from a symmetric body
+    matrix) gets its symmetric inverse with the upper cofactors only: the lower
+    ones are the same products in the other order, so the same numbers.
+    """
     (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
     c00, c01, c02 = a11 * a22 - a12 * a21, a12 * a20 - a10 * a22, a10 * a21 - a11 * a20
     d = a00 * c00 + a01 * c01 + a02 * c02
+    if a10 is a01 and a20 is a02 and a21 is a12:
+        i01, i02, i12 = c01 / d, c02 / d, (a02 * a10 - a00 * a12) / d
+        return ((c00 / d, i01, i02),
+                (i01, (a00 * a22 - a02 * a20) / d, i12),
+                (i02, i12, (a00 * a11 - a01 * a10) / d))
     return ((c00 / d, (a02 * a21 - a01 * a22) / d, (a01 * a12 - a02 * a11) / d),
             (c01 / d, (a00 * a22 - a02 * a20) / d, (a02 * a10 - a00 * a12) / d),
             (c02 / d, (a01 * a20 - a00 * a21) / d, (a00 * a11 - a01 * a10) / d))
@@ -147,6 +158,22 @@ def _times(a, x):
     x0, x1, x2 = x
     return [a00 * x0 + a01 * x1 + a02 * x2, a10 * x0 + a11 * x1 + a12 * x2,
             a20 * x0 + a21 * x1 + a22 * x2]
+
+
+def _free_block(a, clamped):
+    """``a`` with the rows and columns of the ``clamped`` wheels those of the identity.
+
+    A lower triangle that holds its upper one's objects (a symmetric ``a``, see
+    :func:`inverse3`) is given the upper's results.
+    """
+    m = [[where(clamped[0], 1.0, a[0][0]), None, None],
+         [None, where(clamped[1], 1.0, a[1][1]), None],
+         [None, None, where(clamped[2], 1.0, a[2][2])]]
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        either = clamped[i] | clamped[j]
+        m[i][j] = where(either, 0.0, a[i][j])
+        m[j][i] = m[i][j] if a[j][i] is a[i][j] else where(either, 0.0, a[j][i])
+    return m
 
 
 def traction_impulses(a, a_inv, sigma, limit):
@@ -191,8 +218,7 @@ def traction_impulses(a, a_inv, sigma, limit):
         # equation with the clamped impulses moved to the right-hand side
         rhs = [where(clamped[i], fixed[i], sigma[i] - (
             a[i][0] * fixed[0] + a[i][1] * fixed[1] + a[i][2] * fixed[2])) for i in range(3)]
-        m = tuple(tuple(where(clamped[i], float(i == j), where(clamped[j], 0.0, a[i][j]))
-                        for j in range(3)) for i in range(3))
+        m = _free_block(a, clamped)
         lam = _times(inverse3(m), rhs)
         left = [sigma[i] - (a[i][0] * lam[0] + a[i][1] * lam[1] + a[i][2] * lam[2])
                 for i in range(3)]

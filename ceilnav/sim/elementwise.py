@@ -75,4 +75,4 @@ def any_true(cond) -> bool:
     """Whether ``cond`` holds for any robot."""
     if cond is True or cond is False:
         return cond
-    return bool(np.any(cond))
+    return bool(cond.any())             # the method: without np.any's dispatch

@@ -128,7 +128,12 @@ class Wheels:
         self.com_robot = (value(com[:, 0]), value(com[:, 1]))
         self.com_height_m = value(np.asarray(com_heights_m, dtype=float))
         self.load_transfer = any(h > 0.0 for h in com_heights_m)
-        self.body_matrix = tuple(tuple(value(body[:, i, j]) for j in range(3)) for i in range(3))
+        rows = [[value(body[:, i, j]) for j in range(3)] for i in range(3)]
+        if np.array_equal(body, body.transpose(0, 2, 1)):
+            # symmetric (B is): the lower triangle holds the upper's values themselves, so
+            # that :func:`ceilnav.sim.contact.inverse3` computes each cofactor once
+            rows[1][0], rows[2][0], rows[2][1] = rows[0][1], rows[0][2], rows[1][2]
+        self.body_matrix = tuple(tuple(row) for row in rows)
         self.load_matrix_inv = tuple(tuple(value(load_inv[:, i, j]) for j in range(3))
                                      for i in range(3))
         self.static_loads_n = [value(loads[:, i]) for i in range(3)]
@@ -260,11 +265,13 @@ def wheel_forces(wheels: Wheels, surfaces, theta_rad, velocity_world, omega_rad_
         mu, roller_mu, drift, drift_direction, slip_stiffness = surfaces[i]
         limit.append(mu * loads[i] * dt_s)                  # Coulomb: at most mu N dt
         compliance.append(creep_compliance(slip_stiffness, loads[i], radius * w, dt_s))
-        gx, gy = (ground_velocity(drift, drift_direction, radius * w, theta_rad)
-                  if drifting else (0.0, 0.0))
-        ground.append((gx, gy))
-        f_lat = roller_force(roller_mu, loads[i],
-                             nx * (vx - gx) + ny * (vy - gy) + omega_rad_s * kn)
+        if drifting:
+            gx, gy = ground_velocity(drift, drift_direction, radius * w, theta_rad)
+            ground.append((gx, gy))
+            v_lateral = nx * (vx - gx) + ny * (vy - gy) + omega_rad_s * kn
+        else:                                       # a ground at rest: nothing to subtract
+            v_lateral = nx * vx + ny * vy + omega_rad_s * kn
+        f_lat = roller_force(roller_mu, loads[i], v_lateral)
         fx, fy, tq = fx + nx * f_lat, fy + ny * f_lat, tq + kn * f_lat
     # 3. traction: the impulses that stop the rims slipping once the rollers have acted
     dt_m = dt_s / wheels.mass_kg
@@ -272,8 +279,11 @@ def wheel_forces(wheels: Wheels, surfaces, theta_rad, velocity_world, omega_rad_
     oms = omega_rad_s + tq * dt_s / wheels.inertia_kg_m2
     sigma = []
     for i, (dx, dy, _, _, k, _, radius) in enumerate(wheels.geometry):
-        gx, gy = ground[i]
-        sigma.append(radius * w_free[i] - (dx * (vxs - gx) + dy * (vys - gy) + k * oms))
+        if drifting:
+            gx, gy = ground[i]
+            sigma.append(radius * w_free[i] - (dx * (vxs - gx) + dy * (vys - gy) + k * oms))
+        else:
+            sigma.append(radius * w_free[i] - (dx * vxs + dy * vys + k * oms))
     a, a_inv = wheels.traction_system(j_eff, compliance)
     lam = traction_impulses(a, a_inv, sigma, limit)
     # the wheels' new state; the impulses' force and torque on the body
