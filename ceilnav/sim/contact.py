@@ -48,7 +48,7 @@ References
 
 from __future__ import annotations
 
-from .elementwise import any_true, clip, cos_sin, where
+from .elementwise import any_true, at_least, clip, cos_sin, where
 
 __all__ = ["G_M_S2", "CREEP_MIN_ROLLING_M_S", "MAX_ACTIVE_SET_ROUNDS", "normal_loads",
            "ground_velocity", "roller_force", "creep_compliance", "traction_matrix", "inverse3",
@@ -106,9 +106,8 @@ def creep_compliance(slip_stiffness, load_n, rolling_m_s, dt_s: float):
     gets a compliance so large that it transmits nothing (its Coulomb limit is
     0 anyway).
     """
-    v = abs(rolling_m_s)
-    v = where(v > CREEP_MIN_ROLLING_M_S, v, CREEP_MIN_ROLLING_M_S)
-    n = where(load_n > 1e-9, load_n, 1e-9)
+    v = at_least(abs(rolling_m_s), CREEP_MIN_ROLLING_M_S)
+    n = at_least(load_n, 1e-9)
     return v / (slip_stiffness * n * dt_s)
 
 

@@ -17,7 +17,8 @@ import math
 
 import numpy as np
 
-__all__ = ["where", "clip", "ceil", "rint", "sqrt", "sin", "cos_sin", "any_true"]
+__all__ = ["where", "at_least", "at_most", "clip", "ceil", "rint", "sqrt", "sin", "cos_sin",
+           "any_true"]
 
 
 def where(cond, a, b):
@@ -27,6 +28,26 @@ def where(cond, a, b):
     if cond is False:
         return b
     return np.where(cond, a, b)
+
+
+def at_least(x, lo):
+    """``x`` where ``x > lo``, else ``lo``: ``where(x > lo, x, lo)`` in one operation.
+
+    ``lo`` must not be zero (the maximum of -0.0 and 0.0 may be either); a nan
+    gives ``lo``, as ``where`` does.
+    """
+    if x.__class__ is float:
+        return x if x > lo else lo
+    return np.fmax(x, lo)
+
+
+def at_most(x, hi):
+    """``x`` limited to at most ``hi`` (a nan stays nan): ``clip(x, lo, hi)`` of an ``x`` known
+    to be at least ``lo``, in one operation.
+    """
+    if x.__class__ is float:
+        return hi if x > hi else x
+    return np.minimum(x, hi)
 
 
 def clip(x, lo, hi):

@@ -46,7 +46,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from ..robot import RobotParams
-from .elementwise import any_true, ceil, clip, rint, sin, where
+from .elementwise import any_true, at_most, ceil, clip, rint, sin, where
 from .physics_params import DriveParams, pull_out_curve
 
 __all__ = ["Stepper", "pull_out_torque", "RotorSpring", "rotor_spring", "rotor_step",
@@ -282,7 +282,7 @@ def servo_torque_limit(motor: ServoDrive, w_rad_s, torque_n_m):
     """
     line = motor.stall_torque_n_m * clip(1.0 - abs(w_rad_s) / motor.no_load_rate_rad_s, 0.0, 1.0)
     limit = where(torque_n_m * w_rad_s > 0.0, line, motor.stall_torque_n_m)
-    return clip(limit, 0.0, motor.torque_limit_n_m)
+    return at_most(limit, motor.torque_limit_n_m)        # both torques are >= 0
 
 
 def servo_step(motor: ServoDrive, w_rad_s, error_steps, command_rate_rad_s, dt_s: float,
