@@ -61,3 +61,27 @@ def test_a_shared_lower_triangle_gives_the_general_inverse_bit_for_bit():
         assert inverse3(one) == tuple(tuple(r) for r in inverse3(general))
         assert np.allclose(np.einsum("ijn,jkn->ikn", np.array(inverse3(shared)), s),
                            np.eye(3)[:, :, None])
+
+
+def test_at_least_and_at_most_are_the_where_and_clip_they_replace_bit_for_bit():
+    # the one-operation floors and caps the wheel model uses must give exactly the values of
+    # where(x > lo, x, lo) (lo != 0) and of clip(x, 0, hi) for x >= 0, nan included
+    import numpy as np
+
+    from ceilnav.sim.elementwise import at_least, at_most, clip, where
+
+    rng = np.random.default_rng(5)
+    x = np.concatenate([rng.normal(scale=0.05, size=500), [0.0, -0.0, 0.01, 1e-9, np.nan,
+                                                           np.inf, -np.inf]])
+    for lo in (0.01, 1e-9, -0.3):
+        want = np.where(x > lo, x, lo)
+        assert at_least(x, lo).tobytes() == want.tobytes()
+        got = np.array([at_least(float(v), lo) for v in x])
+        assert got.tobytes() == np.array([where(bool(v > lo), float(v), lo) for v in x]).tobytes()
+        assert got.tobytes() == want.tobytes()
+    t = np.abs(x) * 300.0                      # torques >= 0, some past the cap
+    for hi in (15.0, np.inf):
+        want = clip(t, 0.0, hi)
+        assert at_most(t, hi).tobytes() == want.tobytes()
+        got = np.array([at_most(float(v), hi) for v in t])
+        assert got.tobytes() == np.array([clip(float(v), 0.0, hi) for v in t]).tobytes()
