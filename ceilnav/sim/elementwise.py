@@ -43,7 +43,8 @@ def at_least(x, lo):
 
 def at_most(x, hi):
     """``x`` limited to at most ``hi`` (a nan stays nan): ``clip(x, lo, hi)`` of an ``x`` known
-    to be at least ``lo``, in one operation.
+    to be at least ``lo``, in one operation (for ``lo = 0``: not -0.0, whose maximum with 0.0
+    may be either zero).
     """
     if x.__class__ is float:
         return hi if x > hi else x
