@@ -175,22 +175,24 @@ def test_the_steady_shortcut_matches_full_integration_for_the_servo(monkeypatch)
     full, shortcut = runs
     assert coasts == [1]                                   # the shortcut was taken
     np.testing.assert_allclose(shortcut.frames(), full.frames(), rtol=0, atol=2e-5)
+    # the error counter is frozen where the coast begins, still settling by a few hundredths
+    # of a step (0.05 step is 13 urad of wheel, 0.6 um of rim)
     np.testing.assert_allclose(shortcut.following_error_steps, full.following_error_steps,
-                               rtol=0, atol=1e-3)
+                               rtol=0, atol=0.05)
     assert np.abs(full.following_error_steps).max() < 1.0
 
 
 @pytest.mark.parametrize("floor", ["tile", "carpet"])
 def test_the_servo_start_is_stable_and_near_converged_at_the_default_substep(floor):
-    # the servo's 30 ms torque-limited run-up converges at first order (the load transfer
-    # follows the previous substep's acceleration; without it the offset is within 1.3 %):
-    # at the default substep the start yaw is within the tolerance of a 4x finer substep,
-    # the sideways offset (0.2 mm on tile) within one and a half times it
+    # the servo's 30 ms torque-limited run-up: at the default substep the start yaw and the
+    # sideways offset (0.25 mm on tile) are within the tolerance of a 4x finer substep (the
+    # load transfer follows the acceleration extrapolated to the substep; from the previous
+    # substep's acceleration as it was, the tile offset changed by 2.6 %)
     coarse, default, finer = convergence(
         (4 * SUBSTEP_CYCLES, SUBSTEP_CYCLES, SUBSTEP_CYCLES // 4), surface=SURFACES[floor],
         directions=3, drive=SERVO)
     assert default.yaw_change < CONVERGENCE_TOLERANCE
-    assert default.lateral_change < 1.5 * CONVERGENCE_TOLERANCE
+    assert default.lateral_change < CONVERGENCE_TOLERANCE
     assert coarse.yaw_change > default.yaw_change               # and it does converge
     assert default.yaw_rad > math.radians(0.02) and default.lateral_m > 1e-4
 

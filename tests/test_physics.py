@@ -230,7 +230,11 @@ def test_deterministic_and_encoders_count_what_the_wheels_did():
     ticks = sim.body.wheel_angle_rad / (2 * np.pi) * 4096
     commanded = sim.commanded_steps / sim.params.steps_per_wheel_rev * 4096
     assert np.all(np.abs(ticks) < np.abs(commanded) + 1)  # slip: the wheel did not do more
-    assert PhysicsSimulator(None).step_frame([0, 0, 0]).readings == {}
+    # no encoders asked for: the default servo's frames carry only its drives' alarm outputs
+    readings = PhysicsSimulator(None).step_frame([0, 0, 0]).readings
+    assert set(readings) == {"drive_fault"} and not any(readings["drive_fault"])
+    sync = PhysicsSimulator(None, drive=DriveParams.synchronous())
+    assert sync.step_frame([0, 0, 0]).readings == {}
 
 
 @pytest.mark.parametrize("floor", ["tile", "carpet"])

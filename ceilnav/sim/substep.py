@@ -238,10 +238,18 @@ def wheel_forces(wheels: Wheels, surfaces, theta_rad, velocity_world, omega_rad_
     if wheels.load_transfer:
         # the acceleration over this substep, extrapolated from the last two (the loads and
         # the acceleration depend on each other; taking the last substep's as it was left a
-        # first-order lag, 2.6 % of a servo start's sideways offset at 1968 Hz on tile)
+        # first-order lag, 2.6 % of a servo start's sideways offset at 1968 Hz on tile).
+        # An extrapolation overshoots where the acceleration jumps (an abrupt start): where
+        # it would lift a wheel (a load of 0), the last substep's acceleration is used, so a
+        # wheel lifts only when the acceleration itself asks for it.
         (ax, ay), (px, py) = wheels.acc_robot, wheels.acc_prev
-        wheels.loads_n = normal_loads(wheels.load_matrix_inv, wheels.mass_kg, wheels.com_robot,
-                                      wheels.com_height_m, (2.0 * ax - px, 2.0 * ay - py))
+        args = (wheels.load_matrix_inv, wheels.mass_kg, wheels.com_robot, wheels.com_height_m)
+        loads = normal_loads(*args, (2.0 * ax - px, 2.0 * ay - py))
+        lifted = (loads[0] <= 0.0) | (loads[1] <= 0.0) | (loads[2] <= 0.0)
+        if any_true(lifted):
+            plain = normal_loads(*args, (ax, ay))
+            loads = [where(lifted, p, e) for p, e in zip(plain, loads, strict=True)]
+        wheels.loads_n = loads
     loads, angle = wheels.loads_n, wheels.angle_rad
     lost, rate, last_command = wheels.lost_steps, wheels.rate_rad_s, wheels.command_steps
     springs = wheels.rotor_springs(command_steps, dt_s) if powered and not servo else None
