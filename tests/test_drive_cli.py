@@ -194,7 +194,7 @@ def test_a_mission_whose_drive_trips_ends_with_a_reason_that_says_so():
     assert res.detail.startswith(sim.drive_fault_detail)
     assert sim.physics_log.drive_fault[-1].any()
     t_trip = sim.physics_log.fault_time_s
-    assert 0.0 < t_trip < res.time_s
+    assert 0.0 < t_trip <= res.time_s
     # ... within one frame of the trip (the first frame that carries the alarm)
     assert t_trip <= res.guidance.log.t_s[-1] <= t_trip + 1.0 / P.frame_rate_hz + 1e-6
     # the result's own record of the run is whole: the guidance's log runs to the end

@@ -429,9 +429,10 @@ def test_servo_slows_down_where_full_speed_moves_keep_slipping():
     from ceilnav.sim.physics import Floor, PhysicsSimulator
 
     rm = RouteMap.load(paper_map_path())
-    # mu 0.05, half the wet floor's: with creep and the released traction clamp, full-speed
-    # moves on the wet floor itself now land; on this one they keep slipping
-    wet = functools.partial(PhysicsSimulator, floor=Floor.uniform(0.05, 0.005))
+    # mu 0.03, under a third of the wet floor's: with creep, the released traction clamp and
+    # the servo drive (which lets its lag grow at the move's abrupt start), full-speed moves
+    # on mu 0.05 now land; on this one they keep slipping
+    wet = functools.partial(PhysicsSimulator, floor=Floor.uniform(0.03, 0.003))
     paper = run_mission(rm, "2", "1", seed=0, simulator=wet,
                         guidance=GuidanceParams(servo_slowdown_max=0))
     assert paper.reason == "servo_failed" and "mm away after 8 relative moves" in paper.detail

@@ -100,7 +100,8 @@ def test_whole_steps_and_frame_fields(factory):
     for f in frames:
         assert f.commanded_steps.dtype == np.int64 and f.commanded_steps.shape == (3,)
         assert set(f.readings) == ({"gyro_rad_s", "gyro_dt_s", "gyro_t_s", "compass_rad"}
-                                   if factory is KinematicWithSensors else set())
+                                   if factory is KinematicWithSensors else
+                                   {"drive_fault"} if factory is PhysicsSimulator else set())
     before = sim.log.commanded_steps[-1].copy()
     steps = np.array([4000, -2500, 123])
     sim.move_steps(steps)
