@@ -363,7 +363,7 @@ def _fake_results():
     row = {"n": 200, "failed": 2, "low": 0.0028, "high": 0.036, "cross_track_rms_m": 0.021,
            "time_s": 38.0, "wheel_travel_m": 9.0}
     return {"size": "full", "required": [0.01, 0.001], "sweep_trials": 200, "sweep_leg_m": 4.0,
-            "compass_field": "compass_offset_rad",
+            "compass_leg_m": 9.0, "compass_trials": 300, "compass_field": "compass_offset_rad",
             "chart": {"tile/radius/0.01": {m: {"worst": curve, "averaged": curve}
                                            for m in METHODS}},
             "sweeps": {"drift": {"0.02": {m: {"worst": row} for m in METHODS}},
@@ -378,7 +378,7 @@ def test_headline_table_and_the_cli_reading_saved_results(tmp_path, capsys):
     assert ("| tile, radius +-1 %, averaged direction: spacing for 0.1 % failure "
             "| < 2 m [< 2, 2.5] |") in text
     assert "| 4 m legs, drift 2 %, worst direction: failed | 1 % [0.28, 3.6] |" in text
-    assert "| 4 m legs, compass off by 2 deg, averaged direction: failed |" in text
+    assert "| 9 m legs, compass off by 2 deg, averaged direction: failed |" in text  # its own legs
     from ceilnav.results import load_study, results_path
 
     committed = results_path("estimation_method_chart")

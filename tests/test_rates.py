@@ -151,7 +151,8 @@ def test_start_yaw_has_the_three_wheels_symmetry():
     a, b, c = yaw.reshape(3, -1)
     np.testing.assert_allclose(b, a, atol=1e-6)
     # nearly: the wheels' rates differ there, and with them the creep's slip (a slip ratio)
-    np.testing.assert_allclose(c, -a, atol=0.1 * np.abs(a).max())
+    # and the servo's torque (its torque-speed line limits a motoring wheel, not a braking one)
+    np.testing.assert_allclose(c, -a, atol=0.15 * np.abs(a).max())
     assert 0.0 < np.abs(a).max() < math.radians(1.0)
 
 
