@@ -238,7 +238,7 @@ def test_a_loop_world_is_surveyed_whole_and_the_loop_closures_shrink_the_largest
 
 
 def test_groups_of_cards_no_leg_joins_are_each_linked_and_joined_by_odometry():
-    # 7 m between B and C: a leg the map check warns about (it misses its card about 1 %
+    # 7 m between B and C: a leg the map check warns about (it misses its card about 0.7 %
     # of the time in its worst direction), so the survey does not drive it
     world = [Landmark("A", 0.0, 0.0, 0.3), Landmark("B", 2.0, 0.0, 1.0),
              Landmark("C", 9.0, 0.1, 2.0), Landmark("D", 11.0, 0.0, -1.0)]

@@ -19,13 +19,12 @@ from ._base import _MIN_SEPARATION_M, MapError, RouteRow, _deg, _fmt_deg, _symbo
 #: batched legs; a test recomputes it). Written out so that loading a map runs no model and
 #: imports no simulator; below its first length (3 m) a leg's failure is negligible (< 1e-8).
 LEG_FAILURE_TABLE = (
-    (3, 2.388e-09), (3.5, 2.483e-07), (4, 5.553e-06), (4.5, 5.04e-05), (5, 0.0002543),
-    (5.5, 0.0008708), (6, 0.002278), (6.5, 0.004904), (7, 0.009162), (7.5, 0.01529),
-    (8, 0.02345), (8.5, 0.03361), (9, 0.04567), (9.5, 0.05953), (10, 0.07504), (10.5, 0.09173),
-    (11, 0.1094), (11.5, 0.128), (12, 0.1471), (12.5, 0.1667), (13, 0.1867), (13.5, 0.2066),
-    (14, 0.2265), (14.5, 0.2463), (15, 0.2659), (15.5, 0.2855), (16, 0.3045), (16.5, 0.3232),
-    (17, 0.3416), (17.5, 0.3594), (18, 0.377), (18.5, 0.3943), (19, 0.411), (19.5, 0.427),
-    (20, 0.4429),
+    (3, 1.225e-09), (3.5, 1.404e-07), (4, 3.379e-06), (4.5, 3.242e-05), (5, 0.0001712),
+    (5.5, 0.0006095), (6, 0.001646), (6.5, 0.00364), (7, 0.006957), (7.5, 0.01184), (8, 0.01848),
+    (8.5, 0.0269), (9, 0.0371), (9.5, 0.04887), (10, 0.06229), (10.5, 0.07689), (11, 0.09257),
+    (11.5, 0.1092), (12, 0.1264), (12.5, 0.1441), (13, 0.1623), (13.5, 0.1807), (14, 0.1992),
+    (14.5, 0.2177), (15, 0.2361), (15.5, 0.2545), (16, 0.2726), (16.5, 0.2904), (17, 0.3079),
+    (17.5, 0.3251), (18, 0.3419), (18.5, 0.3586), (19, 0.3748), (19.5, 0.3907), (20, 0.4061),
 )
 
 #: Missions driven on hand-written office maps with short links (384 chains of three links
@@ -254,8 +253,8 @@ class _MapChecks:
           0.146 m: the two cards would overlap on the ceiling);
         - by the failure rate of its open-loop leg in the worst travel direction
           (:func:`leg_failure_rate`, :data:`LEG_FAILURE_TABLE`: the acquisition model with the
-          sandbox's start yaw, heading error N(0, 0.5 deg); 0.1 % at about 5.6 m,
-          1 % at 7.3 m, 10 % at 11.5 m): marginal from ``warn_failure``, refused
+          sandbox's start yaw, heading error N(0, 0.5 deg); 0.1 % at about 5.7 m,
+          1 % at 7.3 m, 10 % at 11.2 m): marginal from ``warn_failure``, refused
           from ``refuse_failure``. Short legs are not limited by their length
           (above the overlap): the guidance tracks the current card until it
           leaves (:data:`CLOSE_CARD_MISSIONS`);
