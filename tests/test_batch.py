@@ -116,3 +116,20 @@ def test_the_steady_shortcut_matches_full_integration():
     np.testing.assert_allclose(fast.slip_m, full.slip_m, rtol=0, atol=1e-6)
     assert fast.cycle == full.cycle
     assert np.hypot(*(full.pose_world[:, :2].T)).min() > 1.7   # robots really drove 2 m
+
+
+def test_a_batch_on_a_drifting_floor_is_integrated_in_full():
+    # the carpet's push turns with a turning robot: its speeds can settle below the
+    # shortcut's bounds while its path is no arc, so such a batch never coasts
+    rng = np.random.default_rng(1)
+    n = 4
+    bodies = [BodyParams(wheel_radius_error=tuple(rng.uniform(-0.01, 0.01, 3))) for _ in range(n)]
+    poses = np.column_stack([np.zeros(n), np.zeros(n), rng.uniform(-3, 3, n)])
+    rates = np.array([kin.heading_wheel_rates(rng.uniform(-3, 3), poses[i, 2], P)
+                      for i in range(n)])
+    surfaces = [SURFACES["carpet"]] + [SURFACES["tile"]] * (n - 1)   # one drifting robot
+    full, fast = (BatchOmni(P, poses, bodies, surfaces) for _ in range(2))
+    full.drive_rates(rates, 3.0)
+    fast.drive_rates(rates, 3.0, steady=True)
+    np.testing.assert_array_equal(fast.frames(), full.frames())
+    np.testing.assert_array_equal(fast.slip_m, full.slip_m)

@@ -181,10 +181,12 @@ class BatchOmni:
             :data:`STEADY_SUBSTEPS` substeps), the rest of the segment is the
             exact solution of the same equations at their fixed point -- a constant
             twist, i.e. a circular arc, with slip accruing at its last rate -- and is
-            evaluated in closed form at the frame times. A drifting floor's push
-            turns with a turning robot, so such a batch rarely settles and is then
-            integrated in full. Results agree with full integration to a small
-            fraction of a millimetre (``tests/test_batch.py``).
+            evaluated in closed form at the frame times. A batch with a robot on a
+            drifting floor is integrated in full: the floor's push turns with a turning
+            robot, so its motion is not an arc, yet its speeds can change by less than
+            the test's bounds (on carpet the coast then missed by 16 mm and 0.4° in
+            60 s). Results agree with full integration to a small fraction of a
+            millimetre (``tests/test_batch.py``).
         """
         rates = np.asarray(wheel_rates_rad_s, dtype=float)
         if rates.shape != (self.n, 3) or not np.all(np.isfinite(rates)):
@@ -195,7 +197,7 @@ class BatchOmni:
             raise ValueError(f"duration_s must be in [0, 3600] s, got {duration_s!r}")
         end = self.cycle + int(round(duration_s * self.f_in_hz))
         steps_per_cycle = rates * self.params.steps_per_wheel_rad / self.f_in_hz
-        shortcut = steady
+        shortcut = steady and not self._drifting
         quiet, prev = 0, None
         while self.cycle < end:
             frame_cycle = self._clock.cycle_of(self._next_frame)
