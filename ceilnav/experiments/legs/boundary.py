@@ -35,7 +35,7 @@ __all__ = ["BOUNDARY_STUDY", "boundary_check", "boundary_agrees"]
 #: every frame rendered and read by the vision, about 3 s of one core each) and
 #: ``fast_legs`` legs of the batched fast path on the same specification. "full" (the
 #: committed results file ``fast_path_boundary``, ``python -m ceilnav figures --recompute
-#: fast_path_boundary --workers 2``) took 27 min on the shared, loaded 2-core machine, "ci"
+#: fast_path_boundary --workers 2``) took 9 min on the shared 2-core machine (27 min loaded), "ci"
 #: (notebook 05 under CI: 8 camera legs) about 30 s of one core, "smoke" the schema test.
 BOUNDARY_STUDY = {
     "seed": 2031,
