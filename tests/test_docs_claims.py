@@ -116,7 +116,7 @@ def test_the_estimation_page_quotes_the_committed_method_chart():
     from ceilnav.experiments.legs import headline_table
 
     text = " ".join((DOCS / "estimation.md").read_text(encoding="utf-8").split())
-    start = text.index("On an ideal robot odometry and the gyro")
+    start = text.index("On an ideal robot no sensor moves the spacing")
     end = text.index("## A realistic compass")
     bullets = text[start:end]
     pattern = r"\d+(?:\.\d+)? (?:m|%) \[\d+(?:\.\d+)?, \d+(?:\.\d+)?\]"
