@@ -305,7 +305,11 @@ def test_payload_kg_needs_an_offset():
 #: Holds the writer after its third page or frame (as a slow machine would), so that the
 #: interrupt always lands in the middle of the output, never after it.
 SLOW_WRITER = """
+import signal
 import time
+# Ctrl-C raises KeyboardInterrupt even where the test run's parent ignores SIGINT (a shell
+# starts background jobs so, and a child inherits it): the test is of the CLI, not the shell
+signal.signal(signal.SIGINT, signal.default_int_handler)
 from matplotlib.animation import PillowWriter
 from matplotlib.backends.backend_pdf import PdfPages
 
