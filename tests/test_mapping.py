@@ -30,7 +30,7 @@ from ceilnav.mapping import (
     lawnmower_lanes,
     survey,
 )
-from ceilnav.mapping.record import CardSighting, Contact, KeyFrame, SurveyRecord
+from ceilnav.mapping.record import Contact, KeyFrame, SurveyRecord, SurveySighting
 from ceilnav.measurement import fb_robot
 from ceilnav.robot import RobotParams
 from ceilnav.routemap import RouteMap, load_paper_map
@@ -112,7 +112,7 @@ def _record_of(cards, robot_path, ekf, odometry_sd=(0.002, 0.002, 0.002)):
                 c = contacts.setdefault(lm.symbol, Contact(len(contacts), np.zeros(2), k, k,
                                                            symbol=lm.symbol,
                                                            identified_keyframe=k))
-                obs.append(CardSighting(k, c.index, fb_robot(pose, lm)))
+                obs.append(SurveySighting(k, c.index, fb_robot(pose, lm)))
     return SurveyRecord(tuple(kfs), tuple(obs), tuple(contacts.values()), RobotParams(), ekf)
 
 

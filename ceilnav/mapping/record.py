@@ -47,7 +47,7 @@ from ..kinematics import forward_matrix, wheel_geometry
 from ..measurement import observed_fb
 from ..robot import RobotParams
 
-__all__ = ["Contact", "KeyFrame", "CardSighting", "SurveyRecord", "Recorder",
+__all__ = ["Contact", "KeyFrame", "SurveySighting", "SurveyRecord", "Recorder",
            "calibration_jacobians"]
 
 #: A covariance floor (m^2, m^2, rad^2) added to every odometry factor: the filter's model
@@ -124,7 +124,7 @@ class KeyFrame:
 
 
 @dataclass(frozen=True)
-class CardSighting:
+class SurveySighting:
     """A complete card seen at a key frame: its F and B (robot frame), in a contact (named
     apart from the vision's :class:`ceilnav.vision.Observation`, which it is made from).
     """
@@ -162,7 +162,7 @@ class SurveyRecord:
     """
 
     keyframes: tuple[KeyFrame, ...]
-    observations: tuple[CardSighting, ...]
+    observations: tuple[SurveySighting, ...]
     contacts: tuple[Contact, ...]
     params: RobotParams
     ekf: EkfParams
@@ -274,7 +274,7 @@ class Recorder:
         self._rel_cov = self._cov0()
         self._moved = True
         self.keyframes: list[KeyFrame] = []
-        self.observations: list[CardSighting] = []
+        self.observations: list[SurveySighting] = []
         self.contacts: list[Contact] = []
         self.active: list[Contact] = []
         self._obs_contact: dict[int, Contact] = {}
@@ -456,7 +456,7 @@ class Recorder:
         if bool(getattr(o, "complete", True)):
             contact.complete_seen = True
             k = self._keyframe()
-            self.observations.append(CardSighting(k, contact.index, observed_fb(o)))
+            self.observations.append(SurveySighting(k, contact.index, observed_fb(o)))
             contact.observations.append(len(self.observations) - 1)
 
     def record(self) -> SurveyRecord:
