@@ -119,3 +119,31 @@ def test_the_recovery_studies_at_smoke_size_write_files_their_figure_draws(tmp_p
         assert len(fig.get_axes()) == 2
     finally:
         mpl.pyplot.close(fig)
+
+
+def test_the_committed_accuracy_surveys_touch_walls_as_the_docs_say():
+    """docs/mapping.md: 10 of 54 surveys touch a wall, robots 1, 4 and 8 only, none loses a card,
+    and no survey pushes for longer than a few hop pieces (a piece is about 17 frames)."""
+    from ceilnav.mapping.driver import HOP_PIECE_M
+
+    rec = results.load_study("survey_accuracy").records
+    surveys = rec["surveys"]
+    touched = [s for s in surveys if s["wall_contacts"] > 0]
+    assert len(surveys) == 54 and len(touched) == 10
+    assert {s["index"] for s in touched} == {1, 4, 8}
+    assert all(s["found"] == 5 and not s["missed"] for s in surveys)
+    robot4 = {(s["floor"], s["sensors"]): s["wall_contacts"] for s in surveys if s["index"] == 4}
+    assert robot4[("tile", "odometry")] == 0 and robot4[("wet", "odometry")] == 0
+    assert robot4[("tile", "gyro")] == robot4[("tile", "gyro+compass")] == 11
+    assert sorted((robot4[("wet", "gyro")], robot4[("wet", "gyro+compass")])) == [17, 18]
+    assert [(s["floor"], s["sensors"], s["wall_contacts"]) for s in touched if s["index"] == 1] \
+        == [("wet", "odometry", 2)]
+    robot8 = [s["wall_contacts"] for s in touched if s["index"] == 8]
+    assert robot8 == [2] * 5
+    frames_per_piece = HOP_PIECE_M / 0.0146
+    assert max(s["wall_contacts"] for s in surveys) <= 2 * frames_per_piece
+    # the cells' maxima are the surveys' own
+    for c in rec["cells"]:
+        own = [s["wall_contacts"] for s in surveys
+               if (s["floor"], s["sensors"]) == (c["floor"], c["sensors"])]
+        assert c["max_wall_contacts"] == max(own)
