@@ -695,3 +695,58 @@ def test_subsample_picks_the_pixels_of_the_strided_slice():
                                   ((0, 7), (13, 799), 8), ((40, 41), (40, 41), 4)):
         np.testing.assert_array_equal(subsample(frame, (r0, r1), (c0, c1), f),
                                       frame[r0:r1:f, c0:c1:f])
+
+
+def test_a_quiet_ceiling_ring_keeps_every_pixel_whatever_its_median():
+    # the ring's shortcut: when quiet_ring says so, the median's test (within 20 % + 8 grey
+    # levels of the median, bounds rounded as in_range rounds them) keeps every pixel, for
+    # every median the ring's levels could have; a ring crossed by a dark bar is not quiet
+    from ceilnav.vision.coarse import in_range, quiet_ring
+
+    n_quiet = 0
+    for lo in range(0, 256, 7):
+        for hi in range(lo, 256, 5):
+            if not quiet_ring(float(lo), float(hi)):
+                continue
+            n_quiet += 1
+            levels = np.arange(lo, hi + 1, dtype=np.uint8).reshape(1, -1)
+            for med in np.arange(lo, hi + 0.5, 0.5):
+                tol = 0.2 * med + 8.0
+                kept = in_range(levels, max(med - tol, 0.0), min(med + tol, 255.0))
+                assert np.count_nonzero(kept) == levels.size, (lo, hi, med)
+    assert n_quiet > 100
+    assert not quiet_ring(40.0, 205.0)  # a dark T-bar in a ceiling's ring
+    assert not quiet_ring(150.0, 250.0)  # a lamp beside a shaded ceiling
+
+
+def test_a_bar_in_the_ring_takes_the_careful_path_and_a_quiet_ring_the_short_one():
+    # the ring's histogram and median run only when its grey levels spread beyond the
+    # tolerance: a card on a crossing of dark T-bars has a ring that is not quiet (and is
+    # gated); a plain ceiling's ring, sensor noise and all, is quiet and kept whole
+    from ceilnav.camera import REALISTIC_CAMERA
+    from ceilnav.ceilings import tile_grid
+    from ceilnav.vision.coarse import _candidates, quiet_ring
+
+    params, full, vp = RobotParams(), (0, 0, 800, 480), VisionParams()
+    f = vp.coarse_factor
+    pose = (0.02, -0.01, 0.4)
+    lm = Landmark("7", 0.0, 0.0, 0.3)
+
+    def ring_levels(frame, c):
+        xa, ya, wa, ha = c.box_coarse
+        grey = cv2.cvtColor(np.ascontiguousarray(frame[::f, ::f][ya:ya + ha, xa:xa + wa]),
+                            cv2.COLOR_BGR2GRAY)
+        ring = cv2.bitwise_not(cv2.dilate(c.label_mask, np.ones((3, 3), np.uint8)))
+        return cv2.minMaxLoc(grey, ring)[:2]
+
+    dark = tile_grid(np.random.default_rng(0), dark_bars=True)
+    frame = CeilingCamera([lm], ceiling_image=dark.image_bgr,
+                          ceiling_metres_per_pixel=dark.metres_per_pixel).capture(pose)
+    (c,) = _candidates(frame, full, params, vp)
+    assert c.touched and not quiet_ring(*ring_levels(frame, c))
+    (o,) = observe(frame)
+    F, B = camera_truth(lm, pose)
+    assert o.complete and max(np.hypot(*(o.F_px - F)), np.hypot(*(o.B_px - B))) < 0.25
+    plain = CeilingCamera([lm]).capture(pose, REALISTIC_CAMERA, rng=np.random.default_rng(1))
+    (c,) = _candidates(plain, full, params, vp)
+    assert not c.touched and quiet_ring(*ring_levels(plain, c))

@@ -291,8 +291,9 @@ def _blobs(small, hsv, blue, yellow, card, s_lo, region, params: RobotParams, vp
         ring = cv2.bitwise_not(cv2.bitwise_or(cv2.dilate(lab, _K3), card[ya:yb, xa:xb]))
         n_all = cv2.countNonZero(ring)
         grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
-        ring = _ceiling_ring(ssub, ring, grey)
-        n_ring = cv2.countNonZero(ring)
+        kept = _ceiling_ring(ssub, ring, grey, n_all)
+        n_ring = n_all if kept is ring else cv2.countNonZero(kept)
+        ring = kept
         ref_b = cv2.mean(ssub, bl)[:3]
         ref_y, sd_y = cv2.meanStdDev(ssub, mask=yl)
         ref_y = ref_y.ravel().tolist()
@@ -451,25 +452,46 @@ def _split_by_card_hues(small, hsv, blue, yellow, s_lo, lab, lo, region, params,
     return found
 
 
-def _ceiling_ring(ssub: np.ndarray, ring: np.ndarray, grey: np.ndarray | None = None
-                  ) -> np.ndarray:
+def _ceiling_ring(ssub: np.ndarray, ring: np.ndarray, grey: np.ndarray | None = None,
+                  n: int | None = None) -> np.ndarray:
     """The ring pixels that show the ceiling itself, not a bar, seam, lamp or stain crossing it.
 
     Pixels whose grey level is more than 20 % (+ 8 levels) from the ring's
     median are dropped, so a T-bar, a seam or a light panel touching the card
     neither sets the ceiling's reference colour nor tilts the gain plane; an
     illumination gradient (a few per cent across a card) stays in.
+
+    A quiet ring, whose grey levels all lie within that tolerance of any
+    median they could have (:func:`quiet_ring`: one minimum and maximum), is
+    returned as it is, without its histogram. ``n``: the ring's pixel count,
+    when the caller has it.
     """
     if grey is None:
         grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
-    # the median of the ring's grey levels, exactly, from their histogram (no pixel gather)
-    cum = np.cumsum(cv2.calcHist([grey], [0], ring, [256], (0, 256)).ravel())
-    n = int(cum[-1])
+    if n is None:
+        n = cv2.countNonZero(ring)
     if n < 8:
         return ring
+    lo_grey, hi_grey = cv2.minMaxLoc(grey, ring)[:2]
+    if quiet_ring(lo_grey, hi_grey):
+        return ring  # every pixel is kept: the same pixels as the median's test
+    # the median of the ring's grey levels, exactly, from their histogram (no pixel gather)
+    cum = np.cumsum(cv2.calcHist([grey], [0], ring, [256], (0, 256)).ravel())
     lo, hi = np.searchsorted(cum, ((n - 1) // 2, n // 2), side="right").tolist()
     med = 0.5 * float(lo + hi)
     tol = 0.2 * med + 8.0
     near = in_range(grey, max(med - tol, 0.0), min(med + tol, 255.0))
     kept = cv2.bitwise_and(ring, near)
     return kept if cv2.countNonZero(kept) >= max(8, n // 4) else ring
+
+
+def quiet_ring(lo_grey: float, hi_grey: float) -> bool:
+    """True if grey levels from ``lo_grey`` to ``hi_grey`` all pass :func:`_ceiling_ring`'s test.
+
+    That test keeps a pixel within ``0.2 m + 8`` grey levels of the ring's
+    median m (bounds rounded half to even); m lies between the lowest and the
+    highest level, so every level passes, whatever m is, when the highest is at
+    most ``round(1.2 lo + 8)`` and the lowest at least ``round(0.8 hi - 8)``
+    (``+-0.5`` for the rounding: a sufficient test, never a wrong one).
+    """
+    return hi_grey <= 1.2 * lo_grey + 7.5 and lo_grey >= 0.8 * hi_grey - 7.5
