@@ -750,3 +750,26 @@ def test_a_bar_in_the_ring_takes_the_careful_path_and_a_quiet_ring_the_short_one
     plain = CeilingCamera([lm]).capture(pose, REALISTIC_CAMERA, rng=np.random.default_rng(1))
     (c,) = _candidates(plain, full, params, vp)
     assert not c.touched and quiet_ring(*ring_levels(plain, c))
+
+
+def test_fill_holes_fills_what_the_external_contours_enclose():
+    # the gate's region and a split card's yellow field: filled by one flood fill from
+    # outside, the same pixels as drawing the external contours filled, on masks with
+    # holes, slits, specks and blobs running into the border
+    from ceilnav.vision.coarse import fill_holes
+
+    rng = np.random.default_rng(8)
+    n_holes = 0
+    for k in range(150):
+        shape = (int(rng.integers(3, 80)), int(rng.integers(3, 90)))
+        mask = (rng.random(shape) < rng.uniform(0.2, 0.85)).astype(np.uint8) * 255
+        if k % 3 == 0:  # a smooth blob with a hole, as a card's colours dilated are
+            mask = cv2.dilate(mask, np.ones((3, 3), np.uint8))
+            mask[shape[0] // 3:shape[0] // 2, shape[1] // 3:shape[1] // 2] = 0
+        expected = mask.copy()
+        contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        cv2.drawContours(expected, contours, -1, 255, -1)
+        filled = fill_holes(mask)
+        np.testing.assert_array_equal(filled, expected, err_msg=f"mask {k}")
+        n_holes += not np.array_equal(filled, mask)
+    assert n_holes > 50

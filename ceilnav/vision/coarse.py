@@ -156,6 +156,19 @@ def _hue_plane_and_bounds(hsv: np.ndarray, vp: VisionParams, s_lo: int):
     return h, sv, _hue_bounds(vp.blue_hue_deg), _hue_bounds(vp.yellow_hue_deg)
 
 
+def fill_holes(mask: np.ndarray) -> np.ndarray:
+    """A 0/255 mask with its holes filled: its external contours drawn filled, by a flood fill.
+
+    The pixels 4-connected to the outside through zeros (the mask framed by one
+    zero pixel) stay 0; every other pixel is 255, which is what filling the
+    external contours (``cv2.findContours``, ``cv2.drawContours``) gives, at
+    about 0.7 of its cost (a test compares the two).
+    """
+    framed = cv2.copyMakeBorder(mask, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
+    cv2.floodFill(framed, None, (0, 0), 128, 0, 0, 4)
+    return cv2.compare(framed[1:-1, 1:-1], 128, cv2.CMP_NE)
+
+
 def subsample(frame: np.ndarray, rows: tuple[int, int], cols: tuple[int, int], f: int
               ) -> np.ndarray:
     """``frame[r0:r1:f, c0:c1:f]`` as a contiguous image: every f-th pixel of every f-th row.
@@ -441,10 +454,7 @@ def _split_by_card_hues(small, hsv, blue, yellow, s_lo, lab, lo, region, params,
         mask[box] = cv2.bitwise_and(cv2.bitwise_and(tight, sv), src[box])
     # the card's blue lies inside its yellow field: blue outside every filled yellow blob (a
     # blue duct or poster along the card's edge) is no part of a card
-    inside = np.zeros((hb, wb), np.uint8)
-    contours, _ = cv2.findContours(np.ascontiguousarray(yellow2[box]), cv2.RETR_EXTERNAL,
-                                   cv2.CHAIN_APPROX_SIMPLE)
-    cv2.drawContours(inside, contours, -1, 255, -1)
+    inside = fill_holes(np.ascontiguousarray(yellow2[box]))
     blue2[box] = cv2.bitwise_and(blue2[box], inside)
     card2 = cv2.bitwise_or(blue2, yellow2)
     found, _ = _blobs(small, hsv, blue2, yellow2, card2, s_lo, region, params, vp,

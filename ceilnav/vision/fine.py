@@ -9,7 +9,7 @@ import numpy as np
 
 from ..features import HalfPlaneSums
 from ..robot import RobotParams
-from .coarse import _K3, _K5, _K9, _Candidate, near_128
+from .coarse import _K3, _K5, _K9, _Candidate, fill_holes, near_128
 from .params import Observation, VisionParams, _straight_edge_share
 
 
@@ -264,10 +264,7 @@ def _gated(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: int = 1,
         hue = cv2.inRange(cv2.transform(roi, _hue_window_rows(2.0 * lo_h, 2.0 * hi_h, 4.0)),
                           (128.0, 128.0, 0.0), (255.0, 255.0, 255.0))
         cv2.bitwise_and(colour, hue, dst=colour)
-    near = cv2.dilate(colour, _K5)
-    contours, _ = cv2.findContours(near, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    # the outlines filled over the dilated colours themselves, which they cover
-    region = cv2.drawContours(near, contours, -1, 255, -1)
+    region = fill_holes(cv2.dilate(colour, _K5))
     # the fraction's bound widens with the noise (3 sigma of a fraction: 3 noise / |Y - C|)
     frac = 100.0 * (0.15 + 3.0 * noise / max(v_norm, 1.0))
     ok = cv2.bitwise_and(on_byc, near_128(frac_a, frac))
