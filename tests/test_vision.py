@@ -773,3 +773,62 @@ def test_fill_holes_fills_what_the_external_contours_enclose():
         np.testing.assert_array_equal(filled, expected, err_msg=f"mask {k}")
         n_holes += not np.array_equal(filled, mask)
     assert n_holes > 50
+
+
+def _card_with_strip(colour_bgr, degradation=None, seed=3):
+    """A frame of a card with a 3 cm strip of ``colour_bgr`` along one edge, touching it."""
+    lm = Landmark("7", 0.0, 0.0, 0.0)
+    corners = lm.corners_world()
+    a, b = corners[1], corners[2]
+    along = (b - a) / np.hypot(*(b - a))
+    normal = np.array([along[1], -along[0]])
+    if normal @ (a - corners.mean(axis=0)) < 0:
+        normal = -normal
+    centre = 0.5 * (a + b) + normal * 0.0145  # its inner edge 0.5 mm inside the card's
+    strip = Rectangle(centre[0], centre[1], 0.03, 0.3, math.atan2(along[1], along[0]) - math.pi / 2,
+                      colour_bgr)
+    pose = (0.01, 0.02, 0.3)
+    frame = CeilingCamera([lm], distractors=[strip]).capture(
+        pose, degradation, rng=np.random.default_rng(seed))
+    return frame, camera_truth(lm, pose)
+
+
+@pytest.mark.parametrize("degradation", [None, "realistic"])
+def test_a_card_touched_by_a_lighter_shade_takes_the_rim_model_without_the_gate(degradation):
+    # a light bar or panel beside the card: the ring shows only a brighter grey, so the rim
+    # is measured by the rim model without the colour gate; F and B are those of the careful
+    # path to a few thousandths of a pixel, and of the rendered card
+    import dataclasses
+
+    from ceilnav.camera import REALISTIC_CAMERA
+    from ceilnav.vision.coarse import _candidates
+    from ceilnav.vision.fine import _measure
+
+    deg = REALISTIC_CAMERA if degradation else None
+    frame, (F, B) = _card_with_strip(tuple(1.15 * v for v in CEILING), deg)
+    params, vp = RobotParams(), VisionParams()
+    (c,) = _candidates(frame, (0, 0, 800, 480), params, vp)
+    assert c.touched and c.shade_only
+    fast = _measure(frame, c, params, vp)
+    careful = _measure(frame, dataclasses.replace(c, shade_only=False), params, vp)
+    assert fast.complete and careful.complete
+    assert np.abs(fast.F_px - careful.F_px).max() < 0.01
+    assert np.abs(fast.B_px - careful.B_px).max() < 0.01
+    (o,) = observe(frame)
+    assert max(np.hypot(*(o.F_px - F)), np.hypot(*(o.B_px - B))) < (0.06 if deg else 0.03)
+
+
+@pytest.mark.parametrize("colour", [(60.0, 61.0, 62.0), (40.0, 40.0, 200.0), (200.0, 120.0, 30.0)],
+                         ids=["dark grey", "red", "blue"])
+def test_a_card_touched_by_something_darker_or_coloured_takes_the_colour_gate(colour):
+    # a dark bar reads as ink and a coloured strip may read as the card's colours: their
+    # cards keep the colour gate (the careful path), and read as the rendered card (a red
+    # strip along an edge, a warm colour beside the yellow, costs B about a third of a pixel)
+    from ceilnav.vision.coarse import _candidates
+
+    frame, (F, B) = _card_with_strip(colour)
+    (c,) = [c for c in _candidates(frame, (0, 0, 800, 480), RobotParams(), VisionParams())
+            if c.plausible_shape]
+    assert c.touched and not c.shade_only
+    (o,) = [o for o in observe(frame) if o.complete]
+    assert max(np.hypot(*(o.F_px - F)), np.hypot(*(o.B_px - B))) < 0.5

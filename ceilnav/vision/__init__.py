@@ -8,9 +8,12 @@ and as a good camera gives them (:data:`ceilnav.camera.REALISTIC_CAMERA`), on a
 plain ceiling and a tile grid (see :func:`ceilnav.experiments.bench_vision`).
 The expensive stages run only when a frame needs them: the colour gate and
 rim model when something touches the card (its ceiling ring varies more than
-its own yellow field, or the card does not come out whole without them), the
-noise measures when the noise would move F or B by more than
-``VisionParams.max_noise_shift_px``:
+its own yellow field, or the card does not come out whole without them) -- the
+rim model alone, without the gate, when all that varies around the card is a
+brighter grey shade of the ceiling (a light T-bar or panel: nothing darker than
+0.85 of the ring's grey, nothing saturated, no other blob near; the gate runs
+if the card then does not come out whole) -- the noise measures when the noise
+would move F or B by more than ``VisionParams.max_noise_shift_px``:
 
 1. **Colour space transformation** -- a 1/4-scale copy of the frame
    (nearest-neighbour, so colours are not mixed) is converted to HSV.

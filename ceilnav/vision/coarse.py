@@ -32,6 +32,9 @@ class _Candidate:
     hues: tuple | None  # the card's own hue windows when clutter joined its blob, else None
     unmix: np.ndarray | None  # unmix_matrix of ref_bgr (None: the colours cannot be told apart)
     noise_shift_px: float  # how far the sensor noise would move F or B without the noise measures
+    #: touched only by brighter, grey shades of the ceiling (a light bar, a lamp's rim): the rim
+    #: model without the colour gate
+    shade_only: bool = False
 
 
 def _fit_gain_plane(grey, ring, origin_px, f: int, noise: float = 0.0,
@@ -228,6 +231,15 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
     return out
 
 
+#: A ring pixel darker than this share of the ring's mean grey level, or with a saturation of
+#: this share of the colour masks' bound, calls for the colour gate. The unmixing reads a shade
+#: s C of the ceiling C as fractions of about 1.6 (1 - s) blue and 1.4 (1 - s) yellow (blue and
+#: yellow mix to grey; the default scene colours), so a shade of 0.85 C or brighter stays under
+#: the card weight's 50 % outline, from which the region of the rim model is grown, while a
+#: dark bar (0.2 C) reads as card; the rim model gives any shade of the ceiling no weight.
+_SHADE_DARKEST = 0.85
+_SHADE_SATURATION = 0.8
+
 #: Reasons for which a blob is analysed again in its card's own hues.
 _SPLIT_REASONS = ("area", "blue fraction", "blue on rim")
 
@@ -329,6 +341,16 @@ def _blobs(small, hsv, blue, yellow, card, s_lo, region, params: RobotParams, vp
         # the ring varies more than the card's own yellow field (its sensor noise and light):
         # texture, a bar or a seam around the card, which the gate keeps out of its weights
         textured = spread > max(floor, 1.2 * card_noise)
+        touched = textured or n_ring < n_all or n_ring < 3
+        shade_only = False
+        if touched and n_ring == n_all and n_ring >= 3 and hues is None and not gate_needed:
+            # what varies around the card is only brighter than the ceiling and grey (a light
+            # bar or panel beside it): nothing there reads as ink or as yellow, so its rim needs
+            # the rim model but not the colour gate; anything darker or coloured takes the gate
+            ring_grey = 0.114 * ref_c[0] + 0.587 * ref_c[1] + 0.299 * ref_c[2]
+            sat = np.ascontiguousarray(hsv[ya:yb, xa:xb, 1])
+            shade_only = (cv2.minMaxLoc(grey, ring)[0] >= ring_grey * _SHADE_DARKEST
+                          and cv2.minMaxLoc(sat, ring)[1] < _SHADE_SATURATION * s_lo)
         refs = np.array([ref_b, ref_y, ref_c], dtype=float).T
         # illumination: a gain plane fitted to the ceiling ring (when the ring is not
         # flat); the references are brought to the ring's mean gain (blue and yellow
@@ -375,7 +397,8 @@ def _blobs(small, hsv, blue, yellow, card, s_lo, region, params: RobotParams, vp
                 saturation_lo=s_lo,
                 hues=hues,
                 card_noise=card_noise,
-                touched=textured or n_ring < n_all or n_ring < 3,
+                touched=touched,
+                shade_only=shade_only and not leaky,
                 unmix=unmix,
                 noise_shift_px=shift,
             )

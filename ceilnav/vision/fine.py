@@ -274,6 +274,35 @@ def _gated(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: int = 1,
     return cv2.subtract(gate, rim), rim, cv2.bitwise_and(yellow, rim)
 
 
+def _shaded_rim(roi: np.ndarray, wc: np.ndarray, cand: _Candidate, vp: VisionParams,
+                smooth: int = 1, rows=None):
+    """The rim model without the colour gate, for a card touched only by brighter shades.
+
+    The card's region is its unmixed card weight's 50 % mask grown by 2 px; its
+    pixels within 4 px of the outline that lie on the plane of yellow and the
+    ceiling (:func:`_gated`'s tolerance) get the rim model's yellow weight and
+    no blue, the others keep theirs. Returns (keep, rim's yellow weight).
+    """
+    if rows is None:
+        rows = _gate_rows(cand, vp)
+    if rows is None:
+        zero = np.zeros(roi.shape[:2], np.uint8)
+        return zero, zero
+    first, second, _ = rows
+    h, w = roi.shape[:2]
+    # three rows (the plane's residual, the rim's yellow weight, nothing): with fewer output
+    # channels cv2.transform leaves its fixed-point path and runs 20x slower
+    p = np.empty((3, h, w), np.uint8)
+    cv2.split(cv2.transform(roi, np.stack([first[0], second[2], first[2] * 0.0])),
+              [p[0], p[1], p[2]])
+    noise = cand.card_noise / smooth
+    on_yc = near_128(p[0], 4.0 * (10.0 + 3.0 * noise))
+    region = cv2.dilate(cv2.threshold(wc, 127, 255, cv2.THRESH_BINARY)[1], _K5)
+    inner = cv2.erode(region, _K9)
+    rim = cv2.bitwise_and(cv2.subtract(region, inner), on_yc)
+    return inner, cv2.bitwise_and(p[1], rim)
+
+
 def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, weights_out=None,
              box=None, unmix=None, gate_rows=None):
     """Sub-pixel F, B and the half-plane moments of one candidate, at full resolution.
@@ -323,7 +352,7 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     # the card's own evidence: only pixels within 2 px of blue or yellow ones (holes filled)
     # carry weight, so a seam, bar or dark fixture touching the card adds nothing to it
     keep = rim_yellow = blob = None
-    if cand.touched:  # a quiet ring all round (the plain ceiling): nothing to gate out
+    if cand.touched and not cand.shade_only:  # a quiet ring (the plain ceiling): no gate
         # the gate, and the rim by its own model (yellow + any shade of the ceiling, no ink): a
         # dark bar or vent along the card's edge does not read as blue ink at the card's rim
         keep, rim, rim_yellow = _gated(roi, cand, vp, smooth, gate_rows)
@@ -355,6 +384,8 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     else:
         # on the planes (the same bits as on the three channels, with fewer passes)
         wb, wy, wc = cv2.split(weights, [planes[0], planes[1], planes[2]])
+        if cand.touched and cand.shade_only:
+            keep, rim_yellow = _shaded_rim(roi, wc, cand, vp, smooth, gate_rows)
         if keep is not None:
             cv2.bitwise_and(wb, keep, dst=wb)
             cv2.bitwise_or(cv2.bitwise_and(wy, keep), rim_yellow, dst=wy)
