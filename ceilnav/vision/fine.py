@@ -140,30 +140,20 @@ def _hue_window_rows(lo_deg: float, hi_deg: float, k: float) -> np.ndarray:
     return np.array(rows + [[0.0, 0.0, 0.0, 0.0]], np.float32)
 
 
-def _gate_rows(cand: _Candidate, vp: VisionParams):
-    """The two fixed-point transforms of the colour gate and the rim model, or None.
+def _rim_rows(ref_bgr: np.ndarray, ramp: float):
+    """The rim model's two rows: the plane of yellow and the ceiling, and the yellow weight.
 
-    First (3 x 4): the distance from the plane through the origin, yellow Y
-    and the ceiling C (4 units per grey level; the rim model's plane), and the
-    coarse masks' saturation test for yellow and for blue (:func:`_saturation_row`,
-    the bound lowered by :data:`_SATURATION_MARGIN`), each 128 at its bound.
-    Second: the distance from the plane through blue B, Y and C (4 units per
-    grey level), the blue fraction a of the least-squares mixture of the three
-    (100 units per 1), both 128 at C, and the rim model's yellow weight (0-255
-    after the ramp). Returns (first, second, |Y - C|), or None if the colours
-    are degenerate.
+    The rim is modelled as ``p = b Y + g C`` (yellow Y plus any brightness of
+    the ceiling C, no ink; see :func:`_gated`). First row: the distance from
+    the plane through the origin, Y and C (4 units per grey level, 128 on it);
+    second: the yellow fraction b of the least-squares solution, mapped from
+    ``[ramp, 1 - ramp]`` to 0-255. Returns (plane row, yellow row, C / |C|, Y - (Y . C_hat)
+    C_hat) as lists, or None if C is black or Y is (almost) a shade of C.
     """
-    (b0, y0, c0), (b1, y1, c1), (b2, y2, c2) = cand.ref_bgr.tolist()
-    u = (b0 - c0, b1 - c1, b2 - c2)  # blue - ceiling
-    v = (y0 - c0, y1 - c1, y2 - c2)  # yellow - ceiling
+    (_, y0, c0), (_, y1, c1), (_, y2, c2) = ref_bgr.tolist()
     yc, cc = (y0, y1, y2), (c0, c1, c2)
     c_norm = math.sqrt(_dot(cc, cc))
-    normal = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
-    n_norm = math.sqrt(_dot(normal, normal))
-    uu, vv = _dot(u, u), _dot(v, v)
-    uv = _dot(u, v)
-    det = uu * vv - uv * uv
-    if c_norm < 1e-9 or n_norm < 1e-9 or det < 1e-9:
+    if c_norm < 1e-9:
         return None
     c_hat = [x / c_norm for x in cc]
     y_c = _dot(yc, c_hat)
@@ -176,16 +166,47 @@ def _gate_rows(cand: _Candidate, vp: VisionParams):
     nyc = (y1 * c_hat[2] - y2 * c_hat[1], y2 * c_hat[0] - y0 * c_hat[2],
            y0 * c_hat[1] - y1 * c_hat[0])
     nyc_norm = max(math.sqrt(_dot(nyc, nyc)), 1e-9)
+    gain = 255.0 / (1.0 - 2.0 * ramp)
+    return ([k * x / nyc_norm for x in nyc] + [128.0],
+            [gain * x / yy for x in y_perp] + [-gain * ramp], c_hat, y_perp)
+
+
+def _gate_rows(cand: _Candidate, vp: VisionParams):
+    """The two fixed-point transforms of the colour gate and the rim model, or None.
+
+    First (3 x 4): the distance from the plane through the origin, yellow Y
+    and the ceiling C (4 units per grey level; the rim model's plane,
+    :func:`_rim_rows`), and the coarse masks' saturation test for yellow and for
+    blue (:func:`_saturation_row`, the bound lowered by :data:`_SATURATION_MARGIN`),
+    each 128 at its bound. Second: the distance from the plane through blue B,
+    Y and C (4 units per grey level), the blue fraction a of the least-squares
+    mixture of the three (100 units per 1), both 128 at C, and the rim model's
+    yellow weight (0-255 after the ramp, :func:`_rim_rows`). Returns (first,
+    second, |Y - C|), or None if the colours are degenerate.
+    """
+    (b0, y0, c0), (b1, y1, c1), (b2, y2, c2) = cand.ref_bgr.tolist()
+    u = (b0 - c0, b1 - c1, b2 - c2)  # blue - ceiling
+    v = (y0 - c0, y1 - c1, y2 - c2)  # yellow - ceiling
+    yc, cc = (y0, y1, y2), (c0, c1, c2)
+    normal = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+    n_norm = math.sqrt(_dot(normal, normal))
+    uu, vv = _dot(u, u), _dot(v, v)
+    uv = _dot(u, v)
+    det = uu * vv - uv * uv
+    rim = _rim_rows(cand.ref_bgr, vp.ramp)
+    if rim is None or n_norm < 1e-9 or det < 1e-9:
+        return None
+    plane_row, yellow_row, c_hat, _ = rim
+    k = 4.0  # residual grey levels -> mask units
     s = _SATURATION_MARGIN * cand.saturation_lo / 255.0
-    first = np.array([[k * x / nyc_norm for x in nyc] + [128.0],
+    first = np.array([plane_row,
                       _saturation_row(yc, c_hat, s, k) + [128.0],
                       _saturation_row((b0, b1, b2), c_hat, s, k) + [128.0]], np.float32)
     pa = [100.0 * (vv * a - uv * b) / det for a, b in zip(u, v, strict=True)]
     nb = [k * x / n_norm for x in normal]
-    gain = 255.0 / (1.0 - 2.0 * vp.ramp)
     second = np.array([nb + [128.0 - _dot(nb, cc)],
                        pa + [128.0 - _dot(pa, cc)],
-                       [gain * x / yy for x in y_perp] + [-gain * vp.ramp]], np.float32)
+                       yellow_row], np.float32)
     return first, second, math.sqrt(vv)
 
 
@@ -274,27 +295,36 @@ def _gated(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: int = 1,
     return cv2.subtract(gate, rim), rim, cv2.bitwise_and(yellow, rim)
 
 
+#: A transform row that gives 0 (the third output channel, unused).
+_NO_ROW = np.zeros(4, np.float32)
+_NO_ROW.setflags(write=False)
+
+
 def _shaded_rim(roi: np.ndarray, wc: np.ndarray, cand: _Candidate, vp: VisionParams,
                 smooth: int = 1, rows=None):
     """The rim model without the colour gate, for a card touched only by brighter shades.
 
     The card's region is its unmixed card weight's 50 % mask grown by 2 px; its
     pixels within 4 px of the outline that lie on the plane of yellow and the
-    ceiling (:func:`_gated`'s tolerance) get the rim model's yellow weight and
-    no blue, the others keep theirs. Returns (keep, rim's yellow weight).
+    ceiling (:func:`_gated`'s tolerance) get the rim model's yellow weight
+    (:func:`_rim_rows`) and no blue, the band's other pixels none (only shades
+    of the ceiling and the card's yellow belong there); the interior keeps its
+    weights. ``rows``: a carried card's :func:`_gate_rows`, which hold the rim
+    model's rows. Returns (keep, rim's yellow weight).
     """
-    if rows is None:
-        rows = _gate_rows(cand, vp)
-    if rows is None:
-        zero = np.zeros(roi.shape[:2], np.uint8)
-        return zero, zero
-    first, second, _ = rows
+    if rows is not None:  # a carried card's gate: its rim model's rows are in it
+        m = np.stack([rows[0][0], rows[1][2], _NO_ROW])
+    else:
+        rim = _rim_rows(cand.ref_bgr, vp.ramp)
+        if rim is None:
+            zero = np.zeros(roi.shape[:2], np.uint8)
+            return zero, zero
+        m = np.array([rim[0], rim[1], _NO_ROW], np.float32)
     h, w = roi.shape[:2]
     # three rows (the plane's residual, the rim's yellow weight, nothing): with fewer output
     # channels cv2.transform leaves its fixed-point path and runs 20x slower
     p = np.empty((3, h, w), np.uint8)
-    cv2.split(cv2.transform(roi, np.stack([first[0], second[2], first[2] * 0.0])),
-              [p[0], p[1], p[2]])
+    cv2.split(cv2.transform(roi, m), [p[0], p[1], p[2]])
     noise = cand.card_noise / smooth
     on_yc = near_128(p[0], 4.0 * (10.0 + 3.0 * noise))
     region = cv2.dilate(cv2.threshold(wc, 127, 255, cv2.THRESH_BINARY)[1], _K5)
