@@ -93,16 +93,18 @@ def in_range(plane: np.ndarray, lo: float, hi: float) -> np.ndarray:
                                                 cv2.THRESH_BINARY_INV)[1], dst=above)
 
 
-def near_128(plane: np.ndarray, tol: float) -> np.ndarray:
+def near_128(plane: np.ndarray, tol: float, out: np.ndarray | None = None) -> np.ndarray:
     """:func:`in_range` of a uint8 plane from ``128 - tol`` to ``128 + tol``, in one pass fewer.
 
     ``|plane - 128| <= round(tol)`` from an absolute difference and one threshold: the
     same pixels as the range (128 is even, so rounding half to even gives ``128 -+
     round(tol)`` at both bounds), for ``tol`` up to 127 (beyond, the range's clipped bounds).
+    ``out``: a contiguous plane of the same shape to write the mask into (``plane`` itself
+    if it is no longer needed), else a new one.
     """
     if tol > 127.0:
         return in_range(plane, max(128.0 - tol, 0.0), min(128.0 + tol, 255.0))
-    diff = cv2.absdiff(plane, 128)
+    diff = cv2.absdiff(plane, 128, dst=out)
     return cv2.threshold(diff, round(tol), 255, cv2.THRESH_BINARY_INV, dst=diff)[1]
 
 

@@ -326,11 +326,13 @@ def _shaded_rim(roi: np.ndarray, wc: np.ndarray, cand: _Candidate, vp: VisionPar
     p = np.empty((3, h, w), np.uint8)
     cv2.split(cv2.transform(roi, m), [p[0], p[1], p[2]])
     noise = cand.card_noise / smooth
-    on_yc = near_128(p[0], 4.0 * (10.0 + 3.0 * noise))
-    region = cv2.dilate(cv2.threshold(wc, 127, 255, cv2.THRESH_BINARY)[1], _K5)
+    # each result written over a plane it no longer needs (fresh box-sized buffers cost more
+    # in cache than the passes): the plane's test in p[0], the card's 50 % mask in p[2]
+    on_yc = near_128(p[0], 4.0 * (10.0 + 3.0 * noise), out=p[0])
+    region = cv2.dilate(cv2.threshold(wc, 127, 255, cv2.THRESH_BINARY, dst=p[2])[1], _K5)
     inner = cv2.erode(region, _K9)
-    rim = cv2.bitwise_and(cv2.subtract(region, inner), on_yc)
-    return inner, cv2.bitwise_and(p[1], rim)
+    rim = cv2.bitwise_and(cv2.subtract(region, inner, dst=region), on_yc, dst=region)
+    return inner, cv2.bitwise_and(p[1], rim, dst=p[1])
 
 
 def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, weights_out=None,
