@@ -695,3 +695,140 @@ def test_subsample_picks_the_pixels_of_the_strided_slice():
                                   ((0, 7), (13, 799), 8), ((40, 41), (40, 41), 4)):
         np.testing.assert_array_equal(subsample(frame, (r0, r1), (c0, c1), f),
                                       frame[r0:r1:f, c0:c1:f])
+
+
+def test_a_quiet_ceiling_ring_keeps_every_pixel_whatever_its_median():
+    # the ring's shortcut: when quiet_ring says so, the median's test (within 20 % + 8 grey
+    # levels of the median, bounds rounded as in_range rounds them) keeps every pixel, for
+    # every median the ring's levels could have; a ring crossed by a dark bar is not quiet
+    from ceilnav.vision.coarse import in_range, quiet_ring
+
+    n_quiet = 0
+    for lo in range(0, 256, 7):
+        for hi in range(lo, 256, 5):
+            if not quiet_ring(float(lo), float(hi)):
+                continue
+            n_quiet += 1
+            levels = np.arange(lo, hi + 1, dtype=np.uint8).reshape(1, -1)
+            for med in np.arange(lo, hi + 0.5, 0.5):
+                tol = 0.2 * med + 8.0
+                kept = in_range(levels, max(med - tol, 0.0), min(med + tol, 255.0))
+                assert np.count_nonzero(kept) == levels.size, (lo, hi, med)
+    assert n_quiet > 100
+    assert not quiet_ring(40.0, 205.0)  # a dark T-bar in a ceiling's ring
+    assert not quiet_ring(150.0, 250.0)  # a lamp beside a shaded ceiling
+
+
+def test_a_bar_in_the_ring_takes_the_careful_path_and_a_quiet_ring_the_short_one():
+    # the ring's histogram and median run only when its grey levels spread beyond the
+    # tolerance: a card on a crossing of dark T-bars has a ring that is not quiet (and is
+    # gated); a plain ceiling's ring, sensor noise and all, is quiet and kept whole
+    from ceilnav.camera import REALISTIC_CAMERA
+    from ceilnav.ceilings import tile_grid
+    from ceilnav.vision.coarse import _candidates, quiet_ring
+
+    params, full, vp = RobotParams(), (0, 0, 800, 480), VisionParams()
+    f = vp.coarse_factor
+    pose = (0.02, -0.01, 0.4)
+    lm = Landmark("7", 0.0, 0.0, 0.3)
+
+    def ring_levels(frame, c):
+        xa, ya, wa, ha = c.box_coarse
+        grey = cv2.cvtColor(np.ascontiguousarray(frame[::f, ::f][ya:ya + ha, xa:xa + wa]),
+                            cv2.COLOR_BGR2GRAY)
+        ring = cv2.bitwise_not(cv2.dilate(c.label_mask, np.ones((3, 3), np.uint8)))
+        return cv2.minMaxLoc(grey, ring)[:2]
+
+    dark = tile_grid(np.random.default_rng(0), dark_bars=True)
+    frame = CeilingCamera([lm], ceiling_image=dark.image_bgr,
+                          ceiling_metres_per_pixel=dark.metres_per_pixel).capture(pose)
+    (c,) = _candidates(frame, full, params, vp)
+    assert c.touched and not quiet_ring(*ring_levels(frame, c))
+    (o,) = observe(frame)
+    F, B = camera_truth(lm, pose)
+    assert o.complete and max(np.hypot(*(o.F_px - F)), np.hypot(*(o.B_px - B))) < 0.25
+    plain = CeilingCamera([lm]).capture(pose, REALISTIC_CAMERA, rng=np.random.default_rng(1))
+    (c,) = _candidates(plain, full, params, vp)
+    assert not c.touched and quiet_ring(*ring_levels(plain, c))
+
+
+def test_fill_holes_fills_what_the_external_contours_enclose():
+    # the gate's region and a split card's yellow field: filled by one flood fill from
+    # outside, the same pixels as drawing the external contours filled, on masks with
+    # holes, slits, specks and blobs running into the border
+    from ceilnav.vision.coarse import fill_holes
+
+    rng = np.random.default_rng(8)
+    n_holes = 0
+    for k in range(150):
+        shape = (int(rng.integers(3, 80)), int(rng.integers(3, 90)))
+        mask = (rng.random(shape) < rng.uniform(0.2, 0.85)).astype(np.uint8) * 255
+        if k % 3 == 0:  # a smooth blob with a hole, as a card's colours dilated are
+            mask = cv2.dilate(mask, np.ones((3, 3), np.uint8))
+            mask[shape[0] // 3:shape[0] // 2, shape[1] // 3:shape[1] // 2] = 0
+        expected = mask.copy()
+        contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        cv2.drawContours(expected, contours, -1, 255, -1)
+        filled = fill_holes(mask)
+        np.testing.assert_array_equal(filled, expected, err_msg=f"mask {k}")
+        n_holes += not np.array_equal(filled, mask)
+    assert n_holes > 50
+
+
+def _card_with_strip(colour_bgr, degradation=None, seed=3):
+    """A frame of a card with a 3 cm strip of ``colour_bgr`` along one edge, touching it."""
+    lm = Landmark("7", 0.0, 0.0, 0.0)
+    corners = lm.corners_world()
+    a, b = corners[1], corners[2]
+    along = (b - a) / np.hypot(*(b - a))
+    normal = np.array([along[1], -along[0]])
+    if normal @ (a - corners.mean(axis=0)) < 0:
+        normal = -normal
+    centre = 0.5 * (a + b) + normal * 0.0145  # its inner edge 0.5 mm inside the card's
+    strip = Rectangle(centre[0], centre[1], 0.03, 0.3, math.atan2(along[1], along[0]) - math.pi / 2,
+                      colour_bgr)
+    pose = (0.01, 0.02, 0.3)
+    frame = CeilingCamera([lm], distractors=[strip]).capture(
+        pose, degradation, rng=np.random.default_rng(seed))
+    return frame, camera_truth(lm, pose)
+
+
+@pytest.mark.parametrize("degradation", [None, "realistic"])
+def test_a_card_touched_by_a_lighter_shade_takes_the_rim_model_without_the_gate(degradation):
+    # a light bar or panel beside the card: the ring shows only a brighter grey, so the rim
+    # is measured by the rim model without the colour gate; F and B are those of the careful
+    # path to a few thousandths of a pixel, and of the rendered card
+    import dataclasses
+
+    from ceilnav.camera import REALISTIC_CAMERA
+    from ceilnav.vision.coarse import _candidates
+    from ceilnav.vision.fine import _measure
+
+    deg = REALISTIC_CAMERA if degradation else None
+    frame, (F, B) = _card_with_strip(tuple(1.15 * v for v in CEILING), deg)
+    params, vp = RobotParams(), VisionParams()
+    (c,) = _candidates(frame, (0, 0, 800, 480), params, vp)
+    assert c.touched and c.shade_only
+    fast = _measure(frame, c, params, vp)
+    careful = _measure(frame, dataclasses.replace(c, shade_only=False), params, vp)
+    assert fast.complete and careful.complete
+    assert np.abs(fast.F_px - careful.F_px).max() < 0.01
+    assert np.abs(fast.B_px - careful.B_px).max() < 0.01
+    (o,) = observe(frame)
+    assert max(np.hypot(*(o.F_px - F)), np.hypot(*(o.B_px - B))) < (0.06 if deg else 0.03)
+
+
+@pytest.mark.parametrize("colour", [(60.0, 61.0, 62.0), (40.0, 40.0, 200.0), (200.0, 120.0, 30.0)],
+                         ids=["dark grey", "red", "blue"])
+def test_a_card_touched_by_something_darker_or_coloured_takes_the_colour_gate(colour):
+    # a dark bar reads as ink and a coloured strip may read as the card's colours: their
+    # cards keep the colour gate (the careful path), and read as the rendered card (a red
+    # strip along an edge, a warm colour beside the yellow, costs B about a third of a pixel)
+    from ceilnav.vision.coarse import _candidates
+
+    frame, (F, B) = _card_with_strip(colour)
+    (c,) = [c for c in _candidates(frame, (0, 0, 800, 480), RobotParams(), VisionParams())
+            if c.plausible_shape]
+    assert c.touched and not c.shade_only
+    (o,) = [o for o in observe(frame) if o.complete]
+    assert max(np.hypot(*(o.F_px - F)), np.hypot(*(o.B_px - B))) < 0.5

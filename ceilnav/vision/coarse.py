@@ -32,6 +32,9 @@ class _Candidate:
     hues: tuple | None  # the card's own hue windows when clutter joined its blob, else None
     unmix: np.ndarray | None  # unmix_matrix of ref_bgr (None: the colours cannot be told apart)
     noise_shift_px: float  # how far the sensor noise would move F or B without the noise measures
+    #: touched only by brighter, grey shades of the ceiling (a light bar, a lamp's rim): the rim
+    #: model without the colour gate
+    shade_only: bool = False
 
 
 def _fit_gain_plane(grey, ring, origin_px, f: int, noise: float = 0.0,
@@ -90,16 +93,18 @@ def in_range(plane: np.ndarray, lo: float, hi: float) -> np.ndarray:
                                                 cv2.THRESH_BINARY_INV)[1], dst=above)
 
 
-def near_128(plane: np.ndarray, tol: float) -> np.ndarray:
+def near_128(plane: np.ndarray, tol: float, out: np.ndarray | None = None) -> np.ndarray:
     """:func:`in_range` of a uint8 plane from ``128 - tol`` to ``128 + tol``, in one pass fewer.
 
     ``|plane - 128| <= round(tol)`` from an absolute difference and one threshold: the
     same pixels as the range (128 is even, so rounding half to even gives ``128 -+
     round(tol)`` at both bounds), for ``tol`` up to 127 (beyond, the range's clipped bounds).
+    ``out``: a contiguous plane of the same shape to write the mask into (``plane`` itself
+    if it is no longer needed), else a new one.
     """
     if tol > 127.0:
         return in_range(plane, max(128.0 - tol, 0.0), min(128.0 + tol, 255.0))
-    diff = cv2.absdiff(plane, 128)
+    diff = cv2.absdiff(plane, 128, dst=out)
     return cv2.threshold(diff, round(tol), 255, cv2.THRESH_BINARY_INV, dst=diff)[1]
 
 
@@ -154,6 +159,19 @@ def _hue_plane_and_bounds(hsv: np.ndarray, vp: VisionParams, s_lo: int):
     sv = cv2.bitwise_and(cv2.threshold(s, s_lo - 1, 255, cv2.THRESH_BINARY)[1],
                          cv2.threshold(v, v_lo - 1, 255, cv2.THRESH_BINARY)[1])
     return h, sv, _hue_bounds(vp.blue_hue_deg), _hue_bounds(vp.yellow_hue_deg)
+
+
+def fill_holes(mask: np.ndarray) -> np.ndarray:
+    """A 0/255 mask with its holes filled: its external contours drawn filled, by a flood fill.
+
+    The pixels 4-connected to the outside through zeros (the mask framed by one
+    zero pixel) stay 0; every other pixel is 255, which is what filling the
+    external contours (``cv2.findContours``, ``cv2.drawContours``) gives, at
+    about 0.7 of its cost (a test compares the two).
+    """
+    framed = cv2.copyMakeBorder(mask, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
+    cv2.floodFill(framed, None, (0, 0), 128, 0, 0, 4)
+    return cv2.compare(framed[1:-1, 1:-1], 128, cv2.CMP_NE)
 
 
 def subsample(frame: np.ndarray, rows: tuple[int, int], cols: tuple[int, int], f: int
@@ -214,6 +232,15 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
         return out, rejected, (small, hsv, blue, yellow, card)
     return out
 
+
+#: A ring pixel darker than this share of the ring's mean grey level, or with a saturation of
+#: this share of the colour masks' bound, calls for the colour gate. The unmixing reads a shade
+#: s C of the ceiling C as fractions of about 1.6 (1 - s) blue and 1.4 (1 - s) yellow (blue and
+#: yellow mix to grey; the default scene colours), so a shade of 0.85 C or brighter stays under
+#: the card weight's 50 % outline, from which the region of the rim model is grown, while a
+#: dark bar (0.2 C) reads as card; the rim model gives any shade of the ceiling no weight.
+_SHADE_DARKEST = 0.85
+_SHADE_SATURATION = 0.8
 
 #: Reasons for which a blob is analysed again in its card's own hues.
 _SPLIT_REASONS = ("area", "blue fraction", "blue on rim")
@@ -291,8 +318,9 @@ def _blobs(small, hsv, blue, yellow, card, s_lo, region, params: RobotParams, vp
         ring = cv2.bitwise_not(cv2.bitwise_or(cv2.dilate(lab, _K3), card[ya:yb, xa:xb]))
         n_all = cv2.countNonZero(ring)
         grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
-        ring = _ceiling_ring(ssub, ring, grey)
-        n_ring = cv2.countNonZero(ring)
+        kept = _ceiling_ring(ssub, ring, grey, n_all)
+        n_ring = n_all if kept is ring else cv2.countNonZero(kept)
+        ring = kept
         ref_b = cv2.mean(ssub, bl)[:3]
         ref_y, sd_y = cv2.meanStdDev(ssub, mask=yl)
         ref_y = ref_y.ravel().tolist()
@@ -315,6 +343,16 @@ def _blobs(small, hsv, blue, yellow, card, s_lo, region, params: RobotParams, vp
         # the ring varies more than the card's own yellow field (its sensor noise and light):
         # texture, a bar or a seam around the card, which the gate keeps out of its weights
         textured = spread > max(floor, 1.2 * card_noise)
+        touched = textured or n_ring < n_all or n_ring < 3
+        shade_only = False
+        if touched and n_ring == n_all and n_ring >= 3 and hues is None and not gate_needed:
+            # what varies around the card is only brighter than the ceiling and grey (a light
+            # bar or panel beside it): nothing there reads as ink or as yellow, so its rim needs
+            # the rim model but not the colour gate; anything darker or coloured takes the gate
+            ring_grey = 0.114 * ref_c[0] + 0.587 * ref_c[1] + 0.299 * ref_c[2]
+            sat = np.ascontiguousarray(hsv[ya:yb, xa:xb, 1])
+            shade_only = (cv2.minMaxLoc(grey, ring)[0] >= ring_grey * _SHADE_DARKEST
+                          and cv2.minMaxLoc(sat, ring)[1] < _SHADE_SATURATION * s_lo)
         refs = np.array([ref_b, ref_y, ref_c], dtype=float).T
         # illumination: a gain plane fitted to the ceiling ring (when the ring is not
         # flat); the references are brought to the ring's mean gain (blue and yellow
@@ -361,7 +399,8 @@ def _blobs(small, hsv, blue, yellow, card, s_lo, region, params: RobotParams, vp
                 saturation_lo=s_lo,
                 hues=hues,
                 card_noise=card_noise,
-                touched=textured or n_ring < n_all or n_ring < 3,
+                touched=touched,
+                shade_only=shade_only and not leaky,
                 unmix=unmix,
                 noise_shift_px=shift,
             )
@@ -440,10 +479,7 @@ def _split_by_card_hues(small, hsv, blue, yellow, s_lo, lab, lo, region, params,
         mask[box] = cv2.bitwise_and(cv2.bitwise_and(tight, sv), src[box])
     # the card's blue lies inside its yellow field: blue outside every filled yellow blob (a
     # blue duct or poster along the card's edge) is no part of a card
-    inside = np.zeros((hb, wb), np.uint8)
-    contours, _ = cv2.findContours(np.ascontiguousarray(yellow2[box]), cv2.RETR_EXTERNAL,
-                                   cv2.CHAIN_APPROX_SIMPLE)
-    cv2.drawContours(inside, contours, -1, 255, -1)
+    inside = fill_holes(np.ascontiguousarray(yellow2[box]))
     blue2[box] = cv2.bitwise_and(blue2[box], inside)
     card2 = cv2.bitwise_or(blue2, yellow2)
     found, _ = _blobs(small, hsv, blue2, yellow2, card2, s_lo, region, params, vp,
@@ -451,25 +487,46 @@ def _split_by_card_hues(small, hsv, blue, yellow, s_lo, lab, lo, region, params,
     return found
 
 
-def _ceiling_ring(ssub: np.ndarray, ring: np.ndarray, grey: np.ndarray | None = None
-                  ) -> np.ndarray:
+def _ceiling_ring(ssub: np.ndarray, ring: np.ndarray, grey: np.ndarray | None = None,
+                  n: int | None = None) -> np.ndarray:
     """The ring pixels that show the ceiling itself, not a bar, seam, lamp or stain crossing it.
 
     Pixels whose grey level is more than 20 % (+ 8 levels) from the ring's
     median are dropped, so a T-bar, a seam or a light panel touching the card
     neither sets the ceiling's reference colour nor tilts the gain plane; an
     illumination gradient (a few per cent across a card) stays in.
+
+    A quiet ring, whose grey levels all lie within that tolerance of any
+    median they could have (:func:`quiet_ring`: one minimum and maximum), is
+    returned as it is, without its histogram. ``n``: the ring's pixel count,
+    when the caller has it.
     """
     if grey is None:
         grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
-    # the median of the ring's grey levels, exactly, from their histogram (no pixel gather)
-    cum = np.cumsum(cv2.calcHist([grey], [0], ring, [256], (0, 256)).ravel())
-    n = int(cum[-1])
+    if n is None:
+        n = cv2.countNonZero(ring)
     if n < 8:
         return ring
+    lo_grey, hi_grey = cv2.minMaxLoc(grey, ring)[:2]
+    if quiet_ring(lo_grey, hi_grey):
+        return ring  # every pixel is kept: the same pixels as the median's test
+    # the median of the ring's grey levels, exactly, from their histogram (no pixel gather)
+    cum = np.cumsum(cv2.calcHist([grey], [0], ring, [256], (0, 256)).ravel())
     lo, hi = np.searchsorted(cum, ((n - 1) // 2, n // 2), side="right").tolist()
     med = 0.5 * float(lo + hi)
     tol = 0.2 * med + 8.0
     near = in_range(grey, max(med - tol, 0.0), min(med + tol, 255.0))
     kept = cv2.bitwise_and(ring, near)
     return kept if cv2.countNonZero(kept) >= max(8, n // 4) else ring
+
+
+def quiet_ring(lo_grey: float, hi_grey: float) -> bool:
+    """True if grey levels from ``lo_grey`` to ``hi_grey`` all pass :func:`_ceiling_ring`'s test.
+
+    That test keeps a pixel within ``0.2 m + 8`` grey levels of the ring's
+    median m (bounds rounded half to even); m lies between the lowest and the
+    highest level, so every level passes, whatever m is, when the highest is at
+    most ``round(1.2 lo + 8)`` and the lowest at least ``round(0.8 hi - 8)``
+    (``+-0.5`` for the rounding: a sufficient test, never a wrong one).
+    """
+    return hi_grey <= 1.2 * lo_grey + 7.5 and lo_grey >= 0.8 * hi_grey - 7.5
