@@ -149,7 +149,13 @@ def test_a_design_chart_at_smoke_size_writes_a_file_its_figure_draws(name, tmp_p
     with concurrent.futures.ThreadPoolExecutor(2) as pool:
         path = results.recompute(name, "smoke", executor=pool, data_dir=tmp_path)
     res = results.load_results(path, study=name)
-    assert res.size == "smoke" and res.records == results.run_study(name, "smoke").records
+    assert res.size == "smoke"
+    if name == "physics_spacing_chart":
+        # the executor does not change the results. Checked end to end on the spacing chart
+        # only: the method chart's curves go through the same _run_curves and its legs through
+        # run_trials (tests/test_studies.py: the same results on any executor), and its smoke
+        # size, re-run serially, would double this test's 2-4 minutes
+        assert res.records == results.run_study(name, "smoke").records
     curves = ([e["curve"] for e in res.records["series"]] if name == "physics_spacing_chart"
               else [c for per in res.records["chart"].values() for by_dir in per.values()
                     for c in by_dir.values()])
