@@ -125,6 +125,7 @@ def test_the_committed_accuracy_surveys_touch_walls_as_the_docs_say():
     """docs/mapping.md: 10 of 54 surveys touch a wall, robots 1, 4 and 8 only, none loses a card,
     and no survey pushes for longer than a few hop pieces (a piece is about 17 frames)."""
     from ceilnav.mapping.driver import HOP_PIECE_M
+    from ceilnav.sim.sensors import READING_SPACING_M  # travel per camera frame at full speed
 
     rec = results.load_study("survey_accuracy").records
     surveys = rec["surveys"]
@@ -140,7 +141,7 @@ def test_the_committed_accuracy_surveys_touch_walls_as_the_docs_say():
         == [("wet", "odometry", 2)]
     robot8 = [s["wall_contacts"] for s in touched if s["index"] == 8]
     assert robot8 == [2] * 5
-    frames_per_piece = HOP_PIECE_M / 0.0146
+    frames_per_piece = HOP_PIECE_M / READING_SPACING_M
     assert max(s["wall_contacts"] for s in surveys) <= 2 * frames_per_piece
     # the cells' maxima are the surveys' own
     for c in rec["cells"]:
