@@ -33,8 +33,13 @@ class _Candidate:
     unmix: np.ndarray | None  # unmix_matrix of ref_bgr (None: the colours cannot be told apart)
     noise_shift_px: float  # how far the sensor noise would move F or B without the noise measures
     #: touched only by brighter, grey shades of the ceiling (a light bar, a lamp's rim): the rim
-    #: model without the colour gate
+    #: model without the colour gate (only ever set on a touched card)
     shade_only: bool = False
+
+    @property
+    def gated(self) -> bool:
+        """The card's weights go through the colour gate and the rim model (:func:`fine._gated`)."""
+        return self.touched and not self.shade_only
 
 
 def _fit_gain_plane(grey, ring, origin_px, f: int, noise: float = 0.0,
@@ -345,7 +350,7 @@ def _blobs(small, hsv, blue, yellow, card, s_lo, region, params: RobotParams, vp
         textured = spread > max(floor, 1.2 * card_noise)
         touched = textured or n_ring < n_all or n_ring < 3
         shade_only = False
-        if touched and n_ring == n_all and n_ring >= 3 and hues is None and not gate_needed:
+        if textured and n_ring == n_all and n_ring >= 3 and hues is None and not gate_needed:
             # what varies around the card is only brighter than the ceiling and grey (a light
             # bar or panel beside it): nothing there reads as ink or as yellow, so its rim needs
             # the rim model but not the colour gate; anything darker or coloured takes the gate

@@ -384,7 +384,7 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     # the card's own evidence: only pixels within 2 px of blue or yellow ones (holes filled)
     # carry weight, so a seam, bar or dark fixture touching the card adds nothing to it
     keep = rim_yellow = blob = None
-    if cand.touched and not cand.shade_only:  # a quiet ring (the plain ceiling): no gate
+    if cand.gated:  # something darker or coloured touches the card (not: a quiet ring, shades)
         # the gate, and the rim by its own model (yellow + any shade of the ceiling, no ink): a
         # dark bar or vent along the card's edge does not read as blue ink at the card's rim
         keep, rim, rim_yellow = _gated(roi, cand, vp, smooth, gate_rows)
@@ -416,7 +416,7 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     else:
         # on the planes (the same bits as on the three channels, with fewer passes)
         wb, wy, wc = cv2.split(weights, [planes[0], planes[1], planes[2]])
-        if cand.touched and cand.shade_only:
+        if cand.shade_only:
             keep, rim_yellow = _shaded_rim(roi, wc, cand, vp, smooth, gate_rows)
         if keep is not None:
             cv2.bitwise_and(wb, keep, dst=wb)

@@ -152,7 +152,7 @@ def _measure_card(frame, cand: _Candidate, params: RobotParams, vp: VisionParams
     """
     weights = [] if weights_out is not None else None
     o = _measure(frame, cand, params, vp, weights)
-    if (o is not None and not o.complete and (not cand.touched or cand.shade_only)
+    if (o is not None and not o.complete and not cand.gated
             and cand.plausible_shape and not o.touches_border):
         cand = dataclasses.replace(cand, touched=True, shade_only=False)
         weights = [] if weights_out is not None else None
