@@ -302,7 +302,9 @@ def plot_spacings(rows, ax=None, required=(0.01, 0.001)):
     ax.set_ylim(len(rows) - 0.4, -0.6)
     ax.set_xlabel("longest spacing for the required leg failure rate (m, 95 % intervals)",
                   fontsize=8)
-    ax.legend(handles=handles, fontsize=7, loc="lower left", framealpha=0.9)
+    # under the axes: inside, it covered the rows whose spacings are short (carpet's)
+    ax.legend(handles=handles, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1),
+              ncol=3)
     return ax
 
 
@@ -373,7 +375,8 @@ def plot_spacing_curves(entries, direction: str, ax=None, required=(0.01, 0.001)
         ax.plot(x, np.maximum(y, RATE_FLOOR), color="k", ls=":", lw=1.2,
                 label="analytic model, ideal robot (no physics)")
     format_failure_axes(ax, required)
-    ax.legend(fontsize=6, loc="upper left", framealpha=0.9)
+    # under the axes: inside, it covered the steep curves (carpet, radius and mounting errors)
+    ax.legend(fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2)
     return ax
 
 
@@ -393,7 +396,7 @@ def spacing_chart_figure(records: dict):
     from ..experiments.legs import DIRECTIONS
 
     panels = [p for p in SPACING_STUDY["panels"] if panel_series(records, p)]
-    fig, axes = plt.subplots(len(panels), 3, figsize=(20, 6.0 * len(panels)), squeeze=False,
+    fig, axes = plt.subplots(len(panels), 3, figsize=(20, 7.0 * len(panels)), squeeze=False,
                              gridspec_kw={"width_ratios": (1, 1, 0.9)})
     n = [sum(r["n"] for r in e["curve"]["rates"]) for e in records["series"]]
     fig.suptitle(f"pure landmark guidance, the paper's camera and V, heading error N(0, "
