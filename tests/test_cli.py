@@ -333,7 +333,10 @@ def test_figures_command(tmp_path):
 
 
 # -- the quoted outputs of README.md and docs/ are the outputs ---------------------------------
-def test_readme_quoted_outputs_are_current():
+def test_readme_quoted_outputs_are_current(tmp_path):
+    # the commands run in a scratch folder (the survey writes map.json where it runs), which
+    # sees the repository's committed results through a link
+    (tmp_path / "figures").symlink_to(ROOT / "figures", target_is_directory=True)
     pages = readme.documents(ROOT)
     assert len(pages) > 3 and all(p.exists() for p in pages)
     blocks = {p.name: readme.quoted_outputs(p.read_text(encoding="utf-8")) for p in pages}
@@ -341,7 +344,7 @@ def test_readme_quoted_outputs_are_current():
     assert sum(map(len, blocks.values())) >= 4
     for name, found in blocks.items():
         for b in found:
-            assert readme.run_command(b.args, cwd=ROOT) == b.quoted, (
+            assert readme.run_command(b.args, cwd=tmp_path) == b.quoted, (
                 f"{name} block for `ceilnav {' '.join(b.args)}` is stale: "
                 f"run `python -m ceilnav.cli.readme` to refresh it")
 
