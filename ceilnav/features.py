@@ -157,6 +157,40 @@ class HalfPlaneSums:
     blue_pos_first: np.ndarray
     yellow_pos_first: np.ndarray
 
+    @classmethod
+    def from_pixel_moments(cls, moments_px, params) -> HalfPlaneSums:
+        """The sums in the robot frame from pixel moments, eq. (2).
+
+        Parameters
+        ----------
+        moments_px : array_like, shape (4, 3)
+            One row each for blue, yellow, blue with ``u > 0`` and yellow with
+            ``u > 0``: ``(sum(w), sum(w * c), sum(w * r))`` over image pixels
+            (column c, row r).
+        params : RobotParams
+            Camera scale and image centre.
+
+        Returns
+        -------
+        HalfPlaneSums
+            The masses as given, the first moments ``sum(w * p)`` in metres.
+
+        References
+        ----------
+        Shih & Ku (2016), eq. (2): ``x_r = c - 400``, ``y_r = 240 - r``, scaled
+        to metres as in :func:`ceilnav.frames.pixel_to_robot`.
+        """
+        m = np.asarray(moments_px, dtype=float)
+        if m.shape != (4, 3):
+            raise ValueError(f"moments_px must have shape (4, 3), got {m.shape}")
+        s = params.metres_per_pixel
+        firsts = np.stack([s * (m[:, 1] - params.origin_col_px * m[:, 0]),
+                           s * (params.origin_row_px * m[:, 0] - m[:, 2])], axis=1)
+        return cls(blue_mass=float(m[0, 0]), yellow_mass=float(m[1, 0]),
+                   blue_first=firsts[0], yellow_first=firsts[1],
+                   blue_pos_mass=float(m[2, 0]), yellow_pos_mass=float(m[3, 0]),
+                   blue_pos_first=firsts[2], yellow_pos_first=firsts[3])
+
 
 def landmark_frame(F, B) -> tuple[np.ndarray, float]:
     """Origin and orientation of the landmark frame from F and B, eqs. (6)-(7).

@@ -156,6 +156,27 @@ def test_sums_path_agrees_with_points_path():
     np.testing.assert_allclose(np.asarray(feature_points(sums)), np.asarray(fp), atol=1e-12)
 
 
+def test_sums_from_pixel_moments_map_each_pixel_by_eq_2():
+    # pixel moments of weighted pixels give the moments of the pixels mapped to the robot
+    # frame one by one (eq. 2)
+    from ceilnav.frames import pixel_to_robot
+    from ceilnav.robot import RobotParams
+
+    rng = np.random.default_rng(7)
+    p = RobotParams()
+    pix = rng.uniform([300, 150], [500, 330], size=(4, 500, 2))
+    w = rng.uniform(0.0, 1.0, size=(4, 500))
+    moments = [(wi.sum(), wi @ q[:, 0], wi @ q[:, 1]) for q, wi in zip(pix, w, strict=True)]
+    sums = HalfPlaneSums.from_pixel_moments(moments, p)
+    robot = [wi @ pixel_to_robot(q, p) for q, wi in zip(pix, w, strict=True)]
+    for got, want in zip((sums.blue_first, sums.yellow_first, sums.blue_pos_first,
+                          sums.yellow_pos_first), robot, strict=True):
+        np.testing.assert_allclose(got, want, rtol=1e-12)
+    assert (sums.blue_mass, sums.yellow_pos_mass) == (moments[0][0], moments[3][0])
+    with pytest.raises(ValueError, match=r"\(4, 3\)"):
+        HalfPlaneSums.from_pixel_moments(np.zeros((2, 3)), p)
+
+
 def test_errors():
     pts = np.zeros((3, 2)) + [[0, 0], [1, 0], [0, 1]]
     with pytest.raises(ValueError, match="None"):

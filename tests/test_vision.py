@@ -649,13 +649,13 @@ def test_near_128_gives_the_pixels_of_the_range_around_128():
 
 def test_the_stacked_half_plane_mask_is_the_mask_repeated():
     # the measurement multiplies the stacked blue and yellow planes by copies of one mask
-    from ceilnav.vision.fine import _half_plane_mask
+    from ceilnav.vision.fine import half_plane_mask
 
     for origin, direction in (((50.3, 40.7), (0.6, 0.8)), ((10.0, 70.2), (-1.0, 0.0))):
-        one = _half_plane_mask((90, 120), origin, direction, lo=(3, 5))
+        one = half_plane_mask((90, 120), origin, direction, lo=(3, 5))
         assert 0 < np.count_nonzero(one) < one.size and np.any((one > 0) & (one < 255))
         np.testing.assert_array_equal(
-            _half_plane_mask((90, 120), origin, direction, lo=(3, 5), copies=2),
+            half_plane_mask((90, 120), origin, direction, lo=(3, 5), copies=2),
             np.concatenate((one, one)))
 
 

@@ -34,7 +34,7 @@ def _flatten_gain(roi: np.ndarray, cand: _Candidate, c0: int, r0: int, f: int) -
     return cv2.multiply(roi.copy(), cv2.merge([one, one, one])[:h, :w], scale=1.0 / 128.0)
 
 
-def _half_plane_mask(shape, origin_px, direction, lo=(0, 0), copies: int = 1) -> np.ndarray:
+def half_plane_mask(shape, origin_px, direction, lo=(0, 0), copies: int = 1) -> np.ndarray:
     """Anti-aliased 0-255 mask of the half-plane ``(p - origin) . direction > 0``.
 
     ``shape`` is (h, w) or (h, w, channels); the mask has that shape, or ``copies`` of it
@@ -445,7 +445,7 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         return None
     # blue and yellow times the half-plane, stacked: one product, one reduction gives both
     # row moments
-    halves = _half_plane_mask(wb.shape, (0.5 * (fc + bc_px), 0.5 * (fr + br_px)),
+    halves = half_plane_mask(wb.shape, (0.5 * (fc + bc_px), 0.5 * (fr + br_px)),
                               (dc / norm, dr / norm), lo=(c0, r0), copies=2)
     prod = cv2.multiply(planes[:2].reshape(2 * hh, ww), halves, scale=1.0 / 255.0)
     pb, py = prod[:hh], prod[hh:]
@@ -458,26 +458,9 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     if weights_out is not None:
         weights_out.append(((r0, r1, c0, c1), wb, wy))
 
-    s = params.metres_per_pixel
-    oc, orow = params.origin_col_px, params.origin_row_px
-
-    # first moments in the robot frame (eq. 2), one row each: blue, yellow, blue u > 0, yellow u > 0
-    firsts = np.array(
-        [
-            [s * (mc - oc * mass), s * (orow * mass - mr)]
-            for mass, mc, mr in ((bm, bc, br), (ym, yc, yr), (bpm, bpc, bpr), (ypm, ypc, ypr))
-        ]
-    )
-    sums = HalfPlaneSums(
-        blue_mass=bm,
-        yellow_mass=ym,
-        blue_first=firsts[0],
-        yellow_first=firsts[1],
-        blue_pos_mass=bpm,
-        yellow_pos_mass=ypm,
-        blue_pos_first=firsts[2],
-        yellow_pos_first=firsts[3],
-    )
+    # first moments in the robot frame (eq. 2): blue, yellow, blue u > 0, yellow u > 0
+    sums = HalfPlaneSums.from_pixel_moments(
+        ((bm, bc, br), (ym, yc, yr), (bpm, bpc, bpr), (ypm, ypc, ypr)), params)
     # contact with the image border: card weight on the frame's outermost pixels
     touches = bool(
         (r0 == 0 and wc[0].max() > 64)
