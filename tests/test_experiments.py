@@ -171,20 +171,33 @@ def test_unknown_landmarks_with_a_uniform_radius_are_rejected():
                                        base_table=uniform(base.templates[:3]))
 
 
-def test_bench_reference_pass_does_the_essential_work_of_a_card_reader():
-    # the reference pass the bench prints is a real, if bare, measurement: on clean frames of
-    # the plain ceiling it finds the card and puts F and B within 0.05 px of the pipeline's
-    from ceilnav.experiments.bench import _frames, reference_pass
+def test_bench_reference_reader_is_a_complete_reader_of_the_bench_frames():
+    # the reference the bench prints reads what the pipeline reads on the bench's own frames
+    # (plain and tile grid, clean and realistic): every card found once, whole, named, with F
+    # and B within 0.15 px of the pipeline's; it is a timing of the essential work, so it
+    # must not be a shortcut that skips any of it
+    from ceilnav.camera import REALISTIC_CAMERA
+    from ceilnav.ceilings import tile_grid
+    from ceilnav.experiments.bench import _frames, reference_reader
+    from ceilnav.recognition import default_table
     from ceilnav.robot import RobotParams
     from ceilnav.vision import observe
 
     p = RobotParams()
-    frames = _frames(6, np.random.default_rng(2), p, None, None)[0]
-    for frame in frames:
-        (o,) = observe(frame, p)
-        n_blobs, f_px, b_px = reference_pass(frame, o.box_px)
-        assert n_blobs >= 1
-        assert np.hypot(*(f_px - o.F_px)) < 0.05 and np.hypot(*(b_px - o.B_px)) < 0.05
+    table = default_table(p)
+    for ceiling in (None, tile_grid(np.random.default_rng(0))):
+        for degradation in (None, REALISTIC_CAMERA):
+            frames, _, truth, _ = _frames(6, np.random.default_rng(2), p, degradation, ceiling)
+            for frame, symbol in zip(frames, truth, strict=True):
+                (o,) = observe(frame, p)
+                (r,) = reference_reader(frame, p)
+                assert r.complete and not r.touches_border
+                assert table.classify(r).symbol == symbol
+                assert np.hypot(*(r.F_px - o.F_px)) < 0.15 and np.hypot(*(r.B_px - o.B_px)) < 0.15
+    # a frame without a card gives nothing; a frame of the wrong size is refused
+    assert reference_reader(np.full((480, 800, 3), 200, np.uint8), p) == []
+    with pytest.raises(ValueError):
+        reference_reader(np.zeros((10, 10, 3), np.uint8), p)
 
 
 def test_steady_heap_is_set_where_the_c_library_is_glibc():
@@ -200,10 +213,11 @@ def test_bench_vision_runs_both_methods_on_matching_frames():
     res = ex.bench_vision(n_frames=3, repeats=1, rng=np.random.default_rng(4))
     assert res["recognised"] == 1.0 and res["aruco_detected"] == 1.0
     for key in ("observe_classify_ms", "tracked_ms", "aruco_ms", "ratio", "tracked_ratio",
-                "carried_ms", "carried_ratio", "reference_ms"):
+                "carried_ms", "carried_ratio", "reference_ms", "reference_ratio"):
         assert np.isfinite(res[key]) and res[key] > 0
     text = ex.format_bench(res)
-    assert "ratio aruco / ours" in text and "reference pass, not a bound" in text
+    assert "ratio aruco / ours" in text and "reference reader, not a bound" in text
+    assert res["reference_named"] == 1.0
     assert res["frames"] == "noise-free" and "noise-free" in text
     with pytest.raises(ValueError, match="n_frames"):
         ex.bench_vision(n_frames=0)

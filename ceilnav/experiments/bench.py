@@ -12,14 +12,17 @@ import cv2
 import numpy as np
 
 from .. import validate
-from ..camera import REALISTIC_CAMERA, CeilingCamera, SceneColours
+from ..camera import REALISTIC_CAMERA, CeilingCamera
+from ..features import HalfPlaneSums
 from ..landmarks import SYMBOLS, Landmark
 from ..recognition import default_table
 from ..robot import RobotParams
-from ..vision import Tracker, VisionParams, observe
+from ..vision import Observation, Tracker, VisionParams, observe, validate_frame
+from ..vision.fine import half_plane_mask
+from ..vision.unmix import unmix_matrix
 from .aruco import ARUCO_COLOURS, _aruco_detector, aruco_design
 
-__all__ = ["bench_vision", "format_bench", "BENCH_TARGETS", "reference_pass", "frames_label",
+__all__ = ["bench_vision", "format_bench", "BENCH_TARGETS", "reference_reader", "frames_label",
            "opencv_version", "steady_heap"]
 
 #: The vision's targets per kind of frame: observe + classify on a full frame (ms, and at
@@ -91,63 +94,141 @@ def _frames(n_frames, rng, params, degradation, ceiling):
     return ours, theirs, truth, seq
 
 
-def _reference_unmix() -> np.ndarray:
-    """The unmixing of the default scene colours (:class:`SceneColours`) for :func:`reference_pass`.
-
-    On another ceiling its weights are wrong but cost the same: the pass is a timing.
-    """
-    from ..vision.unmix import unmix_matrix
-
-    sc = SceneColours()
-    refs = np.array([sc.blue_bgr, sc.yellow_bgr, sc.ceiling_bgr], dtype=float).T
-    return unmix_matrix(refs, VisionParams().ramp)
+#: The reference reader's colour range for the card's yellow (BGR, inclusive): the default
+#: scene colours (:class:`~ceilnav.camera.SceneColours`) under the bench's degradations (gain
+#: 0.9, the realistic camera's cast) fall inside; its ceiling and blue do not.
+_REFERENCE_YELLOW = ((0, 110, 120), (150, 255, 255))
+_REFERENCE_BLUE = ((110, 0, 0), (255, 170, 140))
+_REFERENCE_FIND_FACTOR = 8
 
 
-def reference_pass(frame: np.ndarray, box, unmix: np.ndarray | None = None, f: int = 4):
-    """A bare coarse-to-fine card reader in 16 OpenCV calls, timed as a reference, not a bound.
+def reference_reader(frame: np.ndarray, params: RobotParams | None = None,
+                     vision: VisionParams | None = None) -> list:
+    """The smallest complete card reader we could build, timed by the bench as a reference.
 
-    Find: the 1/f-scale image, its HSV, the blue and yellow masks, their union and
-    its blobs (6 OpenCV calls). Measure, in the card's box at full resolution: a
-    copy, the unmixing transform, the column sums, the planes, the blue and yellow
-    row sums, the outline's threshold, its contour, hull and rectangle (10 calls).
-    No blob checks, no reference colours, no gating, no half-plane split, no
-    classification. It was once printed as a floor under the vision's cost; a
-    reader that does more in other ways can be faster than it, so the bench
-    prints it only for reference. ``unmix`` defaults to the default scene
-    colours' unmixing.
+    What every reader of these cards must do, and nothing else: find the card
+    (every 8th pixel of every 8th row, one BGR range for its yellow, external
+    contours), take its reference colours from that image (the means of its
+    yellow, of its blue by a second range and of a frame of ceiling around it;
+    one spread to decide on the noise filter), then in its box at full
+    resolution the unmixing transform, the blue and yellow moments from one
+    column and one row reduction of the three weights, the half-plane moments
+    of eqs. (6)-(8) by the same split as :func:`ceilnav.vision.observe` and the
+    outline's hull and rectangle. It returns observations that
+    :meth:`ceilnav.recognition.TemplateTable.classify` names.
+
+    No blob checks, no ceiling ring, no illumination plane, no colour gate, no
+    clutter split: on the bench's plain and tile-grid frames it names the cards
+    and puts F and B within about 0.15 px of the pipeline's (a test checks),
+    while on a textured ceiling such as acoustic tiles its ceiling colour is
+    wrong and F and B land pixels off (the pipeline's checks are what it
+    leaves out). Its colour ranges suit the default scene colours only. It is
+    a timing of the essential work, for the bench to print beside the vision
+    and ArUco; not a bound, and not for guidance.
+
+    Parameters
+    ----------
+    frame : numpy.ndarray
+        uint8 BGR camera frame.
+    params : RobotParams, optional
+        Camera geometry (eq. 2).
+    vision : VisionParams, optional
+        The box margin, the ramp, the smallest card side and the outline's
+        solidity and rectangle-fill bounds are taken from it.
 
     Returns
     -------
-    n_blobs : int
-        Blobs of the coarse colour mask.
-    F_px, B_px : numpy.ndarray
-        The blue and yellow centroids (col, row) from the box's weights.
+    list of ceilnav.vision.Observation
+        One per card found, unsorted.
+
+    Raises
+    ------
+    ValueError
+        If the frame is not a uint8 BGR image of the camera's size.
+
+    References
+    ----------
+    Shih & Ku (2016), eqs. (2) and (6)-(8).
     """
-    if unmix is None:
-        unmix = _reference_unmix()
+    params = params if params is not None else RobotParams()
+    validate_frame(frame, params)  # as observe does: a clear error for a wrong frame
+    vp = vision if vision is not None else VisionParams()
+    f = _REFERENCE_FIND_FACTOR
     h, w = frame.shape[:2]
-    small = cv2.resize(frame, (w // f, h // f), interpolation=cv2.INTER_NEAREST)
-    hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
-    blue = cv2.inRange(hsv, (100, 60, 40), (130, 255, 255))
-    yellow = cv2.inRange(hsv, (20, 60, 40), (35, 255, 255))
-    blobs, _ = cv2.findContours(cv2.bitwise_or(blue, yellow), cv2.RETR_EXTERNAL,
-                                cv2.CHAIN_APPROX_SIMPLE)
-    c0, r0, c1, r1 = box
-    weights = cv2.transform(frame[r0:r1, c0:c1].copy(), unmix)
-    col_sums = cv2.reduce(weights, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]
-    wb, wy, wc = cv2.split(weights)
-    row_b = cv2.reduce(wb, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[:, 0]
-    row_y = cv2.reduce(wy, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[:, 0]
-    card = cv2.threshold(wc, 127, 255, cv2.THRESH_BINARY)[1]
-    contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    if contours:
-        cv2.minAreaRect(cv2.convexHull(max(contours, key=len)))
-    cols = np.arange(c0, c1, dtype=float)
-    rows = np.arange(r0, r1, dtype=float)
-    mass_b, mass_y = max(float(row_b.sum()), 1.0), max(float(row_y.sum()), 1.0)
-    f_px = np.array([cols @ col_sums[:, 0] / mass_b, rows @ row_b / mass_b])
-    b_px = np.array([cols @ col_sums[:, 1] / mass_y, rows @ row_y / mass_y])
-    return len(blobs), f_px, b_px
+    small = cv2.resize(np.ascontiguousarray(frame[::f]), (w // f, -(-h // f)),
+                       interpolation=cv2.INTER_NEAREST)
+    yellow = cv2.inRange(small, *_REFERENCE_YELLOW)
+    contours, _ = cv2.findContours(yellow, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    s = params.metres_per_pixel
+    min_px = (vp.card_side_m[0] / (s * f)) ** 2 * 0.5
+    found = [b for b in map(cv2.boundingRect, contours) if b[2] * b[3] >= min_px]
+    out = []
+    for x, y, bw, bh in found:
+        if any(b != (x, y, bw, bh) and b[0] <= x and b[1] <= y and x + bw <= b[0] + b[2]
+               and y + bh <= b[1] + b[3] for b in found):
+            continue  # a part of a card's yellow field that its glyph cuts off at this scale
+        xa, ya = max(x - 2, 0), max(y - 2, 0)
+        xb, yb = min(x + bw + 2, small.shape[1]), min(y + bh + 2, small.shape[0])
+        sub = np.ascontiguousarray(small[ya:yb, xa:xb])
+        y_mask = yellow[ya:yb, xa:xb]
+        ring = np.full(y_mask.shape, 255, np.uint8)
+        ring[y - ya:y - ya + bh, x - xa:x - xa + bw] = 0
+        mean_y, sd_y = cv2.meanStdDev(sub, mask=y_mask)
+        refs = np.array([cv2.mean(sub, cv2.inRange(sub, *_REFERENCE_BLUE))[:3],
+                         mean_y.ravel(), cv2.mean(sub, ring)[:3]]).T
+        unmix = unmix_matrix(refs, vp.ramp)
+        if unmix is None:
+            continue
+        m = vp.box_margin_px
+        c0, r0 = max(x * f - m, 0), max(y * f - m, 0)
+        c1, r1 = min((x + bw) * f + m, w), min((y + bh) * f + m, h)
+        roi = frame[r0:r1, c0:c1]
+        # sensor noise on the card's yellow: the box filter the pipeline uses
+        roi = cv2.blur(roi, (3, 3)) if float(sd_y.max()) > 1.0 else roi.copy()
+        weights = cv2.transform(roi, unmix)  # blue, yellow, card
+        cols, rows = np.arange(c0, c1, dtype=float), np.arange(r0, r1, dtype=float)
+        col = cv2.reduce(weights, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0] / 255.0
+        row = cv2.reduce(weights, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[:, 0] / 255.0
+        bm, ym = float(col[:, 0].sum()), float(col[:, 1].sum())
+        if bm < 4.0 or ym < 4.0:
+            continue
+        fc, bc = float(cols @ col[:, 0]) / bm, float(cols @ col[:, 1]) / ym
+        fr, br = float(rows @ row[:, 0]) / bm, float(rows @ row[:, 1]) / ym
+        d = np.array([bc - fc, br - fr])
+        norm = float(np.hypot(*d))
+        if norm < 1e-6:
+            continue
+        half = half_plane_mask(weights.shape, (0.5 * (fc + bc), 0.5 * (fr + br)), d / norm,
+                               lo=(c0, r0))
+        prod = cv2.multiply(weights, half, scale=1.0 / 255.0)
+        pcol = cv2.reduce(prod, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0] / 255.0
+        prow = cv2.reduce(prod, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[:, 0] / 255.0
+        card = cv2.threshold(cv2.extractChannel(weights, 2), 127, 255, cv2.THRESH_BINARY)[1]
+        outline, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        if not outline:
+            continue
+        c = max(outline, key=cv2.contourArea)
+        hull = cv2.convexHull(c)
+        (_, (rw, rh), _) = cv2.minAreaRect(hull)
+        solidity = min((bm + ym) / max(cv2.contourArea(hull) + 0.5 * cv2.arcLength(c, True),
+                                       1.0), 1.0)
+        rect_fill = min((bm + ym) / max((rw + 1.0) * (rh + 1.0), 1.0), 1.0)
+        touches = bool((r0 == 0 and card[0].any()) or (r1 == h and card[-1].any())
+                       or (c0 == 0 and card[:, 0].any()) or (c1 == w and card[:, -1].any()))
+
+        bpm, ypm = float(pcol[:, 0].sum()), float(pcol[:, 1].sum())
+        sums = HalfPlaneSums.from_pixel_moments(
+            ((bm, fc * bm, fr * bm), (ym, bc * ym, br * ym),
+             (bpm, float(cols @ pcol[:, 0]), float(rows @ prow[:, 0])),
+             (ypm, float(cols @ pcol[:, 1]), float(rows @ prow[:, 1]))), params)
+        out.append(Observation(
+            F=sums.blue_first / bm, B=sums.yellow_first / ym, F_px=np.array([fc, fr]),
+            B_px=np.array([bc, br]), n_blue=int(round(bm)), n_yellow=int(round(ym)),
+            complete=bool(solidity >= vp.min_solidity and rect_fill >= vp.min_rect_fill
+                          and not touches),
+            touches_border=touches, box_px=(c0, r0, c1, r1), sums=sums,
+            area_px=int(round(bm + ym)), solidity=solidity, rect_fill=rect_fill))
+    return out
 
 
 #: glibc's mallopt parameters: free memory kept at the heap's top before it is returned to
@@ -238,8 +319,9 @@ def bench_vision(
         (aruco / ours, full frames), ``tracked_ratio`` (aruco / tracked),
         ``carried_ms`` and ``carried_ratio`` (the same sequence through
         ``Tracker(carry=True)``),
-        ``cold_observe_classify_ms``, ``cold_aruco_ms``, ``cold_ratio``, ``reference_ms``
-        (:func:`reference_pass` on the same frames, for reference),
+        ``cold_observe_classify_ms``, ``cold_aruco_ms``, ``cold_ratio``, ``reference_ms``,
+        ``reference_ratio`` and ``reference_named`` (:func:`reference_reader` + classify on
+        the same frames, for reference),
         ``recognised`` and ``aruco_detected`` (fractions of frames), ``ceiling``
         (its name), ``frames`` (:func:`frames_label` of ``degradation``), ``n_frames``,
         ``repeats``.
@@ -257,12 +339,7 @@ def bench_vision(
     clock = time.perf_counter
     t = {k: np.full((repeats, n_frames), np.inf)
          for k in ("ours", "aruco", "track", "carry", "cold_ours", "cold_aruco", "reference")}
-    # the reference pass's boxes: each frame's card as the pipeline boxes it (the centre if none)
-    h, w = ours[0].shape[:2]
-    centre = (w // 2 - 100, h // 2 - 100, w // 2 + 100, h // 2 + 100)
-    boxes = [next((o.box_px for o in observe(frame, params)), centre) for frame in ours]
-    unmix = _reference_unmix()
-    recognised = detected = 0
+    recognised = detected = reference_named = 0
     try:
         for rep in range(repeats):
             for k, frame in enumerate(ours):
@@ -273,8 +350,11 @@ def bench_vision(
                     recognised += any(m is not None and m.symbol == truth[k] for m in matches)
             for k, frame in enumerate(ours):
                 t0 = clock()
-                reference_pass(frame, boxes[k], unmix)
+                matches = [table.classify(o) for o in reference_reader(frame, params)]
                 t["reference"][rep, k] = clock() - t0
+                if rep == 0:
+                    reference_named += any(m is not None and m.symbol == truth[k]
+                                           for m in matches)
             for k, frame in enumerate(theirs):
                 t0 = clock()
                 _, ids, _ = detector.detectMarkers(frame)
@@ -311,6 +391,8 @@ def bench_vision(
         "cold_aruco_ms": ms["cold_aruco"],
         "cold_ratio": ms["cold_aruco"] / ms["cold_ours"],
         "reference_ms": ms["reference"],
+        "reference_ratio": ms["aruco"] / ms["reference"],
+        "reference_named": reference_named / n_frames,
         "recognised": recognised / n_frames,
         "aruco_detected": detected / n_frames,
         "ceiling": "plain" if ceiling is None else ceiling.name,
@@ -366,11 +448,12 @@ def format_bench(results) -> str:
     lines.append("targets (one OpenCV thread): " + "; ".join(
         f"{kind}: full <= {tg['full_ms']:g} ms and >= {tg['ratio']:g}x aruco, tracked <= "
         f"{tg['tracked_ms']:g} ms" for kind, tg in BENCH_TARGETS.items()))
-    lines.append("reference pass, not a bound (a bare reader in 16 OpenCV calls: find on 1/4 "
-                 "scale, unmix and outline in the box; no checks, no gating, no "
-                 "classification): " + "; ".join(
-                     f"{r['frames']}, {r['ceiling']} {r['reference_ms']:.3f} ms"
-                     for r in results))
+    lines.append("reference reader, not a bound (reference_reader: the least a complete reader "
+                 "does, find on 1/8 scale by one colour range, unmix, moments, half-planes, "
+                 "outline, classify; no checks, no gate; default card colours only): " + "; ".join(
+                     f"{r['frames']}, {r['ceiling']} {r['reference_ms']:.3f} ms "
+                     f"({r['reference_ratio']:.2f}x aruco, {100 * r['reference_named']:.0f}% "
+                     "named)" for r in results))
     lines.append("interleaved frame by frame with aruco (each call's code and data evicted by "
                  "the other's): " + "; ".join(
                      f"{r['frames']}, {r['ceiling']} {r['cold_observe_classify_ms']:.3f} vs "
