@@ -59,8 +59,8 @@ BASELINE = {
 }
 
 
-def errors(ceiling_name, condition):
-    """max(|F err|, |B err|) (px) of every whole-card view the vision found, and the count."""
+def errors(ceiling_name, condition, reader=observe):
+    """max(|F err|, |B err|) (px) of every whole-card view ``reader`` found (observe's default)."""
     params = RobotParams()
     rng = np.random.default_rng(SEED)
     ceiling = None if ceiling_name == "plain" else GENERATORS[ceiling_name](rng)
@@ -76,7 +76,7 @@ def errors(ceiling_name, condition):
         frame = cam.capture(v.robot_pose_world, CONDITIONS[condition],
                             np.random.default_rng(v.seed))
         F, B = rendered_truth(lm, v.robot_pose_world, params)
-        obs = [o for o in observe(frame, params) if o.complete]
+        obs = [o for o in reader(frame, params) if o.complete]
         if obs:
             o = min(obs, key=lambda o: float(np.hypot(*(o.F_px - F))))
             out.append(max(float(np.hypot(*(o.F_px - F))), float(np.hypot(*(o.B_px - B)))))
@@ -94,6 +94,32 @@ def test_fb_error_no_worse_than_measured(ceiling_name, condition):
     assert e.size >= found0
     assert float(e.mean()) <= mean0 + 0.01
     assert float(e.max()) <= worst0 + 0.05
+
+
+#: docs/performance.md ("The reference reader"): the bench's checkless reader, mean error (px)
+#: and views called whole, against the same seeded views as above.
+REFERENCE_READER = {
+    ("plain", "clean"): (0.023, 12), ("plain", "realistic"): (0.062, 12),
+    ("tile grid, light bars", "clean"): (0.046, 12),
+    ("tile grid, light bars", "realistic"): (0.070, 12),
+}
+
+
+def test_the_reference_reader_reads_the_bench_ceilings_but_not_a_textured_one():
+    # what docs/performance.md says of the reader the bench prints: near the pipeline's
+    # accuracy on the bench's ceilings, yet over the pipeline's bound on realistic tile
+    # frames (the colour gate and rim model earn their time), and pixels off on acoustic
+    # tiles, whose texture its ceiling colour does not model (the checks it leaves out)
+    from ceilnav.experiments.bench import reference_reader
+
+    for (name, condition), (mean, found) in REFERENCE_READER.items():
+        e = errors(name, condition, reference_reader)
+        assert e.size == found and abs(float(e.mean()) - mean) < 0.0015, (name, condition)
+    mean0 = BASELINE[("tile grid, light bars", "realistic")][0]
+    assert REFERENCE_READER[("tile grid, light bars", "realistic")][0] > mean0 + 0.01
+    for condition in ("clean", "realistic"):
+        e = errors("acoustic tiles", condition, reference_reader)
+        assert 3 <= e.size <= 8 and float(e.mean()) > 3.0
 
 
 if __name__ == "__main__":  # print the baseline table of today's vision

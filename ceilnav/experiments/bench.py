@@ -102,6 +102,21 @@ _REFERENCE_BLUE = ((110, 0, 0), (255, 170, 140))
 _REFERENCE_FIND_FACTOR = 8
 
 
+def _plane_moments(stacked: np.ndarray, cols: np.ndarray, rows: np.ndarray) -> list:
+    """``(sum(w), sum(w c), sum(w r))`` of each 0-255 weight plane of a ``(k h, w)`` stack.
+
+    One column reduction per plane and one row reduction of the whole stack (a
+    reduction of a three-channel image instead is about 20x slower).
+    """
+    hh = len(rows)
+    k = stacked.shape[0] // hh
+    col = [cv2.reduce(stacked[i * hh:(i + 1) * hh], 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]
+           for i in range(k)]
+    row = cv2.reduce(stacked, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S).reshape(k, hh)
+    return [(float(c.sum()) / 255.0, float(cols @ c) / 255.0, float(rows @ r) / 255.0)
+            for c, r in zip(col, row, strict=True)]
+
+
 def reference_reader(frame: np.ndarray, params: RobotParams | None = None,
                      vision: VisionParams | None = None) -> list:
     """The smallest complete card reader we could build, timed by the bench as a reference.
@@ -111,10 +126,11 @@ def reference_reader(frame: np.ndarray, params: RobotParams | None = None,
     contours), take its reference colours from that image (the means of its
     yellow, of its blue by a second range and of a frame of ceiling around it;
     one spread to decide on the noise filter), then in its box at full
-    resolution the unmixing transform, the blue and yellow moments from one
-    column and one row reduction of the three weights, the half-plane moments
-    of eqs. (6)-(8) by the same split as :func:`ceilnav.vision.observe` and the
-    outline's hull and rectangle. It returns observations that
+    resolution the unmixing transform, the blue and yellow moments from
+    reductions of the weights split into planes (:func:`_plane_moments`), the
+    half-plane moments of eqs. (6)-(8) by the same split as
+    :func:`ceilnav.vision.observe` and the outline's hull and rectangle. It
+    returns observations that
     :meth:`ceilnav.recognition.TemplateTable.classify` names.
 
     No blob checks, no ceiling ring, no illumination plane, no colour gate, no
@@ -186,24 +202,24 @@ def reference_reader(frame: np.ndarray, params: RobotParams | None = None,
         # sensor noise on the card's yellow: the box filter the pipeline uses
         roi = cv2.blur(roi, (3, 3)) if float(sd_y.max()) > 1.0 else roi.copy()
         weights = cv2.transform(roi, unmix)  # blue, yellow, card
+        hh, ww = weights.shape[:2]
+        planes = np.empty((3, hh, ww), np.uint8)
+        cv2.split(weights, [planes[0], planes[1], planes[2]])
         cols, rows = np.arange(c0, c1, dtype=float), np.arange(r0, r1, dtype=float)
-        col = cv2.reduce(weights, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0] / 255.0
-        row = cv2.reduce(weights, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[:, 0] / 255.0
-        bm, ym = float(col[:, 0].sum()), float(col[:, 1].sum())
+
+        (bm, bcs, brs), (ym, ycs, yrs) = _plane_moments(planes[:2].reshape(2 * hh, ww), cols, rows)
         if bm < 4.0 or ym < 4.0:
             continue
-        fc, bc = float(cols @ col[:, 0]) / bm, float(cols @ col[:, 1]) / ym
-        fr, br = float(rows @ row[:, 0]) / bm, float(rows @ row[:, 1]) / ym
+        fc, bc, fr, br = bcs / bm, ycs / ym, brs / bm, yrs / ym
         d = np.array([bc - fc, br - fr])
         norm = float(np.hypot(*d))
         if norm < 1e-6:
             continue
-        half = half_plane_mask(weights.shape, (0.5 * (fc + bc), 0.5 * (fr + br)), d / norm,
-                               lo=(c0, r0))
-        prod = cv2.multiply(weights, half, scale=1.0 / 255.0)
-        pcol = cv2.reduce(prod, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0] / 255.0
-        prow = cv2.reduce(prod, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[:, 0] / 255.0
-        card = cv2.threshold(cv2.extractChannel(weights, 2), 127, 255, cv2.THRESH_BINARY)[1]
+        halves = half_plane_mask((hh, ww), (0.5 * (fc + bc), 0.5 * (fr + br)), d / norm,
+                                 lo=(c0, r0), copies=2)
+        blue_pos, yellow_pos = _plane_moments(
+            cv2.multiply(planes[:2].reshape(2 * hh, ww), halves, scale=1.0 / 255.0), cols, rows)
+        card = cv2.threshold(planes[2], 127, 255, cv2.THRESH_BINARY)[1]
         outline, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         if not outline:
             continue
@@ -216,11 +232,8 @@ def reference_reader(frame: np.ndarray, params: RobotParams | None = None,
         touches = bool((r0 == 0 and card[0].any()) or (r1 == h and card[-1].any())
                        or (c0 == 0 and card[:, 0].any()) or (c1 == w and card[:, -1].any()))
 
-        bpm, ypm = float(pcol[:, 0].sum()), float(pcol[:, 1].sum())
         sums = HalfPlaneSums.from_pixel_moments(
-            ((bm, fc * bm, fr * bm), (ym, bc * ym, br * ym),
-             (bpm, float(cols @ pcol[:, 0]), float(rows @ prow[:, 0])),
-             (ypm, float(cols @ pcol[:, 1]), float(rows @ prow[:, 1]))), params)
+            ((bm, bcs, brs), (ym, ycs, yrs), blue_pos, yellow_pos), params)
         out.append(Observation(
             F=sums.blue_first / bm, B=sums.yellow_first / ym, F_px=np.array([fc, fr]),
             B_px=np.array([bc, br]), n_blue=int(round(bm)), n_yellow=int(round(ym)),
