@@ -180,16 +180,19 @@ class HalfPlaneSums:
         Shih & Ku (2016), eq. (2): ``x_r = c - 400``, ``y_r = 240 - r``, scaled
         to metres as in :func:`ceilnav.frames.pixel_to_robot`.
         """
-        m = np.asarray(moments_px, dtype=float)
-        if m.shape != (4, 3):
-            raise ValueError(f"moments_px must have shape (4, 3), got {m.shape}")
-        s = params.metres_per_pixel
-        firsts = np.stack([s * (m[:, 1] - params.origin_col_px * m[:, 0]),
-                           s * (params.origin_row_px * m[:, 0] - m[:, 2])], axis=1)
-        return cls(blue_mass=float(m[0, 0]), yellow_mass=float(m[1, 0]),
-                   blue_first=firsts[0], yellow_first=firsts[1],
-                   blue_pos_mass=float(m[2, 0]), yellow_pos_mass=float(m[3, 0]),
-                   blue_pos_first=firsts[2], yellow_pos_first=firsts[3])
+        # plain floats: this runs once per card per frame, where numpy's array calls would
+        # cost more than the arithmetic
+        rows = [tuple(map(float, r)) for r in moments_px]
+        if len(rows) != 4 or any(len(r) != 3 for r in rows):
+            raise ValueError("moments_px must have shape (4, 3): (mass, sum c, sum r) of blue, "
+                             f"yellow, blue u > 0, yellow u > 0; got {np.shape(moments_px)}")
+        s, oc, orow = params.metres_per_pixel, params.origin_col_px, params.origin_row_px
+        (bm, _, _), (ym, _, _), (bpm, _, _), (ypm, _, _) = rows
+        bf, yf, bpf, ypf = (np.array([s * (mc - oc * mass), s * (orow * mass - mr)])
+                            for mass, mc, mr in rows)
+        return cls(blue_mass=bm, yellow_mass=ym, blue_first=bf, yellow_first=yf,
+                   blue_pos_mass=bpm, yellow_pos_mass=ypm, blue_pos_first=bpf,
+                   yellow_pos_first=ypf)
 
 
 def landmark_frame(F, B) -> tuple[np.ndarray, float]:
