@@ -182,7 +182,10 @@ class HalfPlaneSums:
         """
         # plain floats: this runs once per card per frame, where numpy's array calls would
         # cost more than the arithmetic
-        rows = [tuple(map(float, r)) for r in moments_px]
+        try:
+            rows = [tuple(map(float, r)) for r in moments_px]
+        except TypeError:
+            rows = []
         if len(rows) != 4 or any(len(r) != 3 for r in rows):
             raise ValueError("moments_px must have shape (4, 3): (mass, sum c, sum r) of blue, "
                              f"yellow, blue u > 0, yellow u > 0; got {np.shape(moments_px)}")

@@ -173,8 +173,9 @@ def test_sums_from_pixel_moments_map_each_pixel_by_eq_2():
                           sums.yellow_pos_first), robot, strict=True):
         np.testing.assert_allclose(got, want, rtol=1e-12)
     assert (sums.blue_mass, sums.yellow_pos_mass) == (moments[0][0], moments[3][0])
-    with pytest.raises(ValueError, match=r"\(4, 3\)"):
-        HalfPlaneSums.from_pixel_moments(np.zeros((2, 3)), p)
+    for wrong in (np.zeros((2, 3)), np.zeros(4), np.zeros((4, 2))):
+        with pytest.raises(ValueError, match=r"\(4, 3\)"):
+            HalfPlaneSums.from_pixel_moments(wrong, p)
 
 
 def test_errors():

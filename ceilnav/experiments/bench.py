@@ -206,7 +206,6 @@ def reference_reader(frame: np.ndarray, params: RobotParams | None = None,
         planes = np.empty((3, hh, ww), np.uint8)
         cv2.split(weights, [planes[0], planes[1], planes[2]])
         cols, rows = np.arange(c0, c1, dtype=float), np.arange(r0, r1, dtype=float)
-
         (bm, bcs, brs), (ym, ycs, yrs) = _plane_moments(planes[:2].reshape(2 * hh, ww), cols, rows)
         if bm < 4.0 or ym < 4.0:
             continue

@@ -446,7 +446,7 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     # blue and yellow times the half-plane, stacked: one product, one reduction gives both
     # row moments
     halves = half_plane_mask(wb.shape, (0.5 * (fc + bc_px), 0.5 * (fr + br_px)),
-                              (dc / norm, dr / norm), lo=(c0, r0), copies=2)
+                             (dc / norm, dr / norm), lo=(c0, r0), copies=2)
     prod = cv2.multiply(planes[:2].reshape(2 * hh, ww), halves, scale=1.0 / 255.0)
     pb, py = prod[:hh], prod[hh:]
     row_sums = cv2.reduce(prod, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)
