@@ -119,7 +119,7 @@ def test_the_reference_reader_reads_the_bench_ceilings_but_not_a_textured_one():
     assert REFERENCE_READER[("tile grid, light bars", "realistic")][0] > mean0 + 0.01
     for condition in ("clean", "realistic"):
         e = errors("acoustic tiles", condition, reference_reader)
-        assert 3 <= e.size <= 8 and float(e.mean()) > 3.0
+        assert 5 <= e.size <= 6 and 3.6 <= float(e.mean()) <= 4.2, condition  # 3.7-4.1 px
 
 
 if __name__ == "__main__":  # print the baseline table of today's vision
