@@ -647,6 +647,21 @@ def test_near_128_gives_the_pixels_of_the_range_around_128():
         assert np.count_nonzero(expected) > 0
 
 
+def test_plane_moments_are_the_weighted_sums_of_each_plane():
+    # the measurement's and the bench reader's moments: mass, column and row moments of each
+    # plane of a stack of 0-255 weights, over the frame's pixel coordinates of the box
+    from ceilnav.vision.fine import plane_moments
+
+    rng = np.random.default_rng(3)
+    planes = rng.integers(0, 256, size=(3, 40, 70), dtype=np.uint8)
+    c0, r0 = 120, 35
+    got = plane_moments(planes.reshape(120, 70), 3, c0, r0)
+    cc, rr = np.meshgrid(np.arange(c0, c0 + 70), np.arange(r0, r0 + 40))
+    for (mass, col, row), p in zip(got, planes.astype(float) / 255.0, strict=True):
+        np.testing.assert_allclose((mass, col, row), (p.sum(), (p * cc).sum(), (p * rr).sum()),
+                                   rtol=1e-12)
+
+
 def test_the_stacked_half_plane_mask_is_the_mask_repeated():
     # the measurement multiplies the stacked blue and yellow planes by copies of one mask
     from ceilnav.vision.fine import half_plane_mask

@@ -18,7 +18,7 @@ from ..landmarks import SYMBOLS, Landmark
 from ..recognition import default_table
 from ..robot import RobotParams
 from ..vision import Observation, Tracker, VisionParams, observe, validate_frame
-from ..vision.fine import half_plane_mask
+from ..vision.fine import half_plane_mask, plane_moments
 from ..vision.unmix import unmix_matrix
 from .aruco import ARUCO_COLOURS, _aruco_detector, aruco_design
 
@@ -102,21 +102,6 @@ _REFERENCE_BLUE = ((110, 0, 0), (255, 170, 140))
 _REFERENCE_FIND_FACTOR = 8
 
 
-def _plane_moments(stacked: np.ndarray, cols: np.ndarray, rows: np.ndarray) -> list:
-    """``(sum(w), sum(w c), sum(w r))`` of each 0-255 weight plane of a ``(k h, w)`` stack.
-
-    One column reduction per plane and one row reduction of the whole stack (a
-    reduction of a three-channel image instead is about 20x slower).
-    """
-    hh = len(rows)
-    k = stacked.shape[0] // hh
-    col = [cv2.reduce(stacked[i * hh:(i + 1) * hh], 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]
-           for i in range(k)]
-    row = cv2.reduce(stacked, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S).reshape(k, hh)
-    return [(float(c.sum()) / 255.0, float(cols @ c) / 255.0, float(rows @ r) / 255.0)
-            for c, r in zip(col, row, strict=True)]
-
-
 def reference_reader(frame: np.ndarray, params: RobotParams | None = None,
                      vision: VisionParams | None = None) -> list:
     """The smallest complete card reader we could build, timed by the bench as a reference.
@@ -127,7 +112,8 @@ def reference_reader(frame: np.ndarray, params: RobotParams | None = None,
     yellow, of its blue by a second range and of a frame of ceiling around it;
     one spread to decide on the noise filter), then in its box at full
     resolution the unmixing transform, the blue and yellow moments from
-    reductions of the weights split into planes (:func:`_plane_moments`), the
+    reductions of the weights split into planes
+    (:func:`ceilnav.vision.fine.plane_moments`), the
     half-plane moments of eqs. (6)-(8) by the same split as
     :func:`ceilnav.vision.observe` and the outline's hull and rectangle. It
     returns observations that
@@ -205,8 +191,7 @@ def reference_reader(frame: np.ndarray, params: RobotParams | None = None,
         hh, ww = weights.shape[:2]
         planes = np.empty((3, hh, ww), np.uint8)
         cv2.split(weights, [planes[0], planes[1], planes[2]])
-        cols, rows = np.arange(c0, c1, dtype=float), np.arange(r0, r1, dtype=float)
-        (bm, bcs, brs), (ym, ycs, yrs) = _plane_moments(planes[:2].reshape(2 * hh, ww), cols, rows)
+        (bm, bcs, brs), (ym, ycs, yrs) = plane_moments(planes[:2].reshape(2 * hh, ww), 2, c0, r0)
         if bm < 4.0 or ym < 4.0:
             continue
         fc, bc, fr, br = bcs / bm, ycs / ym, brs / bm, yrs / ym
@@ -216,8 +201,8 @@ def reference_reader(frame: np.ndarray, params: RobotParams | None = None,
             continue
         halves = half_plane_mask((hh, ww), (0.5 * (fc + bc), 0.5 * (fr + br)), d / norm,
                                  lo=(c0, r0), copies=2)
-        blue_pos, yellow_pos = _plane_moments(
-            cv2.multiply(planes[:2].reshape(2 * hh, ww), halves, scale=1.0 / 255.0), cols, rows)
+        blue_pos, yellow_pos = plane_moments(
+            cv2.multiply(planes[:2].reshape(2 * hh, ww), halves, scale=1.0 / 255.0), 2, c0, r0)
         card = cv2.threshold(planes[2], 127, 255, cv2.THRESH_BINARY)[1]
         outline, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         if not outline:

@@ -82,6 +82,27 @@ def _index_rows(lo: int, hi: int) -> np.ndarray:
     return np.stack([np.ones(hi - lo), np.arange(lo, hi, dtype=float)])
 
 
+def plane_moments(stacked: np.ndarray, n_planes: int, c0: int, r0: int) -> list:
+    """``(sum(w), sum(w c), sum(w r))`` of each 0-255 weight plane of a stack, in pixels.
+
+    ``stacked`` is ``n_planes`` planes of one box, one above the other (shape
+    ``(n_planes h, w)``), whose top-left pixel is the frame's ``(c0, r0)``. One
+    column reduction per plane and one row reduction of the whole stack (a
+    reduction of a three-channel image instead is about 20x slower); the
+    weights are divided by 255.
+    """
+    hh, ww = stacked.shape[0] // n_planes, stacked.shape[1]
+    cols, rows = _index_rows(c0, c0 + ww), _index(r0, r0 + hh)
+    row = (cv2.reduce(stacked, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S).reshape(n_planes, hh)
+           @ rows).tolist()
+    out = []
+    for i in range(n_planes):
+        mass, col = (cols @ cv2.reduce(stacked[i * hh:(i + 1) * hh], 0, cv2.REDUCE_SUM,
+                                       dtype=cv2.CV_32S)[0]).tolist()
+        out.append((mass / 255.0, col / 255.0, row[i] / 255.0))
+    return out
+
+
 #: The gate's saturation bound as a share of the coarse stage's: the linear test reads the
 #: ceiling as grey, so it finds a pixel mixing the card's yellow with a dark bar, a vent or a
 #: shade of the ceiling less saturated than HSV does; with the whole bound the gate cuts
@@ -425,17 +446,9 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         if blob is not None:
             for plane in (wb, wy, wc):
                 cv2.bitwise_and(plane, blob, dst=plane)
-    cols = _index_rows(c0, c1)
-    rows = _index(r0, r1)
-    # zeroth and column moments of blue and yellow
-    bm, bc = (cols @ cv2.reduce(wb, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]).tolist()
-    ym, yc = (cols @ cv2.reduce(wy, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]).tolist()
-    bm, ym, bc, yc = bm / 255.0, ym / 255.0, bc / 255.0, yc / 255.0
-    # row moments of blue and yellow from one reduction of the two stacked planes
+    # zeroth and first moments of blue and yellow (pixels)
     hh, ww = wb.shape
-    row_sums = cv2.reduce(planes[:2].reshape(2 * hh, ww), 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)
-    br, yr = (row_sums.reshape(2, hh) @ rows).tolist()
-    br, yr = br / 255.0, yr / 255.0
+    (bm, bc, br), (ym, yc, yr) = plane_moments(planes[:2].reshape(2 * hh, ww), 2, c0, r0)
     if bm < 4.0 or ym < 4.0:
         return None
     fc, fr, bc_px, br_px = bc / bm, br / bm, yc / ym, yr / ym
@@ -447,14 +460,8 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
     # row moments
     halves = half_plane_mask(wb.shape, (0.5 * (fc + bc_px), 0.5 * (fr + br_px)),
                              (dc / norm, dr / norm), lo=(c0, r0), copies=2)
-    prod = cv2.multiply(planes[:2].reshape(2 * hh, ww), halves, scale=1.0 / 255.0)
-    pb, py = prod[:hh], prod[hh:]
-    row_sums = cv2.reduce(prod, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)
-    bpr, ypr = (row_sums.reshape(2, hh) @ rows).tolist()
-    bpm, bpc = (cols @ cv2.reduce(pb, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]).tolist()
-    ypm, ypc = (cols @ cv2.reduce(py, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]).tolist()
-    bpm, bpc, bpr = bpm / 255.0, bpc / 255.0, bpr / 255.0
-    ypm, ypc, ypr = ypm / 255.0, ypc / 255.0, ypr / 255.0
+    (bpm, bpc, bpr), (ypm, ypc, ypr) = plane_moments(
+        cv2.multiply(planes[:2].reshape(2 * hh, ww), halves, scale=1.0 / 255.0), 2, c0, r0)
     if weights_out is not None:
         weights_out.append(((r0, r1, c0, c1), wb, wy))
 
