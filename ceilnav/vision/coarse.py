@@ -117,9 +117,16 @@ def _hue_bounds(deg: tuple[float, float]) -> tuple[int, int]:
     return int(math.floor(deg[0] / 2.0)), min(int(math.ceil(deg[1] / 2.0)), 180)
 
 
-def _saturation_bound(hsv: np.ndarray, vp: VisionParams) -> int:
-    """The adaptive saturation bound of :func:`colour_masks`, 0-255."""
-    return max(int(round(vp.min_saturation * 255)), min(int(cv2.mean(hsv)[1]) + 38, 153))
+def _saturation_bound(hsv: np.ndarray, vp: VisionParams, sampled: bool = False) -> int:
+    """The adaptive saturation bound of :func:`colour_masks`, 0-255.
+
+    From the mean saturation of every second pixel of every second row of the
+    coarse image (``sampled``: ``hsv`` is that sample already), which is the
+    image :func:`_lean_candidates` finds the cards in: the same bound whether a
+    frame is searched whole or by regions.
+    """
+    mean_s = cv2.mean(hsv if sampled else np.ascontiguousarray(hsv[::2, ::2]))[1]
+    return max(int(round(vp.min_saturation * 255)), min(int(mean_s) + 38, 153))
 
 
 def colour_masks(hsv: np.ndarray, vp: VisionParams, s_lo: int | None = None
@@ -132,10 +139,23 @@ def colour_masks(hsv: np.ndarray, vp: VisionParams, s_lo: int | None = None
     """
     if s_lo is None:
         s_lo = _saturation_bound(hsv, vp)
+    if hsv.shape[0] * hsv.shape[1] <= _SMALL_IMAGE_PX:
+        # a small image (a region around a card): two ranges on the three channels, the same
+        # pixels in fewer calls (on a whole coarse frame the planes' passes are faster)
+        v_lo = int(round(vp.min_value * 255))
+        (b0, b1), (y0, y1) = _hue_bounds(vp.blue_hue_deg), _hue_bounds(vp.yellow_hue_deg)
+        return (cv2.inRange(hsv, (b0, s_lo, v_lo), (b1, 255, 255)),
+                cv2.inRange(hsv, (y0, s_lo, v_lo), (y1, 255, 255)))
     h, sv, (b0, b1), (y0, y1) = _hue_plane_and_bounds(hsv, vp, s_lo)
     blue = cv2.bitwise_and(in_range(h, b0, b1), sv)
     yellow = cv2.bitwise_and(in_range(h, y0, y1), sv)
     return blue, yellow
+
+
+#: Images up to this many pixels are masked by :func:`colour_masks` with two three-channel
+#: ranges (12 us against 22 us on a card's region of 45 x 45 coarse pixels), larger ones on
+#: the planes (35 us against 48 us on a whole coarse frame of 200 x 120).
+_SMALL_IMAGE_PX = 6000
 
 
 def _colour_union(hsv: np.ndarray, vp: VisionParams, s_lo: int, hues=None) -> np.ndarray:
@@ -238,6 +258,103 @@ def _candidates(frame, region, params: RobotParams, vp: VisionParams, keep_rejec
     return out
 
 
+def merge_regions(regions) -> list[tuple[int, int, int, int]]:
+    """Boxes ``(c0, r0, c1, r1)`` merged until no two overlap (a pair that does, into its
+    bounding box).
+    """
+    regions = [list(r) for r in regions]
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(regions)):
+            for j in range(i + 1, len(regions)):
+                a, b = regions[i], regions[j]
+                if a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]:
+                    regions[i] = [
+                        min(a[0], b[0]),
+                        min(a[1], b[1]),
+                        max(a[2], b[2]),
+                        max(a[3], b[3]),
+                    ]
+                    del regions[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    return [tuple(r) for r in regions]
+
+
+#: The lean search's margin around a blob it finds at half the coarse scale, in coarse pixels:
+#: the coarse blob reaches at most one coarse pixel past the samples (more only by a line
+#: thinner than a coarse pixel), and blob analysis looks 3 pixels around it for the ring and
+#: one more for other blobs (``gate_needed``); one to spare.
+_LEAN_MARGIN = 6
+#: Coloured coarse pixels this near an edge of a lean region that is not the frame's mean the
+#: region may cut a blob or its ring: the whole frame is searched instead.
+_LEAN_EDGE = 4
+#: The lean search gives up (the whole frame is searched) past this many regions, or when they
+#: cover more than this share of the frame: a busy frame costs no more than a whole search ...
+_LEAN_MAX_REGIONS = 6
+_LEAN_MAX_SHARE = 0.4
+#: ... and past this many saturated blobs in its sample, before their regions are merged.
+_LEAN_MAX_BLOBS = 24
+
+
+def _lean_candidates(frame, params: RobotParams, vp: VisionParams):
+    """The candidates of a whole-frame search, found by searching only around coloured blobs.
+
+    The frame is sampled at twice the coarse factor (every second pixel of
+    every second row of the coarse image: the same pixels), masked for the
+    pixels as saturated as the colour masks ask (:func:`_saturation_bound` is
+    taken from this sample, as it is for a whole search; every blue or yellow
+    coarse pixel on it is among them) and each blob's
+    neighbourhood (its box grown by :data:`_LEAN_MARGIN` coarse pixels) is
+    searched by :func:`_candidates`. A blob of the coarse image lies in such
+    a region with its ring, and the blobs near it with it, so the region's
+    candidates are those of a whole-frame search; where a region might cut a
+    blob or its ring (a coloured coarse pixel within :data:`_LEAN_EDGE` of an
+    edge of it that is not the frame's) or the regions cover much of the frame,
+    None: the caller searches the whole frame. Only a coloured structure
+    thinner than a coarse pixel, which no coarse sample of this image falls
+    on, goes unseen; no such structure passes blob analysis as a card.
+    """
+    f = vp.coarse_factor
+    g = 2 * f
+    h, w = frame.shape[:2]
+    hf, wf = h - h % f, w - w % f  # the whole search's region
+    sample = subsample(frame, (0, hf), (0, wf), g)
+    hsv = cv2.cvtColor(sample, cv2.COLOR_BGR2HSV)
+    s_lo = _saturation_bound(hsv, vp, sampled=True)
+    # every pixel saturated enough for the colour masks (whatever its hue and value): a
+    # superset of blue | yellow, in two calls instead of a dozen
+    saturated = cv2.threshold(cv2.extractChannel(hsv, 1), s_lo - 1, 255, cv2.THRESH_BINARY)[1]
+    contours, _ = cv2.findContours(saturated, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    if len(contours) > _LEAN_MAX_BLOBS:
+        return None  # speckled (texture or colour noise): the regions would cover the frame
+    m = _LEAN_MARGIN * f
+    regions = []
+    for cnt in contours:
+        x, y, bw, bh = cv2.boundingRect(cnt)
+        regions.append((max(x * g - m, 0), max(y * g - m, 0), min((x + bw) * g + m, wf),
+                        min((y + bh) * g + m, hf)))
+    regions = merge_regions(regions)
+    area = sum((c1 - c0) * (r1 - r0) for c0, r0, c1, r1 in regions)
+    if len(regions) > _LEAN_MAX_REGIONS or area > _LEAN_MAX_SHARE * hf * wf:
+        return None
+    e = _LEAN_EDGE
+    out = []
+    for region in regions:
+        c0, r0, c1, r1 = region
+        small, hsv_r, blue, yellow, card, _ = _coarse(frame, region, vp, s_lo)
+        x, y, bw, bh = cv2.boundingRect(card)  # of every coloured pixel of the region
+        if bw > 0 and ((c0 > 0 and x < e) or (r0 > 0 and y < e)
+                       or (c1 < wf and x + bw > card.shape[1] - e)
+                       or (r1 < hf and y + bh > card.shape[0] - e)):
+            return None  # the region may cut a blob or the ring around one
+        out.extend(_blobs(small, hsv_r, blue, yellow, card, s_lo, region, params, vp)[0])
+    return out
+
+
 #: A ring pixel darker than this share of the ring's mean grey level, or with a saturation of
 #: this share of the colour masks' bound, calls for the colour gate. The unmixing reads a shade
 #: s C of the ceiling C as fractions of about 1.6 (1 - s) blue and 1.4 (1 - s) yellow (blue and
@@ -327,12 +444,15 @@ def _blobs(small, hsv, blue, yellow, card, s_lo, region, params: RobotParams, vp
         n_ring = n_all if kept is ring else cv2.countNonZero(kept)
         ring = kept
         ref_b = cv2.mean(ssub, bl)[:3]
-        ref_y, sd_y = cv2.meanStdDev(ssub, mask=yl)
-        ref_y = ref_y.ravel().tolist()
         inner_y = cv2.erode(yl, _K3)
         n_inner = cv2.countNonZero(inner_y)
+        # the yellow's noise from its inner pixels (its edge pixels mix with blue and ceiling)
         if n_inner >= 8:
+            ref_y = list(cv2.mean(ssub, yl)[:3])
             sd_y = cv2.meanStdDev(ssub, mask=inner_y)[1]
+        else:
+            ref_y, sd_y = cv2.meanStdDev(ssub, mask=yl)
+            ref_y = ref_y.ravel().tolist()
         card_noise = float(sd_y.max())
         spread = math.inf
         if n_ring >= 3:

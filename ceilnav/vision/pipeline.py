@@ -12,34 +12,20 @@ import numpy as np
 from ..features import feature_points, landmark_to_robot
 from ..frames import robot_to_pixel
 from ..robot import RobotParams
-from .coarse import _K3, _Candidate, _candidates, _colour_union, split_candidate, subsample
+from .coarse import (
+    _K3,
+    _Candidate,
+    _candidates,
+    _colour_union,
+    _lean_candidates,
+    merge_regions,
+    split_candidate,
+    subsample,
+)
 from .fine import _gate_rows, _measure
 from .params import _DEFAULT_ROBOT, _DEFAULT_VISION, Observation, VisionParams, validate_frame
 
 __all__ = ["observe", "Tracker", "stages", "BlobVerdict", "blob_verdicts"]
-
-
-def _merge_regions(regions):
-    regions = [list(r) for r in regions]
-    merged = True
-    while merged:
-        merged = False
-        for i in range(len(regions)):
-            for j in range(i + 1, len(regions)):
-                a, b = regions[i], regions[j]
-                if a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]:
-                    regions[i] = [
-                        min(a[0], b[0]),
-                        min(a[1], b[1]),
-                        max(a[2], b[2]),
-                        max(a[3], b[3]),
-                    ]
-                    del regions[j]
-                    merged = True
-                    break
-            if merged:
-                break
-    return [tuple(r) for r in regions]
 
 
 def _track_regions(prior_boxes, shape, vp: VisionParams):
@@ -61,7 +47,7 @@ def _track_regions(prior_boxes, shape, vp: VisionParams):
         c1, r1 = min(c1 + (-c1) % f, w), min(r1 + (-r1) % f, h)
         if c1 - c0 >= 2 * f and r1 - r0 >= 2 * f:
             regions.append((c0, r0, c1, r1))
-    return _merge_regions(regions)
+    return merge_regions(regions)
 
 
 def observe(
@@ -127,6 +113,8 @@ def _observe(frame, params: RobotParams, vp: VisionParams, prior_boxes):
                 cands = None
                 break
             cands.extend(found)
+    else:
+        cands = _lean_candidates(frame, params, vp)
     if cands is None:
         cands = _candidates(frame, full, params, vp)
     obs = [(o, c) for o, c in (_measure_card(frame, c, params, vp) for c in cands)
