@@ -89,6 +89,34 @@ def test_the_lean_search_gives_the_whole_searchs_candidates_or_gives_up():
                if n in ("bench", "tile grid, light bars"))
 
 
+@pytest.mark.parametrize("coarse_factor", [3, 8])
+def test_the_lean_search_is_exact_at_other_coarse_factors(coarse_factor):
+    # the frame's width is not a multiple of 3 or of the sample's 6: the sample is still every
+    # second coarse pixel
+    vp = VisionParams(coarse_factor=coarse_factor)
+    f = coarse_factor
+    answered = 0
+    for name, frame in SCENES[::6]:
+        lean = _lean_candidates(frame, P, vp)
+        if lean is None:
+            continue
+        answered += 1
+        h, w = frame.shape[:2]
+        whole = _candidates(frame, (0, 0, w - w % f, h - h % f), P, vp)
+
+        def key(c):
+            return (c.region_origin[0] + c.blob_box[0] * f, c.region_origin[1] + c.blob_box[1] * f,
+                    c.blob_box[2], c.blob_box[3])
+
+        assert sorted(map(key, lean)) == sorted(map(key, whole)), name
+        for a in lean:
+            (b,) = [b for b in whole if key(b) == key(a)]
+            assert np.array_equal(a.ref_bgr, b.ref_bgr) and np.array_equal(a.label_mask,
+                                                                           b.label_mask), name
+            assert (a.noisy, a.touched, a.gate_needed) == (b.noisy, b.touched, b.gate_needed)
+    assert answered >= 0.4 * len(SCENES[::6])
+
+
 def test_observe_gives_what_the_whole_search_gives():
     for name, frame in SCENES:
         whole = [o for o, _ in (_measure_card(frame, c, P, VP)
