@@ -296,8 +296,9 @@ _LEAN_EDGE = 4
 #: cover more than this share of the frame: a busy frame costs no more than a whole search ...
 _LEAN_MAX_REGIONS = 6
 _LEAN_MAX_SHARE = 0.4
-#: ... and past this many saturated blobs in its sample, before their regions are merged.
-_LEAN_MAX_BLOBS = 24
+#: ... and past this many saturated blobs in its sample, before their regions are merged (a
+#: speckled sample is given up before any region is masked).
+_LEAN_MAX_BLOBS = 2 * _LEAN_MAX_REGIONS
 
 
 def _lean_candidates(frame, params: RobotParams, vp: VisionParams):
@@ -342,15 +343,19 @@ def _lean_candidates(frame, params: RobotParams, vp: VisionParams):
     if len(regions) > _LEAN_MAX_REGIONS or area > _LEAN_MAX_SHARE * hf * wf:
         return None
     e = _LEAN_EDGE
-    out = []
-    for region in regions:
+    coarse = []
+    for region in regions:  # every region's masks first: a region that fails wastes no analysis
         c0, r0, c1, r1 = region
-        small, hsv_r, blue, yellow, card, _ = _coarse(frame, region, vp, s_lo)
+        masks = _coarse(frame, region, vp, s_lo)
+        card = masks[4]
         x, y, bw, bh = cv2.boundingRect(card)  # of every coloured pixel of the region
         if bw > 0 and ((c0 > 0 and x < e) or (r0 > 0 and y < e)
                        or (c1 < wf and x + bw > card.shape[1] - e)
                        or (r1 < hf and y + bh > card.shape[0] - e)):
             return None  # the region may cut a blob or the ring around one
+        coarse.append((region, masks))
+    out = []
+    for region, (small, hsv_r, blue, yellow, card, _) in coarse:
         out.extend(_blobs(small, hsv_r, blue, yellow, card, s_lo, region, params, vp)[0])
     return out
 

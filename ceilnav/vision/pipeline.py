@@ -71,7 +71,10 @@ def observe(
         Boxes of the cards in the previous frame (``Observation.box_px``). Only
         these neighbourhoods (plus ``vision.track_margin_px``) are searched; if a
         card reaches the edge of its search region the whole frame is searched.
-        An empty sequence searches the whole frame.
+        An empty sequence searches the whole frame: only around the saturated
+        blobs of a sample at twice ``vision.coarse_factor``, unless that sample
+        is busy or a blob may run out of its neighbourhood, with the candidates
+        of a search of every coarse pixel either way.
 
     Returns
     -------
