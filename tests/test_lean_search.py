@@ -168,3 +168,17 @@ def test_the_saturation_bound_is_the_half_scale_samples():
         hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
         half = cv2.cvtColor(np.ascontiguousarray(small[::2, ::2]), cv2.COLOR_BGR2HSV)
         assert _saturation_bound(hsv, VP) == _saturation_bound(half, VP, sampled=True)
+
+
+@pytest.mark.parametrize("code", [cv2.COLOR_BGR2HSV, cv2.COLOR_BGR2GRAY])
+def test_colours_converted_as_one_row_are_cvtcolors(code):
+    from ceilnav.vision.coarse import convert_colour
+
+    rng = np.random.default_rng(4)
+    for h, w in ((62, 58), (1, 1), (7, 63), (31, 64), (60, 100), (120, 200)):
+        image = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+        assert np.array_equal(convert_colour(image, code), cv2.cvtColor(image, code))
+    big = rng.integers(0, 256, (90, 150, 3), dtype=np.uint8)
+    view = big[5:67:2, 3:61]  # a strided crop, as a frame's box is
+    expected = cv2.cvtColor(np.ascontiguousarray(view), code)
+    assert np.array_equal(convert_colour(view, code), expected)

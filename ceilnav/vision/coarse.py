@@ -86,6 +86,21 @@ def _fit_gain_plane(grey, ring, origin_px, f: int, noise: float = 0.0,
     return np.array([1.0 - k1 * c_m - k2 * r_m, k1, k2])
 
 
+def convert_colour(image: np.ndarray, code: int) -> np.ndarray:
+    """``cv2.cvtColor(image, code)`` of a per-pixel conversion, run on the image as one row.
+
+    OpenCV converts each row of an image separately and rows narrower than 64
+    pixels without its vector code: BGR to HSV then takes 6.6 ns a pixel instead
+    of about 1, 24 us instead of 3.5 us on a card's region of 62 x 58 coarse
+    pixels (BGR to grey 4.0 against 1.2 us). A per-pixel conversion gives the
+    same numbers in any shape, so the image is converted as a single row and
+    given its shape back (a test compares).
+    """
+    image = np.ascontiguousarray(image)
+    out = cv2.cvtColor(image.reshape(1, -1, image.shape[2]), code)
+    return out.reshape(image.shape[:2] + out.shape[2:])
+
+
 def in_range(plane: np.ndarray, lo: float, hi: float) -> np.ndarray:
     """``cv2.inRange(plane, lo, hi)`` of a uint8 plane, from two thresholds and an ``and``.
 
@@ -234,7 +249,7 @@ def _coarse(frame: np.ndarray, region, vp: VisionParams, s_lo: int | None = None
     # f-th pixel of every f-th row straight from a frame not in cache costs 1.4x as much)
     rows = np.ascontiguousarray(frame[y0:y0 + hc * f:f, x0:x1])
     small = cv2.resize(rows, (wc, hc), interpolation=cv2.INTER_NEAREST)
-    hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
+    hsv = convert_colour(small, cv2.COLOR_BGR2HSV)
     if s_lo is None:
         s_lo = _saturation_bound(hsv, vp)
     blue, yellow = colour_masks(hsv, vp, s_lo)
@@ -324,7 +339,7 @@ def _lean_candidates(frame, params: RobotParams, vp: VisionParams):
     h, w = frame.shape[:2]
     hf, wf = h - h % f, w - w % f  # the whole search's region
     sample = subsample(frame, (0, hf), (0, wf), g)
-    hsv = cv2.cvtColor(sample, cv2.COLOR_BGR2HSV)
+    hsv = convert_colour(sample, cv2.COLOR_BGR2HSV)
     s_lo = _saturation_bound(hsv, vp, sampled=True)
     # every pixel saturated enough for the colour masks (whatever its hue and value): a
     # superset of blue | yellow, in two calls instead of a dozen
@@ -444,7 +459,7 @@ def _blobs(small, hsv, blue, yellow, card, s_lo, region, params: RobotParams, vp
         # immediate neighbours (mixed edge colours) and anything coloured
         ring = cv2.bitwise_not(cv2.bitwise_or(cv2.dilate(lab, _K3), card[ya:yb, xa:xb]))
         n_all = cv2.countNonZero(ring)
-        grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
+        grey = convert_colour(ssub, cv2.COLOR_BGR2GRAY)
         kept = _ceiling_ring(ssub, ring, grey, n_all)
         n_ring = n_all if kept is ring else cv2.countNonZero(kept)
         ring = kept
@@ -632,7 +647,7 @@ def _ceiling_ring(ssub: np.ndarray, ring: np.ndarray, grey: np.ndarray | None = 
     when the caller has it.
     """
     if grey is None:
-        grey = cv2.cvtColor(ssub, cv2.COLOR_BGR2GRAY)
+        grey = convert_colour(ssub, cv2.COLOR_BGR2GRAY)
     if n is None:
         n = cv2.countNonZero(ring)
     if n < 8:

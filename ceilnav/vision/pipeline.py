@@ -18,6 +18,7 @@ from .coarse import (
     _candidates,
     _colour_union,
     _lean_candidates,
+    convert_colour,
     merge_regions,
     split_candidate,
     subsample,
@@ -368,7 +369,7 @@ def _no_other_colour(frame, lo, card, cand: _Candidate, vp: VisionParams) -> boo
     c0, r0 = lo
     f = vp.coarse_factor
     sub = subsample(frame, (r0, r0 + h), (c0, c0 + w), f)
-    colour = _colour_union(cv2.cvtColor(sub, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo)
+    colour = _colour_union(convert_colour(sub, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo)
     near_card = cv2.dilate(np.ascontiguousarray(card[::f, ::f]), _K3)
     return cv2.countNonZero(cv2.subtract(colour, near_card)) == 0
 
