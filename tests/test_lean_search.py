@@ -83,8 +83,9 @@ def test_the_lean_search_gives_the_whole_searchs_candidates_or_gives_up():
             (b,) = [b for b in whole if _key(b) == _key(a)]
             assert _same(a, b), name
     # not a vacuous pass: the lean search answers on every frame of the bench's ceilings and
-    # on half of all (a speckled, textured or cluttered frame is searched whole)
-    assert lean_frames >= 0.5 * len(SCENES)
+    # on 68 of the 120 (docs/performance.md; a speckled, textured or cluttered frame is
+    # searched whole)
+    assert (lean_frames, len(SCENES)) == (68, 120)
     assert all(_lean_candidates(f, P, VP) is not None for n, f in SCENES
                if n in ("bench", "tile grid, light bars"))
 
