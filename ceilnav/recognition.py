@@ -474,7 +474,7 @@ class TemplateTable:
             return None
         flat, masses = self._features(observation)
         d = self._distance_rows(flat)
-        i = int(np.argmin(d))
+        i = int(d.argmin())
         if not d[i] <= self._radii[i]:
             return None
         expected = self._expected_shares[i]
@@ -490,7 +490,7 @@ class TemplateTable:
         if len(d) > 1:
             d2 = d.copy()
             d2[i] = np.inf
-            j = int(np.argmin(d2))
+            j = int(d2.argmin())
         return Match(
             symbol=self.symbols[i],
             distance_m=float(d[i]),
