@@ -300,9 +300,10 @@ def merge_regions(regions) -> list[tuple[int, int, int, int]]:
 
 
 #: The lean search's margin around a blob it finds at half the coarse scale, in coarse pixels:
-#: the coarse blob reaches at most one coarse pixel past the samples (more only by a line
-#: thinner than a coarse pixel), and blob analysis looks 3 pixels around it for the ring and
-#: one more for other blobs (``gate_needed``); one to spare.
+#: the coarse blob reaches at most one coarse pixel past the samples (more only by lines one
+#: coarse pixel wide along rows or columns the sample skips, which the edge test below
+#: catches), and blob analysis looks 3 pixels around it for the ring and one more for other
+#: blobs (``gate_needed``); one to spare.
 _LEAN_MARGIN = 6
 #: Coloured coarse pixels this near an edge of a lean region that is not the frame's mean the
 #: region may cut a blob or its ring: the whole frame is searched instead.
@@ -330,9 +331,12 @@ def _lean_candidates(frame, params: RobotParams, vp: VisionParams):
     candidates are those of a whole-frame search; where a region might cut a
     blob or its ring (a coloured coarse pixel within :data:`_LEAN_EDGE` of an
     edge of it that is not the frame's) or the regions cover much of the frame,
-    None: the caller searches the whole frame. Only a coloured structure
-    thinner than a coarse pixel, which no coarse sample of this image falls
-    on, goes unseen; no such structure passes blob analysis as a card.
+    None: the caller searches the whole frame. A coloured blob on which no
+    pixel of the sample falls goes unseen unless it comes near a region: every
+    2 x 2 block of coarse pixels holds one pixel of the sample, so such a blob
+    has no 2 x 2 block of coloured pixels (lines one coarse pixel wide along
+    the rows or columns the sample skips, such as the last coarse row of a
+    480-row frame), which a card seen at least two coarse pixels deep has.
     """
     f = vp.coarse_factor
     g = 2 * f
