@@ -183,3 +183,18 @@ def test_colours_converted_as_one_row_are_cvtcolors(code):
     view = big[5:67:2, 3:61]  # a strided crop, as a frame's box is
     expected = cv2.cvtColor(np.ascontiguousarray(view), code)
     assert np.array_equal(convert_colour(view, code), expected)
+
+
+def test_what_the_lean_search_cannot_see_is_no_card():
+    # a yellow line with a little blue on the frame's last coarse row (rows 476-479), which
+    # the half-scale sample skips: the whole search may take it for a candidate, never for a
+    # card that can be whole, and the card is found either way
+    frame = _bench_frame()
+    frame[476:480, 100:400] = (62, 206, 232)
+    frame[476:480, 200:212] = (188, 92, 38)
+    lean = _lean_candidates(frame, P, VP)
+    whole = _candidates(frame, FULL, P, VP)
+    assert lean is not None
+    missed = [c for c in whole if _key(c) not in set(map(_key, lean))]
+    assert len(missed) == 1 and not missed[0].plausible_shape
+    assert [c for c in lean if c.plausible_shape] == lean and len(lean) == 1
