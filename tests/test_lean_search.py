@@ -179,6 +179,9 @@ def test_colours_converted_as_one_row_are_cvtcolors(code):
     for h, w in ((62, 58), (1, 1), (7, 63), (31, 64), (60, 100), (120, 200)):
         image = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
         assert np.array_equal(convert_colour(image, code), cv2.cvtColor(image, code))
+    grey = rng.integers(0, 256, (62, 58), dtype=np.uint8)  # a one-channel image too
+    assert np.array_equal(convert_colour(grey, cv2.COLOR_GRAY2BGR),
+                          cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR))
     big = rng.integers(0, 256, (90, 150, 3), dtype=np.uint8)
     view = big[5:67:2, 3:61]  # a strided crop, as a frame's box is
     expected = cv2.cvtColor(np.ascontiguousarray(view), code)

@@ -97,7 +97,7 @@ def convert_colour(image: np.ndarray, code: int) -> np.ndarray:
     given its shape back (a test compares).
     """
     image = np.ascontiguousarray(image)
-    out = cv2.cvtColor(image.reshape(1, -1, image.shape[2]), code)
+    out = cv2.cvtColor(image.reshape((1, -1) + image.shape[2:]), code)
     return out.reshape(image.shape[:2] + out.shape[2:])
 
 
