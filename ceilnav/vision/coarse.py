@@ -379,6 +379,20 @@ def _lean_candidates(frame, params: RobotParams, vp: VisionParams):
     return out
 
 
+def whole_frame_candidates(frame, params: RobotParams, vp: VisionParams) -> list[_Candidate]:
+    """The candidates of the whole frame: by the lean search, else by every coarse pixel.
+
+    :func:`_lean_candidates` where it answers (the same candidates), otherwise
+    :func:`_candidates` over the frame's coarse image.
+    """
+    found = _lean_candidates(frame, params, vp)
+    if found is not None:
+        return found
+    f = vp.coarse_factor
+    h, w = frame.shape[:2]
+    return _candidates(frame, (0, 0, w - w % f, h - h % f), params, vp)
+
+
 #: A ring pixel darker than this share of the ring's mean grey level, or with a saturation of
 #: this share of the colour masks' bound, calls for the colour gate. The unmixing reads a shade
 #: s C of the ceiling C as fractions of about 1.6 (1 - s) blue and 1.4 (1 - s) yellow (blue and

@@ -17,11 +17,11 @@ from .coarse import (
     _Candidate,
     _candidates,
     _colour_union,
-    _lean_candidates,
     convert_colour,
     merge_regions,
     split_candidate,
     subsample,
+    whole_frame_candidates,
 )
 from .fine import _gate_rows, _measure
 from .params import _DEFAULT_ROBOT, _DEFAULT_VISION, Observation, VisionParams, validate_frame
@@ -101,7 +101,6 @@ def observe(
 def _observe(frame, params: RobotParams, vp: VisionParams, prior_boxes):
     """:func:`observe` on a validated frame: (observation, candidate) pairs, sorted."""
     h, w = frame.shape[:2]
-    full = (0, 0, w - w % vp.coarse_factor, h - h % vp.coarse_factor)
     cands = None
     if prior_boxes is not None and len(prior_boxes) > 0:
         cands = []
@@ -117,10 +116,8 @@ def _observe(frame, params: RobotParams, vp: VisionParams, prior_boxes):
                 cands = None
                 break
             cands.extend(found)
-    else:
-        cands = _lean_candidates(frame, params, vp)
-    if cands is None:
-        cands = _candidates(frame, full, params, vp)
+    if cands is None:  # no prior boxes, or a card ran out of its region
+        cands = whole_frame_candidates(frame, params, vp)
     obs = [(o, c) for o, c in (_measure_card(frame, c, params, vp) for c in cands)
            if o is not None]
     if len(obs) > 1:
