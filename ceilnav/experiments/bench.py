@@ -18,7 +18,7 @@ from ..landmarks import SYMBOLS, Landmark
 from ..recognition import default_table
 from ..robot import RobotParams
 from ..vision import Observation, Tracker, VisionParams, observe, validate_frame
-from ..vision.fine import half_plane_mask, plane_moments
+from ..vision.fine import half_plane_mask, outline_shape, plane_moments
 from ..vision.unmix import unmix_matrix
 from .aruco import ARUCO_COLOURS, _aruco_detector, aruco_design
 
@@ -204,15 +204,10 @@ def reference_reader(frame: np.ndarray, params: RobotParams | None = None,
         blue_pos, yellow_pos = plane_moments(
             cv2.multiply(planes[:2].reshape(2 * hh, ww), halves, scale=1.0 / 255.0), 2, c0, r0)
         card = cv2.threshold(planes[2], 127, 255, cv2.THRESH_BINARY)[1]
-        outline, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        if not outline:
+        shape = outline_shape(card, bm + ym)
+        if shape is None:
             continue
-        c = max(outline, key=cv2.contourArea)
-        hull = cv2.convexHull(c)
-        (_, (rw, rh), _) = cv2.minAreaRect(hull)
-        solidity = min((bm + ym) / max(cv2.contourArea(hull) + 0.5 * cv2.arcLength(c, True),
-                                       1.0), 1.0)
-        rect_fill = min((bm + ym) / max((rw + 1.0) * (rh + 1.0), 1.0), 1.0)
+        _, _, solidity, rect_fill = shape
         touches = bool((r0 == 0 and card[0].any()) or (r1 == h and card[-1].any())
                        or (c0 == 0 and card[:, 0].any()) or (c1 == w and card[:, -1].any()))
 

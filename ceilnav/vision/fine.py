@@ -356,6 +356,29 @@ def _shaded_rim(roi: np.ndarray, wc: np.ndarray, cand: _Candidate, vp: VisionPar
     return inner, cv2.bitwise_and(p[1], rim, dst=p[1])
 
 
+def outline_shape(card: np.ndarray, area: float):
+    """The outline of a card's 0/255 mask: (contour, minAreaRect, solidity, rect_fill), or None.
+
+    The largest external contour (the simple chain: the same hull, area and
+    rectangle as every point's, from a third of the points), its convex hull
+    and the hull's minimum-area rectangle. ``area`` (the card's area in pixels)
+    is measured against the hull's area plus half the outline's length (solidity) and
+    against the rectangle grown by a pixel each way (rect_fill), both at most 1:
+    the outline checks behind ``complete`` (see :class:`VisionParams`).
+    """
+    contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    if not contours:
+        return None
+    cnt = contours[0] if len(contours) == 1 else max(contours, key=cv2.contourArea)
+    half_perimeter = 0.5 * cv2.arcLength(cnt, True)
+    hull_pts = cv2.convexHull(cnt)
+    hull = cv2.contourArea(hull_pts) + half_perimeter
+    rect = cv2.minAreaRect(hull_pts)  # the rectangle of the hull is the same
+    (_, (rw, rh), _) = rect
+    return (cnt, rect, min(area / max(hull, 1.0), 1.0),
+            min(area / max((rw + 1.0) * (rh + 1.0), 1.0), 1.0))
+
+
 def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, weights_out=None,
              box=None, unmix=None, gate_rows=None):
     """Sub-pixel F, B and the half-plane moments of one candidate, at full resolution.
@@ -485,21 +508,11 @@ def _measure(frame, cand: _Candidate, params: RobotParams, vp: VisionParams, wei
         # a rim nibbled by what touches the card (specks, a bar's edge) is closed again; a
         # notch wider than 4 px, as an occluder leaves, still shows
         card = cv2.morphologyEx(card, cv2.MORPH_CLOSE, _K5)
-    # the simple chain: the same hull, area and rectangle as every point's, from a third of
-    # the points (the edge share fills the runs in again)
-    contours, _ = cv2.findContours(card, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     solidity = rect_fill = 0.0
     edge = 0.0
-    if contours:
-        cnt = contours[0] if len(contours) == 1 else max(contours, key=cv2.contourArea)
-        half_perimeter = 0.5 * cv2.arcLength(cnt, True)
-        hull_pts = cv2.convexHull(cnt)
-        hull = cv2.contourArea(hull_pts) + half_perimeter
-        rect = cv2.minAreaRect(hull_pts)  # the rectangle of the hull is the same
-        (_, (rw, rh), _) = rect
-        area = float(cv2.countNonZero(card)) if clean_outline else bm + ym
-        solidity = min(area / max(hull, 1.0), 1.0)
-        rect_fill = min(area / max((rw + 1.0) * (rh + 1.0), 1.0), 1.0)
+    shape = outline_shape(card, float(cv2.countNonZero(card)) if clean_outline else bm + ym)
+    if shape is not None:
+        cnt, rect, solidity, rect_fill = shape
         edge = (cnt, rect, vp.edge_tolerance_px)
     # whole: a convex, rectangular outline, or one whose points lie on four straight edges
     # (what touches the card may nibble its rim by a pixel or two; a notch cannot hide); the
