@@ -25,11 +25,10 @@ VP = VisionParams()
 FULL = (0, 0, 800, 480)
 
 
-def _key(c):
+def _key(c, f: int = VP.coarse_factor):
     """A candidate's blob in frame pixels, for pairing the two searches' candidates."""
     x, y, w, h = c.blob_box
     ox, oy = c.region_origin
-    f = VP.coarse_factor
     return (ox + x * f, oy + y * f, w * f, h * f)
 
 
@@ -104,14 +103,9 @@ def test_the_lean_search_is_exact_at_other_coarse_factors(coarse_factor):
         answered += 1
         h, w = frame.shape[:2]
         whole = _candidates(frame, (0, 0, w - w % f, h - h % f), P, vp)
-
-        def key(c):
-            return (c.region_origin[0] + c.blob_box[0] * f, c.region_origin[1] + c.blob_box[1] * f,
-                    c.blob_box[2], c.blob_box[3])
-
-        assert sorted(map(key, lean)) == sorted(map(key, whole)), name
+        assert sorted(_key(c, f) for c in lean) == sorted(_key(c, f) for c in whole), name
         for a in lean:
-            (b,) = [b for b in whole if key(b) == key(a)]
+            (b,) = [b for b in whole if _key(b, f) == _key(a, f)]
             assert np.array_equal(a.ref_bgr, b.ref_bgr) and np.array_equal(a.label_mask,
                                                                            b.label_mask), name
             assert (a.noisy, a.touched, a.gate_needed) == (b.noisy, b.touched, b.gate_needed)

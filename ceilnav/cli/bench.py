@@ -204,16 +204,16 @@ def run(args: argparse.Namespace) -> int:
     import io
 
     if not args.markdown:
-        _measure(args)
+        _run_benches(args)
         return EXIT_OK
     with contextlib.redirect_stdout(io.StringIO()):  # the text report is not wanted here
-        report = _measure(args)
+        report = _run_benches(args)
     report["header"] = _header(args)
     print(markdown_report(report))
     return EXIT_OK
 
 
-def _measure(args: argparse.Namespace) -> dict:
+def _run_benches(args: argparse.Namespace) -> dict:
     """Run the benchmarks, print their text report; return what was measured."""
     import numpy as np
 
