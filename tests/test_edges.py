@@ -302,9 +302,16 @@ def test_payload_kg_needs_an_offset():
 
 
 # -- Ctrl-C while an output is written -------------------------------------------------------
-#: Holds the writer after its third page or frame (as a slow machine would), so that the
-#: interrupt always lands in the middle of the output, never after it.
+#: Holds the writer after its third page or frame (as a slow machine would) and says so by
+#: making the file named by ``CEILNAV_TEST_HELD``; the test interrupts only then, so the
+#: interrupt always lands in the middle of the output, never after it, and in Python's own
+#: sleep. (One CI run's Ctrl-C, sent as soon as the temporary GIF existed, was lost: the run
+#: went on into the hold and past the test's timeout, with nothing on stderr. 46 repeats
+#: under load did not lose one again; a compiled library's call that clears Python errors,
+#: as pybind11's overload resolution does, is the likely place. A user presses Ctrl-C again;
+#: the test is of what one Ctrl-C does once it reaches Python.)
 SLOW_WRITER = """
+import os
 import signal
 import time
 # Ctrl-C raises KeyboardInterrupt even where the test run's parent ignores SIGINT (a shell
@@ -319,6 +326,7 @@ def slowed(write):
         write(*args, **kwargs)
         count[0] += 1
         if count[0] == 3:
+            open(os.environ["CEILNAV_TEST_HELD"], "w").close()
             time.sleep(120)
     return wrapper
 
@@ -327,21 +335,28 @@ PillowWriter.grab_frame = slowed(PillowWriter.grab_frame)
 """
 
 
-def interrupt_while_writing(args, out: Path, timeout_s: float = 240.0):
-    """Run ``python -m ceilnav ARGS`` (its writer slowed), SIGINT once its temporary output
-    exists (or once ``out`` itself is being overwritten, which the test then reports)."""
+def interrupt_while_writing(args, out: Path, held: Path, timeout_s: float = 240.0):
+    """Run ``python -m ceilnav ARGS`` (its writer slowed) and SIGINT it once the writer is
+    held after its third page or frame (``held``, outside ``out``'s folder, then exists).
+
+    The test fails if ``out`` itself was being overwritten by then, or if the run ended
+    before the hold.
+    """
     earlier = out.read_bytes()
     code = SLOW_WRITER + "\nimport runpy, sys\nsys.argv = ['ceilnav', *sys.argv[1:]]\n" \
                          "runpy.run_module('ceilnav', run_name='__main__', alter_sys=True)\n"
     proc = subprocess.Popen([sys.executable, "-c", code, *map(str, args)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "CEILNAV_TEST_HELD": str(held)})
     try:
         end = time.monotonic() + timeout_s
-        while not (any(p.name.endswith(f".part{out.suffix}") for p in out.parent.iterdir())
-                   or out.read_bytes() != earlier):
-            assert proc.poll() is None, ("finished before writing", proc.communicate())
-            assert time.monotonic() < end, "no temporary output appeared"
+        while not held.exists():
+            assert proc.poll() is None, ("finished before the hold", proc.communicate())
+            assert time.monotonic() < end, "the writer never reached its third page or frame"
             time.sleep(0.02)
+        assert any(p.name.endswith(f".part{out.suffix}") for p in out.parent.iterdir()), \
+            "no temporary output while the writer is held"
+        assert out.read_bytes() == earlier, "the output itself is being overwritten"
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=120)
     finally:
@@ -357,12 +372,13 @@ def interrupt_while_writing(args, out: Path, timeout_s: float = 240.0):
       "--animate", "{out}"], "run.gif"),
 ], ids=["pdf", "gif"])
 def test_ctrl_c_leaves_an_earlier_output_untouched(tmp_path, args, name):
-    out = tmp_path / name
+    (tmp_path / "out").mkdir()
+    out = tmp_path / "out" / name
     out.write_bytes(b"earlier good output")
-    res = interrupt_while_writing([a.format(out=out) for a in args], out)
+    res = interrupt_while_writing([a.format(out=out) for a in args], out, tmp_path / "held")
     one_error(res, 130, "interrupted", command=args[0])
     assert out.read_bytes() == b"earlier good output"
-    assert no_temporary_files(tmp_path) == []
+    assert no_temporary_files(out.parent) == []
 
 
 # -- messages --------------------------------------------------------------------------------------
