@@ -1,4 +1,5 @@
 import math
+import types
 
 import cv2
 import numpy as np
@@ -475,24 +476,58 @@ def test_noise_measures_leave_clean_frames_unchanged():
     assert a.sums.blue_pos_mass == b.sums.blue_pos_mass
 
 
-def test_colour_union_is_the_union_of_the_colour_masks():
-    # the gate's colours: the same pixels as blue | yellow of the two masks, for any bound
-    from ceilnav.vision.coarse import _colour_union, colour_masks
+@pytest.mark.parametrize("shape", [(61, 83), (97, 89)], ids=["small image", "large image"])
+def test_colour_masks_are_the_colours_hsv_boxes(shape):
+    # both ways of making the masks (three-channel ranges up to _SMALL_IMAGE_PX, the planes
+    # above) give the hue, saturation and value boxes of the two colours, for any bound; the
+    # carried card's check counts the pixels as saturated and bright first, any hue: a superset
+    from ceilnav.vision.coarse import _SMALL_IMAGE_PX, colour_masks
 
+    assert (shape[0] * shape[1] <= _SMALL_IMAGE_PX) == (shape == (61, 83))
     vp = VisionParams()
     rng = np.random.default_rng(8)
+    v_lo = round(vp.min_value * 255)
     for s_lo in (0, 1, 77, 153, 255):
-        hsv = cv2.cvtColor(rng.integers(0, 256, (61, 83, 3), dtype=np.uint8),
+        hsv = cv2.cvtColor(rng.integers(0, 256, shape + (3,), dtype=np.uint8),
                            cv2.COLOR_BGR2HSV)
         blue, yellow = colour_masks(hsv, vp, s_lo)
-        # the masks are the hue, saturation and value boxes of the two colours
         for mask, (h0, h1) in ((blue, vp.blue_hue_deg), (yellow, vp.yellow_hue_deg)):
-            box = cv2.inRange(hsv, (math.floor(h0 / 2), s_lo, round(vp.min_value * 255)),
+            box = cv2.inRange(hsv, (math.floor(h0 / 2), s_lo, v_lo),
                               (min(math.ceil(h1 / 2), 180), 255, 255))
             np.testing.assert_array_equal(mask, box)
-        union = _colour_union(hsv, vp, s_lo)
+        union = cv2.bitwise_or(blue, yellow)
         assert union.any() or s_lo == 255
-        np.testing.assert_array_equal(union, cv2.bitwise_or(blue, yellow))
+        vivid = cv2.inRange(hsv, (0, s_lo, v_lo), (255, 255, 255))
+        assert not np.any(union > vivid)
+
+
+def test_a_carried_cards_colour_check_is_the_colour_masks_verdict():
+    # _no_other_colour: no blue or yellow coarse sample outside the card grown by one sample,
+    # whether the saturated pixels around it are none, some of another hue, or card-coloured
+    from ceilnav.vision.coarse import _K3, colour_masks, convert_colour, subsample
+    from ceilnav.vision.pipeline import _no_other_colour
+
+    vp = VisionParams()
+    f = vp.coarse_factor
+    rng = np.random.default_rng(4)
+    card = np.zeros((120, 104), np.uint8)
+    card[30:90, 28:76] = 255
+    cand = types.SimpleNamespace(saturation_lo=90)
+    verdicts = []
+    for patch in (None, (0, 0, 200), (40, 200, 90), (200, 90, 30), (30, 200, 220)):
+        frame = np.full((200, 240, 3), 170, np.uint8)
+        frame += rng.integers(0, 12, frame.shape, dtype=np.uint8)  # a grey texture
+        if patch is not None:
+            frame[40:52, 30:46] = patch  # beside the card's box corner (at 20, 24)
+        lo = (24, 20)
+        got = _no_other_colour(frame, lo, card, cand, vp)
+        sub = subsample(frame, (20, 20 + 120), (24, 24 + 104), f)
+        blue, yellow = colour_masks(convert_colour(sub, cv2.COLOR_BGR2HSV), vp, 90)
+        near = cv2.dilate(np.ascontiguousarray(card[::f, ::f]), _K3)
+        assert got == (cv2.countNonZero(cv2.subtract(cv2.bitwise_or(blue, yellow), near)) == 0)
+        verdicts.append(got)
+    # grey and a red or a green patch pass; the card's blue and yellow do not
+    assert verdicts == [True, True, True, False, False]
 
 
 def test_the_gates_linear_hue_window_is_hsvs():

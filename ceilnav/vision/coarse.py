@@ -173,21 +173,6 @@ def colour_masks(hsv: np.ndarray, vp: VisionParams, s_lo: int | None = None
 _SMALL_IMAGE_PX = 6000
 
 
-def _colour_union(hsv: np.ndarray, vp: VisionParams, s_lo: int, hues=None) -> np.ndarray:
-    """``blue | yellow`` of :func:`colour_masks`, the same pixels with half the work.
-
-    On the planes: either hue range, and the saturation and value bounds once.
-    ``hues`` ((blue low, high), (yellow low, high), OpenCV units) narrows the
-    hue ranges to a card's own (:func:`_card_hues`).
-    """
-    h, sv, (b0, b1), (y0, y1) = _hue_plane_and_bounds(hsv, vp, s_lo)
-    if hues is not None:
-        (bl, bh), (yl, yh) = hues
-        b0, b1, y0, y1 = max(b0, bl), min(b1, bh), max(y0, yl), min(y1, yh)
-    hue = cv2.bitwise_or(in_range(h, b0, b1), in_range(h, y0, y1))
-    return cv2.bitwise_and(hue, sv)
-
-
 def _hue_plane_and_bounds(hsv: np.ndarray, vp: VisionParams, s_lo: int):
     """The hue plane, the mask of the saturation and value bounds (once for both colours:
     the same pixels as an ``inRange`` of each colour on the three channels, in half the

@@ -334,7 +334,7 @@ def _shaded_rim(roi: np.ndarray, wc: np.ndarray, cand: _Candidate, vp: VisionPar
     model's rows. Returns (keep, rim's yellow weight).
     """
     if rows is not None:  # a carried card's gate: its rim model's rows are in it
-        m = np.stack([rows[0][0], rows[1][2], _NO_ROW])
+        m = np.array([rows[0][0], rows[1][2], _NO_ROW])  # (np.stack: 3x the time)
     else:
         rim = _rim_rows(cand.ref_bgr, vp.ramp)
         if rim is None:

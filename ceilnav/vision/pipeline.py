@@ -16,7 +16,7 @@ from .coarse import (
     _K3,
     _Candidate,
     _candidates,
-    _colour_union,
+    colour_masks,
     convert_colour,
     merge_regions,
     split_candidate,
@@ -360,15 +360,24 @@ def _no_other_colour(frame, lo, card, cand: _Candidate, vp: VisionParams) -> boo
     For a card on a textured ceiling, which the colour gate reads whatever bar,
     seam or speckle touches it: sampled every ``coarse_factor`` pixels like the
     coarse stage, with its colour masks and saturation bound, outside the
-    card's weight grown by one sample.
+    card's weight grown by one sample. The pixels as saturated and bright as
+    the masks ask, of any hue, are counted first: where there are none outside
+    the card (a grey ceiling's texture, bars and seams), there is no blue or
+    yellow either, and the masks are not made.
     """
     h, w = card.shape
     c0, r0 = lo
     f = vp.coarse_factor
     sub = subsample(frame, (r0, r0 + h), (c0, c0 + w), f)
-    colour = _colour_union(convert_colour(sub, cv2.COLOR_BGR2HSV), vp, cand.saturation_lo)
+    hsv = convert_colour(sub, cv2.COLOR_BGR2HSV)
     near_card = cv2.dilate(np.ascontiguousarray(card[::f, ::f]), _K3)
-    return cv2.countNonZero(cv2.subtract(colour, near_card)) == 0
+    s_lo, v_lo = cand.saturation_lo, int(round(vp.min_value * 255))
+    vivid = cv2.inRange(hsv, (0, s_lo, v_lo), (255, 255, 255))  # a superset of blue | yellow
+    if cv2.countNonZero(cv2.subtract(vivid, near_card, dst=vivid)) == 0:
+        return True
+    blue, yellow = colour_masks(hsv, vp, s_lo)
+    colour = cv2.bitwise_or(blue, yellow, dst=blue)
+    return cv2.countNonZero(cv2.subtract(colour, near_card, dst=colour)) == 0
 
 
 #: Margin (px) around a carried card's predicted extent: what a turn of the robot moves its
