@@ -769,6 +769,44 @@ def test_a_quiet_ceiling_ring_keeps_every_pixel_whatever_its_median():
     assert not quiet_ring(150.0, 250.0)  # a lamp beside a shaded ceiling
 
 
+def test_the_ceiling_ring_is_the_median_test_whatever_shortcut_it_takes():
+    # _ceiling_ring against the test written out (the median of the ring's grey levels, every
+    # pixel within 20 % + 8 levels of it, the whole ring if fewer than max(8, n / 4) remain),
+    # on rings quiet, spread within the median's tolerance (a textured tile's: no mask made),
+    # and crossed by a bar or lamp (pixels dropped)
+    from ceilnav.vision.coarse import _ceiling_ring, in_range, quiet_ring
+
+    rng = np.random.default_rng(11)
+    kinds = {"quiet": 0, "within": 0, "dropped": 0}
+    # and at the bounds: a ring of 150s (median 150, kept 112-188) with one pixel at a level
+    for spread, bar in ([(s, b) for s in (4, 30, 45, 60) for b in (None, 30, 250)] * 8
+                        + [(0, -level) for level in (111, 112, 188, 189)]):
+        grey = np.clip(150 + rng.normal(0, spread / 3, (24, 30)), 0, 255).astype(np.uint8)
+        if bar is not None and bar < 0:
+            grey[0, 5] = -bar
+        elif bar is not None:
+            grey[:, rng.integers(0, 26):][:, :3] = bar
+        ssub = cv2.merge([grey, grey, grey])
+        ring = np.zeros_like(grey)
+        ring[:3], ring[-3:], ring[:, :3], ring[:, -3:] = 255, 255, 255, 255
+        vals = np.sort(grey[ring > 0].astype(float))
+        n = vals.size
+        med = 0.5 * (vals[(n - 1) // 2] + vals[n // 2])
+        tol = 0.2 * med + 8.0
+        want = cv2.bitwise_and(ring, in_range(grey, max(med - tol, 0.0), min(med + tol, 255.0)))
+        if cv2.countNonZero(want) < max(8, n // 4):
+            want = ring
+        got = _ceiling_ring(ssub, ring)
+        np.testing.assert_array_equal(got, want)
+        if quiet_ring(vals[0], vals[-1]):
+            kinds["quiet"] += 1
+        elif np.array_equal(want, ring):
+            kinds["within"] += 1
+        else:
+            kinds["dropped"] += 1
+    assert min(kinds.values()) >= 5, kinds
+
+
 def test_a_bar_in_the_ring_takes_the_careful_path_and_a_quiet_ring_the_short_one():
     # the ring's histogram and median run only when its grey levels spread beyond the
     # tolerance: a card on a crossing of dark T-bars has a ring that is not quiet (and is

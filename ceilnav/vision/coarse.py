@@ -646,8 +646,9 @@ def _ceiling_ring(ssub: np.ndarray, ring: np.ndarray, grey: np.ndarray | None = 
 
     A quiet ring, whose grey levels all lie within that tolerance of any
     median they could have (:func:`quiet_ring`: one minimum and maximum), is
-    returned as it is, without its histogram. ``n``: the ring's pixel count,
-    when the caller has it.
+    returned as it is, without its histogram; so is a ring whose levels all
+    lie within the tolerance of its median (a textured tile's), without the
+    mask of the test. ``n``: the ring's pixel count, when the caller has it.
     """
     if grey is None:
         grey = convert_colour(ssub, cv2.COLOR_BGR2GRAY)
@@ -663,7 +664,10 @@ def _ceiling_ring(ssub: np.ndarray, ring: np.ndarray, grey: np.ndarray | None = 
     lo, hi = np.searchsorted(cum, ((n - 1) // 2, n // 2), side="right").tolist()
     med = 0.5 * float(lo + hi)
     tol = 0.2 * med + 8.0
-    near = in_range(grey, max(med - tol, 0.0), min(med + tol, 255.0))
+    lo_keep, hi_keep = max(med - tol, 0.0), min(med + tol, 255.0)
+    if round(lo_keep) <= lo_grey and hi_grey <= round(hi_keep):
+        return ring  # the median's test keeps every pixel (in_range's bounds, rounded)
+    near = in_range(grey, lo_keep, hi_keep)
     kept = cv2.bitwise_and(ring, near)
     return kept if cv2.countNonZero(kept) >= max(8, n // 4) else ring
 
