@@ -920,15 +920,3 @@ def test_a_card_touched_by_something_darker_or_coloured_takes_the_colour_gate(co
     assert c.touched and not c.shade_only
     (o,) = [o for o in observe(frame) if o.complete]
     assert max(np.hypot(*(o.F_px - F)), np.hypot(*(o.B_px - B))) < 0.5
-
-
-def test_the_padded_erosion_is_opencvs():
-    # erode_padded pads a box's width to whole blocks of columns with 255 (what the erosion's
-    # border counts as): the same pixels as cv2.erode, on masks set up to their edges
-    from ceilnav.vision.coarse import _K5, _K9, MORPHOLOGY_BLOCK_PX, erode_padded
-
-    rng = np.random.default_rng(12)
-    for w in (1, 9, MORPHOLOGY_BLOCK_PX - 1, MORPHOLOGY_BLOCK_PX, 150, 160, 161, 201, 208):
-        mask = ((rng.random((37, w)) > 0.05) * 255).astype(np.uint8)
-        for kernel in (_K5, _K9):
-            np.testing.assert_array_equal(erode_padded(mask, kernel), cv2.erode(mask, kernel))

@@ -221,27 +221,6 @@ _K3 = np.ones((3, 3), np.uint8)
 _K5 = np.ones((5, 5), np.uint8)
 _K9 = np.ones((9, 9), np.uint8)
 
-#: OpenCV's morphology filters whole blocks of this many columns with its vector code and the
-#: columns past the last block one by one: a 9 x 9 erosion of a card's box 201 px wide takes
-#: about 17 us, of one 208 px wide about 10.
-MORPHOLOGY_BLOCK_PX = 16
-
-
-def erode_padded(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
-    """``cv2.erode(mask, kernel)`` of a box-sized 0/255 mask, its width padded to whole blocks.
-
-    The columns added on the right are 255, which is what the erosion's own
-    border counts as there (pixels outside the image do not erode): the same
-    pixels (a view of the padded result's first columns). A mask already a
-    whole number of blocks wide is eroded as it is.
-    """
-    h, w = mask.shape
-    extra = -w % MORPHOLOGY_BLOCK_PX
-    if extra == 0:
-        return cv2.erode(mask, kernel)
-    padded = cv2.copyMakeBorder(mask, 0, 0, 0, extra, cv2.BORDER_CONSTANT, value=255)
-    return cv2.erode(padded, kernel, dst=padded)[:, :w]
-
 
 def _coarse(frame: np.ndarray, region, vp: VisionParams, s_lo: int | None = None):
     """Coarse image of a region, its colour masks and the card mask (blue | yellow).

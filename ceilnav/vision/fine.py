@@ -9,16 +9,7 @@ import numpy as np
 
 from ..features import HalfPlaneSums
 from ..robot import RobotParams
-from .coarse import (
-    _K3,
-    _K5,
-    _K9,
-    MORPHOLOGY_BLOCK_PX,
-    _Candidate,
-    erode_padded,
-    fill_holes,
-    near_128,
-)
+from .coarse import _K3, _K5, _K9, _Candidate, fill_holes, near_128
 from .params import Observation, VisionParams, _straight_edge_share
 
 
@@ -319,8 +310,8 @@ def _gated(roi: np.ndarray, cand: _Candidate, vp: VisionParams, smooth: int = 1,
     # the fraction's bound widens with the noise (3 sigma of a fraction: 3 noise / |Y - C|)
     frac = 100.0 * (0.15 + 3.0 * noise / max(v_norm, 1.0))
     ok = cv2.bitwise_and(on_byc, near_128(frac_a, frac))
-    gate = cv2.bitwise_and(region, cv2.bitwise_or(ok, erode_padded(region, _K9)))
-    inner = erode_padded(gate, _K9)
+    gate = cv2.bitwise_and(region, cv2.bitwise_or(ok, cv2.erode(region, _K9)))
+    inner = cv2.erode(gate, _K9)
     rim = cv2.bitwise_and(cv2.subtract(gate, inner), on_yc)
     return cv2.subtract(gate, rim), rim, cv2.bitwise_and(yellow, rim)
 
@@ -359,15 +350,8 @@ def _shaded_rim(roi: np.ndarray, wc: np.ndarray, cand: _Candidate, vp: VisionPar
     # each result written over a plane it no longer needs (fresh box-sized buffers cost more
     # in cache than the passes): the plane's test in p[0], the card's 50 % mask in p[2]
     on_yc = near_128(p[0], 4.0 * (10.0 + 3.0 * noise), out=p[0])
-    # the card's 50 % mask grown by 2 px and its inside 4 px in, on a buffer padded to whole
-    # blocks of columns (:data:`~ceilnav.vision.coarse.MORPHOLOGY_BLOCK_PX`) as the
-    # morphology's borders count it: zeros for the dilation, then 255 for the erosion
-    padded = np.zeros((h, w + -w % MORPHOLOGY_BLOCK_PX), np.uint8)
-    cv2.threshold(wc, 127, 255, cv2.THRESH_BINARY, dst=padded[:, :w])
-    region = cv2.dilate(padded, _K5)
-    region[:, w:] = 255
-    inner = cv2.erode(region, _K9, dst=padded)[:, :w]
-    region = region[:, :w]
+    region = cv2.dilate(cv2.threshold(wc, 127, 255, cv2.THRESH_BINARY, dst=p[2])[1], _K5)
+    inner = cv2.erode(region, _K9)
     rim = cv2.bitwise_and(cv2.subtract(region, inner, dst=region), on_yc, dst=region)
     return inner, cv2.bitwise_and(p[1], rim, dst=p[1])
 
