@@ -307,9 +307,9 @@ def test_payload_kg_needs_an_offset():
 #: interrupt always lands in the middle of the output, never after it, and in Python's own
 #: sleep. (One CI run's Ctrl-C, sent as soon as the temporary GIF existed, was lost: the run
 #: went on into the hold and past the test's timeout, with nothing on stderr. 46 repeats
-#: under load did not lose one again; a compiled library's call that clears Python errors,
-#: as pybind11's overload resolution does, is the likely place. A user presses Ctrl-C again;
-#: the test is of what one Ctrl-C does once it reaches Python.)
+#: under load did not lose one again, so where it went is not known (a compiled library's
+#: call that clears Python errors would do it). A user presses Ctrl-C again; the test is of
+#: what one Ctrl-C does once it reaches Python.)
 SLOW_WRITER = """
 import os
 import signal
