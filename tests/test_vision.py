@@ -481,7 +481,7 @@ def test_colour_masks_are_the_colours_hsv_boxes(shape):
     # both ways of making the masks (three-channel ranges up to _SMALL_IMAGE_PX, the planes
     # above) give the hue, saturation and value boxes of the two colours, for any bound; the
     # carried card's check counts the pixels as saturated and bright first, any hue: a superset
-    from ceilnav.vision.coarse import _SMALL_IMAGE_PX, colour_masks
+    from ceilnav.vision.coarse import _SMALL_IMAGE_PX, colour_masks, vivid_mask
 
     assert (shape[0] * shape[1] <= _SMALL_IMAGE_PX) == (shape == (61, 83))
     vp = VisionParams()
@@ -497,7 +497,8 @@ def test_colour_masks_are_the_colours_hsv_boxes(shape):
             np.testing.assert_array_equal(mask, box)
         union = cv2.bitwise_or(blue, yellow)
         assert union.any() or s_lo == 255
-        vivid = cv2.inRange(hsv, (0, s_lo, v_lo), (255, 255, 255))
+        vivid = vivid_mask(hsv, vp, s_lo)
+        np.testing.assert_array_equal(vivid, cv2.inRange(hsv, (0, s_lo, v_lo), (255, 255, 255)))
         assert not np.any(union > vivid)
 
 

@@ -144,6 +144,20 @@ def _saturation_bound(hsv: np.ndarray, vp: VisionParams, sampled: bool = False) 
     return max(int(round(vp.min_saturation * 255)), min(int(mean_s) + 38, 153))
 
 
+def _value_bound(vp: VisionParams) -> int:
+    """The colour masks' lowest value (V of HSV), 0-255."""
+    return int(round(vp.min_value * 255))
+
+
+def vivid_mask(hsv: np.ndarray, vp: VisionParams, s_lo: int) -> np.ndarray:
+    """The pixels as saturated and bright as :func:`colour_masks` asks, of any hue.
+
+    A superset of blue | yellow in one three-channel range: where it has no
+    pixel, neither colour mask has one.
+    """
+    return cv2.inRange(hsv, (0, s_lo, _value_bound(vp)), (255, 255, 255))
+
+
 def colour_masks(hsv: np.ndarray, vp: VisionParams, s_lo: int | None = None
                  ) -> tuple[np.ndarray, np.ndarray]:
     """Blue and yellow masks by hue and saturation.
@@ -157,7 +171,7 @@ def colour_masks(hsv: np.ndarray, vp: VisionParams, s_lo: int | None = None
     if hsv.shape[0] * hsv.shape[1] <= _SMALL_IMAGE_PX:
         # a small image (a region around a card): two ranges on the three channels, the same
         # pixels in fewer calls (on a whole coarse frame the planes' passes are faster)
-        v_lo = int(round(vp.min_value * 255))
+        v_lo = _value_bound(vp)
         (b0, b1), (y0, y1) = _hue_bounds(vp.blue_hue_deg), _hue_bounds(vp.yellow_hue_deg)
         return (cv2.inRange(hsv, (b0, s_lo, v_lo), (b1, 255, 255)),
                 cv2.inRange(hsv, (y0, s_lo, v_lo), (y1, 255, 255)))
@@ -178,7 +192,7 @@ def _hue_plane_and_bounds(hsv: np.ndarray, vp: VisionParams, s_lo: int):
     the same pixels as an ``inRange`` of each colour on the three channels, in half the
     time) and the blue and yellow hue bounds (OpenCV units) of ``vp``.
     """
-    v_lo = int(round(vp.min_value * 255))
+    v_lo = _value_bound(vp)
     planes = np.empty((3,) + hsv.shape[:2], np.uint8)
     h, s, v = cv2.split(hsv, [planes[0], planes[1], planes[2]])
     sv = cv2.bitwise_and(cv2.threshold(s, s_lo - 1, 255, cv2.THRESH_BINARY)[1],

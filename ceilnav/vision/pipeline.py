@@ -21,6 +21,7 @@ from .coarse import (
     merge_regions,
     split_candidate,
     subsample,
+    vivid_mask,
     whole_frame_candidates,
 )
 from .fine import _gate_rows, _measure
@@ -371,11 +372,10 @@ def _no_other_colour(frame, lo, card, cand: _Candidate, vp: VisionParams) -> boo
     sub = subsample(frame, (r0, r0 + h), (c0, c0 + w), f)
     hsv = convert_colour(sub, cv2.COLOR_BGR2HSV)
     near_card = cv2.dilate(np.ascontiguousarray(card[::f, ::f]), _K3)
-    s_lo, v_lo = cand.saturation_lo, int(round(vp.min_value * 255))
-    vivid = cv2.inRange(hsv, (0, s_lo, v_lo), (255, 255, 255))  # a superset of blue | yellow
+    vivid = vivid_mask(hsv, vp, cand.saturation_lo)
     if cv2.countNonZero(cv2.subtract(vivid, near_card, dst=vivid)) == 0:
         return True
-    blue, yellow = colour_masks(hsv, vp, s_lo)
+    blue, yellow = colour_masks(hsv, vp, cand.saturation_lo)
     colour = cv2.bitwise_or(blue, yellow, dst=blue)
     return cv2.countNonZero(cv2.subtract(colour, near_card, dst=colour)) == 0
 
