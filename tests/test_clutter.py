@@ -53,3 +53,18 @@ def test_cards_touched_by_clutter_are_named_and_nothing_else(degradation):
         assert s.named >= 0.95 * s.whole, (name, s)
     with pytest.raises(ValueError, match="unknown clutter"):
         clutter_rates(generators=["lava"])
+
+
+def test_a_rate_study_scores_another_reader_or_says_why_not():
+    from ceilnav.ceilings import recogniser
+    from ceilnav.experiments.bench import reference_reader
+    from ceilnav.vision import VisionParams
+
+    with pytest.raises(ValueError, match="reader must be a callable"):
+        recogniser(reader="observe")
+    with pytest.raises(ValueError, match="not both"):
+        recogniser(vision=VisionParams(), reader=reference_reader)
+    # the reader's observations are what is scored: a reader that sees nothing names nothing
+    r = clutter_rates(n_views=2, n_bare=1, degradation=None, generators=["ducts"],
+                      reader=lambda frame, params: [])
+    assert (r.ours[0].whole, r.ours[0].named, r.ours[0].bare) == (2, 0, 1)

@@ -255,21 +255,32 @@ class _Tally:
         return Survey(whole, named, wrong, *half, *bare, margin)
 
 
-def recogniser(table=None, params=None, vision=None):
+def recogniser(table=None, params=None, vision=None, reader=None):
     """``recognise(frame, symbol)`` for :func:`score`: this package's vision and templates.
 
     The margin is that of the observation nearest the robot origin (the
     nearest wrong template's distance minus the true one's), NaN without one.
+    ``reader(frame, params) -> list of Observation`` replaces
+    :func:`ceilnav.vision.observe` (with ``vision``) when given: another reader
+    of the cards, such as the bench's
+    :func:`~ceilnav.experiments.bench.reference_reader`, scored on the same
+    views with the same templates.
     """
     from ..recognition import TemplateTable
     from ..robot import RobotParams
     from ..vision import observe
 
+    if reader is not None and not callable(reader):
+        raise ValueError(f"reader must be a callable reader(frame, params) -> list of "
+                         f"Observation, got {reader!r}")
+    if reader is not None and vision is not None:
+        raise ValueError("give vision (observe's parameters) or a reader, not both")
     t = table if table is not None else TemplateTable.default()
     params = RobotParams() if params is None else params
 
     def recognise(frame, symbol):
-        obs = observe(frame, params, vision=vision)
+        obs = (observe(frame, params, vision=vision) if reader is None
+               else list(reader(frame, params)))
         names = [m.symbol for m in (t.classify(o) for o in obs) if m is not None]
         return names, _true_margin_m(t, obs, symbol)
 

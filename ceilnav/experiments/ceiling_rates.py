@@ -113,7 +113,7 @@ def aruco_recogniser():
 def ceiling_rates(seed: int = CEILING_SEED, n_views: int = CEILING_VIEWS, *,
                   degradation: Degradation | None = CEILING_DEGRADATION, generators=None,
                   n_half: int | None = None, n_bare: int | None = None, aruco: bool = True,
-                  table=None) -> CeilingRates:
+                  table=None, reader=None) -> CeilingRates:
     """Cards (and ArUco markers) on every ceiling generator, the same scenes for both.
 
     Ceiling ``k`` (in the order of ``generators``) is drawn from
@@ -134,6 +134,9 @@ def ceiling_rates(seed: int = CEILING_SEED, n_views: int = CEILING_VIEWS, *,
     aruco : bool
         Also read ArUco markers of the same footprint at the same poses.
     table : TemplateTable, optional
+    reader : callable, optional
+        ``reader(frame, params) -> list of Observation`` in place of
+        :func:`ceilnav.vision.observe` (:func:`ceilnav.ceilings.recogniser`).
 
     Returns
     -------
@@ -147,7 +150,7 @@ def ceiling_rates(seed: int = CEILING_SEED, n_views: int = CEILING_VIEWS, *,
         raise ValueError(f"unknown ceiling generators {unknown}; expected some of "
                          f"{sorted(GENERATORS)}")
     designs = (DEFAULT_DESIGN, aruco_design()) if aruco else (DEFAULT_DESIGN,)
-    ours_rec = recogniser(table)
+    ours_rec = recogniser(table, reader=reader)
     aru_rec = aruco_recogniser() if aruco else None
     ours, aru = [], []
     for k, name in enumerate(names):
@@ -163,7 +166,7 @@ def ceiling_rates(seed: int = CEILING_SEED, n_views: int = CEILING_VIEWS, *,
 
 def clutter_rates(seed: int = CEILING_SEED, n_views: int = CEILING_VIEWS, *,
                   degradation: Degradation | None = CEILING_DEGRADATION, generators=None,
-                  n_bare: int | None = None, table=None) -> CeilingRates:
+                  n_bare: int | None = None, table=None, reader=None) -> CeilingRates:
     """Cards that coloured clutter touches, on every clutter generator.
 
     Ceiling ``k`` (in the order of ``generators``) is drawn from
@@ -183,6 +186,9 @@ def clutter_rates(seed: int = CEILING_SEED, n_views: int = CEILING_VIEWS, *,
     n_bare : int, optional
         Bare views per ceiling (``n_views // 4`` by default).
     table : TemplateTable, optional
+    reader : callable, optional
+        ``reader(frame, params) -> list of Observation`` in place of
+        :func:`ceilnav.vision.observe` (:func:`ceilnav.ceilings.recogniser`).
 
     Returns
     -------
@@ -196,7 +202,7 @@ def clutter_rates(seed: int = CEILING_SEED, n_views: int = CEILING_VIEWS, *,
     if unknown:
         raise ValueError(f"unknown clutter generators {unknown}; expected some of "
                          f"{list(CLUTTER_GENERATORS)}")
-    rec = recogniser(table)
+    rec = recogniser(table, reader=reader)
     ours = []
     for k, name in enumerate(names):
         ceiling = CLUTTER_GENERATORS[name](np.random.default_rng([seed, k, 2]))
