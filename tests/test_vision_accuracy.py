@@ -122,6 +122,48 @@ def test_the_reference_reader_reads_the_bench_ceilings_but_not_a_textured_one():
         assert 5 <= e.size <= 6 and 3.6 <= float(e.mean()) <= 4.2, condition  # 3.7-4.1 px
 
 
+#: docs/performance.md ("Where the targets stand"): whole cards (of 36 per ceiling) the
+#: reference reader names in ``ceiling_rates`` / ``clutter_rates`` at their defaults but the
+#: condition (noise-free, realistic), where the pipeline names all 36 of every one.
+REFERENCE_RATES = {
+    "noise-free": {
+        "acoustic tiles": 1, "cable trays": 20, "light panels": 33, "metal panels": 0,
+        "plaster": 28, "signs": 36, "tile grid, dark bars": 7, "tile grid, light bars": 36,
+        "vents and sprinklers": 24, "wood panels": 36,
+        "warm wood": 2, "posters": 7, "warm lights": 8, "ducts": 3,
+    },
+    "realistic": {
+        "acoustic tiles": 0, "cable trays": 15, "light panels": 33, "metal panels": 0,
+        "plaster": 21, "signs": 36, "tile grid, dark bars": 7, "tile grid, light bars": 36,
+        "vents and sprinklers": 24, "wood panels": 36,
+        "warm wood": 1, "posters": 6, "warm lights": 5, "ducts": 2,
+    },
+}
+
+
+@pytest.mark.parametrize("condition", tuple(REFERENCE_RATES))
+def test_the_checks_the_reference_reader_leaves_out_are_what_names_the_cards(condition):
+    # the checks the speed targets would have to do without: the reference reader, scored
+    # on the rate studies' own views, names the cards of the bench's two ceilings and few of
+    # the textured and cluttered ones; the pipeline names every one, and neither misnames
+    from ceilnav.experiments.bench import reference_reader
+    from ceilnav.experiments.ceiling_rates import ceiling_rates, clutter_rates
+
+    degradation = {"noise-free": None, "realistic": REALISTIC_CAMERA}[condition]
+    for reader in (reference_reader, None):
+        rates = (ceiling_rates(degradation=degradation, aruco=False, reader=reader),
+                 clutter_rates(n_views=36, n_bare=9, degradation=degradation, reader=reader))
+        named = {n: s.named for r in rates for n, s in zip(r.generators, r.ours, strict=True)}
+        for r in rates:
+            for s in r.ours:
+                assert s.whole == 36 and s.misnamed == 0 and s.half_named == 0
+                assert s.bare_named == 0
+        if reader is None:
+            assert set(named.values()) == {36}, named
+        else:
+            assert named == REFERENCE_RATES[condition]
+
+
 if __name__ == "__main__":  # print the baseline table of today's vision
     for c in CEILINGS:
         for k in CONDITIONS:
