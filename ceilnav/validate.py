@@ -20,11 +20,26 @@ import math
 import numbers
 
 __all__ = ["finite", "positive", "non_negative", "in_range", "count", "seed", "flag", "rng",
-           "study_size", "SEED_LIMIT"]
+           "study_size", "shown", "SEED_LIMIT"]
 
 #: Seeds are non-negative integers below 2**63 (what every numpy generator and an
 #: int64 JSON field hold; ``np.random.default_rng`` itself refuses negatives).
 SEED_LIMIT = 2**63
+
+
+def shown(value, n: int = 60) -> str:
+    """``repr(value)`` cut to ``n`` characters, for an error message.
+
+    A long list, a big array or a 400-digit number must not flood the message
+    that names it.
+
+    >>> shown(10**100, 12)
+    '100000000...'
+    """
+    if not (isinstance(n, int) and n >= 4):
+        raise ValueError(f"n must be an int >= 4, got {n!r}")
+    text = repr(value)
+    return text if len(text) <= n else text[: n - 3] + "..."
 
 
 def _fmt(v: float) -> str:
@@ -34,13 +49,13 @@ def _fmt(v: float) -> str:
 def finite(name: str, value) -> float:
     """``value`` as a finite float (bools are refused: ``True`` is not a number)."""
     if isinstance(value, (bool, str, bytes)):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
+        raise ValueError(f"{name} must be a finite number, got {shown(value)}")
     try:
         v = float(value)
     except (TypeError, ValueError, OverflowError):
-        raise ValueError(f"{name} must be a finite number, got {value!r}") from None
+        raise ValueError(f"{name} must be a finite number, got {shown(value)}") from None
     if not math.isfinite(v):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
+        raise ValueError(f"{name} must be a finite number, got {shown(value)}")
     return v
 
 
@@ -59,7 +74,7 @@ def in_range(name: str, value, low: float | None = None, high: float | None = No
         else:
             expect = (f"in {'(' if low_open else '['}{_fmt(low)}, {_fmt(high)}"
                       f"{')' if high_open else ']'}{u}")
-        raise ValueError(f"{name} must be {expect}, got {value!r}")
+        raise ValueError(f"{name} must be {expect}, got {shown(value)}")
     return v
 
 
@@ -81,7 +96,7 @@ def count(name: str, value, low: int = 1, high: int | None = None, *, text: bool
     """
     expect = f"a whole number >= {low}" if high is None else f"a whole number in [{low}, {high}]"
     if isinstance(value, bool) or (not text and isinstance(value, str)):
-        raise ValueError(f"{name} must be {expect}, got {value!r}")
+        raise ValueError(f"{name} must be {expect}, got {shown(value)}")
     if isinstance(value, numbers.Integral):
         n = int(value)
     else:
@@ -90,9 +105,9 @@ def count(name: str, value, low: int = 1, high: int | None = None, *, text: bool
         except ValueError:
             n = None
         if n is None:
-            raise ValueError(f"{name} must be {expect}, got {value!r}")
+            raise ValueError(f"{name} must be {expect}, got {shown(value)}")
     if n < low or (high is not None and n > high):
-        raise ValueError(f"{name} must be {expect}, got {n}")
+        raise ValueError(f"{name} must be {expect}, got {shown(n)}")
     return n
 
 
@@ -102,7 +117,7 @@ def seed(name: str, value) -> int:
         return count(name, value, 0, SEED_LIMIT - 1)
     except ValueError:
         raise ValueError(
-            f"{name} must be a non-negative whole number below 2**63, got {value!r}"
+            f"{name} must be a non-negative whole number below 2**63, got {shown(value)}"
         ) from None
 
 
@@ -114,7 +129,7 @@ def rng(name: str, value):
 
     if not isinstance(value, np.random.Generator):
         raise ValueError(f"{name} must be a numpy.random.Generator (np.random.default_rng(seed)),"
-                         f" got {value!r}")
+                         f" got {shown(value)}")
     return value
 
 
@@ -122,7 +137,7 @@ def flag(name: str, value) -> bool:
     """``True`` or ``False`` (numpy bools too); anything else is refused."""
     if isinstance(value, bool) or type(value).__name__ == "bool_":
         return bool(value)
-    raise ValueError(f"{name} must be True or False, got {value!r}")
+    raise ValueError(f"{name} must be True or False, got {shown(value)}")
 
 
 def study_size(sizes, size: str):

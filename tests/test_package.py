@@ -145,3 +145,25 @@ def test_cli_lives_in_the_cli_package():
     for path in (ROOT / "ceilnav").rglob("*.py"):
         if "cli" not in path.relative_to(ROOT / "ceilnav").parts:
             assert "import argparse" not in path.read_text(), path
+
+
+def test_a_value_in_an_error_message_is_cut_short():
+    # a 400-digit number or a long list names itself in a few dozen characters, not thousands
+    import numpy as np
+
+    from ceilnav import validate
+    from ceilnav.sim.walls import Wall, Walls
+
+    for call in (lambda: validate.count("n_views", 10**400, 1, 1000),
+                 lambda: validate.finite("gain", [0.5] * 1000),
+                 lambda: validate.in_range("gain", 10**400, 0.0, 10.0)):
+        with pytest.raises(ValueError) as err:
+            call()
+        assert len(str(err.value)) < 140 and str(err.value).endswith("..."), str(err.value)
+    with pytest.raises(ValueError, match=r"\.\.\.$"):
+        Wall(((0.0, 0.0), (1.0, 0.0), [1.0] * 500))
+    with pytest.raises(ValueError, match=r"must be a Wall, got 'xxx.*\.\.\.$"):
+        Walls(walls=("x" * 500,))
+    assert validate.shown(np.arange(3)) == "array([0, 1, 2])"
+    with pytest.raises(ValueError, match="n must be an int >= 4"):
+        validate.shown(1, 3)

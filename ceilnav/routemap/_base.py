@@ -61,19 +61,13 @@ def _at(source: str, obj, what: str) -> str:
 def _number(value, where: str, key: str, limit: float | None = None, unit: str = "") -> float:
     """A finite number from a map file (``|value| <= limit`` if given), else MapError."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise MapError(f"{where}: {key!r} must be a number, got {_short(value)}")
+        raise MapError(f"{where}: {key!r} must be a number, got {validate.shown(value)}")
     try:
         if limit is None:
             return validate.finite(repr(key), value)
         return validate.in_range(repr(key), value, -limit, limit, unit=unit)
     except ValueError as exc:
         raise MapError(f"{where}: {exc}") from None
-
-
-def _short(value, n: int = 60) -> str:
-    """``repr(value)`` cut to ``n`` characters (a 400-digit number must not flood a message)."""
-    text = repr(value)
-    return text if len(text) <= n else text[: n - 3] + "..."
 
 
 def _deg_to_rad(angle_deg: float) -> float:

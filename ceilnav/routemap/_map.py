@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .. import fileio
+from .. import fileio, validate
 from ..landmarks import Landmark
 from ._base import (
     _LANDMARK_KEYS,
@@ -29,7 +29,6 @@ from ._base import (
     _fmt_deg,
     _json_kind,
     _number,
-    _short,
     _symbol,
     _symbol_order,
 )
@@ -132,7 +131,7 @@ class RouteMap(_MapChecks):
         accept = self._extras.get("accept_marginal_legs", False)
         if not isinstance(accept, bool):
             raise MapError(f"{source}: 'accept_marginal_legs' must be true or false, "
-                           f"got {_short(accept)}")
+                           f"got {validate.shown(accept)}")
         if "floor" in self._extras:   # the physics sandbox's floor and magnetic zones
             # checked once, here; a parsed file's floor still carries its lines
             _check_floor(lines.get("floor", self._extras["floor"]), source)
@@ -308,7 +307,7 @@ class RouteMap(_MapChecks):
         if isinstance(path, (bytes, bytearray)) or not isinstance(path, (str, os.PathLike)):
             raise MapError(
                 f"RouteMap.load expects a path to a JSON file (str or os.PathLike), got "
-                f"{type(path).__name__} {_short(path)}; for JSON text use RouteMap.loads"
+                f"{type(path).__name__} {validate.shown(path)}; for JSON text use RouteMap.loads"
             )
         if isinstance(path, str) and not path.strip():
             raise MapError("RouteMap.load: the map path is empty; expected a JSON file name")

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..robot import RobotParams
-from ..validate import count, in_range
+from ..validate import count, in_range, shown
 
 __all__ = ["Wall", "Obstacle", "Walls", "Footprint", "Bumper", "WallContacts", "walls_from_map",
            "bump_ahead", "MAX_WALL_VERTICES", "MAX_WALLS", "MAX_WALL_SEGMENTS",
@@ -78,12 +78,6 @@ def _kind(value) -> str:
         value).__name__
 
 
-def _short(value, n: int = 60) -> str:
-    """``repr(value)`` cut to ``n`` characters (a long list must not flood a message)."""
-    text = repr(value)
-    return text if len(text) <= n else text[: n - 3] + "..."
-
-
 def _outline(points, name: str, closed: bool) -> tuple[tuple[float, float], ...]:
     """``points`` as a tuple of finite (x, y) pairs forming a simple chain, else ValueError.
 
@@ -103,7 +97,7 @@ def _outline(points, name: str, closed: bool) -> tuple[tuple[float, float], ...]
     out = []
     for k, p in enumerate(points):
         if isinstance(p, (str, bytes, dict)) or not hasattr(p, "__len__") or len(p) != 2:
-            raise ValueError(f"{name}[{k}] must be a point [x, y] in metres, got {_short(p)}")
+            raise ValueError(f"{name}[{k}] must be a point [x, y] in metres, got {shown(p)}")
         out.append(tuple(in_range(f"{name}[{k}][{j}]", v, -_LIMIT_M, _LIMIT_M, unit="m")
                          for j, v in enumerate(p)))
     pts = np.array(out)
@@ -284,7 +278,7 @@ class Walls:
                 raise ValueError(f"Walls.{name}: {len(items)} given, at most {MAX_WALLS}")
             for i, w in enumerate(items):
                 if not isinstance(w, cls):
-                    raise ValueError(f"Walls.{name}[{i}] must be a {cls.__name__}, got {w!r}")
+                    raise ValueError(f"Walls.{name}[{i}] must be a {cls.__name__}, got {shown(w)}")
             object.__setattr__(self, name, items)
         parts = [w.segments_m() for w in self.walls] + [o.segments_m() for o in self.obstacles]
         seg = np.vstack(parts) if parts else np.zeros((0, 4))
