@@ -258,8 +258,9 @@ class _Tally:
 def recogniser(table=None, params=None, vision=None, reader=None):
     """``recognise(frame, symbol)`` for :func:`score`: this package's vision and templates.
 
-    The margin is that of the observation nearest the robot origin (the
-    nearest wrong template's distance minus the true one's), NaN without one.
+    The margin is that of the first observation (the nearest wrong
+    template's distance minus the true one's), NaN without one; observe's
+    first is the one nearest the robot origin.
     ``reader(frame, params) -> list of Observation`` replaces
     :func:`ceilnav.vision.observe` (with ``vision``) when given: another reader
     of the cards, such as the bench's
@@ -272,7 +273,7 @@ def recogniser(table=None, params=None, vision=None, reader=None):
 
     if reader is not None and not callable(reader):
         raise ValueError(f"reader must be a callable reader(frame, params) -> list of "
-                         f"Observation, got {reader!r}")
+                         f"Observation, got {validate.shown(reader)}")
     if reader is not None and vision is not None:
         raise ValueError("give vision (observe's parameters) or a reader, not both")
     t = table if table is not None else TemplateTable.default()
