@@ -151,8 +151,11 @@ def test_the_checks_the_reference_reader_leaves_out_are_what_names_the_cards(con
 
     degradation = {"noise-free": None, "realistic": REALISTIC_CAMERA}[condition]
     for reader in (reference_reader, None):
-        rates = (ceiling_rates(degradation=degradation, aruco=False, reader=reader),
-                 clutter_rates(n_views=36, n_bare=9, degradation=degradation, reader=reader))
+        rates = [ceiling_rates(degradation=degradation, aruco=False, reader=reader)]
+        if reader is not None:  # the pipeline's 144 of 144 on these clutter views, none
+            # misnamed: tests/test_readme_claims.py::test_the_readmes_clutter_table
+            rates.append(clutter_rates(n_views=36, n_bare=9, degradation=degradation,
+                                       reader=reader))
         named = {n: s.named for r in rates for n, s in zip(r.generators, r.ours, strict=True)}
         for r in rates:
             for s in r.ours:
